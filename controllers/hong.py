@@ -1,0 +1,238 @@
+"""Hong's controller and its Lyapunov function (paper section ``Hong0``, THEORY 1.1).
+
+Levels ``1..r-1`` (virtual controls ``v_i``, errors ``w_i``, terms ``W_i``)
+are shared with the modified Hong's controller, which only replaces the last
+level (``controllers.modified_hong``). All exponents are exact ``Fraction``s.
+
+The gradient is computed by reverse accumulation through the virtual
+controls, in the fused form of THEORY 1.1: the adjoint of ``v_j`` is written
+``|v_j|^{beta_j - 1} G_j + R_j`` and the singular factor
+``|w_{j+1}|^{alpha_{j+1}/beta_j - 1}`` is merged with ``|v_{j+1}|^{beta_{j+1}-1}``
+into ``|w_{j+1}|^{e_{j+1}}``, ``e_{j+1} = alpha_{j+1} beta_{j+1}/beta_j - 1 > 0``.
+``R_j`` is the part of an adjoint that carries no such factor; it is zero for
+Hong's controller and only the printed modified-Hong reading produces one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from functools import cached_property
+
+from .homogeneity import Weights
+from .namespace import numpy_namespace
+from .validation import check_gains
+
+__all__ = ["Exponents", "ChainData", "ControllerTerms", "Levels", "Hong"]
+
+
+@dataclass(frozen=True)
+class Exponents:
+    """``beta_i``, ``alpha_i``, ``lam`` of Hong's construction for ``p = 1``."""
+
+    weights: Weights
+
+    @cached_property
+    def beta(self) -> tuple[Fraction, ...]:
+        """``(beta_0, ..., beta_{r-1})``: ``beta_0 = p_2``, ``(beta_i + 1) p_{i+1} = beta_0 + 1``."""
+        p = self.weights.p
+        b0 = p[1]
+        return (b0,) + tuple((b0 + 1) / p[i] - 1 for i in range(1, self.weights.r))
+
+    @cached_property
+    def alpha(self) -> tuple[Fraction, ...]:
+        """``(alpha_1, ..., alpha_r)``, ``alpha_i = p_{i+1}/p_i``."""
+        p = self.weights.p
+        return tuple(p[i] / p[i - 1] for i in range(1, self.weights.r + 1))
+
+    @property
+    def degree(self) -> Fraction:
+        """``B = beta_0 + 1``, the degree of every ``W_i`` and of ``V0``."""
+        return self.beta[0] + 1
+
+    @property
+    def lam(self) -> Fraction:
+        """``lam = p_r / B = 2/(2r+1)`` (paper: ``2/(2r-1)``, a typo; THEORY 9.1)."""
+        return self.weights.p[self.weights.r - 1] / self.degree
+
+    def a(self, k: int) -> Fraction:
+        """Outer exponent of ``v_k = -l_k sig(w_k)^{alpha_k/beta_{k-1}}`` (1-based ``k``)."""
+        return self.alpha[k - 1] / self.beta[k - 1]
+
+    def e(self, k: int) -> Fraction:
+        """Fused exponent ``alpha_k beta_k / beta_{k-1} - 1`` of ``|w_k|`` (``1 <= k <= r-1``)."""
+        return self.a(k) * self.beta[k] - 1
+
+
+@dataclass(frozen=True)
+class ChainData:
+    """What the HOST closed loop needs from a controller at ``z``.
+
+    ``V1`` (degree ``2q``), ``V1dot`` (``q``), ``u0`` (``q``), ``drV1`` (``0``)
+    and ``zr`` (``2q``) with ``q = p_{r+1}``. :meth:`scaled` is the homogeneity
+    ``f(delta_eps z) = eps^m f(z)`` written with ``e = eps^q`` (THEORY 6).
+    """
+
+    V1: object
+    V1dot: object
+    u0: object
+    drV1: object
+    zr: object
+
+    def scaled(self, e, xp=numpy_namespace) -> "ChainData":
+        e2 = xp.pow_abs(e, 2)
+        return ChainData(V1=e2 * self.V1, V1dot=e * self.V1dot, u0=e * self.u0, drV1=self.drV1, zr=e2 * self.zr)
+
+
+@dataclass(frozen=True)
+class ControllerTerms:
+    """Every quantity of section 1 of THEORY at a batch of points ``z``."""
+
+    z: tuple
+    v: tuple  # v_1..v_r; v_r = u0
+    w: tuple  # w_1..w_r
+    W: tuple  # W_1..W_r
+    V0: object
+    V1: object
+    grad_V1: tuple  # d_1 V1 .. d_r V1
+    V1dot: object
+
+    @property
+    def u0(self):
+        return self.v[-1]
+
+    @property
+    def drV1(self):
+        return self.grad_V1[-1]
+
+    @property
+    def chain(self) -> ChainData:
+        return ChainData(V1=self.V1, V1dot=self.V1dot, u0=self.u0, drV1=self.drV1, zr=self.z[-1])
+
+
+@dataclass(frozen=True)
+class Top:
+    """The last level of a controller: what differs between Hong and modified Hong.
+
+    ``G``, ``R``: the adjoint of ``v_{r-1}`` is ``|v_{r-1}|^{beta_{r-1}-1} G + R``.
+    ``grad_extra``: further contributions to ``dV0/dz_k`` (``k = 1..r-1``), or ``None``.
+    """
+
+    w: object
+    W: object
+    u0: object
+    G: object
+    R: object
+    grad_extra: tuple | None = None
+
+
+class Levels:
+    """Levels ``1..r-1`` of Hong's recursion and the assembly of ``V0, V1`` and their gradient."""
+
+    name = "hong"
+
+    def __init__(self, r: int, gains):
+        self.weights = Weights(r)
+        self.r = self.weights.r
+        self.gains = check_gains(gains, self.r)
+        self.exponents = Exponents(self.weights)
+
+    def __repr__(self):
+        return f"{type(self).__name__}(r={self.r}, gains={self.gains})"
+
+    def _lower(self, z, xp):
+        """``v_k, w_k, W_k`` for ``k = 1..r-1`` (THEORY 1.1)."""
+        ex, l = self.exponents, self.gains
+        v, w, W = [], [], []
+        for k in range(1, self.r):
+            wk, Wk = self._error(z, v, k, xp)
+            w.append(wk)
+            W.append(Wk)
+            v.append(-l[k - 1] * xp.sig(wk, ex.a(k)))
+        return v, w, W
+
+    def _error(self, z, v, k, xp):
+        """``w_k`` and ``W_k = int_{v_{k-1}}^{z_k} w_k ds`` of Hong's form, 1-based ``k``."""
+        b = self.exponents.beta[k - 1]
+        zk = z[k - 1]
+        if k == 1:
+            return xp.sig(zk, b), xp.pow_abs(zk, b + 1) / xp.const(b + 1)
+        vp = v[k - 2]
+        wk = xp.sig(zk, b) - xp.sig(vp, b)
+        Wk = (xp.pow_abs(zk, b + 1) - xp.pow_abs(vp, b + 1)) / xp.const(b + 1) - xp.sig(vp, b) * (zk - vp)
+        return wk, Wk
+
+    def _top(self, z, v, xp, switch) -> Top:
+        """Hong's last level: ``u0 = v_r`` of the same form as the lower ones."""
+        r, ex = self.r, self.exponents
+        wr, Wr = self._error(z, v, r, xp)
+        u0 = -self.gains[r - 1] * xp.sig(wr, ex.a(r))
+        if r == 1:
+            return Top(w=wr, W=Wr, u0=u0, G=None, R=None)
+        G = -xp.const(ex.beta[r - 1]) * (z[r - 1] - v[r - 2])
+        return Top(w=wr, W=Wr, u0=u0, G=G, R=None)
+
+    def terms(self, z, xp=numpy_namespace, switch=None) -> ControllerTerms:
+        """All of THEORY 1 at ``z = (z_1, ..., z_r)`` (components of one shape).
+
+        ``switch`` replaces ``sign(z_r - v_{r-1})`` of the modified controller
+        by a given value (the shared Filippov parameter ``s`` of THEORY 7); it
+        is ignored by Hong's continuous controller.
+        """
+        if len(z) != self.r:
+            raise ValueError(f"`z` must have r = {self.r} components, got {len(z)}.")
+        ex, l, r = self.exponents, self.gains, self.r
+        v, w, W = self._lower(z, xp)
+        top = self._top(z, v, xp, switch)
+        w.append(top.w)
+        W.append(top.W)
+        v.append(top.u0)
+        V0 = W[0]
+        for Wk in W[1:]:
+            V0 = V0 + Wk
+        lam = ex.lam
+        V1 = xp.pow_abs(V0, lam) / xp.const(lam)
+        P = xp.pow_abs(V0, lam - 1)
+
+        grad0 = [None] * r
+        grad0[r - 1] = top.w
+        G, R = top.G, top.R
+        for k in range(r - 1, 0, -1):
+            # dV0/dz_k = w_k + adj(v_k) dv_k/dz_k, in the fused form of THEORY 1.1.
+            alpha, lk_beta = xp.const(ex.alpha[k - 1]), xp.pow_abs(xp.const(l[k - 1]), ex.beta[k])
+            dz = ex.beta[k - 1] - 1
+            fused = xp.pow_abs(z[0], ex.beta[0] * ex.e(1) + dz) if k == 1 else (
+                xp.pow_abs(w[k - 1], ex.e(k)) * xp.pow_abs(z[k - 1], dz)
+            )
+            gk = w[k - 1] - alpha * lk_beta * fused * G
+            if R is not None:
+                raw = xp.pow_abs(w[k - 1], ex.a(k) - 1)
+                gk = gk - alpha * l[k - 1] * raw * xp.pow_abs(z[k - 1], dz) * R
+            if top.grad_extra is not None:
+                gk = gk + top.grad_extra[k - 1]
+            grad0[k - 1] = gk
+            if k > 1:
+                # The adjoint of v_{k-1} is |v_{k-1}|^{beta_{k-1}-1} G_{k-1}.
+                G_next = -xp.const(ex.beta[k - 1]) * (z[k - 1] - v[k - 2]) + alpha * lk_beta * xp.pow_abs(w[k - 1], ex.e(k)) * G
+                if R is not None:
+                    G_next = G_next + alpha * l[k - 1] * xp.pow_abs(w[k - 1], ex.a(k) - 1) * R
+                G, R = G_next, None
+        grad = tuple(P * g for g in grad0)
+        flow = top.w * top.u0
+        for j in range(r - 1):
+            flow = grad0[j] * z[j + 1] + flow
+        V1dot = P * flow
+        return ControllerTerms(
+            z=tuple(z), v=tuple(v), w=tuple(w), W=tuple(W), V0=V0, V1=V1, grad_V1=grad, V1dot=V1dot
+        )
+
+    def u0(self, z, xp=numpy_namespace):
+        """The feedback ``u0(z)`` alone (the last virtual control)."""
+        v, _, _ = self._lower(z, xp)
+        return self._top(z, v, xp, None).u0
+
+
+class Hong(Levels):
+    """Hong's continuous homogeneous controller, ``u0 = v_r`` (paper ``Hong0``)."""
+
+    name = "hong"

@@ -1,0 +1,132 @@
+"""The array namespace every formula of the paper is written against.
+
+Each formula of the paper (``u0``, ``V1``, ``d_r V1``, ``W``, ...) is written
+once, as a function of state components and an array namespace ``xp``, so the
+same code runs on float arrays (sampling, simulation) and on interval arrays
+(rigorous branch-and-bound, ``certify.interval``).
+
+**The contract.** An array type used with the formulas must support
+
+- the operators ``+ - * /`` and unary ``-`` between two arrays of the type and
+  between an array and a Python ``float``/``int`` (taken as the exact binary
+  number it is);
+- broadcasting of a 0-d array against any shape.
+
+Its namespace object must provide
+
+- ``const(c)``: the array enclosing the exact real ``c`` (``int``, ``float``
+  or ``fractions.Fraction``; a Fraction such as ``2/3`` is not a float);
+- ``abs(x)``, ``sign(x)`` (``sign(0)`` is ``0`` on floats, ``[-1, 1]`` on
+  intervals: the Filippov set);
+- ``pow_abs(x, a)`` = ``|x|^a`` and ``sig(x, a)`` = ``|x|^a sign(x)`` for a
+  rational exponent ``a`` given as ``Fraction`` (or ``int``), with
+  ``|x|^0 = 1`` and, for ``a < 0``, ``|0|^a = +inf``;
+- ``maximum(x, y)`` (elementwise).
+
+**Batch convention.** A state is passed as a sequence of components
+(``z = (z_1, ..., z_r)``), each an array of one common shape; every formula is
+elementwise over that shape, so ``f(X)[i] == f(X[i])``. For numpy, a batch of
+``N`` points is an ``(N, n)`` array: points along the first axis, coordinates
+along the last; ``components`` splits it.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import mpmath
+import numpy as np
+
+__all__ = ["NumpyNamespace", "MpmathNamespace", "numpy_namespace", "mpmath_namespace", "components", "stack"]
+
+
+class NumpyNamespace:
+    """Float64 evaluation of the formulas (``sign(0) = 0``)."""
+
+    name = "numpy"
+
+    @staticmethod
+    def const(c: int | float | Fraction) -> np.float64:
+        return np.float64(float(c))
+
+    @staticmethod
+    def abs(x):
+        return np.abs(x)
+
+    @staticmethod
+    def sign(x):
+        return np.sign(x)
+
+    @staticmethod
+    def maximum(x, y):
+        return np.maximum(x, y)
+
+    @staticmethod
+    def pow_abs(x, a: int | Fraction):
+        a = Fraction(a)
+        ax = np.abs(x)
+        if a == 0:
+            return np.ones_like(ax)
+        if a.denominator == 1 and a > 0:
+            return ax ** int(a)
+        with np.errstate(divide="ignore"):
+            return ax ** float(a)
+
+    @classmethod
+    def sig(cls, x, a: int | Fraction):
+        return cls.pow_abs(x, a) * np.sign(x)
+
+
+numpy_namespace = NumpyNamespace()
+
+
+class MpmathNamespace:
+    """Scalar ``mpmath.mpf`` evaluation at the working precision of ``mpmath.mp``:
+    the high-precision reference that confirms counterexamples and checks gradients."""
+
+    name = "mpmath"
+
+    @staticmethod
+    def const(c: int | float | Fraction):
+        c = Fraction(c)
+        return mpmath.mpf(c.numerator) / c.denominator
+
+    @staticmethod
+    def abs(x):
+        return abs(mpmath.mpf(x))
+
+    @staticmethod
+    def sign(x):
+        return mpmath.mpf(mpmath.sign(x))
+
+    @staticmethod
+    def maximum(x, y):
+        return mpmath.mpf(max(x, y))
+
+    @classmethod
+    def pow_abs(cls, x, a: int | Fraction):
+        a = Fraction(a)
+        ax = abs(mpmath.mpf(x))
+        if a == 0:
+            return mpmath.mpf(1)
+        if ax == 0:
+            return mpmath.mpf(0) if a > 0 else mpmath.inf
+        return ax ** cls.const(a)
+
+    @classmethod
+    def sig(cls, x, a: int | Fraction):
+        return cls.pow_abs(x, a) * cls.sign(x)
+
+
+mpmath_namespace = MpmathNamespace()
+
+
+def components(points: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Split an ``(N, n)`` batch (or one ``(n,)`` point) into its ``n`` coordinates."""
+    points = np.asarray(points, dtype=float)
+    return tuple(points[..., i] for i in range(points.shape[-1]))
+
+
+def stack(parts) -> np.ndarray:
+    """Inverse of :func:`components`: coordinates along the last axis."""
+    return np.stack(np.broadcast_arrays(*parts), axis=-1)

@@ -1,0 +1,76 @@
+"""Plants ``z' = J_r z + (gamma u + phi) e_r`` (``perturbed_int``): bounds and scenarios."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .validation import InvalidParameterError, check_nonnegative, check_positive
+
+__all__ = ["PlantBounds", "Scenario", "PAPER_PLANT", "paper_scenario"]
+
+
+@dataclass(frozen=True)
+class PlantBounds:
+    """``0 < gamma_m <= gamma <= gamma_M``, ``|gamma'| <= gammabar``, ``|phi'| <= phibar``, ``|phi| <= phi_M``
+    (``bound-varphi``; ``phi_M`` only for Proposition 1, ``None`` when unknown)."""
+
+    gamma_m: float
+    gamma_M: float
+    gammabar: float = 0.0
+    phibar: float = 0.0
+    phi_M: float | None = None
+
+    def __post_init__(self):
+        set_ = object.__setattr__
+        set_(self, "gamma_m", check_positive("gamma_m", self.gamma_m))
+        set_(self, "gamma_M", check_positive("gamma_M", self.gamma_M))
+        if self.gamma_m > self.gamma_M:
+            raise InvalidParameterError(
+                f"`gamma_m` must not exceed `gamma_M`, got {self.gamma_m} > {self.gamma_M}."
+            )
+        set_(self, "gammabar", check_nonnegative("gammabar", self.gammabar))
+        set_(self, "phibar", check_nonnegative("phibar", self.phibar))
+        if self.phi_M is not None:
+            set_(self, "phi_M", check_nonnegative("phi_M", self.phi_M))
+
+    @property
+    def gamma_d(self) -> float:
+        """``(gamma_M + gamma_m)/2`` (Theorem 3)."""
+        return (self.gamma_M + self.gamma_m) / 2
+
+    @property
+    def delta_gamma(self) -> float:
+        """``1 - gamma_m/gamma_M``."""
+        return 1 - self.gamma_m / self.gamma_M
+
+    @property
+    def rho(self) -> float:
+        """``(gamma_M - gamma_m)/(gamma_M + gamma_m) = delta_gamma/(2 - delta_gamma)``."""
+        return (self.gamma_M - self.gamma_m) / (self.gamma_M + self.gamma_m)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Perturbations as functions of time (vectorised over ``t``), with their bounds."""
+
+    name: str
+    phi: Callable[[np.ndarray], np.ndarray]
+    gamma: Callable[[np.ndarray], np.ndarray]
+    bounds: PlantBounds
+
+
+PAPER_PLANT = PlantBounds(gamma_m=2.5, gamma_M=3.5, gammabar=0.25, phibar=1.0, phi_M=1.0)
+
+
+def paper_scenario() -> Scenario:
+    """The paper's simulations (section ``Simulations``): ``phi = sin t``, ``gamma = 3 + sin(t/2)/2``."""
+    return Scenario(
+        name="paper",
+        phi=np.sin,
+        gamma=lambda t: 3.0 + 0.5 * np.sin(0.5 * np.asarray(t)),
+        bounds=PAPER_PLANT,
+    )
+

@@ -1,0 +1,1 @@
+"""Report data model, Markdown/HTML renderers and figures."""
