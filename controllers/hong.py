@@ -231,6 +231,15 @@ class Levels:
         v, _, _ = self._lower(z, xp)
         return self._top(z, v, xp, None).u0
 
+    def feedback(self, z, xp=numpy_namespace):
+        """``(u0, d_r V1)`` at ``z``: what the HOST loop needs, without the gradient's other entries."""
+        v, _, W = self._lower(z, xp)
+        top = self._top(z, v, xp, None)
+        V0 = top.W
+        for Wk in W:
+            V0 = V0 + Wk
+        return top.u0, xp.pow_abs(V0, self.exponents.lam - 1) * top.w
+
 
 class Hong(Levels):
     """Hong's continuous homogeneous controller, ``u0 = v_r`` (paper ``Hong0``)."""

@@ -222,3 +222,16 @@ def test_faces_cover_the_cube_surface():
 
 def test_time_scaling_diagonal():
     np.testing.assert_array_equal(Weights(3).time_scaling(2.0), [8.0, 4.0, 2.0])
+
+
+@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize("r", range(1, 6))
+def test_feedback_agrees_with_full_terms(name, r):
+    rng = np.random.default_rng(10 + r)
+    ctrl = random_controller(name, r, rng)
+    z = components(sphere_points(r, 100, rng))
+    t = ctrl.terms(z)
+    u0, drV1 = ctrl.feedback(z)
+    np.testing.assert_allclose(u0, t.u0, rtol=1e-14)
+    np.testing.assert_allclose(drV1, t.drV1, rtol=1e-12)
+    np.testing.assert_array_equal(ctrl.u0(z), t.u0)
