@@ -3,28 +3,133 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+from pathlib import Path
+
+from controllers import CONTROLLERS
+from controllers.plants import PAPER_PLANT, PlantBounds
+from controllers.validation import InvalidParameterError
 
 from . import __version__
 
 EXIT_OK, EXIT_ERROR, EXIT_REFUTED = 0, 1, 2
 
+EPILOG = """exit codes:
+  0  every requested claim holds (certified, or holds on the samples for a sampled run)
+  2  a claim is refuted or could not be certified
+  1  bad input or internal error"""
+
+
+class UsageError(Exception):
+    """Bad command-line input: reported in one line, exit code 1."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def _gains(text: str) -> list[float]:
+    try:
+        return [float(g) for g in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"`--gains` must be comma-separated numbers, got {text!r}") from None
+
+
+def _add_tuning(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("tuning and plant (defaults: the paper's plant)")
+    g.add_argument("--order", type=int, required=True, help="order r of the chain of integrators")
+    g.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
+    g.add_argument("--gains", type=_gains, required=True, help="l1,...,lr")
+    g.add_argument("--kp", type=float, default=1.0, help="proportional gain kP >= 1")
+    g.add_argument("--ki", type=float, default=1.0, help="integral gain kI > 0")
+    g.add_argument("--gamma-min", type=float, default=PAPER_PLANT.gamma_m)
+    g.add_argument("--gamma-max", type=float, default=PAPER_PLANT.gamma_M)
+    g.add_argument("--gamma-dot-max", type=float, default=PAPER_PLANT.gammabar)
+    g.add_argument("--phi-dot-max", type=float, default=PAPER_PLANT.phibar)
+    g.add_argument("--phi-max", type=float, default=PAPER_PLANT.phi_M)
+
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="certify",
         description="Prove or refute finite-time stability of a HOST controller on a perturbed chain of integrators.",
-        epilog="Exit codes: 0 every requested claim certified, 2 one refuted or not certified, 1 bad input or internal error.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"hostcert {__version__}")
+    sub = parser.add_subparsers(dest="command")
+    check = sub.add_parser("check", help="constants of Theorems 1-3 and Proposition 1 for one tuning",
+                           epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    _add_tuning(check)
+    check.add_argument("--decay-fraction", type=float, default=0.5, help="d' = fraction * d (default 0.5)")
+    check.add_argument("--samples", type=int, default=200_000, help="points on the sphere of R^(r+1)")
+    check.add_argument("--seed", type=int, default=0)
+    check.add_argument("--reset-period", type=float, default=1.0, help="h of Theorem 3 (resets at n h / lambda)")
+    check.add_argument("--json", type=Path, help="write the result as JSON to this file")
     return parser
+
+
+def _plant(args) -> PlantBounds:
+    return PlantBounds(gamma_m=args.gamma_min, gamma_M=args.gamma_max, gammabar=args.gamma_dot_max,
+                       phibar=args.phi_dot_max, phi_M=args.phi_max)
+
+
+def _summary(result) -> str:
+    h, t1, t2, t3, p1 = result.hypotheses, result.theorem1, result.theorem2, result.theorem3, result.prop1
+    rows = [
+        ("H1  c", h.H1.status, h.H1.c), ("H2  max d_rV1 u0", h.H2.status, h.H2.max_drV1_u0),
+        ("H3  v1", h.H3.status, h.H3.v1), ("Th1 A", t1.status, t1.A), ("Th1 d", t1.status, t1.d),
+        ("Th2 phi*", t2.status, t2.phi_star), ("Th2 lambda0", t2.status, t2.lambda0),
+        ("Th3 delta0", t3.status, t3.delta0), ("Th3 reset margin", t3.status, t3.reset_margin),
+        ("Th3 lambda0", t3.status, t3.lambda0), ("Prop1 delta0'", p1.status, p1.delta0),
+        ("Prop1 lambda0", p1.status, p1.lambda0),
+    ]
+    lines = [f"{'constant':<20} {'status':<15} value"]
+    for name, status, value in rows:
+        shown = "-" if value is None else f"{value:.6g}"
+        lines.append(f"{name:<20} {status.value:<15} {shown}")
+    if h.H1.counterexample is not None:
+        ce = h.H1.counterexample
+        lines.append(f"H1 counterexample: z = {tuple(round(float(c), 6) for c in ce.point)}, "
+                     f"V1dot/V1^(1/2) = {ce.value_high_precision} (50 digits)")
+    return "\n".join(lines)
+
+
+def _run_check(args) -> int:
+    from .check import CheckOptions, check_tuning
+
+    options = CheckOptions(samples=args.samples, seed=args.seed, decay_fraction=args.decay_fraction,
+                           reset_period=args.reset_period)
+    result = check_tuning(args.order, args.controller, args.gains, args.kp, args.ki, _plant(args), options)
+    print(_summary(result))
+    if args.json is not None:
+        _write_text(args.json, result.to_json())
+    return EXIT_REFUTED if not result.hypotheses.hold else EXIT_OK
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` whole, or leave nothing behind."""
+    tmp = path.with_name(path.name + ".partial")
+    try:
+        tmp.write_text(text)
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise UsageError(f"cannot write `{path}`: {exc.strerror}") from None
 
 
 def main(argv=None) -> int:
     parser = build_parser()
-    parser.parse_args(argv)
-    parser.print_help()
-    return EXIT_OK
+    try:
+        args = parser.parse_args(argv)
+        if args.command == "check":
+            return _run_check(args)
+        parser.print_help()
+        return EXIT_OK
+    except (UsageError, InvalidParameterError) as exc:
+        print(f"certify: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
 
 
 if __name__ == "__main__":

@@ -1,0 +1,76 @@
+"""Sampled constants of Theorems 1-3 and Proposition 1 from per-point arrays (THEORY 2-5).
+
+Functions here take the values of the paper's formulas at sample points and
+return extrema with the index where they are attained. They know nothing of
+how the points were chosen.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+__all__ = ["LyapunovPieces", "decay_rate", "optimal_A", "positivity_bound", "decrease_bound"]
+
+
+@dataclass(frozen=True)
+class LyapunovPieces:
+    """``Wdot_nom = A a + b`` and ``W = A P - Q`` at each sample (``P = V^{3/2}``, ``Q = z_r xi``)."""
+
+    a: np.ndarray
+    b: np.ndarray
+    P: np.ndarray
+    Q: np.ndarray
+
+    def head(self, n: int) -> "LyapunovPieces":
+        return LyapunovPieces(self.a[:n], self.b[:n], self.P[:n], self.Q[:n])
+
+    def W(self, A: float) -> np.ndarray:
+        return A * self.P - self.Q
+
+    def Wdot(self, A: float) -> np.ndarray:
+        return A * self.a + self.b
+
+
+def positivity_bound(pieces: LyapunovPieces) -> tuple[float, int]:
+    """``A_pos = max Q/P``: ``W > 0`` on the samples iff ``A > A_pos``."""
+    ratio = pieces.Q / pieces.P
+    i = int(np.argmax(ratio))
+    return float(ratio[i]), i
+
+
+def decrease_bound(pieces: LyapunovPieces) -> tuple[float, int, np.ndarray]:
+    """``A_dec = max_{a<0} b/(-a)``, its index, and the indices where no ``A`` makes ``Wdot < 0``
+    (``a >= 0`` and ``b >= 0``)."""
+    neg = pieces.a < 0
+    blocked = np.flatnonzero(~neg & (pieces.b >= 0))
+    ratio = np.full(pieces.a.shape, -np.inf)
+    ratio[neg] = pieces.b[neg] / -pieces.a[neg]
+    i = int(np.argmax(ratio))
+    return float(ratio[i]), i, blocked
+
+
+def decay_rate(pieces: LyapunovPieces, A: float) -> tuple[float, int]:
+    """``d(A) = min (-Wdot) / W^{2/3}`` over the samples, and its index."""
+    ratio = -pieces.Wdot(A) / np.cbrt(pieces.W(A)) ** 2
+    i = int(np.argmin(ratio))
+    return float(ratio[i]), i
+
+
+def optimal_A(pieces: LyapunovPieces, A_low: float, grid: int = 40, span: float = 1e4) -> tuple[float, float, int]:
+    """``A* = argmax_{A > A_low} d(A)``: a log-spaced grid (``d`` is not concave), then a bounded
+    Brent search between the best grid point's neighbours. Returns ``(A*, d(A*), index)``."""
+    A_low = max(A_low, 1e-12)
+    logs = np.log(A_low) + np.log(span) * np.linspace(0, 1, grid + 1)[1:] ** 2
+    values = np.array([decay_rate(pieces, np.exp(t))[0] for t in logs])
+    k = int(np.argmax(values))
+    lo = logs[k - 1] if k > 0 else np.log(A_low)
+    hi = logs[min(k + 1, grid - 1)]
+    res = minimize_scalar(lambda t: -decay_rate(pieces, np.exp(t))[0], bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-6})
+    best_t = res.x if -res.fun > values[k] else logs[k]
+    A = float(np.exp(best_t))
+    d, i = decay_rate(pieces, A)
+    return A, d, i

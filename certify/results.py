@@ -1,0 +1,180 @@
+"""Result objects of a certificate check, and their JSON form (format version 1).
+
+A status says how a value was obtained: ``sampled`` (extremum over finitely
+many points of the sphere: an optimistic estimate), ``certified`` (proved for
+every point, by the rigorous stage), ``refuted`` (a counterexample, confirmed
+in high precision), ``uncertified`` (the rigorous stage ran out of budget),
+``not_applicable`` (a hypothesis it depends on failed, or an input is missing).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+FORMAT = 1
+
+__all__ = ["Status", "Counterexample", "Hypotheses", "Theorem1", "Theorem2", "Theorem3", "Prop1", "CheckResult", "FORMAT"]
+
+
+class Status(str, enum.Enum):
+    SAMPLED = "sampled"
+    CERTIFIED = "certified"
+    REFUTED = "refuted"
+    UNCERTIFIED = "uncertified"
+    NOT_APPLICABLE = "not_applicable"
+
+
+@dataclass(frozen=True)
+class Counterexample:
+    """A point where a claimed inequality fails, with the value there in float and in 50-digit arithmetic."""
+
+    point: tuple[float, ...]
+    value: float
+    value_high_precision: str
+    claim: str
+
+
+@dataclass(frozen=True)
+class H1:
+    status: Status
+    c: float | None
+    argmin: tuple[float, ...] | None
+    counterexample: Counterexample | None = None
+    history: tuple = ()
+
+    @property
+    def value(self):
+        return None if self.counterexample is None else self.counterexample.value
+
+
+@dataclass(frozen=True)
+class H2:
+    status: Status
+    max_drV1_u0: float
+    argmax: tuple[float, ...]
+    counterexample: Counterexample | None = None
+
+
+@dataclass(frozen=True)
+class H3:
+    status: Status
+    v1: float
+    argmax: tuple[float, ...]
+    history: tuple = ()
+
+
+@dataclass(frozen=True)
+class Hypotheses:
+    H1: H1
+    H2: H2
+    H3: H3
+    samples: int
+
+    @property
+    def hold(self) -> bool:
+        return all(h.status not in (Status.REFUTED, Status.NOT_APPLICABLE) for h in (self.H1, self.H2, self.H3))
+
+
+@dataclass(frozen=True)
+class Theorem1:
+    status: Status
+    A_pos: float | None = None
+    A_dec: float | None = None
+    A: float | None = None
+    d: float | None = None
+    argmin: tuple[float, ...] | None = None
+    samples: int = 0
+    history: tuple = ()
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class Theorem2:
+    status: Status
+    decay: float | None = None
+    phi_star: float | None = None
+    phi_star_paper: float | None = None
+    c2: float | None = None
+    lambda0: float | None = None
+    settling_time_bound: float | None = None
+    settling_time_lambda: float | None = None
+    argmin: tuple[float, ...] | None = None
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class Theorem3:
+    status: Status
+    decay: float | None = None
+    delta0: float | None = None
+    delta_gamma: float | None = None
+    phi_star: float | None = None
+    gamma_tilde: float | None = None
+    box_rho: float | None = None
+    reset_margin: float | None = None
+    reset_margin_paper: float | None = None
+    lambda0: float | None = None
+    lambda0_paper: float | None = None
+    reset_period: float = 1.0
+    lp_constraints: int = 0
+    convergence: str = ""
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class Prop1:
+    status: Status
+    decay: float | None = None
+    delta0: float | None = None
+    Phi_star: float | None = None
+    lambda0: float | None = None
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """Everything a check found for one tuning (the library call's return value)."""
+
+    input: dict
+    hypotheses: Hypotheses
+    theorem1: Theorem1
+    theorem2: Theorem2
+    theorem3: Theorem3
+    prop1: Prop1
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def refuted(self) -> bool:
+        groups = (self.hypotheses.H1, self.hypotheses.H2, self.hypotheses.H3, self.theorem1)
+        return any(g.status is Status.REFUTED for g in groups)
+
+    def to_dict(self) -> dict:
+        out = {"format": FORMAT}
+        out.update(_plain(dataclasses.asdict(self)))
+        h1 = out["hypotheses"]["H1"]
+        h1["value"] = self.hypotheses.H1.value
+        return out
+
+    def to_json(self, **kwargs) -> str:
+        return json.dumps(self.to_dict(), indent=2, **kwargs)
+
+
+def _plain(obj):
+    """JSON-ready copy: enums to their values, numpy scalars to floats, tuples to lists, inf to None."""
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, enum.Enum):
+        return obj.value
+    if isinstance(obj, (float, np.floating)):
+        obj = float(obj)
+        return obj if np.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
