@@ -175,9 +175,10 @@ class Levels:
     def terms(self, z, xp=numpy_namespace, switch=None) -> ControllerTerms:
         """All of THEORY 1 at ``z = (z_1, ..., z_r)`` (components of one shape).
 
-        ``switch`` replaces ``sign(z_r - v_{r-1})`` of the modified controller
-        by a given value (the shared Filippov parameter ``s`` of THEORY 7); it
-        is ignored by Hong's continuous controller.
+        ``switch``, a function of the switching variable ``g = z_r - v_{r-1}``,
+        replaces ``sign(g)`` in the modified controller (the branch-and-bound
+        passes the shared Filippov parameter ``s`` of THEORY 7 this way); Hong's
+        continuous controller ignores it.
         """
         if len(z) != self.r:
             raise ValueError(f"`z` must have r = {self.r} components, got {len(z)}.")

@@ -33,14 +33,14 @@ class _Switching(Levels):
         r, ex = self.r, self.exponents
         b, zr = ex.beta[r - 1], z[r - 1]
         if r == 1:
-            s = xp.sign(zr) if switch is None else switch
+            s = xp.sign(zr) if switch is None else switch(zr)
             K = xp.pow_abs(zr, b)
             return Top(
                 w=K * s, W=xp.pow_abs(zr, b + 1) / xp.const(b + 1),
                 u0=-self.gains[0] * xp.pow_abs(K, ex.a(1)) * s, G=None, R=None,
             )
         vp = v[r - 2]
-        s = xp.sign(zr - vp) if switch is None else switch
+        s = xp.sign(zr - vp) if switch is None else switch(zr - vp)
         M, G, R, extra = self._level_term(z, v, s, xp)
         K = xp.pow_abs(zr, b) + M
         Wr = xp.abs(xp.sig(zr, b + 1) - xp.sig(vp, b + 1)) / xp.const(b + 1) + M * xp.abs(zr - vp)

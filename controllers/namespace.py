@@ -16,8 +16,9 @@ Its namespace object must provide
 
 - ``const(c)``: the array enclosing the exact real ``c`` (``int``, ``float``
   or ``fractions.Fraction``; a Fraction such as ``2/3`` is not a float);
-- ``abs(x)``, ``sign(x)`` (``sign(0)`` is ``0`` on floats, ``[-1, 1]`` on
-  intervals: the Filippov set);
+- ``abs(x)``, ``sign(x)`` (``sign(0) = 0`` on floats; on intervals the hull
+  of the exact image, e.g. ``[0, 1]`` for ``[0, b]``; the Filippov set of a
+  switching controller is carried by its ``switch`` parameter instead);
 - ``pow_abs(x, a)`` = ``|x|^a`` and ``sig(x, a)`` = ``|x|^a sign(x)`` for a
   rational exponent ``a`` given as ``Fraction`` (or ``int``), with
   ``|x|^0 = 1`` and, for ``a < 0``, ``|0|^a = +inf``;

@@ -1,0 +1,482 @@
+"""Numpy-vectorised interval arithmetic with outward rounding.
+
+An :class:`Interval` is an array of closed intervals ``[lo, hi]``; together
+with :data:`interval_namespace` it satisfies the array namespace contract of
+:mod:`controllers.namespace`, so every formula of the paper evaluates on boxes
+unchanged.
+
+**Invariant.** ``lo`` and ``hi`` are read-only float64 arrays of one shape with
+no NaN, ``lo <= hi``, ``lo < +inf`` and ``hi > -inf``: each element is a
+nonempty closed set of reals, unbounded where an endpoint is infinite (the
+set-based model of IEEE 1788). Floats, ints and ``Fraction`` operands are taken
+as the exact numbers they are (see :func:`const`).
+
+**Enclosure property.** For every operation ``F`` with real counterpart ``f``
+and every point ``x`` of the input boxes where ``f`` is defined,
+``f(x) in F(X)``. The contract's extended values ``|0|^a = +inf`` (``a < 0``)
+are enclosed by an upper endpoint ``+inf``.
+
+**Rounding.** All rounding goes through :func:`_round_out`, which moves ``lo``
+one float down and ``hi`` one float up (``np.nextafter``).
+
+- ``+ - * /`` are correctly rounded in IEEE 754, so the exact result lies
+  strictly between the two neighbours of the computed one: one step suffices,
+  including overflow (a lower bound rounded to ``+inf`` becomes the largest
+  float) and underflow.
+- ``-x``, ``abs``, ``sign``, ``maximum``, ``hull`` are exact.
+- Products of endpoints take ``0 * (+-inf) = 0`` (0 times any real is 0), so no
+  NaN arises. Division by an interval containing 0 returns ``[-inf, inf]``.
+- ``pow_abs``/``sig`` with an integer exponent: square-and-multiply in
+  interval arithmetic (one step per product).
+- ``pow_abs``/``sig`` with a non-integer exponent ``a`` at an endpoint
+  ``0 < t < inf``: ``y = t ** float(a)`` (numpy's ``power``, not correctly
+  rounded), enclosed by ``y +- (s y + 2 alpha)`` with
+  ``s = (r1 + rho) (1 + 2 r1)``, ``r1 = K 2^-52``, ``alpha = K 2^-1074``,
+  ``K = 16`` ulps (libm error budget; glibc's ``pow`` stays below 1 ulp and
+  numpy's AVX-512 SVML code below 4), ``rho = 1.001 |a - float(a)| (|e| + 1)
+  ln 2`` and ``t = m 2^e``, ``m in [1/2, 1)`` (``np.frexp``).
+  Proof: let ``v = t^float(a)``, ``w = t^a``. The budget gives
+  ``|y - v| <= r1 v + alpha`` (an ulp of ``v`` is at most
+  ``2^-52 v + 2^-1074``), hence ``v <= (y + alpha) / (1 - r1)``. With
+  ``z = |a - float(a)| |ln t| <= |a - float(a)| (|e| + 1) ln 2``, which is
+  checked to be ``<= 1/1024`` (true for ``|a| < 2^33``),
+  ``|w - v| = v |exp((a - float(a)) ln t) - 1| <= v z e^z <= rho v``.
+  Together ``|y - w| <= s y + (1 + s) alpha <= s y + 2 alpha``. The error term
+  is evaluated in interval arithmetic, so its upper end bounds it; a ``y``
+  that overflowed is replaced by the largest float with upper bound ``+inf``.
+  At ``t = 0`` and ``t = +inf`` the result is exact: ``0^a = 0`` and
+  ``inf^a = inf`` for ``a > 0``, the reverse for ``a < 0``. Negative
+  exponents are reciprocals of positive powers.
+"""
+
+from __future__ import annotations
+
+import numbers
+from fractions import Fraction
+
+import numpy as np
+
+__all__ = [
+    "AmbiguousComparisonError",
+    "Interval",
+    "IntervalNamespace",
+    "interval_namespace",
+    "const",
+    "certainly_negative",
+    "certainly_nonpositive",
+    "certainly_positive",
+    "certainly_nonnegative",
+    "possibly_negative",
+    "possibly_nonpositive",
+    "possibly_positive",
+    "possibly_nonnegative",
+]
+
+_MAX = np.finfo(np.float64).max
+_LIBM_ULPS = 16
+_R1 = Fraction(_LIBM_ULPS, 2**52)
+_ALPHA = Fraction(_LIBM_ULPS, 2**1074)
+_LN2_UP = Fraction(6931471805599454, 10**16)  # > ln 2
+_EXP_Z_UP = Fraction(1001, 1000)  # >= e^z for z <= 1/1024
+_FREXP_BOUND = 1075  # |e| + 1 <= 1075 for every positive finite t = m 2^e
+
+
+class AmbiguousComparisonError(TypeError):
+    """An order comparison or truth test of intervals, which has no single answer."""
+
+
+def _ambiguous(*_):
+    raise AmbiguousComparisonError(
+        "Comparing intervals is ambiguous; use the certainly_*/possibly_* "
+        "predicates of certify.interval instead."
+    )
+
+
+def _round_out(lo, hi, exact_lo=False, exact_hi=False):
+    """Move ``lo`` one float towards ``-inf`` and ``hi`` one towards ``+inf``, except where the
+    bound is known to be exact (``exact_lo``/``exact_hi`` masks)."""
+    return (np.where(exact_lo, lo, np.nextafter(lo, -np.inf)),
+            np.where(exact_hi, hi, np.nextafter(hi, np.inf)))
+
+
+def _nonneg(x):
+    """``x`` with negative entries (and ``-0.0``) replaced by ``+0.0``."""
+    return np.where(x > 0, x, 0.0)
+
+
+class Interval:
+    """Array of closed intervals ``[lo, hi]`` (see the module docstring).
+
+    **Arguments:**
+
+    - `lo`, `hi`: array-likes broadcastable to one shape, taken as the float64
+      numbers they are; they must satisfy the invariant.
+
+    Order comparisons, ``==`` and ``bool()`` raise
+    :class:`AmbiguousComparisonError`; use the predicates instead.
+    """
+
+    __slots__ = ("lo", "hi")
+    __array_ufunc__ = None  # numpy defers to the reflected operators below
+    __hash__ = None
+
+    def __init__(self, lo, hi):
+        lo, hi = (np.array(b, dtype=np.float64) for b in np.broadcast_arrays(lo, hi))
+        if np.isnan(lo).any() or np.isnan(hi).any():
+            raise ValueError("Interval bounds must not be NaN.")
+        if not (lo <= hi).all():
+            raise ValueError("Interval bounds must satisfy `lo <= hi`.")
+        if (lo == np.inf).any() or (hi == -np.inf).any():
+            raise ValueError("Interval bounds must satisfy `lo < inf` and `hi > -inf`.")
+        lo.flags.writeable = hi.flags.writeable = False
+        self.lo, self.hi = lo, hi
+
+    # -- construction -------------------------------------------------------
+
+    @classmethod
+    def point(cls, x) -> Interval:
+        """The degenerate interval ``[x, x]`` of finite floats ``x``."""
+        return cls(x, x)
+
+    @staticmethod
+    def hull(a, b) -> Interval:
+        """Elementwise smallest interval containing ``a`` and ``b``."""
+        a, b = _as_interval(a), _as_interval(b)
+        return Interval(np.minimum(a.lo, b.lo), np.maximum(a.hi, b.hi))
+
+    @staticmethod
+    def concatenate(intervals, axis: int = 0) -> Interval:
+        """Join a sequence of intervals along ``axis`` (as ``np.concatenate``)."""
+        intervals = [_as_interval(x) for x in intervals]
+        return Interval(
+            np.concatenate([x.lo for x in intervals], axis=axis),
+            np.concatenate([x.hi for x in intervals], axis=axis),
+        )
+
+    @staticmethod
+    def where(mask, a, b) -> Interval:
+        """``a`` where ``mask`` is true, else ``b`` (as ``np.where``)."""
+        a, b = _as_interval(a), _as_interval(b)
+        return Interval(np.where(mask, a.lo, b.lo), np.where(mask, a.hi, b.hi))
+
+    # -- array protocol -----------------------------------------------------
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.lo.shape
+
+    @property
+    def ndim(self) -> int:
+        return self.lo.ndim
+
+    def __len__(self) -> int:
+        return len(self.lo)
+
+    def __getitem__(self, key) -> Interval:
+        return Interval(self.lo[key], self.hi[key])
+
+    def __repr__(self) -> str:
+        return f"Interval(lo={self.lo!r}, hi={self.hi!r})"
+
+    # -- inspection ---------------------------------------------------------
+
+    def midpoint(self) -> np.ndarray:
+        """A finite float in each interval, its midpoint when bounded
+        (``0`` for ``[-inf, inf]``, ``+-max float`` for half-lines)."""
+        with np.errstate(invalid="ignore"):
+            mid = 0.5 * self.lo + 0.5 * self.hi
+        mid = np.where(np.isnan(mid), 0.0, mid)
+        return np.clip(mid, np.maximum(self.lo, -_MAX), np.minimum(self.hi, _MAX))
+
+    def width(self) -> np.ndarray:
+        """``hi - lo`` rounded to nearest (``inf`` if unbounded); for
+        diagnostics and bisection, not for proofs."""
+        with np.errstate(over="ignore"):
+            return self.hi - self.lo
+
+    def contains(self, x) -> np.ndarray:
+        """Elementwise ``lo <= x <= hi`` for floats ``x``."""
+        return (self.lo <= x) & (x <= self.hi)
+
+    # -- arithmetic ---------------------------------------------------------
+
+    def __neg__(self) -> Interval:
+        return Interval(-self.hi, -self.lo)
+
+    def __pos__(self) -> Interval:
+        return self
+
+    @np.errstate(over="ignore")
+    def __add__(self, other) -> Interval:
+        other = _coerce(other)
+        if other is NotImplemented:
+            return other
+        lo, hi = self.lo + other.lo, self.hi + other.hi
+        # A sum that rounds to 0 is exactly 0 (IEEE 754 addition does not underflow to 0).
+        return Interval(*_round_out(lo, hi, lo == 0, hi == 0))
+
+    __radd__ = __add__
+
+    @np.errstate(over="ignore")
+    def __sub__(self, other) -> Interval:
+        other = _coerce(other)
+        if other is NotImplemented:
+            return other
+        lo, hi = self.lo - other.hi, self.hi - other.lo
+        return Interval(*_round_out(lo, hi, lo == 0, hi == 0))
+
+    def __rsub__(self, other) -> Interval:
+        other = _coerce(other)
+        return other if other is NotImplemented else other - self
+
+    @np.errstate(over="ignore", under="ignore", invalid="ignore")
+    def __mul__(self, other) -> Interval:
+        other = _coerce(other)
+        if other is NotImplemented:
+            return other
+        # NaN can only come from 0 * inf, which is 0 in the set-based model.
+        pairs = ((self.lo, other.lo), (self.lo, other.hi), (self.hi, other.lo), (self.hi, other.hi))
+        p = [np.where(np.isnan(x * y), 0.0, x * y) for x, y in pairs]
+        lo = np.minimum(np.minimum(p[0], p[1]), np.minimum(p[2], p[3]))
+        hi = np.maximum(np.maximum(p[0], p[1]), np.maximum(p[2], p[3]))
+        # A zero bound is exact unless some endpoint product underflowed to 0 from nonzero factors.
+        underflow = np.zeros(lo.shape, dtype=bool)
+        for (x, y), q in zip(pairs, p):
+            underflow |= (q == 0) & (x != 0) & (y != 0)
+        return Interval(*_round_out(lo, hi, (lo == 0) & ~underflow, (hi == 0) & ~underflow))
+
+    __rmul__ = __mul__
+
+    @np.errstate(over="ignore", under="ignore", invalid="ignore")
+    def __truediv__(self, other) -> Interval:
+        """Quotient; ``[-inf, inf]`` wherever the divisor contains 0.
+
+        A NaN quotient ``inf/inf`` is skipped (``fmin``/``fmax``): the
+        neighbouring endpoint quotients ``inf/finite`` and ``finite/inf``
+        already span the values near that corner.
+        """
+        other = _coerce(other)
+        if other is NotImplemented:
+            return other
+        zero = (other.lo <= 0) & (other.hi >= 0)
+        ylo, yhi = np.where(zero, 1.0, other.lo), np.where(zero, 1.0, other.hi)
+        q = (self.lo / ylo, self.lo / yhi, self.hi / ylo, self.hi / yhi)
+        lo, hi = _round_out(np.fmin(np.fmin(q[0], q[1]), np.fmin(q[2], q[3])),
+                            np.fmax(np.fmax(q[0], q[1]), np.fmax(q[2], q[3])))
+        return Interval(np.where(zero, -np.inf, lo), np.where(zero, np.inf, hi))
+
+    def __rtruediv__(self, other) -> Interval:
+        other = _coerce(other)
+        return other if other is NotImplemented else other / self
+
+    def abs(self) -> Interval:
+        """``{|x|}``, exact."""
+        lo = np.where(self.lo >= 0, self.lo, np.where(self.hi <= 0, -self.hi, 0.0))
+        return Interval(lo, np.maximum(-self.lo, self.hi))
+
+    __abs__ = abs
+
+    def sign(self) -> Interval:
+        """``{sign(x)}`` hull, exact: ``[-1, 1]`` if 0 is interior, ``[0, 0]``
+        for ``[0, 0]``, ``[0, 1]`` for ``[0, b]``, ``[-1, 0]`` for ``[a, 0]``."""
+        return Interval(np.sign(self.lo) + 0.0, np.sign(self.hi) + 0.0)
+
+    def maximum(self, other) -> Interval:
+        """Elementwise ``max(x, y)``, exact."""
+        other = _as_interval(other)
+        return Interval(np.maximum(self.lo, other.lo), np.maximum(self.hi, other.hi))
+
+    def pow_abs(self, a: int | Fraction) -> Interval:
+        """``|x|^a`` for rational ``a``: ``1`` if ``a == 0``; upper bound
+        ``+inf`` where ``a < 0`` and ``0 in x``. Monotone in ``|x|``."""
+        a = _exponent(a)
+        if a == 0:
+            return Interval(np.ones(self.shape), np.ones(self.shape))
+        m = self.abs()
+        at_lo, at_hi = _pow_point(m.lo, a), _pow_point(m.hi, a)
+        if a > 0:
+            return Interval(at_lo.lo, at_hi.hi)
+        return Interval(at_hi.lo, at_lo.hi)
+
+    def sig(self, a: int | Fraction) -> Interval:
+        """``|x|^a sign(x)`` for rational ``a``: ``sign(x)`` if ``a == 0``;
+        for ``a > 0`` increasing, so bounded by its endpoint values; for
+        ``a < 0`` ``[-inf, inf]`` where ``0 in x``."""
+        a = _exponent(a)
+        if a == 0:
+            return self.sign()
+        if a < 0:
+            p = self.pow_abs(a)
+            pos, neg = self.lo > 0, self.hi < 0
+            return Interval(np.where(pos, p.lo, np.where(neg, -p.hi, -np.inf)),
+                            np.where(pos, p.hi, np.where(neg, -p.lo, np.inf)))
+        at_lo, at_hi = _pow_point(np.abs(self.lo), a), _pow_point(np.abs(self.hi), a)
+        return Interval(np.where(self.lo >= 0, at_lo.lo, -at_lo.hi),
+                        np.where(self.hi >= 0, at_hi.hi, -at_hi.lo))
+
+    # -- no ambiguous comparisons -------------------------------------------
+
+    __lt__ = __le__ = __gt__ = __ge__ = __eq__ = __ne__ = __bool__ = _ambiguous
+
+
+def const(c: int | float | Fraction) -> Interval:
+    """The 0-d interval enclosing the exact real ``c``: ``[c, c]`` for a float
+    or a dyadic rational, else its two neighbouring floats."""
+    if isinstance(c, (float, np.floating)):
+        return Interval.point(np.float64(c))
+    if not isinstance(c, numbers.Rational):
+        raise TypeError(f"`c` must be an int, float or Fraction, not {type(c).__name__}.")
+    c = Fraction(c)
+    f = float(c)  # correctly rounded
+    lo, hi = _round_out(f, f)
+    return Interval(f if Fraction(f) <= c else lo, f if Fraction(f) >= c else hi)
+
+
+def _coerce(x):
+    """``x`` as an Interval, or ``NotImplemented`` for unsupported types."""
+    if isinstance(x, Interval):
+        return x
+    if isinstance(x, (numbers.Rational, float, np.floating)):
+        return const(x)
+    if isinstance(x, np.ndarray):
+        if x.dtype.kind == "f":
+            return Interval.point(x)
+        if x.dtype.kind in "iub" and (np.abs(x.astype(np.float64)) <= 2.0**53).all():
+            return Interval.point(x.astype(np.float64))
+    return NotImplemented
+
+
+def _as_interval(x) -> Interval:
+    y = _coerce(x)
+    if y is NotImplemented:
+        raise TypeError(f"Cannot use a {type(x).__name__} as an interval.")
+    return y
+
+
+def _exponent(a) -> Fraction:
+    if not isinstance(a, numbers.Rational):
+        raise TypeError(f"The exponent `a` must be an int or Fraction, not {type(a).__name__}.")
+    return Fraction(a)
+
+
+@np.errstate(divide="ignore", over="ignore", under="ignore")
+def _pow_point(t: np.ndarray, a: Fraction) -> Interval:
+    """Elementwise enclosure of ``t^a`` for ``t in [0, inf]`` and ``a != 0``."""
+    zero, inf = t == 0, t == np.inf
+    t = np.where(zero | inf, 1.0, t)
+    n = abs(a)
+    p = _pow_int(Interval.point(t), int(n)) if n.denominator == 1 else _pow_libm(t, n)
+    lo, hi = _nonneg(p.lo), p.hi
+    if a < 0:
+        lo, hi = _round_out(1.0 / hi, 1.0 / lo)
+        lo = _nonneg(lo)
+    vanishes, blows_up = (zero, inf) if a > 0 else (inf, zero)
+    return Interval(np.where(vanishes, 0.0, np.where(blows_up, _MAX, lo)),
+                    np.where(vanishes, 0.0, np.where(blows_up, np.inf, hi)))
+
+
+def _pow_int(x: Interval, n: int) -> Interval:
+    """``x^n`` for ``x >= 0`` and an integer ``n >= 1``, by square-and-multiply."""
+    result = None
+    while n:
+        if n & 1:
+            result = x if result is None else result * x
+        n >>= 1
+        if n:
+            x = x * x
+    return result
+
+
+@np.errstate(over="ignore", under="ignore")
+def _pow_libm(t: np.ndarray, a: Fraction) -> Interval:
+    """``t^a`` for finite ``t > 0`` and non-integer ``a > 0`` (module docstring)."""
+    af = float(a)
+    delta = abs(a - Fraction(af))
+    if delta * _LN2_UP * _FREXP_BOUND > Fraction(1, 1024):
+        raise ValueError(f"The exponent {a} is too large for `pow_abs`.")
+    y = t ** af
+    overflow = y == np.inf
+    y = Interval.point(np.where(overflow, _MAX, y))
+    rho = Interval.point(np.abs(np.frexp(t)[1]) + 1.0) * const(_EXP_Z_UP * delta * _LN2_UP)
+    s = (const(_R1) + rho) * const(1 + 2 * _R1)
+    err = (s * y + const(2 * _ALPHA)).hi
+    p = y + Interval(-err, err)
+    return Interval(p.lo, np.where(overflow, np.inf, p.hi))
+
+
+# -- predicates ---------------------------------------------------------------
+
+
+def certainly_negative(x: Interval) -> np.ndarray:
+    """Every element of ``x`` is ``< 0``."""
+    return x.hi < 0
+
+
+def certainly_nonpositive(x: Interval) -> np.ndarray:
+    """Every element of ``x`` is ``<= 0``."""
+    return x.hi <= 0
+
+
+def certainly_positive(x: Interval) -> np.ndarray:
+    """Every element of ``x`` is ``> 0``."""
+    return x.lo > 0
+
+
+def certainly_nonnegative(x: Interval) -> np.ndarray:
+    """Every element of ``x`` is ``>= 0``."""
+    return x.lo >= 0
+
+
+def possibly_negative(x: Interval) -> np.ndarray:
+    """Some element of ``x`` is ``< 0``."""
+    return x.lo < 0
+
+
+def possibly_nonpositive(x: Interval) -> np.ndarray:
+    """Some element of ``x`` is ``<= 0``."""
+    return x.lo <= 0
+
+
+def possibly_positive(x: Interval) -> np.ndarray:
+    """Some element of ``x`` is ``> 0``."""
+    return x.hi > 0
+
+
+def possibly_nonnegative(x: Interval) -> np.ndarray:
+    """Some element of ``x`` is ``>= 0``."""
+    return x.hi >= 0
+
+
+# -- the namespace ------------------------------------------------------------
+
+
+class IntervalNamespace:
+    """The :mod:`controllers.namespace` contract on :class:`Interval` arrays
+    (``sign`` of an interval with 0 inside is ``[-1, 1]``)."""
+
+    name = "interval"
+
+    const = staticmethod(const)
+
+    @staticmethod
+    def abs(x) -> Interval:
+        return _as_interval(x).abs()
+
+    @staticmethod
+    def sign(x) -> Interval:
+        return _as_interval(x).sign()
+
+    @staticmethod
+    def pow_abs(x, a: int | Fraction) -> Interval:
+        return _as_interval(x).pow_abs(a)
+
+    @staticmethod
+    def sig(x, a: int | Fraction) -> Interval:
+        return _as_interval(x).sig(a)
+
+    @staticmethod
+    def maximum(x, y) -> Interval:
+        return _as_interval(x).maximum(y)
+
+
+interval_namespace = IntervalNamespace()
