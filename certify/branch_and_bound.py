@@ -162,7 +162,7 @@ def _prove_chart(claim, chart: Chart, max_boxes: int, batch: int, deadline: floa
             i = int(np.flatnonzero(bad)[0])
             point_vals = claim.enclose(chart, _point_params(chart, mids[i:i + 1]))
             violation = max(float(g.lo[0]) for g in point_vals)
-            return Outcome.REFUTED, processed, tuple(chart.point(mids[i])), violation, 0, None, ()
+            return Outcome.REFUTED, processed, tuple(float(c) for c in chart.point(mids[i])), violation, 0, None, ()
         widths = open_hi - open_lo
         axis = np.argmax(widths, axis=1)
         rows = np.arange(len(open_lo))

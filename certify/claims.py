@@ -10,12 +10,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
+import numpy as np
+
 from controllers.host import HostGains, host_terms
 
 from .branch_and_bound import Chart, extended_charts, sphere_charts
 from .interval import Interval, interval_namespace as xp
 
-__all__ = ["HypothesisClaim", "FlowClaim"]
+__all__ = ["HypothesisClaim", "FlowClaim", "XiGainClaim"]
 
 
 def _switch(s):
@@ -35,6 +37,8 @@ def _switching(controller) -> bool:
 
 def _terms(controller, chart: Chart, params):
     zhat, extra, s = chart.split(params)
+    shape = params[0].shape if params else (1,)  # a chart of r = 1 has no free parameter
+    zhat[chart.axis] = Interval(np.full(shape, float(chart.side)), np.full(shape, float(chart.side)))
     return controller.terms(zhat, xp, _switch(s) if chart.switching else None), extra
 
 
@@ -97,7 +101,8 @@ class FlowClaim:
     def charts(self):
         return extended_charts(self.controller.r, _switching(self.controller))
 
-    def enclose(self, chart, params):
+    def host(self, chart, params):
+        """The closed-loop pieces on the boxes of a chart of the sphere of ``R^{r+1}``."""
         t, extra = _terms(self.controller, chart, params)
         chain = t.chain
         if chart.kind == "polar":
@@ -105,7 +110,10 @@ class FlowClaim:
             xi = xp.const(chart.side_xi) * xp.pow_abs(extra, 0)
         else:
             xi = extra
-        h = host_terms(chain, xi, self.gains, xp)
+        return host_terms(chain, xi, self.gains, xp)
+
+    def enclose(self, chart, params):
+        h = self.host(chart, params)
         W = h.W(self.A)
         g = h.Wdot(self.A) + self.decay * xp.pow_abs(W, Fraction(2, 3))
         terms = {
@@ -117,3 +125,15 @@ class FlowClaim:
         for coef, term in zip(self.coefficients, terms, strict=True):
             g = g + coef * term
         return [-W, g]
+
+
+@dataclass(frozen=True)
+class XiGainClaim(FlowClaim):
+    """``W > 0`` and ``|d_xi W| <= c2 W^{2/3}`` (``decay`` holds ``c2``): the gain of the reset jump (THEORY 4)."""
+
+    label: str = "c2"
+
+    def enclose(self, chart, params):
+        h = self.host(chart, params)
+        W = h.W(self.A)
+        return [-W, xp.abs(h.dxi_W(self.A, xp)) - self.decay * xp.pow_abs(W, Fraction(2, 3))]

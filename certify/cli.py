@@ -67,7 +67,30 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--seed", type=int, default=0)
     check.add_argument("--reset-period", type=float, default=1.0, help="h of Theorem 3 (resets at n h / lambda)")
     check.add_argument("--json", type=Path, help="write the result as JSON to this file")
+    rig = check.add_argument_group("rigorous stage (interval branch-and-bound over the whole sphere)")
+    rig.add_argument("--no-rigorous", action="store_true", help="stop after sampling (every value stays 'sampled')")
+    rig.add_argument("--margin", type=float, default=0.05,
+                     help="certified bounds are (1 -+ margin) times the sampled ones (default 0.05)")
+    rig.add_argument("--time-budget", type=float, default=120.0, help="seconds per claim and chart (default 120)")
+    rig.add_argument("--max-boxes", type=int, default=2_000_000, help="boxes per claim and chart")
+    rig.add_argument("--claim", action="append", type=_claim, default=[], metavar="NAME=VALUE",
+                     help="prove this value instead of the sampled one: c, v1, A, d or phi_star (repeatable)")
+    rig.add_argument("--certificate", type=Path, help="write the proof (claims and final boxes) to this file")
+    recheck = sub.add_parser("recheck", help="re-evaluate every box of a certificate file independently")
+    recheck.add_argument("certificate", type=Path)
     return parser
+
+
+def _claim(text: str) -> tuple[str, float]:
+    from .rigorous import CLAIMABLE
+
+    name, sep, value = text.partition("=")
+    if not sep or name not in CLAIMABLE:
+        raise argparse.ArgumentTypeError(f"`--claim` takes NAME=VALUE with NAME in {', '.join(CLAIMABLE)}")
+    try:
+        return name, float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"`--claim {name}` needs a number, got {value!r}") from None
 
 
 def _plant(args) -> PlantBounds:
@@ -76,36 +99,72 @@ def _plant(args) -> PlantBounds:
 
 
 def _summary(result) -> str:
+    """The terminal table: each constant, its status, the value the status refers to, the sampled value."""
     h, t1, t2, t3, p1 = result.hypotheses, result.theorem1, result.theorem2, result.theorem3, result.prop1
     rows = [
-        ("H1  c", h.H1.status, h.H1.c), ("H2  max d_rV1 u0", h.H2.status, h.H2.max_drV1_u0),
-        ("H3  v1", h.H3.status, h.H3.v1), ("Th1 A", t1.status, t1.A), ("Th1 d", t1.status, t1.d),
-        ("Th2 phi*", t2.status, t2.phi_star), ("Th2 lambda0", t2.status, t2.lambda0),
-        ("Th3 delta0", t3.status, t3.delta0), ("Th3 reset margin", t3.status, t3.reset_margin),
-        ("Th3 lambda0", t3.status, t3.lambda0), ("Prop1 delta0'", p1.status, p1.delta0),
-        ("Prop1 lambda0", p1.status, p1.lambda0),
+        ("H1  c", h.H1, "c"), ("H2  max d_rV1 u0", h.H2, "max_drV1_u0"), ("H3  v1", h.H3, "v1"),
+        ("Th1 A", t1, "A"), ("Th1 d", t1, "d"), ("Th2 phi*", t2, "phi_star"), ("Th2 lambda0", t2, "lambda0"),
+        ("Th3 delta0", t3, "delta0"), ("Th3 reset margin", t3, "reset_margin"), ("Th3 lambda0", t3, "lambda0"),
+        ("Prop1 delta0'", p1, "delta0"), ("Prop1 lambda0", p1, "lambda0"),
     ]
-    lines = [f"{'constant':<20} {'status':<15} value"]
-    for name, status, value in rows:
-        shown = "-" if value is None else f"{value:.6g}"
-        lines.append(f"{name:<20} {status.value:<15} {shown}")
+    lines = [f"{'constant':<20} {'status':<15} {'value':>12} {'sampled':>12}"]
+    for name, group, key in rows:
+        value, sampled = getattr(group, key), getattr(group, f"{key}_sampled", None)
+        lines.append(f"{name:<20} {group.status.value:<15} {_num(value):>12} {_num(sampled):>12}")
     if h.H1.counterexample is not None:
         ce = h.H1.counterexample
         lines.append(f"H1 counterexample: z = {tuple(round(float(c), 6) for c in ce.point)}, "
                      f"V1dot/V1^(1/2) = {ce.value_high_precision} (50 digits)")
+    for group in (h.H1, h.H2, h.H3, t1, t2, t3, p1):
+        for proof in group.proofs:
+            if proof.outcome == "refuted":
+                lines.append(f"refuted: {proof.statement} fails at {tuple(round(c, 6) for c in proof.counterexample)}"
+                             f" ({proof.chart}; violation >= {proof.violation:.3g})")
+            elif proof.outcome == "uncertified":
+                lines.append(f"uncertified: {proof.statement} ({proof.undecided} boxes undecided, "
+                             f"worst enclosure {proof.worst_enclosure:.3g})")
+    for group, label in ((t3, "Th3"), (p1, "Prop1"), (t1, "Th1")):
+        if group.reason:
+            lines.append(f"{label}: {group.reason}")
     return "\n".join(lines)
 
 
+def _num(value) -> str:
+    return "-" if value is None else f"{value:.6g}"
+
+
 def _run_check(args) -> int:
-    from .check import CheckOptions, check_tuning
+    from .check import CheckOptions
+    from .rigorous import RigorOptions
+    from .api import certify_tuning
 
     options = CheckOptions(samples=args.samples, seed=args.seed, decay_fraction=args.decay_fraction,
                            reset_period=args.reset_period)
-    result = check_tuning(args.order, args.controller, args.gains, args.kp, args.ki, _plant(args), options)
+    rigor = None
+    if not args.no_rigorous:
+        if not 0 <= args.margin < 1:
+            raise UsageError(f"`--margin` must lie in [0, 1), got {args.margin}")
+        rigor = RigorOptions(margin=args.margin, seconds=args.time_budget, max_boxes=args.max_boxes,
+                             claims=tuple(args.claim), keep_boxes=args.certificate is not None)
+    elif args.claim or args.certificate:
+        raise UsageError("`--claim` and `--certificate` need the rigorous stage (drop `--no-rigorous`)")
+    result, certificate = certify_tuning(args.order, args.controller, args.gains, args.kp, args.ki, _plant(args),
+                                         options, rigor, with_certificate=True)
     print(_summary(result))
     if args.json is not None:
         _write_text(args.json, result.to_json())
-    return EXIT_REFUTED if not result.hypotheses.hold else EXIT_OK
+    if args.certificate is not None:
+        _write_text(args.certificate, json.dumps(certificate))
+    return EXIT_OK if result.holds else EXIT_REFUTED
+
+
+def _run_recheck(args) -> int:
+    from .certificate import recheck
+
+    outcome = recheck(args.certificate)
+    print(f"{'confirmed' if outcome.confirmed else 'rejected'}: {outcome.message} "
+          f"({outcome.claims} claims, {outcome.boxes} boxes re-evaluated)")
+    return EXIT_OK if outcome.confirmed else EXIT_REFUTED
 
 
 def _write_text(path: Path, text: str) -> None:
@@ -125,6 +184,8 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
         if args.command == "check":
             return _run_check(args)
+        if args.command == "recheck":
+            return _run_recheck(args)
         parser.print_help()
         return EXIT_OK
     except (UsageError, InvalidParameterError) as exc:

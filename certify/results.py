@@ -18,7 +18,7 @@ import numpy as np
 
 FORMAT = 1
 
-__all__ = ["Status", "Counterexample", "Hypotheses", "Theorem1", "Theorem2", "Theorem3", "Prop1", "CheckResult", "FORMAT"]
+__all__ = ["Status", "Counterexample", "Proof", "Hypotheses", "Theorem1", "Theorem2", "Theorem3", "Prop1", "CheckResult", "FORMAT"]
 
 
 class Status(str, enum.Enum):
@@ -40,12 +40,31 @@ class Counterexample:
 
 
 @dataclass(frozen=True)
+class Proof:
+    """The rigorous stage's record of one claim (``certify.branch_and_bound.ProofResult`` in plain data)."""
+
+    claim: str
+    statement: str
+    outcome: str
+    boxes: int
+    seconds: float
+    counterexample: tuple[float, ...] | None = None
+    chart: str | None = None
+    violation: float | None = None
+    undecided: int = 0
+    worst_enclosure: float | None = None
+
+
+@dataclass(frozen=True)
 class H1:
     status: Status
     c: float | None
     argmin: tuple[float, ...] | None
     counterexample: Counterexample | None = None
     history: tuple = ()
+    c_sampled: float | None = None
+    c_certified: float | None = None
+    proofs: tuple = ()
 
     @property
     def value(self):
@@ -58,6 +77,7 @@ class H2:
     max_drV1_u0: float
     argmax: tuple[float, ...]
     counterexample: Counterexample | None = None
+    proofs: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -66,6 +86,9 @@ class H3:
     v1: float
     argmax: tuple[float, ...]
     history: tuple = ()
+    v1_sampled: float | None = None
+    v1_certified: float | None = None
+    proofs: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -91,6 +114,9 @@ class Theorem1:
     samples: int = 0
     history: tuple = ()
     reason: str = ""
+    d_sampled: float | None = None
+    d_certified: float | None = None
+    proofs: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -105,6 +131,11 @@ class Theorem2:
     settling_time_lambda: float | None = None
     argmin: tuple[float, ...] | None = None
     reason: str = ""
+    phi_star_sampled: float | None = None
+    phi_star_certified: float | None = None
+    lambda0_sampled: float | None = None
+    lambda0_certified: float | None = None
+    proofs: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -124,6 +155,11 @@ class Theorem3:
     lp_constraints: int = 0
     convergence: str = ""
     reason: str = ""
+    delta0_sampled: float | None = None
+    delta0_certified: float | None = None
+    lambda0_sampled: float | None = None
+    lambda0_certified: float | None = None
+    proofs: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -134,6 +170,11 @@ class Prop1:
     Phi_star: float | None = None
     lambda0: float | None = None
     reason: str = ""
+    delta0_sampled: float | None = None
+    delta0_certified: float | None = None
+    lambda0_sampled: float | None = None
+    lambda0_certified: float | None = None
+    proofs: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -147,6 +188,15 @@ class CheckResult:
     theorem3: Theorem3
     prop1: Prop1
     timings: dict = field(default_factory=dict)
+    rigorous: dict | None = None  # how the rigorous stage ran (margin, budget, switching treatment), or None
+
+    @property
+    def holds(self) -> bool:
+        """The exit-code verdict: H1-H3 and Theorem 1 are certified (rigorous run) or hold on the
+        samples (sampled run). Theorems 2, 3 and Proposition 1 depend on the plant and are reported."""
+        groups = (self.hypotheses.H1, self.hypotheses.H2, self.hypotheses.H3, self.theorem1)
+        wanted = {Status.CERTIFIED} if self.rigorous is not None else {Status.SAMPLED}
+        return all(g.status in wanted for g in groups)
 
     @property
     def refuted(self) -> bool:

@@ -1,0 +1,33 @@
+"""The library calls: one tuning in, a frozen result with every constant and its status out."""
+
+from __future__ import annotations
+
+from controllers import make_controller
+from controllers.host import HostGains
+from controllers.plants import PAPER_PLANT, PlantBounds
+
+from .certificate import certificate_data
+from .check import CheckOptions, Problem, check_tuning
+from .results import CheckResult
+from .rigorous import RigorOptions, certify_result
+
+__all__ = ["certify_tuning"]
+
+
+def certify_tuning(order: int, controller: str, gains, kP: float = 1.0, kI: float = 1.0,
+                   plant: PlantBounds = PAPER_PLANT, options: CheckOptions = CheckOptions(),
+                   rigor: RigorOptions | None = RigorOptions(), *, with_certificate: bool = False):
+    """Sample the constants of Theorems 1-3 and Proposition 1, then (unless ``rigor`` is ``None``)
+    prove them on the whole sphere.
+
+    **Returns:** a :class:`~certify.results.CheckResult`; with ``with_certificate``, also the
+    re-checkable certificate data of the proved claims (``None`` without the rigorous stage).
+    """
+    result: CheckResult = check_tuning(order, controller, gains, kP, kI, plant, options)
+    certificate = None
+    if rigor is not None:
+        problem = Problem(make_controller(controller, order, gains), HostGains(kP, kI), plant)
+        result, evidence = certify_result(result, problem, rigor)
+        if with_certificate and rigor.keep_boxes:
+            certificate = certificate_data(evidence)
+    return (result, certificate) if with_certificate else result
