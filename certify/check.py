@@ -23,7 +23,7 @@ from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_positive
 
 from . import constants as K
-from .programs import largest_box
+from .programs import SolverError, largest_box
 from .results import (H1, H2, H3, CheckResult, Counterexample, Hypotheses, Prop1, Status, Theorem1, Theorem2,
                       Theorem3)
 from .sampling import polar_to_points, sample_extended, sample_sphere
@@ -269,30 +269,36 @@ def _theorem3(problem: Problem, h, pieces, th1: Theorem1, th2: Theorem2, v1: flo
     with np.errstate(divide="ignore"):
         delta0 = float(np.min(np.where(alpha > 0, beta / alpha, np.inf)))
     c = gains.kI * v1 * opts.reset_period
-    box = largest_box(alpha, t_xi, beta, c)
+    try:
+        box = largest_box(alpha, t_xi, beta, c)
+        box_reason = ""
+    except SolverError as exc:  # delta0 and the plant's lambda0 are explicit; only the box corner is lost
+        box, box_reason = None, f"no box corner: {exc}"
     ratio_jump = plant.gamma_M / plant.gamma_d * gains.kI * v1
     margin = decay - th2.c2 * ratio_jump
     margin_paper = decay / 2 - th2.c2 * ratio_jump
     rho = plant.rho
-    common = dict(decay=decay, delta0=delta0, delta_gamma=2 * delta0 / (1 + delta0), phi_star=box.phl,
-                  gamma_tilde=box.g, box_rho=box.rho, reset_margin=margin, reset_margin_paper=margin_paper,
-                  reset_period=opts.reset_period, lp_constraints=box.constraints,
+    common = dict(decay=decay, delta0=delta0, delta_gamma=2 * delta0 / (1 + delta0),
+                  phi_star=box and box.phl, gamma_tilde=box and box.g, box_rho=box and box.rho,
+                  reset_margin=margin, reset_margin_paper=margin_paper,
+                  reset_period=opts.reset_period, lp_constraints=box.constraints if box else 0,
                   convergence=("W^(1/3) at reset instants decreases by at least h m_R / 3 per period; "
                                "exact convergence only where phi vanishes at reset instants (THEORY 4)"))
     if rho >= delta0:
-        return Theorem3(Status.REFUTED, reason=f"the plant's rho = {rho:.4g} is not below delta0 = {delta0:.4g}",
-                        **common)
+        return Theorem3(Status.REFUTED, reason=f"the plant's rho = {rho:.4g} is not below delta0 = {delta0:.4g}"
+                        + (f"; {box_reason}" if box_reason else ""), **common)
     load = (plant.phibar + gains.kI * v1 * opts.reset_period * plant.gammabar / plant.gamma_d) * t_xi
     with np.errstate(divide="ignore"):
         inv = np.where(load > 0, (beta - rho * alpha) / load, np.inf)
     lambda0 = float(1 / inv.min())
     lambda0_paper = None
-    if rho <= box.rho:
+    if box is not None and rho <= box.rho:
         lambda0_paper = max(plant.phibar / box.phl, plant.gammabar / (plant.gamma_d * box.g))
     if margin <= 0:
         return Theorem3(Status.REFUTED, lambda0=lambda0, lambda0_paper=lambda0_paper,
-                        reason=f"reset condition (R) fails: m_R = {margin:.4g} <= 0", **common)
-    return Theorem3(Status.SAMPLED, lambda0=lambda0, lambda0_paper=lambda0_paper, **common)
+                        reason=f"reset condition (R) fails: m_R = {margin:.4g} <= 0"
+                        + (f"; {box_reason}" if box_reason else ""), **common)
+    return Theorem3(Status.SAMPLED, lambda0=lambda0, lambda0_paper=lambda0_paper, reason=box_reason, **common)
 
 
 def _prop1(problem: Problem, h, pieces, th1: Theorem1, th2: Theorem2) -> Prop1:

@@ -52,13 +52,17 @@ def largest_box(alpha: np.ndarray, tau: np.ndarray, beta: np.ndarray, c: float) 
     if not (alpha.max() > 0 and tau.max() > 0):
         raise SolverError("the box program is unbounded: a variable appears in no sampled constraint.")
     keep = binding_constraints(alpha, tau, beta)
-    x = cp.Variable(3, pos=True)
     A = np.column_stack([alpha[keep], tau[keep], c * tau[keep]]) / beta[keep, None]
-    problem = cp.Problem(cp.Maximize(cp.sum(cp.log(x))), [A @ x <= 1])
-    problem.solve(solver=cp.CLARABEL)
+    scale = 1.0 / A.max(axis=0)  # x = scale * y keeps the program's numbers near 1
+    y = cp.Variable(3, pos=True)
+    problem = cp.Problem(cp.Maximize(cp.sum(cp.log(y))), [(A * scale) @ y <= 1])
+    try:
+        problem.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as exc:
+        raise SolverError(f"the box program failed in Clarabel: {exc}") from None
     if problem.status != cp.OPTIMAL:
         raise SolverError(f"the box program ended with status {problem.status!r}, not 'optimal'.")
-    corner = np.asarray(x.value, dtype=float)
+    corner = scale * np.asarray(y.value, dtype=float)
     lhs = (alpha * corner[0] + tau * (corner[1] + c * corner[2])) / beta
     worst = float(lhs.max())
     backoff = 1.0 if worst <= 1 else (1 - 1e-12) / worst
