@@ -51,6 +51,7 @@ one float down and ``hi`` one float up (``np.nextafter``).
 
 from __future__ import annotations
 
+import functools
 import numbers
 from fractions import Fraction
 
@@ -131,6 +132,20 @@ class Interval:
         lo.flags.writeable = hi.flags.writeable = False
         self.lo, self.hi = lo, hi
 
+    @classmethod
+    def _new(cls, lo, hi) -> Interval:
+        """Internal constructor for bounds just computed by numpy (no caller holds them): no copy, one
+        combined check of the invariant (a NaN fails ``lo <= hi``), the full check only to word the error."""
+        lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+        if lo.shape != hi.shape:
+            lo, hi = np.broadcast_arrays(lo, hi)
+        if not ((lo <= hi) & (lo < np.inf) & (hi > -np.inf)).all():
+            return cls(lo, hi)  # raises with the precise message
+        lo.flags.writeable = hi.flags.writeable = False
+        self = object.__new__(cls)
+        self.lo, self.hi = lo, hi
+        return self
+
     # -- construction -------------------------------------------------------
 
     @classmethod
@@ -142,13 +157,13 @@ class Interval:
     def hull(a, b) -> Interval:
         """Elementwise smallest interval containing ``a`` and ``b``."""
         a, b = _as_interval(a), _as_interval(b)
-        return Interval(np.minimum(a.lo, b.lo), np.maximum(a.hi, b.hi))
+        return Interval._new(np.minimum(a.lo, b.lo), np.maximum(a.hi, b.hi))
 
     @staticmethod
     def concatenate(intervals, axis: int = 0) -> Interval:
         """Join a sequence of intervals along ``axis`` (as ``np.concatenate``)."""
         intervals = [_as_interval(x) for x in intervals]
-        return Interval(
+        return Interval._new(
             np.concatenate([x.lo for x in intervals], axis=axis),
             np.concatenate([x.hi for x in intervals], axis=axis),
         )
@@ -157,7 +172,7 @@ class Interval:
     def where(mask, a, b) -> Interval:
         """``a`` where ``mask`` is true, else ``b`` (as ``np.where``)."""
         a, b = _as_interval(a), _as_interval(b)
-        return Interval(np.where(mask, a.lo, b.lo), np.where(mask, a.hi, b.hi))
+        return Interval._new(np.where(mask, a.lo, b.lo), np.where(mask, a.hi, b.hi))
 
     # -- array protocol -----------------------------------------------------
 
@@ -173,7 +188,7 @@ class Interval:
         return len(self.lo)
 
     def __getitem__(self, key) -> Interval:
-        return Interval(self.lo[key], self.hi[key])
+        return Interval._new(self.lo[key], self.hi[key])
 
     def __repr__(self) -> str:
         return f"Interval(lo={self.lo!r}, hi={self.hi!r})"
@@ -201,7 +216,7 @@ class Interval:
     # -- arithmetic ---------------------------------------------------------
 
     def __neg__(self) -> Interval:
-        return Interval(-self.hi, -self.lo)
+        return Interval._new(-self.hi, -self.lo)
 
     def __pos__(self) -> Interval:
         return self
@@ -213,7 +228,7 @@ class Interval:
             return other
         lo, hi = self.lo + other.lo, self.hi + other.hi
         # A sum that rounds to 0 is exactly 0 (IEEE 754 addition does not underflow to 0).
-        return Interval(*_round_out(lo, hi, lo == 0, hi == 0))
+        return Interval._new(*_round_out(lo, hi, lo == 0, hi == 0))
 
     __radd__ = __add__
 
@@ -223,7 +238,7 @@ class Interval:
         if other is NotImplemented:
             return other
         lo, hi = self.lo - other.hi, self.hi - other.lo
-        return Interval(*_round_out(lo, hi, lo == 0, hi == 0))
+        return Interval._new(*_round_out(lo, hi, lo == 0, hi == 0))
 
     def __rsub__(self, other) -> Interval:
         other = _coerce(other)
@@ -234,16 +249,30 @@ class Interval:
         other = _coerce(other)
         if other is NotImplemented:
             return other
-        # NaN can only come from 0 * inf, which is 0 in the set-based model.
-        pairs = ((self.lo, other.lo), (self.lo, other.hi), (self.hi, other.lo), (self.hi, other.hi))
-        p = [np.where(np.isnan(x * y), 0.0, x * y) for x, y in pairs]
-        lo = np.minimum(np.minimum(p[0], p[1]), np.minimum(p[2], p[3]))
-        hi = np.maximum(np.maximum(p[0], p[1]), np.maximum(p[2], p[3]))
+        if other.ndim == 0 and other.lo == other.hi:
+            return self._scale(float(other.lo))
+        if self.ndim == 0 and self.lo == self.hi:
+            return other._scale(float(self.lo))
+        a_lo, a_hi, b_lo, b_hi = np.broadcast_arrays(self.lo, self.hi, other.lo, other.hi)
+        x, y = np.stack((a_lo, a_lo, a_hi, a_hi)), np.stack((b_lo, b_hi, b_lo, b_hi))
+        p = x * y
+        nan = np.isnan(p)  # only from 0 * inf, which is 0 in the set-based model
+        if nan.any():
+            p = np.where(nan, 0.0, p)
+        lo, hi = p.min(axis=0), p.max(axis=0)
         # A zero bound is exact unless some endpoint product underflowed to 0 from nonzero factors.
-        underflow = np.zeros(lo.shape, dtype=bool)
-        for (x, y), q in zip(pairs, p):
-            underflow |= (q == 0) & (x != 0) & (y != 0)
-        return Interval(*_round_out(lo, hi, (lo == 0) & ~underflow, (hi == 0) & ~underflow))
+        underflow = ((p == 0) & (x != 0) & (y != 0)).any(axis=0)
+        return Interval._new(*_round_out(lo, hi, (lo == 0) & ~underflow, (hi == 0) & ~underflow))
+
+    @np.errstate(over="ignore", under="ignore")
+    def _scale(self, c: float) -> Interval:
+        """``c x`` for a finite float ``c``: the endpoint products, ordered by the sign of ``c``; a zero
+        product is exact iff its endpoint is zero (otherwise it underflowed)."""
+        if c == 0:
+            return Interval._new(np.zeros(self.shape), np.zeros(self.shape))
+        src_lo, src_hi = (self.lo, self.hi) if c > 0 else (self.hi, self.lo)
+        lo, hi = src_lo * c, src_hi * c
+        return Interval._new(*_round_out(lo, hi, (lo == 0) & (src_lo == 0), (hi == 0) & (src_hi == 0)))
 
     __rmul__ = __mul__
 
@@ -263,7 +292,7 @@ class Interval:
         q = (self.lo / ylo, self.lo / yhi, self.hi / ylo, self.hi / yhi)
         lo, hi = _round_out(np.fmin(np.fmin(q[0], q[1]), np.fmin(q[2], q[3])),
                             np.fmax(np.fmax(q[0], q[1]), np.fmax(q[2], q[3])))
-        return Interval(np.where(zero, -np.inf, lo), np.where(zero, np.inf, hi))
+        return Interval._new(np.where(zero, -np.inf, lo), np.where(zero, np.inf, hi))
 
     def __rtruediv__(self, other) -> Interval:
         other = _coerce(other)
@@ -272,31 +301,31 @@ class Interval:
     def abs(self) -> Interval:
         """``{|x|}``, exact."""
         lo = np.where(self.lo >= 0, self.lo, np.where(self.hi <= 0, -self.hi, 0.0))
-        return Interval(lo, np.maximum(-self.lo, self.hi))
+        return Interval._new(lo, np.maximum(-self.lo, self.hi))
 
     __abs__ = abs
 
     def sign(self) -> Interval:
         """``{sign(x)}`` hull, exact: ``[-1, 1]`` if 0 is interior, ``[0, 0]``
         for ``[0, 0]``, ``[0, 1]`` for ``[0, b]``, ``[-1, 0]`` for ``[a, 0]``."""
-        return Interval(np.sign(self.lo) + 0.0, np.sign(self.hi) + 0.0)
+        return Interval._new(np.sign(self.lo) + 0.0, np.sign(self.hi) + 0.0)
 
     def maximum(self, other) -> Interval:
         """Elementwise ``max(x, y)``, exact."""
         other = _as_interval(other)
-        return Interval(np.maximum(self.lo, other.lo), np.maximum(self.hi, other.hi))
+        return Interval._new(np.maximum(self.lo, other.lo), np.maximum(self.hi, other.hi))
 
     def pow_abs(self, a: int | Fraction) -> Interval:
         """``|x|^a`` for rational ``a``: ``1`` if ``a == 0``; upper bound
         ``+inf`` where ``a < 0`` and ``0 in x``. Monotone in ``|x|``."""
         a = _exponent(a)
         if a == 0:
-            return Interval(np.ones(self.shape), np.ones(self.shape))
+            return Interval._new(np.ones(self.shape), np.ones(self.shape))
         m = self.abs()
-        at_lo, at_hi = _pow_point(m.lo, a), _pow_point(m.hi, a)
+        p = _pow_point(np.stack((m.lo, m.hi)), a)  # both endpoints in one pass
         if a > 0:
-            return Interval(at_lo.lo, at_hi.hi)
-        return Interval(at_hi.lo, at_lo.hi)
+            return Interval._new(p.lo[0], p.hi[1])
+        return Interval._new(p.lo[1], p.hi[0])
 
     def sig(self, a: int | Fraction) -> Interval:
         """``|x|^a sign(x)`` for rational ``a``: ``sign(x)`` if ``a == 0``;
@@ -308,11 +337,11 @@ class Interval:
         if a < 0:
             p = self.pow_abs(a)
             pos, neg = self.lo > 0, self.hi < 0
-            return Interval(np.where(pos, p.lo, np.where(neg, -p.hi, -np.inf)),
-                            np.where(pos, p.hi, np.where(neg, -p.lo, np.inf)))
-        at_lo, at_hi = _pow_point(np.abs(self.lo), a), _pow_point(np.abs(self.hi), a)
-        return Interval(np.where(self.lo >= 0, at_lo.lo, -at_lo.hi),
-                        np.where(self.hi >= 0, at_hi.hi, -at_hi.lo))
+            return Interval._new(np.where(pos, p.lo, np.where(neg, -p.hi, -np.inf)),
+                                 np.where(pos, p.hi, np.where(neg, -p.lo, np.inf)))
+        p = _pow_point(np.abs(np.stack((self.lo, self.hi))), a)
+        return Interval._new(np.where(self.lo >= 0, p.lo[0], -p.hi[0]),
+                             np.where(self.hi >= 0, p.hi[1], -p.lo[1]))
 
     # -- no ambiguous comparisons -------------------------------------------
 
@@ -326,10 +355,22 @@ def const(c: int | float | Fraction) -> Interval:
         return Interval.point(np.float64(c))
     if not isinstance(c, numbers.Rational):
         raise TypeError(f"`c` must be an int, float or Fraction, not {type(c).__name__}.")
-    c = Fraction(c)
+    return _rational_const(Fraction(c))
+
+
+@functools.lru_cache(maxsize=4096)
+def _rational_const(c: Fraction) -> Interval:
+    """:func:`const` of a rational; cached, as the formulas ask for the same exponents and gains on
+    every batch (an Interval is immutable: its bounds are read-only)."""
     f = float(c)  # correctly rounded
     lo, hi = _round_out(f, f)
-    return Interval(f if Fraction(f) <= c else lo, f if Fraction(f) >= c else hi)
+    return Interval._new(f if Fraction(f) <= c else lo, f if Fraction(f) >= c else hi)
+
+
+def _up_float(q: Fraction) -> float:
+    """The least float ``>= q`` (``q`` a rational in the float range)."""
+    f = float(q)
+    return f if Fraction(f) >= q else float(np.nextafter(f, np.inf))
 
 
 def _coerce(x):
@@ -365,43 +406,65 @@ def _pow_point(t: np.ndarray, a: Fraction) -> Interval:
     zero, inf = t == 0, t == np.inf
     t = np.where(zero | inf, 1.0, t)
     n = abs(a)
-    p = _pow_int(Interval.point(t), int(n)) if n.denominator == 1 else _pow_libm(t, n)
+    p = _pow_int(t, int(n)) if n.denominator == 1 else _pow_libm(t, n)
     lo, hi = _nonneg(p.lo), p.hi
     if a < 0:
         lo, hi = _round_out(1.0 / hi, 1.0 / lo)
         lo = _nonneg(lo)
     vanishes, blows_up = (zero, inf) if a > 0 else (inf, zero)
-    return Interval(np.where(vanishes, 0.0, np.where(blows_up, _MAX, lo)),
+    return Interval._new(np.where(vanishes, 0.0, np.where(blows_up, _MAX, lo)),
                     np.where(vanishes, 0.0, np.where(blows_up, np.inf, hi)))
 
 
-def _pow_int(x: Interval, n: int) -> Interval:
-    """``x^n`` for ``x >= 0`` and an integer ``n >= 1``, by square-and-multiply."""
-    result = None
+def _pow_int(t: np.ndarray, n: int) -> Interval:
+    """``t^n`` for finite floats ``t > 0`` and an integer ``n >= 1``, by square-and-multiply on
+    ``[lo, hi]`` pairs: for nonnegative factors ``[a, b] [c, d] = [a c, b d]``, each product rounded out
+    by one float (correct rounding) and the lower end clipped at 0 (the exact value is positive)."""
+    lo = hi = t
+    rlo = rhi = None
     while n:
         if n & 1:
-            result = x if result is None else result * x
+            if rlo is None:
+                rlo, rhi = lo, hi
+            else:
+                rlo, rhi = _nonneg(np.nextafter(rlo * lo, -np.inf)), np.nextafter(rhi * hi, np.inf)
         n >>= 1
         if n:
-            x = x * x
-    return result
+            lo, hi = _nonneg(np.nextafter(lo * lo, -np.inf)), np.nextafter(hi * hi, np.inf)
+    return Interval._new(rlo, rhi)
+
+
+@functools.lru_cache(maxsize=256)
+def _libm_constants(a: Fraction) -> tuple[float, float, float, float, float]:
+    """``(float(a), c_rho, r1, k, alpha2)``: floats ``>=`` the exact ``1.001 |a - float(a)| ln 2``,
+    ``r1 = K 2^-52``, ``1 + 2 r1`` and ``2 alpha`` of the module docstring."""
+    af = float(a)
+    delta = abs(a - Fraction(af))
+    if delta * _LN2_UP * _FREXP_BOUND > Fraction(1, 1024):
+        raise ValueError(f"The exponent {a} is too large for `pow_abs`.")
+    return (af, _up_float(_EXP_Z_UP * delta * _LN2_UP), _up_float(_R1), _up_float(1 + 2 * _R1),
+            _up_float(2 * _ALPHA))
+
+
+def _up(x):
+    return np.nextafter(x, np.inf)
 
 
 @np.errstate(over="ignore", under="ignore")
 def _pow_libm(t: np.ndarray, a: Fraction) -> Interval:
     """``t^a`` for finite ``t > 0`` and non-integer ``a > 0`` (module docstring)."""
-    af = float(a)
-    delta = abs(a - Fraction(af))
-    if delta * _LN2_UP * _FREXP_BOUND > Fraction(1, 1024):
-        raise ValueError(f"The exponent {a} is too large for `pow_abs`.")
+    af, c_rho, r1, k, alpha2 = _libm_constants(a)
     y = t ** af
     overflow = y == np.inf
-    y = Interval.point(np.where(overflow, _MAX, y))
-    rho = Interval.point(np.abs(np.frexp(t)[1]) + 1.0) * const(_EXP_Z_UP * delta * _LN2_UP)
-    s = (const(_R1) + rho) * const(1 + 2 * _R1)
-    err = (s * y + const(2 * _ALPHA)).hi
-    p = y + Interval(-err, err)
-    return Interval(p.lo, np.where(overflow, np.inf, p.hi))
+    y = np.where(overflow, _MAX, y)
+    # The error term in floats, each operation rounded up by one float: all operands are >= 0 and
+    # upper bounds of the exact ones, and + and * are monotone and correctly rounded.
+    rho = _up((np.abs(np.frexp(t)[1]) + 1.0) * c_rho)
+    s = _up(_up(r1 + rho) * k)
+    err = _up(_up(s * y) + alpha2)
+    lo = np.nextafter(y - err, -np.inf)
+    hi = np.where(overflow, np.inf, np.nextafter(y + err, np.inf))
+    return Interval._new(lo, hi)
 
 
 # -- predicates ---------------------------------------------------------------

@@ -114,7 +114,7 @@ def test_box_program_inaccurate_status_is_an_error(monkeypatch):
 
 def test_json_round_trip_and_field_names(tmp_path):
     out = tmp_path / "out.json"
-    code = main(["check", "--order", "2", "--controller", "hong", "--gains", "1,2", "--samples", "5000",
+    code = main(["check", "--order", "2", "--controller", "hong", "--gains", "1,2", "--samples", "5000", "--no-rigorous",
                  "--json", str(out)])
     assert code == 0
     data = json.loads(out.read_text())
@@ -133,7 +133,7 @@ def test_json_round_trip_and_field_names(tmp_path):
 
 
 def test_cli_exit_codes(tmp_path, capsys):
-    assert main(["check", "--order", "3", "--gains", "1,2,0.01", "--samples", "2000"]) == 2
+    assert main(["check", "--order", "3", "--gains", "1,2,0.01", "--samples", "2000", "--no-rigorous"]) == 2
     assert main(["check", "--order", "2", "--gains", "1"]) == 1
     assert "`gains`" in capsys.readouterr().err
     assert main(["check", "--order", "2", "--gains", "1,2", "--gamma-min", "4", "--gamma-max", "3"]) == 1
