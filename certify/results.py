@@ -14,7 +14,7 @@ import enum
 import json
 from dataclasses import dataclass, field
 
-import numpy as np
+from reports.model import plain
 
 FORMAT = 1
 
@@ -205,26 +205,10 @@ class CheckResult:
 
     def to_dict(self) -> dict:
         out = {"format": FORMAT}
-        out.update(_plain(dataclasses.asdict(self)))
+        out.update(plain(dataclasses.asdict(self)))
         h1 = out["hypotheses"]["H1"]
         h1["value"] = self.hypotheses.H1.value
         return out
 
     def to_json(self, **kwargs) -> str:
         return json.dumps(self.to_dict(), indent=2, **kwargs)
-
-
-def _plain(obj):
-    """JSON-ready copy: enums to their values, numpy scalars to floats, tuples to lists, inf to None."""
-    if isinstance(obj, dict):
-        return {k: _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, enum.Enum):
-        return obj.value
-    if isinstance(obj, (float, np.floating)):
-        obj = float(obj)
-        return obj if np.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj

@@ -1,0 +1,91 @@
+"""The report data model: one frozen object, rendered as JSON, Markdown and HTML, and plotted.
+
+Everything a renderer or a figure shows is in the object; nothing is
+recomputed while rendering or plotting.
+
+Changelog of ``format``:
+  1. first version: checks, simulations, tuning, statements, figures.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+FORMAT = 1
+
+__all__ = ["FORMAT", "Statement", "FigureData", "Report", "plain"]
+
+VERDICTS = ("confirmed", "refuted", "corrected", "uncertified", "not tested")
+
+
+@dataclass(frozen=True)
+class Statement:
+    """A statement of the paper, what the run found, and the evidence for it."""
+
+    source: str  # where the paper says it
+    text: str
+    verdict: str
+    evidence: str
+
+    def __post_init__(self):
+        if self.verdict not in VERDICTS:
+            raise ValueError(f"`verdict` must be one of {', '.join(VERDICTS)}, got {self.verdict!r}.")
+
+
+@dataclass(frozen=True)
+class FigureData:
+    """The data of one figure (lists of numbers only) and the file it is drawn to."""
+
+    name: str
+    kind: str
+    title: str
+    caption: str
+    data: dict
+
+    @property
+    def file(self) -> str:
+        return f"{self.name}.png"
+
+
+@dataclass(frozen=True)
+class Report:
+    title: str
+    generated: str
+    wall_time: float
+    checks: tuple = ()  # CheckResult.to_dict() of each tuning checked
+    simulations: tuple = ()  # one dict per simulated loop (certify.simulation.simulate_to_json)
+    tuning: dict | None = None
+    statements: tuple = ()
+    figures: tuple = ()
+    notes: tuple = field(default_factory=tuple)
+
+    def to_dict(self) -> dict:
+        out = {"format": FORMAT}
+        out.update(asdict(self))
+        out["figures"] = [dict(asdict(f), file=f.file, data=None) for f in self.figures]
+        return plain(out)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, allow_nan=False)
+
+
+def plain(obj):
+    """A JSON-ready copy: enums to values, numpy scalars and arrays to Python numbers and lists,
+    tuples to lists, NaN and infinities to None."""
+    if isinstance(obj, dict):
+        return {k: plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [plain(v) for v in obj]
+    if isinstance(obj, enum.Enum):
+        return obj.value
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
