@@ -3,10 +3,10 @@
 The file holds, for each claim, the parameters of its formulas (controller,
 gains, ``A``, decay, coefficients) and, per chart, the leaves of the
 bisection tree (``lo``, ``hi``; JSON floats round-trip exactly). ``recheck``
-does not search: it replays the deterministic bisection rule (widest side, at
-the midpoint) from each chart's box, so the leaves must tile the chart
-exactly, and re-evaluates every leaf's enclosure. Any other box, a missing
-leaf, or an enclosure that is not certain rejects the certificate.
+does not search: it checks that the leaves tile each chart exactly as the
+leaves of a midpoint-bisection tree (:func:`_tiles`, whatever rule chose the
+sides), and re-evaluates every leaf's enclosure. An overlapping, missing or
+foreign box, or an enclosure that is not certain, rejects the certificate.
 """
 
 from __future__ import annotations
@@ -69,28 +69,40 @@ class RecheckResult:
     message: str
 
 
-def _replay(claim, chart, lo: np.ndarray, hi: np.ndarray) -> str | None:
-    """``None`` when the leaves tile ``chart`` by the bisection rule and each is proved, else why not."""
-    leaves = {(tuple(a), tuple(b)) for a, b in zip(lo, hi)}
-    if len(leaves) != len(lo):
-        return "repeated boxes"
-    stack, used, internal = [(chart.lo, chart.hi)], 0, 0
+def _tiles(chart, lo: np.ndarray, hi: np.ndarray) -> str | None:
+    """``None`` when the leaves tile the chart as the leaves of a midpoint-bisection tree, else why not.
+
+    Whatever rule chose the sides, at every inner box of such a tree some side has no leaf
+    straddling its midpoint (the side that was split there); splitting there partitions the
+    leaves, so a greedy descent decides the tiling in ``O(leaves x depth)``.
+    """
+    if len(lo) and (np.any(lo < chart.lo) or np.any(hi > chart.hi) or np.any(lo > hi)):
+        return "boxes outside the chart"
+    stack = [(chart.lo, chart.hi, np.arange(len(lo)))]
     while stack:
-        a, b = stack.pop()
-        if (tuple(a), tuple(b)) in leaves:
-            used += 1
+        a, b, idx = stack.pop()
+        if len(idx) == 1 and np.array_equal(lo[idx[0]], a) and np.array_equal(hi[idx[0]], b):
             continue
-        internal += 1  # a tree with L leaves has L - 1 inner nodes
-        axis = int(np.argmax(b - a)) if len(a) else 0
-        if internal > len(lo) or not len(a) or not (a[axis] < 0.5 * (a[axis] + b[axis]) < b[axis]):
+        for axis in range(len(a)):
+            mid = 0.5 * (a[axis] + b[axis])
+            if not a[axis] < mid < b[axis]:
+                continue
+            left, right = hi[idx, axis] <= mid, lo[idx, axis] >= mid
+            if np.all(left | right) and left.any() and right.any():
+                upper, lower = b.copy(), a.copy()
+                upper[axis] = lower[axis] = mid
+                stack += [(a, upper, idx[left]), (lower, b, idx[right])]
+                break
+        else:
             return "the boxes do not tile the chart"
-        mid = 0.5 * (a + b)
-        left_hi, right_lo = b.copy(), a.copy()
-        left_hi[axis] = mid[axis]
-        right_lo[axis] = mid[axis]
-        stack += [(a, left_hi), (right_lo, b)]
-    if used != len(lo):
-        return "boxes outside the bisection tree of the chart"
+    return None
+
+
+def _replay(claim, chart, lo: np.ndarray, hi: np.ndarray) -> str | None:
+    """``None`` when the leaves tile ``chart`` and each proves the claim, else why not."""
+    why = _tiles(chart, lo, hi)
+    if why is not None:
+        return why
     params = [Interval(lo[:, j], hi[:, j]) for j in range(lo.shape[1])]
     ok = _certain(claim.enclose(chart, params), claim.strict)
     if not ok.all():

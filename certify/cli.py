@@ -44,6 +44,10 @@ def _add_tuning(p: argparse.ArgumentParser) -> None:
     g.add_argument("--gains", type=_gains, required=True, help="l1,...,lr")
     g.add_argument("--kp", type=float, default=1.0, help="proportional gain kP >= 1")
     g.add_argument("--ki", type=float, default=1.0, help="integral gain kI > 0")
+    _add_plant(g)
+
+
+def _add_plant(g) -> None:
     g.add_argument("--gamma-min", type=float, default=PAPER_PLANT.gamma_m)
     g.add_argument("--gamma-max", type=float, default=PAPER_PLANT.gamma_M)
     g.add_argument("--gamma-dot-max", type=float, default=PAPER_PLANT.gammabar)
@@ -58,8 +62,13 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"hostcert {__version__}")
-    sub = parser.add_subparsers(dest="command")
-    check = sub.add_parser("check", help="constants of Theorems 1-3 and Proposition 1 for one tuning",
+    parser.add_argument("--config", type=Path, help="TOML file of options (keys: option names; flags override it)")
+    common = argparse.ArgumentParser(add_help=False)
+    verbosity = common.add_mutually_exclusive_group()
+    verbosity.add_argument("--quiet", action="store_true", help="print only the summary")
+    verbosity.add_argument("--verbose", action="store_true", help="also print progress of every stage")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    check = sub.add_parser("check", parents=[common], help="constants of Theorems 1-3 and Proposition 1 for one tuning",
                            epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     _add_tuning(check)
     check.add_argument("--decay-fraction", type=float, default=0.5, help="d' = fraction * d (default 0.5)")
@@ -76,9 +85,37 @@ def build_parser() -> argparse.ArgumentParser:
     rig.add_argument("--claim", action="append", type=_claim, default=[], metavar="NAME=VALUE",
                      help="prove this value instead of the sampled one: c, v1, A, d or phi_star (repeatable)")
     rig.add_argument("--certificate", type=Path, help="write the proof (claims and final boxes) to this file")
-    recheck = sub.add_parser("recheck", help="re-evaluate every box of a certificate file independently")
+    recheck = sub.add_parser("recheck", parents=[common], help="re-evaluate every box of a certificate file independently")
     recheck.add_argument("certificate", type=Path)
+    paper = sub.add_parser("paper", parents=[common], help="the paper's example end to end (the default command)",
+                           epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    _add_paper_options(paper)
+    tune = sub.add_parser("tune", parents=[common], help="an admissible tuning, level by level, with its certificate",
+                          epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    tg = tune.add_argument_group("order, controller and plant (defaults: the paper's plant)")
+    tg.add_argument("--order", type=int, required=True)
+    tg.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
+    _add_plant(tg)
+    tune.add_argument("--objective", choices=["lambda0", "decay"], default="lambda0",
+                      help="smallest Theorem 2 lambda0 (default) or largest d")
+    tune.add_argument("--time-budget", type=float, default=300.0, help="seconds for the whole search")
+    tune.add_argument("--start", type=_gains, help="starting gains l1,...,lr (lower bounds)")
+    tune.add_argument("--max-gain", type=float, default=1e9)
+    tune.add_argument("--samples", type=int, default=20_000)
+    tune.add_argument("--seed", type=int, default=0)
+    tune.add_argument("--no-rigorous", action="store_true", help="return the sampled certificate only")
+    tune.add_argument("--json", type=Path, help="write the tuning and its certificate to this file")
     return parser
+
+
+def _add_paper_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, default=Path("hostcert-report"), help="report folder (default ./hostcert-report)")
+    p.add_argument("--samples", type=int, default=200_000, help="sphere samples per check")
+    p.add_argument("--time-budget", type=float, default=60.0, help="rigorous seconds per claim and chart")
+    p.add_argument("--tuning-budget", type=float, default=150.0, help="seconds for the tuning search")
+    p.add_argument("--horizon", type=float, default=20.0, help="simulated seconds of the paper's runs")
+    p.add_argument("--step", type=float, default=1e-4, help="Euler step of the paper's runs")
+    p.add_argument("--batch", type=int, default=24, help="Monte-Carlo initial conditions for the confirmation")
 
 
 def _claim(text: str) -> tuple[str, float]:
@@ -145,7 +182,8 @@ def _run_check(args) -> int:
         if not 0 <= args.margin < 1:
             raise UsageError(f"`--margin` must lie in [0, 1), got {args.margin}")
         rigor = RigorOptions(margin=args.margin, seconds=args.time_budget, max_boxes=args.max_boxes,
-                             claims=tuple(args.claim), keep_boxes=args.certificate is not None)
+                             claims=tuple(args.claim), keep_boxes=args.certificate is not None,
+                             progress=True if args.verbose else False if args.quiet else None)
     elif args.claim or args.certificate:
         raise UsageError("`--claim` and `--certificate` need the rigorous stage (drop `--no-rigorous`)")
     result, certificate = certify_tuning(args.order, args.controller, args.gains, args.kp, args.ki, _plant(args),
@@ -156,6 +194,69 @@ def _run_check(args) -> int:
     if args.certificate is not None:
         _write_text(args.certificate, json.dumps(certificate))
     return EXIT_OK if result.holds else EXIT_REFUTED
+
+
+def _run_paper(args) -> int:
+    from .paper import PaperOptions, run_paper
+
+    options = PaperOptions(samples=args.samples, rigorous_seconds=args.time_budget, tuning_seconds=args.tuning_budget,
+                           horizon=args.horizon, h=args.step, batch=args.batch,
+                           progress=True if args.verbose else False if args.quiet else None)
+    _check_writable(args.out)
+    report = run_paper(args.out, options, quiet=args.quiet)
+    if args.quiet:
+        print(f"report written to {args.out}/ in {report.wall_time:.0f} s")
+        return _paper_exit(report)
+    for check in report.checks:
+        i = check["input"]
+        print(f"\n{i['controller']}, r = {i['order']}, l = {tuple(i['gains'])}")
+        from reports.render import summary_rows
+
+        print(f"{'constant':<28} {'status':<15} {'value':>12} {'sampled':>12}")
+        for name, status, value, sampled, _ in summary_rows(check):
+            print(f"{name:<28} {status:<15} {value:>12} {sampled:>12}")
+    t = report.tuning
+    print(f"\nadmissible tuning: {t['message']}: l = {t['gains']}, kP = {t['kP']}, kI = {t['kI']}")
+    for s in report.statements:
+        print(f"[{s.verdict}] {s.text}")
+    print(f"\nreport written to {args.out}/ in {report.wall_time:.0f} s")
+    return _paper_exit(report)
+
+
+def _paper_exit(report) -> int:
+    """0 when every statement the run tested was confirmed (or only corrected), 2 otherwise."""
+    verdicts = {s.verdict for s in report.statements}
+    return EXIT_OK if verdicts <= {"confirmed", "corrected"} else EXIT_REFUTED
+
+
+def _check_writable(out: Path) -> None:
+    parent = out.resolve().parent
+    if not parent.is_dir():
+        raise UsageError(f"`--out` folder's parent `{parent}` does not exist")
+    import os
+
+    if not os.access(parent, os.W_OK) or (out.exists() and not out.is_dir()):
+        raise UsageError(f"`--out` `{out}` cannot be written")
+
+
+def _run_tune(args) -> int:
+    from .tuning import TuningOptions, admissible_tuning
+
+    options = TuningOptions(objective=args.objective, seconds=args.time_budget,
+                            start=None if args.start is None else tuple(args.start), max_gain=args.max_gain,
+                            samples=args.samples, seed=args.seed, rigorous=not args.no_rigorous)
+    tuning = admissible_tuning(args.order, args.controller, _plant(args), options)
+    if not tuning.found:
+        print(f"no admissible tuning found: {tuning.message}")
+        return EXIT_REFUTED
+    print(f"gains = {tuning.gains}, kP = {tuning.kP}, kI = {tuning.kI}, lambda = {tuning.lam} ({tuning.message})")
+    print(_summary(tuning.certificate))
+    if args.json is not None:
+        data = dict(gains=list(tuning.gains), kP=tuning.kP, kI=tuning.kI, **{"lambda": tuning.lam},
+                    message=tuning.message, levels=[list(v) for v in tuning.levels],
+                    certificate=tuning.certificate.to_dict())
+        _write_text(args.json, json.dumps(data, indent=2))
+    return EXIT_OK if tuning.certificate.holds and tuning.certificate.rigorous is not None else EXIT_REFUTED
 
 
 def _run_recheck(args) -> int:
@@ -178,16 +279,68 @@ def _write_text(path: Path, text: str) -> None:
         raise UsageError(f"cannot write `{path}`: {exc.strerror}") from None
 
 
+def _subparser(parser, command: str):
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices[command]
+
+
+def _apply_config(parser, argv: list[str]) -> list[str]:
+    """Read ``--config FILE`` (TOML) into the chosen command's defaults; flags on the line override it."""
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--config", type=Path)
+    known, rest = pre.parse_known_args(argv)
+    if known.config is None:
+        return argv
+    import tomllib
+
+    try:
+        config = tomllib.loads(known.config.read_text())
+    except OSError as exc:
+        raise UsageError(f"`--config` cannot read `{known.config}`: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise UsageError(f"`--config` `{known.config}` is not valid TOML: {exc}") from None
+    commands = [a for a in rest if not a.startswith("-")]
+    command = commands[0] if commands and commands[0] in ("check", "paper", "tune", "recheck") else "paper"
+    if not commands or commands[0] != command:
+        rest = [command, *rest]
+    sub = _subparser(parser, command)
+    dests = {a.dest: a for a in sub._actions if a.option_strings}
+    defaults = {}
+    for key, value in config.items():
+        dest = key.replace("-", "_")
+        if dest not in dests or dest == "help":
+            raise UsageError(f"`--config`: unknown key `{key}` for `certify {command}`")
+        action = dests[dest]
+        if isinstance(value, list):
+            value = ",".join(str(v) for v in value)
+        if action.type is not None and not isinstance(value, bool):
+            try:
+                value = action.type(str(value))
+            except (argparse.ArgumentTypeError, ValueError) as exc:
+                raise UsageError(f"`--config`: bad value for `{key}`: {exc}") from None
+        defaults[dest] = value
+    sub.set_defaults(**defaults)
+    for action in sub._actions:  # a required option given by the file is no longer required on the line
+        if action.dest in defaults:
+            action.required = False
+    return rest
+
+
 def main(argv=None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
+        if not [a for a in argv if not a.startswith("-")] and not {"-h", "--help", "--version"} & set(argv):
+            argv = [*argv, "paper"]
+        argv = _apply_config(parser, argv)
         args = parser.parse_args(argv)
         if args.command == "check":
             return _run_check(args)
         if args.command == "recheck":
             return _run_recheck(args)
-        parser.print_help()
-        return EXIT_OK
+        if args.command == "tune":
+            return _run_tune(args)
+        return _run_paper(args)
     except (UsageError, InvalidParameterError) as exc:
         print(f"certify: error: {exc}", file=sys.stderr)
         return EXIT_ERROR

@@ -63,7 +63,12 @@ def test_certificate_rechecks_and_tampering_is_rejected(order_two, tmp_path):
         chart = data["claims"][flow]["charts"][0]
         chart["hi"][0] = [0.5 * (a + b) for a, b in zip(chart["lo"][0], chart["hi"][0])]
 
-    for edit in (raise_decay, drop_box, shrink_box):
+    def duplicate_box(data):
+        chart = data["claims"][flow]["charts"][0]
+        chart["lo"].append(chart["lo"][0])
+        chart["hi"].append(chart["hi"][0])
+
+    for edit in (raise_decay, drop_box, shrink_box, duplicate_box):
         outcome = tampered(edit)
         assert not outcome.confirmed, edit.__name__
     assert main(["recheck", str(path)]) == 0
