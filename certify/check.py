@@ -65,7 +65,10 @@ class Problem:
         return self.controller.r
 
     def chain_at(self, z: np.ndarray):
-        return self.controller.terms(components(z))
+        """Controller terms at ``z``; the printed modified Hong reading is singular (``inf``, NaN)
+        on ``{w_{r-1} = 0}``, which the constants treat as data, so numpy is not asked to warn."""
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            return self.controller.terms(components(z))
 
     def host_at(self, x: np.ndarray):
         """Closed-loop pieces at points ``x = (z, xi)`` of shape ``(N, r+1)``."""
