@@ -14,10 +14,13 @@ For a switching controller a last parameter ``s in [-1, 1]`` stands for
 ``sign(z_r - v_{r-1})`` wherever a box meets the switching surface (THEORY 7:
 one shared Filippov parameter for all occurrences).
 
-Boxes are processed in vectorised batches; a box is dropped once every
-inequality is certain on it, and otherwise bisected along its widest side. A
+Boxes are processed depth first in vectorised batches; a box is dropped once
+every inequality is certain on it, and otherwise bisected: by default along the
+side whose collapse to its midpoint lowers the enclosure most (``split``). A
 point whose own (degenerate-box) enclosure violates an inequality is a
-counterexample proved in interval arithmetic.
+counterexample proved in interval arithmetic. A box that cannot be halved any
+more (no float inside its sides) and is not decided leaves the claim
+uncertified, never certified.
 """
 
 from __future__ import annotations
@@ -138,43 +141,135 @@ def _refuting(values, strict):
     return bad
 
 
-def _prove_chart(claim, chart: Chart, max_boxes: int, batch: int, deadline: float, keep: bool):
+SPLITS = ("collapse", "widest")
+
+
+def _box_params(lo: np.ndarray, hi: np.ndarray) -> list:
+    return [Interval(lo[:, j], hi[:, j]) for j in range(lo.shape[1])]
+
+
+def _pop(stack: list, batch: int):
+    """The next ``<= batch`` boxes from the top of the stack of ``(lo, hi)`` chunks (depth first)."""
+    lo, hi = stack.pop()
+    if len(lo) > batch:
+        stack.append((lo[batch:], hi[batch:]))
+        return lo[:batch], hi[:batch]
+    parts = [(lo, hi)]
+    n = len(lo)
+    while stack and n + len(stack[-1][0]) <= batch:
+        parts.append(stack.pop())
+        n += len(parts[-1][0])
+    if len(parts) == 1:
+        return lo, hi
+    return np.concatenate([q[0] for q in parts]), np.concatenate([q[1] for q in parts])
+
+
+def _push(stack: list, lo: np.ndarray, hi: np.ndarray, batch: int):
+    for k in range(0, len(lo), batch):
+        stack.append((lo[k:k + batch], hi[k:k + batch]))
+
+
+def _bisect(lo: np.ndarray, hi: np.ndarray, axis: np.ndarray):
+    """Both halves of each box along its ``axis``; boxes whose side there has no float strictly inside
+    cannot be split and come back separately as ``stuck``."""
+    rows = np.arange(len(lo))
+    a, b = lo[rows, axis], hi[rows, axis]
+    mid = 0.5 * a + 0.5 * b
+    ok = (a < mid) & (mid < b)
+    lo, hi, mid, rows = lo[ok], hi[ok], mid[ok], np.arange(int(ok.sum()))
+    axis = axis[ok]
+    left_hi, right_lo = hi.copy(), lo.copy()
+    left_hi[rows, axis] = mid
+    right_lo[rows, axis] = mid
+    return np.concatenate([lo, right_lo]), np.concatenate([left_hi, hi]), ~ok
+
+
+def _initial_boxes(chart: Chart, count: int):
+    """The chart's box cut into ``count`` (a power of 2) equal boxes, halving the widest side each time."""
     lo, hi = chart.lo[None, :], chart.hi[None, :]
-    processed, proved_lo, proved_hi = 0, [], []
-    while len(lo):
+    while lo.shape[1] and len(lo) < count:
+        lo, hi, _ = _bisect(lo, hi, np.argmax(hi - lo, axis=1))
+    return lo, hi
+
+
+def _probe(claim, chart: Chart, lo, hi, values, split: str):
+    """One enclosure call on the open boxes' midpoints (for refutation) and, for ``split="collapse"``,
+    on each box with one side collapsed to its midpoint.
+
+    **Returns:** ``(axis, refuting)``: the side to halve per box and, per box, whether its midpoint
+    violates an inequality (proved in interval arithmetic).
+
+    The collapse rule halves the side whose collapse lowers the largest upper bound of the inequalities
+    not yet certain on the box the most: the side the enclosure is most sensitive to, in the units of
+    the inequality rather than of the chart (a polar ``e`` and a ``zhat`` side weigh differently, and a
+    side the formulas barely depend on is never halved). Ties (e.g. every bound infinite) take the widest.
+    """
+    n, dim = lo.shape
+    mids = 0.5 * lo + 0.5 * hi
+    mlo, mhi = mids.copy(), mids.copy()
+    if chart.switching:  # the Filippov parameter stays [-1, 1]: a refutation holds for every selection
+        mlo[:, -1], mhi[:, -1] = -1.0, 1.0
+    blocks_lo, blocks_hi = [mlo], [mhi]
+    if split == "collapse" and dim > 1:
+        for j in range(dim):
+            clo, chi = lo.copy(), hi.copy()
+            clo[:, j] = chi[:, j] = mids[:, j]
+            blocks_lo.append(clo)
+            blocks_hi.append(chi)
+    out = claim.enclose(chart, _box_params(np.concatenate(blocks_lo), np.concatenate(blocks_hi)))
+    refuting = _refuting([g[:n] for g in out], claim.strict)
+    widest = np.argmax(hi - lo, axis=1) if dim else np.zeros(n, dtype=int)
+    if len(blocks_lo) == 1:
+        return widest, refuting
+    settled = [certainly_negative(g) if st else certainly_nonpositive(g) for g, st in zip(values, claim.strict)]
+    score = np.full((dim, n), -np.inf)
+    for done, g in zip(settled, out):
+        score = np.where(done, score, np.maximum(score, g.hi[n:].reshape(dim, n)))
+    axis = np.argmin(score, axis=0)
+    tie = score.min(axis=0) == score.max(axis=0)
+    return np.where(tie, widest, axis), refuting
+
+
+def _prove_chart(claim, chart: Chart, max_boxes: int, batch: int, deadline: float, keep: bool, split: str,
+                 initial: int):
+    stack = []
+    _push(stack, *_initial_boxes(chart, initial), batch)
+    processed, proved, stuck = 0, [], []
+    while stack:
         if processed >= max_boxes or time.monotonic() > deadline:
-            return Outcome.UNCERTIFIED, processed, None, None, len(lo), _worst(claim, chart, lo, hi), ()
-        take_lo, take_hi = lo[:batch], hi[:batch]
-        lo, hi = lo[batch:], hi[batch:]
-        processed += len(take_lo)
-        params = [Interval(take_lo[:, j], take_hi[:, j]) for j in range(take_lo.shape[1])]
-        values = claim.enclose(chart, params)
+            lo, hi = (np.concatenate(x) for x in zip(*(stack + stuck)))
+            return Outcome.UNCERTIFIED, processed, None, None, len(lo), _worst(claim, chart, lo, hi, batch), ()
+        lo, hi = _pop(stack, batch)
+        processed += len(lo)
+        values = claim.enclose(chart, _box_params(lo, hi))
         done = _certain(values, claim.strict)
         if keep:
-            proved_lo.append(take_lo[done])
-            proved_hi.append(take_hi[done])
-        open_lo, open_hi = take_lo[~done], take_hi[~done]
-        if not len(open_lo):
+            proved.append((lo[done], hi[done]))
+        if done.all():
             continue
-        mids = 0.5 * (open_lo + open_hi)
-        bad = _refuting(claim.enclose(chart, _point_params(chart, mids)), claim.strict)
+        undone = ~done
+        lo, hi = lo[undone], hi[undone]
+        values = [g[undone] for g in values]
+        axis, bad = _probe(claim, chart, lo, hi, values, split)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            point_vals = claim.enclose(chart, _point_params(chart, mids[i:i + 1]))
+            mid = 0.5 * lo[i:i + 1] + 0.5 * hi[i:i + 1]
+            point_vals = claim.enclose(chart, _point_params(chart, mid))
             violation = max(float(g.lo[0]) for g in point_vals)
-            return Outcome.REFUTED, processed, tuple(float(c) for c in chart.point(mids[i])), violation, 0, None, ()
-        widths = open_hi - open_lo
-        axis = np.argmax(widths, axis=1)
-        rows = np.arange(len(open_lo))
-        mid = mids[rows, axis]
-        left_hi, right_lo = open_hi.copy(), open_lo.copy()
-        left_hi[rows, axis] = mid
-        right_lo[rows, axis] = mid
-        lo = np.concatenate([lo, open_lo, right_lo])
-        hi = np.concatenate([hi, left_hi, open_hi])
+            return Outcome.REFUTED, processed, tuple(float(c) for c in chart.point(mid[0])), violation, 0, None, ()
+        if lo.shape[1] == 0:
+            stuck.append((lo, hi))
+            continue
+        children_lo, children_hi, blocked = _bisect(lo, hi, axis)
+        if blocked.any():
+            stuck.append((lo[blocked], hi[blocked]))
+        _push(stack, children_lo, children_hi, batch)
+    if stuck:
+        lo, hi = (np.concatenate(x) for x in zip(*stuck))
+        return Outcome.UNCERTIFIED, processed, None, None, len(lo), _worst(claim, chart, lo, hi, batch), ()
     final = ()
     if keep:
-        final = ((chart.label, np.concatenate(proved_lo), np.concatenate(proved_hi)),)
+        final = ((chart.label, np.concatenate([q[0] for q in proved]), np.concatenate([q[1] for q in proved])),)
     return Outcome.CERTIFIED, processed, None, None, 0, None, final
 
 
@@ -187,32 +282,53 @@ def _point_params(chart: Chart, mids: np.ndarray) -> list:
     return params
 
 
-def _worst(claim, chart, lo, hi):
-    params = [Interval(lo[:, j], hi[:, j]) for j in range(lo.shape[1])]
-    return float(max(np.max(g.hi) for g in claim.enclose(chart, params)))
+def _worst(claim, chart, lo, hi, batch):
+    """The largest upper bound of the inequalities over the boxes ``lo, hi`` (in batches)."""
+    worst = -np.inf
+    for k in range(0, len(lo), batch):
+        values = claim.enclose(chart, _box_params(lo[k:k + batch], hi[k:k + batch]))
+        worst = max(worst, float(max(np.max(g.hi) for g in values)))
+    return worst
 
 
 def _run(args):
-    claim, chart, max_boxes, batch, seconds, keep = args
-    return chart, _prove_chart(claim, chart, max_boxes, batch, time.monotonic() + seconds, keep)
+    claim, chart, max_boxes, batch, seconds, keep, split, initial = args
+    return chart, _prove_chart(claim, chart, max_boxes, batch, time.monotonic() + seconds, keep, split, initial)
 
 
 def prove(claim, *, max_boxes: int = 2_000_000, seconds: float = 120.0, batch: int = 4096,
-          workers: int | None = None, keep_boxes: bool = False, progress: bool | None = None) -> ProofResult:
+          workers: int | None = None, keep_boxes: bool = False, progress: bool | None = None,
+          split: str = "collapse", initial_boxes: int = 256) -> ProofResult:
     """Prove ``claim`` on every chart (in parallel across charts with ``concurrent.futures``).
 
-    **Arguments:** ``max_boxes``, ``seconds``: the budget per chart; ``keep_boxes``: keep the final
-    proved boxes (for a re-checkable certificate); ``progress``: a line per chart on stderr
-    (default: when stderr is a terminal).
+    **Arguments:**
+
+    - ``max_boxes``, ``seconds``: the budget per chart;
+    - ``batch``: boxes per vectorised enclosure;
+    - ``workers``: processes (default: one per core, at most one per chart; ``1`` runs in this process);
+    - ``keep_boxes``: keep the final proved boxes (for a re-checkable certificate);
+    - ``progress``: a line per chart on stderr (default: when stderr is a terminal);
+    - ``split``: ``"collapse"`` (halve the side the enclosure is most sensitive to, see :func:`_probe`)
+      or ``"widest"`` (the widest side of the box);
+    - ``initial_boxes``: each chart starts cut into this many equal boxes (rounded up to a power of 2).
+
+    **Returns:** a :class:`ProofResult`; the first refuted chart (in chart order) ends the proof.
     """
+    if split not in SPLITS:
+        raise ValueError(f"`split` must be one of {', '.join(SPLITS)}, got {split!r}.")
+    for name, value in (("max_boxes", max_boxes), ("batch", batch), ("initial_boxes", initial_boxes)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"`{name}` must be a positive integer, got {value!r}.")
     start = time.perf_counter()
     charts = claim.charts()
     progress = sys.stderr.isatty() if progress is None else progress
     workers = workers or min(len(charts), os.cpu_count() or 1)
-    jobs = [(claim, c, max_boxes, batch, seconds, keep_boxes) for c in charts]
+    jobs = [(claim, c, max_boxes, batch, seconds, keep_boxes, split, initial_boxes) for c in charts]
     total, undecided, worst, finals = 0, 0, None, []
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for k, (chart, (outcome, n, point, violation, left, w, final)) in enumerate(pool.map(_run, jobs)):
+    pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
+    try:
+        results = pool.map(_run, jobs) if pool is not None else map(_run, jobs)
+        for k, (chart, (outcome, n, point, violation, left, w, final)) in enumerate(results):
             total += n
             finals.extend(final)
             if progress:
@@ -224,6 +340,9 @@ def prove(claim, *, max_boxes: int = 2_000_000, seconds: float = 120.0, batch: i
             if outcome is Outcome.UNCERTIFIED:
                 undecided += left
                 worst = w if worst is None else max(worst, w)
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     outcome = Outcome.UNCERTIFIED if undecided else Outcome.CERTIFIED
     return ProofResult(claim.name, outcome, total, time.perf_counter() - start, undecided=undecided,
                        worst_enclosure=worst, final_boxes=tuple(finals))

@@ -9,7 +9,9 @@ unchanged.
 no NaN, ``lo <= hi``, ``lo < +inf`` and ``hi > -inf``: each element is a
 nonempty closed set of reals, unbounded where an endpoint is infinite (the
 set-based model of IEEE 1788). Floats, ints and ``Fraction`` operands are taken
-as the exact numbers they are (see :func:`const`).
+as the exact numbers they are (see :func:`const`; rational constants are
+cached, being immutable). Results of the arithmetic are built without copying
+their freshly computed bounds, but the invariant is still checked on each.
 
 **Enclosure property.** For every operation ``F`` with real counterpart ``f``
 and every point ``x`` of the input boxes where ``f`` is defined,
@@ -17,7 +19,8 @@ and every point ``x`` of the input boxes where ``f`` is defined,
 are enclosed by an upper endpoint ``+inf``.
 
 **Rounding.** All rounding goes through :func:`_round_out`, which moves ``lo``
-one float down and ``hi`` one float up (``np.nextafter``).
+one float down and ``hi`` one float up (``np.nextafter``), or through
+``np.nextafter`` directly in the float-only error terms of ``pow``.
 
 - ``+ - * /`` are correctly rounded in IEEE 754, so the exact result lies
   strictly between the two neighbours of the computed one: one step suffices,
@@ -26,8 +29,13 @@ one float down and ``hi`` one float up (``np.nextafter``).
 - ``-x``, ``abs``, ``sign``, ``maximum``, ``hull`` are exact.
 - Products of endpoints take ``0 * (+-inf) = 0`` (0 times any real is 0), so no
   NaN arises. Division by an interval containing 0 returns ``[-inf, inf]``.
-- ``pow_abs``/``sig`` with an integer exponent: square-and-multiply in
-  interval arithmetic (one step per product).
+- Multiplication by a point (a 0-d interval ``[c, c]``, e.g. a constant or a
+  gain) orders the two endpoint products by the sign of ``c``; a zero product
+  is exact only where the endpoint itself is zero. Same rounding as above.
+- ``pow_abs``/``sig`` with an integer exponent: square-and-multiply on the
+  endpoint pairs of nonnegative factors, ``[a, b] [c, d] = [a c, b d]``, each
+  product rounded out by one float (correctly rounded), the lower end clipped
+  at 0. Both endpoints of the argument go through one vectorised call.
 - ``pow_abs``/``sig`` with a non-integer exponent ``a`` at an endpoint
   ``0 < t < inf``: ``y = t ** float(a)`` (numpy's ``power``, not correctly
   rounded), enclosed by ``y +- (s y + 2 alpha)`` with
@@ -42,7 +50,16 @@ one float down and ``hi`` one float up (``np.nextafter``).
   checked to be ``<= 1/1024`` (true for ``|a| < 2^33``),
   ``|w - v| = v |exp((a - float(a)) ln t) - 1| <= v z e^z <= rho v``.
   Together ``|y - w| <= s y + (1 + s) alpha <= s y + 2 alpha``. The error term
-  is evaluated in interval arithmetic, so its upper end bounds it; a ``y``
+  is evaluated in floats rounded upward, as ``rho = c_rho (|e| + 1)`` with
+  ``c_rho = 1.001 |a - float(a)| ln 2``: ``c_rho``, ``r1``, ``1 + 2 r1`` and
+  ``2 alpha`` are replaced by the least floats above them, and after each
+  ``+`` or ``*`` the result moves one float up (``np.nextafter``). Every
+  operand is nonnegative and ``+``, ``*`` are monotone and correctly rounded,
+  so each step bounds the exact value of the previous ones from above (also on
+  underflow, and on overflow, where it stays ``+inf``): the computed ``err``
+  is ``>= s y + 2 alpha``. Then ``[y - err, y + err]`` is rounded out by one
+  float. (This is the rule of the interval evaluation it replaces, at a tenth
+  of its cost; the enclosure is the same up to a few ulps of ``err``.) A ``y``
   that overflowed is replaced by the largest float with upper bound ``+inf``.
   At ``t = 0`` and ``t = +inf`` the result is exact: ``0^a = 0`` and
   ``inf^a = inf`` for ``a > 0``, the reverse for ``a < 0``. Negative

@@ -160,7 +160,9 @@ class Levels:
         vp = v[k - 2]
         wk = xp.sig(zk, b) - xp.sig(vp, b)
         Wk = (xp.pow_abs(zk, b + 1) - xp.pow_abs(vp, b + 1)) / xp.const(b + 1) - xp.sig(vp, b) * (zk - vp)
-        return wk, Wk
+        # W_k is the integral from v to z of sig(s)^b - sig(v)^b, whose sign is that of s - v: W_k >= 0.
+        # The difference form cancels near z_k = v_{k-1}; clipping keeps floats and enclosures there sound.
+        return wk, xp.maximum(Wk, xp.const(0))
 
     def _top(self, z, v, xp, switch) -> Top:
         """Hong's last level: ``u0 = v_r`` of the same form as the lower ones."""
