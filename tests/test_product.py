@@ -1,0 +1,120 @@
+"""The product surface: the main job end to end, the report folder, tune, bad inputs, config files."""
+
+import ast
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from certify.cli import main
+from certify.results import Status
+from certify.simulation import simulate_to_json
+from certify.tuning import TuningOptions, admissible_tuning
+from reports.figures import draw
+from reports.model import FigureData
+
+SMALL = ["--samples", "4000", "--time-budget", "3", "--tuning-budget", "20", "--horizon", "1.0", "--step", "1e-3",
+         "--batch", "2", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def paper_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper") / "report"
+    code = main(["paper", "--out", str(out), *SMALL])
+    return code, out
+
+
+def test_main_job_writes_the_report_folder(paper_report):
+    code, out = paper_report
+    assert code in (0, 2)
+    data = json.loads((out / "report.json").read_text())
+    assert isinstance(data["format"], int)
+    assert {"checks", "simulations", "tuning", "statements", "figures"} <= set(data)
+    controllers = [c["input"]["controller"] for c in data["checks"]]
+    assert {"hong", "modified-hong", "modified-hong-v"} <= set(controllers)
+    for check in data["checks"]:
+        assert {"hypotheses", "theorem1", "theorem2", "theorem3", "prop1"} <= set(check)
+        for group in ("theorem1", "theorem2", "theorem3", "prop1"):
+            assert check[group]["status"] in {s.value for s in Status}
+    assert {"gains", "kP", "kI", "lambda", "certificate"} <= set(data["tuning"])
+    assert any("simulation tuning" in s["text"] for s in data["statements"])
+    assert (out / "report.md").read_text().startswith("# ")
+    html = (out / "report.html").read_text()
+    for figure in data["figures"]:
+        assert (out / figure["file"]).is_file()
+    for src in re.findall(r"src='([^']*)'", html):
+        assert src.startswith("data:image/png;base64,") or (out / src).is_file()
+    assert len(data["figures"]) >= 6
+
+
+def test_papers_tuning_is_refuted_in_the_report(paper_report):
+    _, out = paper_report
+    data = json.loads((out / "report.json").read_text())
+    hong = next(c for c in data["checks"] if c["input"]["controller"] == "hong" and c["input"]["order"] == 4)
+    assert hong["hypotheses"]["H1"]["status"] == "refuted"
+    statement = next(s for s in data["statements"] if "Hong's V1" in s["text"])
+    assert statement["verdict"] == "refuted" and "50 digits" in statement["evidence"]
+
+
+def test_figures_come_from_the_data_object_alone(tmp_path):
+    """The plotting module imports neither the controllers nor the certificate code."""
+    tree = ast.parse(Path(sys.modules["reports.figures"].__file__).read_text())
+    imported = {n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    assert not any(m.startswith(("certify", "controllers")) for m in imported)
+    fig = FigureData("f", "curve", "t", "c", dict(series=[dict(x=[0, 1], y=[1, 0], label="s")], x_label="x",
+                                                    y_label="y"))
+    assert draw(fig, tmp_path).is_file()
+
+
+def test_tune_order_two_is_certified_and_its_simulation_respects_the_envelope():
+    tuning = admissible_tuning(2, "hong", options=TuningOptions(seconds=120, samples=10_000, kP_grid=(1.0,),
+                                                                 kI_grid=(1.0,)))
+    assert tuning.found and tuning.certificate.holds
+    cert = tuning.certificate
+    assert cert.theorem1.status is Status.CERTIFIED
+    lam = cert.theorem2.lambda0
+    runs = simulate_to_json("theorem2", controller="hong", r=2, gains=tuning.gains, kP=tuning.kP, kI=tuning.kI,
+                            lam=lam, h=1e-3 / lam, horizon=20.0 / lam, z0=(1.0, -1.0), A=cert.theorem1.A,
+                            d_prime=cert.theorem2.decay, progress=False)
+    assert all(r["envelope_ok"] for r in runs)
+
+
+def _cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "certify.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.mark.parametrize("args, option", [
+    (["check", "--order", "2", "--gains", "1"], "gains"),
+    (["check", "--order", "2", "--gains", "1,-2", "--no-rigorous"], "gains[1]"),
+    (["check", "--order", "2", "--gains", "1,2", "--gamma-min", "4", "--gamma-max", "3"], "gamma_m"),
+    (["paper", "--out", "missing-parent/report"], "--out"),
+    (["--config", "nope.toml", "check", "--order", "2", "--gains", "1,2"], "--config"),
+])
+def test_bad_input_is_one_line_exit_one_no_report(tmp_path, args, option):
+    proc = _cli(*args, cwd=tmp_path)
+    assert proc.returncode == 1
+    assert option in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert not list(tmp_path.iterdir())
+
+
+def test_config_file_unknown_key_and_override(tmp_path):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text("order = 2\ngains = [1, 2]\nsamples = 3000\nno-rigorous = true\n")
+    assert main(["--config", str(cfg), "check", "--json", str(tmp_path / "o.json")]) == 0
+    assert json.loads((tmp_path / "o.json").read_text())["input"]["samples"] == 3000
+    assert main(["--config", str(cfg), "check", "--samples", "2000", "--json", str(tmp_path / "p.json")]) == 0
+    assert json.loads((tmp_path / "p.json").read_text())["input"]["samples"] == 2000
+    cfg.write_text("bogus = 1\n")
+    assert main(["--config", str(cfg), "check", "--order", "2", "--gains", "1,2"]) == 1
+    cfg.write_text("order = \n")
+    assert main(["--config", str(cfg), "check"]) == 1
+
+
+def test_version():
+    proc = subprocess.run([sys.executable, "-m", "certify.cli", "--version"], capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout.startswith("hostcert ")

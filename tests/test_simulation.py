@@ -1,0 +1,329 @@
+"""Closed-loop simulation and its confirmation of the certificate (THEORY 2-5, 8)."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from controllers import InvalidParameterError, Weights, components, faces, make_controller
+from controllers.host import HostGains, host_terms
+from controllers.plants import Scenario, paper_scenario
+from certify.confirmation import (
+    bisect_lambda, certificate_root, check_compensation, check_envelope, check_resets, check_settling, converged,
+    settling_times,
+)
+from certify.simulation import (
+    LOOPS, METHODS, ClosedLoop, constant_gamma_scenario, integrate, simulate, simulate_to_json,
+    sphere_initial_conditions,
+)
+
+CONTROLLERS = ("hong", "modified-hong", "modified-hong-v")
+GAINS = HostGains(1.0, 1.0)
+
+
+def make_loop(kind, controller, lam=1.0, reset_period=None):
+    plant = {"theorem2": constant_gamma_scenario(), "theorem3": paper_scenario(), "prop1": paper_scenario()}.get(kind)
+    return ClosedLoop(kind, controller, GAINS, lam, plant, reset_period)
+
+
+# ------------------------------------------------------------------ a sampled certificate, for these tests only
+# TODO(certificate): replace by the library's sampled/certified constants (certify.constants) once merged.
+# A small self-contained estimate of THEORY 2: dense midpoint grids on the 2n faces of the unit sphere of
+# R^{r+1} (no point has z = 0, where d_r V1 is undefined), A above A_pos and A_dec, d = min(-Wdot/W^{2/3}),
+# d' = d/2. At z = 0 on the xi faces the ratio is 2 kI / A^{2/3} exactly (a = 0, b = -xi^2, W = A V^{3/2});
+# it is included because for r >= 2 the minimum sits there (THEORY 6).
+
+
+def sampled_certificate(ctrl, gains, per_axis):
+    """``(A, d', c2, v1)`` from the samples (``c2 = max |d_xi W| / W^{2/3}``, ``v1 = max |d_r V1|``)."""
+    r = ctrl.r
+    g = (np.arange(per_axis) + 0.5) / per_axis * 2 - 1
+    free = np.stack(np.meshgrid(*([g] * r), indexing="ij"), -1).reshape(-1, r)
+    x = np.concatenate([f.embed(free) for f in faces(r + 1)])
+    t = ctrl.terms(components(x[:, :r]))
+    ht = host_terms(t.chain, x[:, r], gains)
+    assert np.all(ht.a < 0), "H1 fails on the samples"
+    lo = max(np.max(t.chain.zr * ht.xi / (ht.V * ht.sqrtV)), np.max(ht.b / -ht.a))  # A_pos, A_dec
+    d, A = max(
+        (min(np.min(-ht.Wdot(A) / ht.W(A) ** (2 / 3)), 2 * gains.kI / A ** (2 / 3)), A)
+        for A in lo * np.geomspace(1.01, 30, 80)
+    )
+    c2 = np.max(np.abs(ht.dxi_W(A)) / ht.W(A) ** (2 / 3))
+    return A, d / 2, c2, np.max(np.abs(t.drV1))
+
+
+# ------------------------------------------------------------------ integrators
+
+
+class LinearFeedback:
+    """A smooth stand-in for a controller (same interface): ``u0 = -k . z``, ``d_r V1 = z_r``."""
+
+    name = "linear"
+
+    def __init__(self, k):
+        self.r, self.gains = len(k), tuple(k)
+
+    def feedback(self, z, xp=None):
+        return -sum(k * zi for k, zi in zip(self.gains, z)), z[-1]
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_order_on_a_smooth_problem(method):
+    """Error at t = 2 on a linear HOST loop (lambda = 1.3) against h: the slope is the scheme's declared order."""
+    lam = 1.3
+    loop = ClosedLoop("host", LinearFeedback((1.0, 2.0)), GAINS, lam)
+    D = Weights(2).time_scaling(lam)
+    M = np.array([[0.0, 1.0, 0.0], [-D[0], -2.0 * D[1], 1.0], [0.0, -lam * D[1], 0.0]])  # X' = M X
+    x0 = np.array([1.0, -0.5, 0.0])
+    exact = expm(2.0 * M) @ x0
+    hs = 2.0 / np.array([200, 400, 800, 1600])
+    errors = [np.max(np.abs(simulate(loop, x0[:2], horizon=2.0, h=h, method=method, progress=False).solution.X[-1, 0]
+                            - exact)) for h in hs]
+    slope = np.polyfit(np.log(hs), np.log(errors), 1)[0]
+    assert abs(slope - METHODS[method].order) < 0.1, (slope, errors)
+
+
+@pytest.mark.parametrize("kind", ["pure", "host", "theorem3", "prop1"])
+@pytest.mark.parametrize("name", ["hong", "modified-hong-v"])
+@pytest.mark.parametrize("r", [1, 4])
+def test_implicit_step_solves_the_implicit_equation(kind, name, r):
+    """X+ = X + dt rhs(t + dt, X+), except where the step slides on modified Hong's switching surface."""
+    loop = make_loop(kind, make_controller(name, r, (1.0, 1.0, 4.0, 8.0)[-r:]), lam=1.5)
+    X = np.random.default_rng(1).normal(size=(100, loop.n)) * 2
+    dt = 1e-2
+    Xn = loop.implicit_euler_step(0.4, X, dt)
+    solved = np.all(np.isclose(Xn, X + dt * loop.rhs(0.4 + dt, Xn), rtol=1e-9, atol=1e-12), axis=1)
+    y = Xn[:, :r] * Weights(r).time_scaling(1.5)
+    v = loop.controller.terms(components(y)).v[r - 2] if r > 1 else 0.0
+    on_surface = np.abs(y[:, r - 1] - v) <= 1e-9 * np.abs(v)
+    assert np.all(solved | on_surface)
+    assert name == "modified-hong-v" or solved.all()
+
+
+def test_implicit_euler_goes_below_the_explicit_floor():
+    """THEORY 8: explicit Euler stalls at |z_i| ~ h^{r+2-i}; implicit Euler takes z far lower (its eta still
+    moves by ~ kI v1 h per step, d_r V1 being discontinuous at z = 0, and re-excites z now and then)."""
+    loop = make_loop("host", make_controller("hong", 2, (1.0, 2.0)))
+    floor = {}
+    for method in METHODS:
+        sim = simulate(loop, (1.0, -1.0), horizon=8.0, h=1e-2, method=method, record_every=1, progress=False)
+        floor[method] = np.median(np.max(np.abs(sim.z[sim.t > 6.0, 0]), axis=1))
+    assert floor["implicit-euler"] < 1e-4 * floor["euler"], floor
+
+
+@pytest.mark.parametrize("kind", LOOPS)
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_batch_and_single_agree_exactly(kind, name):
+    """rhs(t, X)[i] == rhs(t, X[i]) bit for bit, for every loop and controller."""
+    loop = make_loop(kind, make_controller(name, 3, (1.0, 2.0, 3.0)), lam=1.7)
+    X = np.random.default_rng(0).normal(size=(64, loop.n)) * 2
+    F = loop.rhs(0.3, X)
+    assert F.shape == X.shape
+    for i in range(X.shape[0]):
+        assert np.array_equal(F[i], loop.rhs(0.3, X[i]))
+
+
+def test_batch_single_and_workers_give_the_same_trajectories():
+    loop = make_loop("theorem3", make_controller("hong", 2, (1.0, 2.0)), lam=1.3)
+    z0 = sphere_initial_conditions(2, (0.5, 2.0), 3, seed=4)
+    for method in METHODS:
+        run = dict(horizon=2.0, h=1e-2, record_every=7, method=method, progress=False)
+        batch = simulate(loop, z0, **run).solution
+        assert np.array_equal(simulate(loop, z0, workers=2, **run).solution.X, batch.X)
+        for i in range(z0.shape[0]):
+            single = simulate(loop, z0[i], **run).solution
+            assert np.array_equal(single.X[:, 0], batch.X[:, i])
+            assert np.array_equal(single.X_before_jump[:, 0], batch.X_before_jump[:, i])
+
+
+def test_resets_are_hit_exactly_and_zero_the_integral():
+    loop = make_loop("theorem3", make_controller("hong", 2, (1.0, 2.0)), lam=3.0, reset_period=0.7)
+    sim = simulate(loop, (1.0, -0.5), horizon=3.0, h=1e-3, record_every=100, progress=False)
+    sol = sim.solution
+    expected = np.arange(1, 13) * (0.7 / 3.0)
+    assert np.array_equal(sol.jump_times, expected)  # n h_R / lambda
+    at = np.nonzero(np.isin(sol.t, expected))[0]
+    assert at.size == expected.size
+    assert np.all(sim.eta[at, 0] == 0.0)
+    assert np.all(sol.X_before_jump[:, 0, 2] != 0.0)
+    assert np.array_equal(sol.X[at, 0, :2], sol.X_before_jump[:, 0, :2])  # z is continuous at a reset
+    # 0.7, 1.4, 2.1, 2.8 are grid nodes k h (to rounding) and replace them; the 8 others split a step in two
+    assert sol.steps == 3000 + 8
+
+
+def test_time_scaling_is_the_scaled_system_mapped_back():
+    """Simulating with lambda == simulating y = D_lambda z in tau = lambda t with phi(tau/lambda), gamma(tau/lambda)."""
+    lam, h, T = 2.5, 1e-3, 1.5
+    ctrl = make_controller("hong", 3, (1.0, 2.0, 3.0))
+    plant = paper_scenario()
+    scaled_plant = Scenario("scaled", lambda tau: plant.phi(tau / lam), lambda tau: plant.gamma(tau / lam), plant.bounds)
+    z0 = sphere_initial_conditions(3, (1.0,), 4, seed=2)
+    D = Weights(3).time_scaling(lam)
+    for kind in ("pure", "host", "prop1"):
+        original = simulate(ClosedLoop(kind, ctrl, GAINS, lam, plant if kind == "prop1" else None), z0,
+                            horizon=T, h=h, record_every=10, progress=False)
+        scaled = simulate(ClosedLoop(kind, ctrl, GAINS, 1.0, scaled_plant if kind == "prop1" else None), z0 * D,
+                          horizon=lam * T, h=lam * h, record_every=10, progress=False)
+        np.testing.assert_allclose(scaled.t, lam * original.t, rtol=1e-12)
+        np.testing.assert_allclose(scaled.z / D, original.z, rtol=1e-9, atol=1e-10)
+        if kind != "pure":
+            np.testing.assert_allclose(scaled.eta, original.eta, rtol=1e-9, atol=1e-10)
+        np.testing.assert_allclose(scaled.extended_state(), original.extended_state(), rtol=1e-9, atol=1e-10)
+
+
+# ------------------------------------------------------------------ the certificate along trajectories
+
+
+@pytest.mark.parametrize("r, gains, per_axis, horizon", [(1, (1.0,), 4000, 8.0), (2, (1.0, 2.0), 200, 12.0)])
+@pytest.mark.parametrize("lam", [1.0, 2.0])
+def test_envelope_and_settling_bound(r, gains, per_axis, horizon, lam):
+    """r = 1 (super-twisting) and r = 2 (Hong): every trajectory of a seeded batch on spheres of three radii
+    stays below the decay envelope until the Euler floor, and settles before 3 W(x0)^{1/3} / (d' lambda)."""
+    ctrl = make_controller("hong", r, gains)
+    A, d_prime, _, _ = sampled_certificate(ctrl, GAINS, per_axis)
+    h = 2e-3 / lam
+    sim = simulate(ClosedLoop("host", ctrl, GAINS, lam), sphere_initial_conditions(r, (0.3, 1.0, 3.0), 12, seed=r),
+                   horizon=horizon / lam, h=h, record_every=1, progress=False)
+    root = certificate_root(sim, A)
+    assert np.all(root[0] > 0)
+    envelope = check_envelope(sim.t, root, d_prime=d_prime, lam=lam, floor=20 * lam * h)
+    assert envelope.ok.all(), envelope.worst
+    assert np.all(envelope.checked_until < sim.t[-1])  # the floor is reached: the check covered the transient
+    settling = check_settling(sim.t, sim.z, root[0], d_prime=d_prime, lam=lam, tol=1e-3)
+    assert settling.ok.all(), (settling.observed, settling.bound)
+    assert converged(sim, tol=1e-3).all()
+
+
+def test_envelope_reports_its_largest_violation():
+    t = np.linspace(0, 1, 5)
+    root = np.array([[1.0, 1.0], [0.9, 1.0], [0.8, 0.9], [0.01, 0.9], [0.5, 0.9]])
+    check = check_envelope(t, root, d_prime=0.6, lam=1.0, floor=0.05)  # envelope 1 - 0.2 t
+    np.testing.assert_allclose(check.max_violation, [0.0, 0.1])
+    np.testing.assert_array_equal(check.ok, [True, False])
+    np.testing.assert_array_equal(check.checked_until, [0.75, 1.0])  # the first record stops at the floor
+
+
+def test_settling_time_is_the_last_entry_below_tolerance():
+    t = np.arange(5.0)
+    z = np.array([[5.0, 1.0], [0.0, 1.0], [2.0, 0.0], [0.0, 0.0], [0.0, 3.0]])[..., None]
+    np.testing.assert_array_equal(settling_times(t, z, tol=0.5), [3.0, np.nan])
+
+
+def test_perturbed_loop_compensates_the_perturbation():
+    """Proposition 1 (and Theorem 2): after convergence u = -phi/gamma (paper, Figure s_u)."""
+    ctrl = make_controller("hong", 2, (1.0, 2.0))
+    for kind in ("prop1", "theorem2"):
+        sim = simulate(make_loop(kind, ctrl, lam=2.0), sphere_initial_conditions(2, (1.0,), 4, seed=0), horizon=8.0,
+                       h=1e-3, record_every=10, progress=False)
+        settle = settling_times(sim.t, sim.z, tol=1e-3)
+        assert np.all(settle < 6.0)
+        comp = check_compensation(sim, after=settle)
+        assert np.all(comp.max_residual < 0.05) and np.all(comp.final_residual < 0.01), comp
+
+
+def test_reset_excursions_within_the_bound():
+    """Theorem 3: each reset moves xi by at most (gamma_M/gamma_d) kI v1 h and W^{1/3} by at most c2/3 of that."""
+    ctrl = make_controller("hong", 2, (1.0, 2.0))
+    A, d_prime, c2, v1 = sampled_certificate(ctrl, GAINS, 200)
+    sim = simulate(make_loop("theorem3", ctrl, lam=3.0), sphere_initial_conditions(2, (0.5, 2.0), 3, seed=9),
+                   horizon=4.0, h=1e-3, record_every=5, progress=False)
+    check = check_resets(sim, A=A, d_prime=d_prime, c2=c2, v1=v1, slack=20 * 3.0 * 1e-3)
+    assert check.times.size == 12
+    assert check.ok.all()
+    assert np.all(check.root_after <= check.root_before + check.root_jump_bound)
+
+
+def test_lambda_bisection_brackets_the_empirical_scale():
+    ctrl = make_controller("hong", 1, (1.5,))
+    z0 = sphere_initial_conditions(1, (0.5, 2.0), 3, seed=3)
+    search = bisect_lambda(lambda lam: make_loop("prop1", ctrl, lam), z0, lam0=4.0, lam_min=0.01,
+                           tau_horizon=12.0, tau_step=4e-3, tol=1e-3, iterations=4)
+    assert search.converged_at_lam0
+    assert search.lam_emp is not None and search.lam_emp <= 4.0 and search.ratio >= 1.0
+    assert search.lam_fail is not None and search.lam_fail < search.lam_emp
+    fractions = dict(search.trials)
+    assert fractions[search.lam_emp] == 1.0 and fractions[search.lam_fail] < 1.0
+
+
+# ------------------------------------------------------------------ entry point and validation
+
+
+def test_simulate_to_json_reports_every_loop():
+    reports = simulate_to_json("paper", r=2, gains=(1.0, 2.0), z0=(1.0, -1.0), h=2e-3, horizon=6.0, A=30.0,
+                               d_prime=0.6, batch=6, progress=False)
+    assert [r["loop"] for r in reports] == ["pure", "host", "prop1"]
+    keys = {"scenario", "controller", "lambda", "h", "T", "converged", "settling_time", "settling_time_bound",
+            "envelope_ok", "max_envelope_violation", "final_abs_z"}
+    for report in reports:
+        assert keys <= report.keys()
+        assert report["converged"] is True and report["monte_carlo"]["count"] == 6
+    assert reports[0]["settling_time_bound"] is None  # the pure loop has no W certificate
+    assert reports[1]["settling_time_bound"] > reports[1]["settling_time"]
+    assert "final_u_plus_phi_over_gamma" in reports[2]
+    json.dumps(reports)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [(dict(kind="pid"), "`kind`"), (dict(kind="prop1"), "`scenario` is required"),
+     (dict(kind="host", scenario=paper_scenario()), "`scenario` must be None"),
+     (dict(kind="host", reset_period=1.0), "`reset_period`"), (dict(kind="host", lam=0.0), "`lam`")],
+)
+def test_bad_loops(kwargs, match):
+    with pytest.raises(InvalidParameterError, match=match):
+        ClosedLoop(controller=make_controller("hong", 2, (1.0, 2.0)), **kwargs)
+
+
+def test_bad_runs():
+    loop = make_loop("host", make_controller("hong", 2, (1.0, 2.0)))
+    with pytest.raises(InvalidParameterError, match="`method`"):
+        simulate(loop, (1.0, 0.0), horizon=1.0, method="rk45")
+    with pytest.raises(InvalidParameterError, match="`z0`"):
+        simulate(loop, (1.0, 0.0, 0.0), horizon=1.0)
+    with pytest.raises(InvalidParameterError, match="`jumps`"):
+        integrate(loop, np.zeros((1, 3)), horizon=1.0, jumps=(2.0,), jump=loop.reset)
+    with pytest.raises(InvalidParameterError, match="`implicit_euler_step`"):
+        integrate(Blowup(), np.zeros((1, 1)), horizon=1.0, method="implicit-euler")
+    with pytest.raises(InvalidParameterError, match="`horizon`"):
+        simulate(loop, (1.0, 0.0), horizon=-1.0)
+
+
+class Blowup:
+    """x' = x^2: from x(0) = 1 the solution blows up at t = 1."""
+
+    @staticmethod
+    def rhs(t, X):
+        return X * X
+
+
+def test_divergence_is_data():
+    sol = integrate(Blowup(), np.array([[1.0], [-1.0]]), horizon=2.0, h=1e-3, progress=False)
+    assert sol.diverged.tolist() == [True, False]
+    assert 0.9 < sol.divergence_time[0] < 1.2 and np.isnan(sol.divergence_time[1])
+    assert np.isnan(sol.X[-1, 0, 0]) and np.isfinite(sol.X[-1, 1, 0])
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+@pytest.mark.parametrize("r", [1, 2, 4, 6])
+def test_simulation_namespace_is_bit_identical_to_numpy(name, r):
+    from certify.simulation import simulation_namespace
+
+    ctrl = make_controller(name, r, np.linspace(1.0, 3.0, r))
+    z = np.random.default_rng(r).normal(size=(200, r)) * 3
+    z[:5, 0] = 0.0
+    with np.errstate(all="ignore"):
+        for fast, ref in zip(ctrl.feedback(components(z), simulation_namespace), ctrl.feedback(components(z))):
+            assert np.array_equal(fast, ref, equal_nan=True)
+
+
+def test_paper_figures_from_saved_data(tmp_path):
+    from certify.simulation import write_paper_data
+    from reports.paper_figures import plot_directory
+
+    reports = write_paper_data(tmp_path, controllers=("hong",), h=1e-3, horizon=0.2, record_every=5, progress=False)
+    assert [r["loop"] for r in reports] == ["pure", "host", "prop1"]
+    assert json.loads((tmp_path / "summary.json").read_text()) == reports
+    pngs = plot_directory(tmp_path)
+    assert [p.name for p in pngs] == ["hong_host.png", "hong_perturbed.png", "hong_pure.png"]
+    assert all(p.stat().st_size > 10_000 for p in pngs)
