@@ -111,8 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
 def _add_paper_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("hostcert-report"), help="report folder (default ./hostcert-report)")
     p.add_argument("--samples", type=int, default=200_000, help="sphere samples per check")
-    p.add_argument("--time-budget", type=float, default=60.0, help="rigorous seconds per claim and chart")
-    p.add_argument("--tuning-budget", type=float, default=150.0, help="seconds for the tuning search")
+    p.add_argument("--time-budget", type=float, default=20.0, help="rigorous seconds per claim and chart")
+    p.add_argument("--tuning-budget", type=float, default=120.0, help="seconds for the tuning search")
     p.add_argument("--horizon", type=float, default=20.0, help="simulated seconds of the paper's runs")
     p.add_argument("--step", type=float, default=1e-4, help="Euler step of the paper's runs")
     p.add_argument("--batch", type=int, default=24, help="Monte-Carlo initial conditions for the confirmation")

@@ -46,8 +46,8 @@ class PaperOptions:
     """Sizes of the main job; the defaults finish within 10 minutes on 2 cores."""
 
     samples: int = 200_000
-    rigorous_seconds: float = 60.0
-    tuning_seconds: float = 150.0
+    rigorous_seconds: float = 20.0
+    tuning_seconds: float = 120.0
     horizon: float = 20.0
     h: float = 1e-4
     batch: int = 24

@@ -13,6 +13,7 @@ faces ``{x_i = +-1, |x_j| <= 1}``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from fractions import Fraction
 
 import numpy as np
@@ -35,7 +36,7 @@ class Weights:
     def kappa(self) -> Fraction:
         return Fraction(-1, self.r + 1)
 
-    @property
+    @cached_property
     def p(self) -> tuple[Fraction, ...]:
         """``(p_1, ..., p_{r+1})``; ``p_{r+1} = 1/(r+1)``, ``p_r = 2 p_{r+1}``."""
         return tuple(1 + (i - 1) * self.kappa for i in range(1, self.r + 2))

@@ -40,28 +40,36 @@ class Exponents:
         return (b0,) + tuple((b0 + 1) / p[i] - 1 for i in range(1, self.weights.r))
 
     @cached_property
+    def beta_plus_one(self) -> tuple[Fraction, ...]:
+        return tuple(b + 1 for b in self.beta)
+
+    @cached_property
     def alpha(self) -> tuple[Fraction, ...]:
         """``(alpha_1, ..., alpha_r)``, ``alpha_i = p_{i+1}/p_i``."""
         p = self.weights.p
         return tuple(p[i] / p[i - 1] for i in range(1, self.weights.r + 1))
 
-    @property
+    @cached_property
     def degree(self) -> Fraction:
         """``B = beta_0 + 1``, the degree of every ``W_i`` and of ``V0``."""
         return self.beta[0] + 1
 
-    @property
+    @cached_property
     def lam(self) -> Fraction:
         """``lam = p_r / B = 2/(2r+1)`` (paper: ``2/(2r-1)``, a typo; THEORY 9.1)."""
         return self.weights.p[self.weights.r - 1] / self.degree
 
+    @cached_property
+    def _a(self) -> tuple[Fraction, ...]:
+        return tuple(al / b for al, b in zip(self.alpha, self.beta))
+
     def a(self, k: int) -> Fraction:
         """Outer exponent of ``v_k = -l_k sig(w_k)^{alpha_k/beta_{k-1}}`` (1-based ``k``)."""
-        return self.alpha[k - 1] / self.beta[k - 1]
+        return self._a[k - 1]
 
     def e(self, k: int) -> Fraction:
         """Fused exponent ``alpha_k beta_k / beta_{k-1} - 1`` of ``|w_k|`` (``1 <= k <= r-1``)."""
-        return self.a(k) * self.beta[k] - 1
+        return self._a[k - 1] * self.beta[k] - 1
 
 
 @dataclass(frozen=True)
@@ -153,13 +161,13 @@ class Levels:
 
     def _error(self, z, v, k, xp):
         """``w_k`` and ``W_k = int_{v_{k-1}}^{z_k} w_k ds`` of Hong's form, 1-based ``k``."""
-        b = self.exponents.beta[k - 1]
+        b, b1 = self.exponents.beta[k - 1], self.exponents.beta_plus_one[k - 1]
         zk = z[k - 1]
         if k == 1:
-            return xp.sig(zk, b), xp.pow_abs(zk, b + 1) / xp.const(b + 1)
+            return xp.sig(zk, b), xp.pow_abs(zk, b1) / xp.const(b1)
         vp = v[k - 2]
         wk = xp.sig(zk, b) - xp.sig(vp, b)
-        Wk = (xp.pow_abs(zk, b + 1) - xp.pow_abs(vp, b + 1)) / xp.const(b + 1) - xp.sig(vp, b) * (zk - vp)
+        Wk = (xp.pow_abs(zk, b1) - xp.pow_abs(vp, b1)) / xp.const(b1) - xp.sig(vp, b) * (zk - vp)
         # W_k is the integral from v to z of sig(s)^b - sig(v)^b, whose sign is that of s - v: W_k >= 0.
         # The difference form cancels near z_k = v_{k-1}; clipping keeps floats and enclosures there sound.
         return wk, xp.maximum(Wk, xp.const(0))

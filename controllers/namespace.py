@@ -33,12 +33,20 @@ along the last; ``components`` splits it.
 
 from __future__ import annotations
 
+import functools
 from fractions import Fraction
 
 import mpmath
 import numpy as np
 
 __all__ = ["NumpyNamespace", "MpmathNamespace", "numpy_namespace", "mpmath_namespace", "components", "stack"]
+
+
+@functools.lru_cache(maxsize=None)
+def _float_exponent(a) -> tuple[bool, int | None, float]:
+    """``(a == 0, a as a positive int or None, float(a))`` for an exact exponent, computed once."""
+    a = Fraction(a)
+    return a == 0, int(a) if a.denominator == 1 and a > 0 else None, float(a)
 
 
 class NumpyNamespace:
@@ -64,14 +72,16 @@ class NumpyNamespace:
 
     @staticmethod
     def pow_abs(x, a: int | Fraction):
-        a = Fraction(a)
+        zero, integer, value = _float_exponent(a)
         ax = np.abs(x)
-        if a == 0:
+        if zero:
             return np.ones_like(ax)
-        if a.denominator == 1 and a > 0:
-            return ax ** int(a)
-        with np.errstate(divide="ignore"):
-            return ax ** float(a)
+        if integer is not None:
+            return ax ** integer
+        if value < 0:
+            with np.errstate(divide="ignore"):
+                return ax ** value
+        return ax ** value
 
     @classmethod
     def sig(cls, x, a: int | Fraction):
