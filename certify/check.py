@@ -329,6 +329,11 @@ def check_tuning(order: int, controller: str, gains, kP: float = 1.0, kI: float 
     **Returns:** a :class:`CheckResult`; hypotheses that fail are ``refuted`` with a counterexample
     confirmed in 50-digit arithmetic, and whatever depends on them is ``not_applicable``.
     """
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # singular sets are data here
+        return _check(order, controller, gains, kP, kI, plant, options)
+
+
+def _check(order, controller, gains, kP, kI, plant, options) -> CheckResult:
     ctrl = make_controller(controller, order, gains)
     problem = Problem(ctrl, HostGains(kP, kI), plant)
     if options.initial_state is None and order == 4:

@@ -105,6 +105,28 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("--seed", type=int, default=0)
     tune.add_argument("--no-rigorous", action="store_true", help="return the sampled certificate only")
     tune.add_argument("--json", type=Path, help="write the tuning and its certificate to this file")
+    simulate = sub.add_parser("simulate", parents=[common], help="closed-loop simulations of the paper's loops",
+                              epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    simulate.add_argument("--scenario", choices=["pure", "host", "theorem2", "theorem3", "prop1", "paper"],
+                          default="paper")
+    sg = simulate.add_argument_group("tuning and plant (defaults: the paper's)")
+    sg.add_argument("--order", type=int, default=4)
+    sg.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
+    sg.add_argument("--gains", type=_gains, default=[1.0, 1.0, 4.0, 8.0])
+    sg.add_argument("--kp", type=float, default=1.0)
+    sg.add_argument("--ki", type=float, default=1.0)
+    _add_plant(sg)
+    simulate.add_argument("--lambda", dest="lam", type=float, default=1.0, help="time scale lambda (default 1)")
+    simulate.add_argument("--step", type=float, default=1e-4, help="Euler step h in original time")
+    simulate.add_argument("--horizon", type=float, default=20.0, help="simulated seconds (default 20)")
+    simulate.add_argument("--batch", type=int, default=0, help="Monte-Carlo initial conditions on spheres")
+    simulate.add_argument("--seed", type=int, default=0)
+    simulate.add_argument("--tolerance", type=float, default=1e-3, help="settling tolerance on max |z_i|")
+    simulate.add_argument("--z0", type=_gains, help="initial state z1,...,zr (default the paper's for r = 4)")
+    simulate.add_argument("--certificate", action="store_true",
+                          help="check the envelope and settling bound against a sampled certificate of the tuning")
+    simulate.add_argument("--json", type=Path, help="write the per-loop results to this file")
+    simulate.add_argument("--out", type=Path, help="folder for the paper's run data and figures (scenario paper)")
     return parser
 
 
@@ -259,6 +281,39 @@ def _run_tune(args) -> int:
     return EXIT_OK if tuning.certificate.holds and tuning.certificate.rigorous is not None else EXIT_REFUTED
 
 
+def _run_simulate(args) -> int:
+    from .simulation import simulate_to_json, write_paper_data
+
+    plant = _plant(args)
+    if (args.gamma_min, args.gamma_max, args.gamma_dot_max, args.phi_dot_max, args.phi_max) != (
+            PAPER_PLANT.gamma_m, PAPER_PLANT.gamma_M, PAPER_PLANT.gammabar, PAPER_PLANT.phibar, PAPER_PLANT.phi_M):
+        raise UsageError("`simulate` runs the paper's perturbations (phi = sin t, gamma = 3 + sin(t/2)/2); "
+                         "plant options other than their bounds are not simulated")
+    cert = {}
+    if args.certificate:
+        from .check import CheckOptions, check_tuning
+
+        res = check_tuning(args.order, args.controller, args.gains, args.kp, args.ki, plant, CheckOptions(samples=20_000))
+        if res.theorem1.A is None:
+            raise UsageError("`--certificate`: Theorem 1 does not apply to this tuning (H1 refuted on samples)")
+        cert = dict(A=res.theorem1.A, d_prime=res.theorem2.decay)
+    runs = simulate_to_json(args.scenario, controller=args.controller, r=args.order, gains=args.gains, kP=args.kp,
+                            kI=args.ki, lam=args.lam, h=args.step, horizon=args.horizon, z0=args.z0,
+                            batch=args.batch, seed=args.seed, tol=args.tolerance, progress=not args.quiet, **cert)
+    for run in runs:
+        print(f"{run['scenario']:<9} {run.get('loop', ''):<9} converged={run['converged']} "
+              f"settling_time={_num(run['settling_time'])} bound={_num(run['settling_time_bound'])} "
+              f"envelope_ok={run['envelope_ok']}")
+    if args.out is not None and args.scenario == "paper":
+        from reports.paper_figures import plot_directory
+
+        write_paper_data(args.out, horizon=args.horizon, h=args.step, progress=not args.quiet)
+        plot_directory(args.out)
+    if args.json is not None:
+        _write_text(args.json, json.dumps(runs, indent=2))
+    return EXIT_OK if all(run["converged"] for run in runs) else EXIT_REFUTED
+
+
 def _run_recheck(args) -> int:
     from .certificate import recheck
 
@@ -300,7 +355,7 @@ def _apply_config(parser, argv: list[str]) -> list[str]:
     except tomllib.TOMLDecodeError as exc:
         raise UsageError(f"`--config` `{known.config}` is not valid TOML: {exc}") from None
     commands = [a for a in rest if not a.startswith("-")]
-    command = commands[0] if commands and commands[0] in ("check", "paper", "tune", "recheck") else "paper"
+    command = commands[0] if commands and commands[0] in ("check", "paper", "tune", "recheck", "simulate") else "paper"
     if not commands or commands[0] != command:
         rest = [command, *rest]
     sub = _subparser(parser, command)
@@ -340,6 +395,8 @@ def main(argv=None) -> int:
             return _run_recheck(args)
         if args.command == "tune":
             return _run_tune(args)
+        if args.command == "simulate":
+            return _run_simulate(args)
         return _run_paper(args)
     except (UsageError, InvalidParameterError) as exc:
         print(f"certify: error: {exc}", file=sys.stderr)

@@ -32,7 +32,8 @@ from .check import CheckOptions
 from .results import CheckResult, Status
 from .rigorous import RigorOptions
 from .sampling import sample_extended, sample_sphere
-from .simulation import PAPER_GAINS, simulate_to_json, write_paper_data
+from .confirmation import certificate_root
+from .simulation import PAPER_GAINS, scenario_loops, simulate, simulate_to_json, write_paper_data
 from .tuning import TuningOptions, admissible_tuning
 
 __all__ = ["PaperOptions", "run_paper"]
@@ -113,19 +114,44 @@ def run_paper(out: Path, options: PaperOptions = PaperOptions(), quiet: bool = F
 
 
 def _confirm(reference: CheckResult, options: PaperOptions) -> dict:
-    """Theorem 2's loop for the certified reference at its certified ``lambda0``, with envelope checks."""
+    """Theorem 2's loop for the certified reference at its ``lambda0``: envelope, settling, lambda sweep."""
     t1, t2 = reference.theorem1, reference.theorem2
     if t2.status not in (Status.CERTIFIED, Status.SAMPLED):
         return dict(runs=[], figures=[])
     r, name, gains = REFERENCE
-    lam = t2.lambda0
-    runs = simulate_to_json("theorem2", controller=name, r=r, gains=gains, lam=lam, h=options.h / lam,
-                            horizon=min(options.horizon, 60.0 / lam), z0=(1.0, -1.0), A=t1.A, d_prime=t2.decay,
-                            batch=options.batch, seed=options.seed, lam0=lam, workers=options.workers,
-                            progress=False)
+    lam, z0 = t2.lambda0, (1.0, -1.0)
+    h, horizon = 1e-3 / lam, min(options.horizon, 60.0 / lam)  # the same step and horizon in scaled time
+    runs = simulate_to_json("theorem2", controller=name, r=r, gains=gains, lam=lam, h=h, horizon=horizon, z0=z0,
+                            A=t1.A, d_prime=t2.decay, batch=options.batch, seed=options.seed, lam0=lam,
+                            workers=options.workers, progress=False)
     for run in runs:
         run["certificate_status"] = t2.status.value
-    return dict(runs=runs, figures=[])
+    loop = scenario_loops("theorem2", make_controller(name, r, gains), lam=lam)[0]
+    sim = simulate(loop, z0, horizon=horizon, h=h, progress=False)
+    root = certificate_root(sim, t1.A)[:, 0]
+    step = max(1, len(sim.t) // 2000)
+    envelope = np.maximum(root[0] - t2.decay * lam / 3 * sim.t, 0.0)
+    figures = [FigureData(
+        "reference_envelope", "curve", "Certified decay envelope and a simulated trajectory (r = 2 reference)",
+        f"W^(1/3) of the scaled extended state along Theorem 2's loop at lambda = lambda0 = {lam:.4g} "
+        f"(z0 = {z0}, phi = sin t, gamma = 2.5, Euler h = {h:.3g}) against W^(1/3)(0) - d' lambda t / 3 with the "
+        f"{t2.status.value} d' = {t2.decay:.4g}; below the discretisation floor the check stops.",
+        dict(series=[dict(x=sim.t[::step].tolist(), y=root[::step].tolist(), label="W^(1/3) simulated"),
+                     dict(x=sim.t[::step].tolist(), y=envelope[::step].tolist(), label="certified envelope",
+                          style="r--")], x_label="t", y_label="W^(1/3)"))]
+    search = runs[0].get("lambda_search") if runs else None
+    if search and search.get("trials"):
+        lams, fractions = zip(*sorted(search["trials"]))
+        vlines = [dict(x=lam, label="lambda0 (certificate)", color="green")]
+        if search.get("lam_emp"):
+            vlines.append(dict(x=search["lam_emp"], label="lambda_emp (simulation)", color="red"))
+        figures.append(FigureData(
+            "reference_lambda_sweep", "curve", "Fraction of converging trajectories against lambda",
+            f"Bisection on lambda for {options.batch or 1} initial conditions (seeded, spheres of radii "
+            f"0.5, 1, 2); lambda0 / lambda_emp = {search.get('ratio')}.",
+            dict(series=[dict(x=list(lams), y=list(fractions), label="fraction converged", style="o-")],
+                 vlines=vlines, x_label="lambda", y_label="fraction converged", log_x=True)))
+    return dict(runs=runs, figures=figures)
 
 
 def _tuning_dict(t) -> dict:
