@@ -329,9 +329,12 @@ def _statements(checks, reference, paper_runs, confirmation, tuning) -> list[Sta
                              "confirmed" if env else "refuted",
                              "; ".join(f"envelope_ok={s.get('envelope_ok')}, settling {s.get('settling_time')} <= "
                                        f"bound {s.get('settling_time_bound')}" for s in confirmation)))
-    out.append(Statement("Hong0", "gains exist that make Hong's V1 satisfy H1 for r = 4",
-                         "confirmed" if tuning.found else "not tested",
-                         f"level-by-level search: {tuning.message}, l = {tuning.gains}"))
+    h1 = None if tuning.certificate is None else tuning.certificate.hypotheses.H1
+    verdict = ("confirmed" if h1 is not None and h1.status is Status.CERTIFIED
+               else "uncertified" if tuning.found else "not tested")
+    out.append(Statement("Hong0", "gains exist that make Hong's V1 satisfy H1 for r = 4", verdict,
+                         f"level-by-level search: {tuning.message}, l = {tuning.gains}; H1 "
+                         f"{'-' if h1 is None else h1.status.value} (c = {None if h1 is None else h1.c})"))
     return out
 
 
