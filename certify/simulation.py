@@ -62,6 +62,7 @@ from controllers.host import HostGains
 from controllers.namespace import NumpyNamespace
 from controllers.plants import PlantBounds, Scenario, paper_scenario
 from controllers.validation import check_positive
+from reports.model import plain
 
 __all__ = [
     "LOOPS", "METHODS", "PAPER_GAINS", "PAPER_RUNS", "PAPER_Z0", "SCENARIOS", "ClosedLoop", "Method", "Simulation",
@@ -632,21 +633,6 @@ def scenario_loops(scenario: str, controller, *, gains: HostGains = HostGains(),
     return [loop(kind) for kind in kinds]
 
 
-def _plain(value):
-    """``value`` with numpy scalars and arrays as Python floats and lists, NaN and inf as None (JSON)."""
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [_plain(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if np.isfinite(value) else None
-    return value
-
-
 def trajectory_checks(sim: Simulation, *, tol: float, A=None, d_prime=None, floor_factor: float = 20.0) -> dict:
     """Per-trajectory arrays ``(N,)`` of the confirmation of THEORY 8 (i)-(iii) for a simulation.
 
@@ -708,7 +694,7 @@ def loop_report(sim: Simulation, *, scenario: str, tol: float, A=None, d_prime=N
                                 max_xi_jump=np.max(resets.xi_jump, initial=0.0), xi_jump_bound=resets.xi_jump_bound,
                                 max_excursion=np.max(resets.excursion, initial=0.0),
                                 root_jump_bound=resets.root_jump_bound)
-    return _plain(report)
+    return plain(report)
 
 
 def _batch_summary(checks: dict) -> dict:
@@ -723,7 +709,7 @@ def _batch_summary(checks: dict) -> dict:
     if "settling_time_bound" in checks:
         summary["max_envelope_violation"] = np.max(checks["max_envelope_violation"])
         summary["max_settling_ratio"] = np.nanmax(settle / checks["settling_time_bound"], initial=-np.inf)
-    return _plain(summary)
+    return plain(summary)
 
 
 def simulate_to_json(
@@ -772,7 +758,7 @@ def simulate_to_json(
                 z0 if mc is None else mc, lam0=lam0, lam_min=lam0 / 100 if lam_min is None else lam_min,
                 tau_horizon=horizon * lam, tau_step=h * lam, tol=tol, method=method, workers=workers,
             )
-            report["lambda_search"] = _plain(dict(
+            report["lambda_search"] = plain(dict(
                 lam0=search.lam0, converged_at_lam0=search.converged_at_lam0, lam_emp=search.lam_emp,
                 lam_fail=search.lam_fail, ratio=search.ratio, trials=search.trials,
             ))
