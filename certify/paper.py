@@ -97,7 +97,9 @@ def run_paper(out: Path, options: PaperOptions = PaperOptions(), quiet: bool = F
     tuning = admissible_tuning(4, "hong", PAPER_PLANT, TuningOptions(
         seconds=options.tuning_seconds, start=PAPER_GAINS, samples=20_000, seed=options.seed))
 
-    figures = [*_check_figures(checks["hong"], reference, options), *run_figures, *confirmation["figures"]]
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # the maps cross singular sets
+        check_figures = _check_figures(checks["hong"], reference, options)
+    figures = [*check_figures, *run_figures, *confirmation["figures"]]
     report = Report(
         title="hostcert: the paper's example",
         generated=time.strftime("%Y-%m-%d %H:%M:%S"),
