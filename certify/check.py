@@ -192,6 +192,19 @@ def _theorem1(problem: Problem, pts, h, opts: CheckOptions):
         return Theorem1(Status.REFUTED, A_pos=A_pos, reason=(
             f"no A makes Wdot < 0 at {tuple(pts[i])}: a = {pieces.a[i]:.3g} >= 0 and b = {pieces.b[i]:.3g} >= 0")), \
             pts, h, None
+    # Refine the extrema behind A_pos and A_dec too: a sliver where b/(-a) peaks makes A too small.
+    extra = _refine_A_bounds(problem, pts, pieces, opts)
+    if len(extra):
+        pts = np.concatenate([pts, extra])
+        h = _concat_host(h, problem.host_at(extra))
+        pieces = _pieces(h)
+        A_pos, ipos = K.positivity_bound(pieces)
+        A_dec, idec, blocked = K.decrease_bound(pieces)
+        if len(blocked):
+            i = int(blocked[0])
+            return Theorem1(Status.REFUTED, A_pos=A_pos, reason=(
+                f"no A makes Wdot < 0 at {tuple(pts[i])}: a = {pieces.a[i]:.3g} >= 0 and "
+                f"b = {pieces.b[i]:.3g} >= 0")), pts, h, None
     A, d, imin = K.optimal_A(pieces, max(A_pos, A_dec))
 
     def ratio_at(points, A=A):
@@ -218,6 +231,28 @@ def _theorem1(problem: Problem, pts, h, opts: CheckOptions):
     th1 = Theorem1(Status.SAMPLED, A_pos=A_pos, A_dec=A_dec, A=A, d=d, argmin=tuple(pts[imin]), samples=len(pts),
                    history=history)
     return th1, pts, h, pieces
+
+
+def _refine_A_bounds(problem: Problem, pts, pieces, opts: CheckOptions) -> np.ndarray:
+    """Local maximisation of ``z_r xi / V^{3/2}`` and of ``b / (-a)`` from their best samples (``z != 0``)."""
+    def pos(points):
+        hh = problem.host_at(points)
+        return -(hh.chain.zr * hh.xi) / (hh.V * hh.sqrtV)
+
+    def dec(points):
+        hh = problem.host_at(points)
+        return np.where(hh.a < 0, hh.b / np.where(hh.a < 0, hh.a, -1.0), np.inf)  # = -b/(-a)
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        neg = pieces.a < 0
+        dec_ratio = np.where(neg, pieces.b / np.where(neg, -pieces.a, 1.0), -np.inf)
+        found = []
+        for values, fun in ((pieces.Q / pieces.P, pos), (dec_ratio, dec)):
+            starts = pts[_best(-_finite(values, -1e300), opts.refine_starts)]
+            starts = starts[np.max(np.abs(starts[:, : problem.r]), axis=1) > 0]
+            if len(starts):
+                found.append(refine_minimum(fun, starts))
+    return np.concatenate(found) if found else np.empty((0, pts.shape[1]))
 
 
 def _concat_host(h, hr):

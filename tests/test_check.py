@@ -139,3 +139,13 @@ def test_cli_exit_codes(tmp_path, capsys):
     assert main(["check", "--order", "2", "--gains", "1,2", "--gamma-min", "4", "--gamma-max", "3"]) == 1
     assert main(["check", "--order", "0", "--gains", "1"]) == 1
     assert main(["check", "--order", "2", "--gains", "1,x"]) == 1
+
+
+def test_refined_A_dec_covers_the_sliver_the_rigorous_stage_found():
+    """r = 4, l = (1, 1.5, 9, 1e9): with A_dec taken from raw samples (1.598e8) the rigorous stage
+    refuted Theorem 1 at a point where b/(-a) = 1.604e8 in 50 digits (benchmarks/rigorous.py).
+    Refining A_dec's extremum locally must reach past that attained value."""
+    res = check_tuning(4, "hong", [1.0, 1.5, 9.0, 1e9], options=CheckOptions(samples=200_000, seed=0))
+    assert res.hypotheses.H1.status is Status.SAMPLED
+    assert res.theorem1.A_dec > 1.604e8
+    assert res.theorem1.A > res.theorem1.A_dec
