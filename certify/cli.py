@@ -14,6 +14,7 @@ from controllers.validation import InvalidParameterError
 from . import __version__
 
 EXIT_OK, EXIT_ERROR, EXIT_REFUTED = 0, 1, 2
+COMMANDS = ("check", "recheck", "paper", "tune", "simulate")
 
 EPILOG = """exit codes:
   0  every requested claim holds (certified, or holds on the samples for a sampled run)
@@ -355,7 +356,7 @@ def _apply_config(parser, argv: list[str]) -> list[str]:
     except tomllib.TOMLDecodeError as exc:
         raise UsageError(f"`--config` `{known.config}` is not valid TOML: {exc}") from None
     commands = [a for a in rest if not a.startswith("-")]
-    command = commands[0] if commands and commands[0] in ("check", "paper", "tune", "recheck", "simulate") else "paper"
+    command = commands[0] if commands and commands[0] in COMMANDS else "paper"
     if not commands or commands[0] != command:
         rest = [command, *rest]
     sub = _subparser(parser, command)
@@ -385,8 +386,8 @@ def main(argv=None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        if not [a for a in argv if not a.startswith("-")] and not {"-h", "--help", "--version"} & set(argv):
-            argv = [*argv, "paper"]
+        if not set(COMMANDS) & set(argv) and not {"-h", "--help", "--version"} & set(argv):
+            argv = ["paper", *argv]  # `certify [options]` is `certify paper [options]`
         argv = _apply_config(parser, argv)
         args = parser.parse_args(argv)
         if args.command == "check":

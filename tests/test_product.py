@@ -115,6 +115,13 @@ def test_config_file_unknown_key_and_override(tmp_path):
     assert main(["--config", str(cfg), "check"]) == 1
 
 
+def test_bare_options_run_the_main_job(tmp_path):
+    """`certify --quiet --out DIR ...` is `certify paper --quiet --out DIR ...`: a bad value reaches paper."""
+    proc = _cli("--quiet", "--out", "report", "--samples", "5", cwd=tmp_path)
+    assert proc.returncode == 1 and "`samples`" in proc.stderr and "invalid choice" not in proc.stderr
+    assert not list(tmp_path.iterdir())
+
+
 def test_version():
     proc = subprocess.run([sys.executable, "-m", "certify.cli", "--version"], capture_output=True, text=True)
     assert proc.returncode == 0 and proc.stdout.startswith("hostcert ")
