@@ -183,29 +183,31 @@ def _pieces(h) -> K.LyapunovPieces:
     return K.LyapunovPieces(a=h.a, b=h.b, P=h.V * h.sqrtV, Q=h.chain.zr * h.xi)
 
 
-def _theorem1(problem: Problem, pts, h, opts: CheckOptions):
-    pieces = _pieces(h)
-    A_pos, ipos = K.positivity_bound(pieces)
-    A_dec, idec, blocked = K.decrease_bound(pieces)
+def _optimal(pieces: K.LyapunovPieces):
+    """``(A_pos, A_dec, blocked, A*, d(A*), argmin index)``; ``A*`` is ``None`` when ``blocked``."""
+    A_pos, _ = K.positivity_bound(pieces)
+    A_dec, _, blocked = K.decrease_bound(pieces)
     if len(blocked):
-        i = int(blocked[0])
-        return Theorem1(Status.REFUTED, A_pos=A_pos, reason=(
-            f"no A makes Wdot < 0 at {tuple(pts[i])}: a = {pieces.a[i]:.3g} >= 0 and b = {pieces.b[i]:.3g} >= 0")), \
-            pts, h, None
-    # Refine the extrema behind A_pos and A_dec too: a sliver where b/(-a) peaks makes A too small.
-    extra = _refine_A_bounds(problem, pts, pieces, opts)
+        return A_pos, A_dec, blocked, None, None, None
+    return (A_pos, A_dec, blocked, *K.optimal_A(pieces, max(A_pos, A_dec)))
+
+
+def _no_A(pts, pieces, A_pos, blocked) -> Theorem1:
+    """Theorem 1 refuted on the samples: at a point, ``a >= 0`` and ``b >= 0``, so no ``A`` gives ``Wdot < 0``."""
+    i = int(blocked[0])
+    return Theorem1(Status.REFUTED, A_pos=A_pos, reason=(
+        f"no A makes Wdot < 0 at {tuple(pts[i])}: a = {pieces.a[i]:.3g} >= 0 and b = {pieces.b[i]:.3g} >= 0"))
+
+
+def _theorem1(problem: Problem, pts, h, opts: CheckOptions):
+    # Refine the extrema behind A_pos and A_dec: a sliver where b/(-a) peaks makes A too small.
+    extra = _refine_A_bounds(problem, pts, _pieces(h), opts)
     if len(extra):
-        pts = np.concatenate([pts, extra])
-        h = _concat_host(h, problem.host_at(extra))
-        pieces = _pieces(h)
-        A_pos, ipos = K.positivity_bound(pieces)
-        A_dec, idec, blocked = K.decrease_bound(pieces)
-        if len(blocked):
-            i = int(blocked[0])
-            return Theorem1(Status.REFUTED, A_pos=A_pos, reason=(
-                f"no A makes Wdot < 0 at {tuple(pts[i])}: a = {pieces.a[i]:.3g} >= 0 and "
-                f"b = {pieces.b[i]:.3g} >= 0")), pts, h, None
-    A, d, imin = K.optimal_A(pieces, max(A_pos, A_dec))
+        pts, h = np.concatenate([pts, extra]), _concat_host(h, problem.host_at(extra))
+    pieces = _pieces(h)
+    A_pos, A_dec, blocked, A, d, imin = _optimal(pieces)
+    if len(blocked):
+        return _no_A(pts, pieces, A_pos, blocked), pts, h, None
 
     def ratio_at(points, A=A):
         hh = problem.host_at(points)
@@ -216,18 +218,13 @@ def _theorem1(problem: Problem, pts, h, opts: CheckOptions):
     starts = starts[np.max(np.abs(starts[:, : problem.r]), axis=1) > 0]  # z = 0 is kept as sampled
     if len(starts):
         refined = refine_minimum(ratio_at, starts)
-        hr = problem.host_at(refined)
-        pts = np.concatenate([pts, refined])
-        h = _concat_host(h, hr)
+        pts, h = np.concatenate([pts, refined]), _concat_host(h, problem.host_at(refined))
         pieces = _pieces(h)
-        A_pos, ipos = K.positivity_bound(pieces)
-        A_dec, idec, _ = K.decrease_bound(pieces)
-        A, d, imin = K.optimal_A(pieces, max(A_pos, A_dec))
+        A_pos, A_dec, blocked, A, d, imin = _optimal(pieces)
+        if len(blocked):
+            return _no_A(pts, pieces, A_pos, blocked), pts, h, None
     n = opts.samples
-    history = tuple((m, K.optimal_A(pieces.head(m), max(K.positivity_bound(pieces.head(m))[0],
-                                                          K.decrease_bound(pieces.head(m))[0]))[1])
-                    for m in (n // 10, n // 3))
-    history = history + ((n, d),)
+    history = tuple((m, _optimal(pieces.head(m))[4]) for m in (n // 10, n // 3)) + ((n, d),)
     th1 = Theorem1(Status.SAMPLED, A_pos=A_pos, A_dec=A_dec, A=A, d=d, argmin=tuple(pts[imin]), samples=len(pts),
                    history=history)
     return th1, pts, h, pieces
