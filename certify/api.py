@@ -2,31 +2,32 @@
 
 from __future__ import annotations
 
-from controllers import make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT, PlantBounds
 
 from .certificate import certificate_data
-from .check import CheckOptions, Problem, check_tuning
+from .check import CheckOptions, Problem, check_tuning, lyapunov_controller
 from .results import CheckResult
 from .rigorous import RigorOptions, certify_result
+from .synthesis import SynthesisOptions
 
 __all__ = ["certify_tuning"]
 
 
 def certify_tuning(order: int, controller: str, gains, kP: float = 1.0, kI: float = 1.0,
                    plant: PlantBounds = PAPER_PLANT, options: CheckOptions = CheckOptions(),
-                   rigor: RigorOptions | None = RigorOptions(), *, with_certificate: bool = False):
+                   rigor: RigorOptions | None = RigorOptions(), *, with_certificate: bool = False,
+                   lyapunov: str = "hong", synthesis: SynthesisOptions = SynthesisOptions()):
     """Sample the constants of Theorems 1-3 and Proposition 1, then (unless ``rigor`` is ``None``)
-    prove them on the whole sphere.
+    prove them on the whole sphere. ``lyapunov``, ``synthesis``: as in :func:`check_tuning`.
 
     **Returns:** a :class:`~certify.results.CheckResult`; with ``with_certificate``, also the
     re-checkable certificate data of the proved claims (``None`` without the rigorous stage).
     """
-    result: CheckResult = check_tuning(order, controller, gains, kP, kI, plant, options)
+    result: CheckResult = check_tuning(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis)
     certificate = None
-    if rigor is not None:
-        problem = Problem(make_controller(controller, order, gains), HostGains(kP, kI), plant)
+    if rigor is not None and (lyapunov == "hong" or result.synthesis.get("status") == "found"):
+        problem = Problem(lyapunov_controller(result), HostGains(kP, kI), plant)
         result, evidence = certify_result(result, problem, rigor)
         if with_certificate and rigor.keep_boxes:
             certificate = certificate_data(evidence)

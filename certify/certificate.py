@@ -18,6 +18,7 @@ import numpy as np
 
 from controllers import make_controller
 from controllers.host import HostGains
+from controllers.synthesised import Synthesised
 
 from .branch_and_bound import _certain
 from .claims import FlowClaim, HypothesisClaim, XiGainClaim
@@ -31,6 +32,8 @@ CERTIFICATE_FORMAT = 1
 def _claim_data(claim) -> dict:
     ctrl = claim.controller
     data = dict(controller=ctrl.name, order=ctrl.r, gains=list(ctrl.gains))
+    if ctrl.lyapunov == "synthesised":
+        data["lyapunov"] = ctrl.spec()
     if isinstance(claim, HypothesisClaim):
         return dict(data, type="hypothesis", hypothesis=claim.hypothesis, value=claim.value)
     return dict(data, type="xi_gain" if isinstance(claim, XiGainClaim) else "flow", kP=claim.gains.kP,
@@ -40,6 +43,8 @@ def _claim_data(claim) -> dict:
 
 def _claim_from(data: dict):
     ctrl = make_controller(data["controller"], data["order"], data["gains"])
+    if "lyapunov" in data:
+        ctrl = Synthesised.from_spec(ctrl, data["lyapunov"])
     if data["type"] == "hypothesis":
         return HypothesisClaim(ctrl, data["hypothesis"], data["value"])
     gains = HostGains(data["kP"], data["kI"])

@@ -27,8 +27,11 @@ from .programs import SolverError, largest_box
 from .results import (H1, H2, H3, CheckResult, Counterexample, Hypotheses, Prop1, Status, Theorem1, Theorem2,
                       Theorem3)
 from .sampling import polar_to_points, sample_extended, sample_sphere
+from .synthesis import SynthesisOptions, synthesise
 
-__all__ = ["CheckOptions", "check_tuning", "Problem"]
+__all__ = ["CheckOptions", "check_tuning", "Problem", "LYAPUNOV", "lyapunov_controller"]
+
+LYAPUNOV = ("hong", "synthesised")
 
 PAPER_INITIAL_STATE = (-5.0, 2.0, 4.0, 4.0)
 
@@ -117,6 +120,19 @@ def _best(values: np.ndarray, k: int) -> np.ndarray:
     return np.argpartition(values, k - 1)[:k]
 
 
+def _positivity(problem: Problem, z: np.ndarray, V: np.ndarray) -> H1 | None:
+    """A synthesised ``V`` is positive only on samples: ``H1`` is refuted where ``V <= 0`` (50 digits)."""
+    i = int(np.argmin(V))
+    if not V[i] <= 0:
+        return None
+    with mpmath.workdps(50):
+        value = problem.mp_terms(z[i]).V0
+    if value > 0:
+        return None
+    return H1(Status.REFUTED, c=None, argmin=tuple(z[i]),
+              counterexample=Counterexample(tuple(z[i]), float(V[i]), mpmath.nstr(value, 20), "V > 0"))
+
+
 def _hypotheses(problem: Problem, z: np.ndarray, opts: CheckOptions) -> tuple[Hypotheses, np.ndarray]:
     t = problem.chain_at(z)
     n = len(z)
@@ -132,6 +148,8 @@ def _hypotheses(problem: Problem, z: np.ndarray, opts: CheckOptions) -> tuple[Hy
     all_ratio = np.concatenate([ratio, _finite(h1_ratio(refined), -np.inf)])
     history = tuple((m, float(ratio[:m].min())) for m in (n // 10, n // 3, n))
     h1 = _h1(problem, all_z, all_ratio, history)
+    if problem.controller.lyapunov == "synthesised":
+        h1 = _positivity(problem, z, t.V0) or h1
 
     prod = t.drV1 * t.u0
     i2 = int(np.argmax(prod))
@@ -355,39 +373,77 @@ def _prop1(problem: Problem, h, pieces, th1: Theorem1, th2: Theorem2) -> Prop1:
 
 
 def check_tuning(order: int, controller: str, gains, kP: float = 1.0, kI: float = 1.0,
-                 plant: PlantBounds = PAPER_PLANT, options: CheckOptions = CheckOptions()) -> CheckResult:
+                 plant: PlantBounds = PAPER_PLANT, options: CheckOptions = CheckOptions(),
+                 lyapunov: str = "hong", synthesis: SynthesisOptions = SynthesisOptions()) -> CheckResult:
     """The sampled certificate of the HOST tuning ``(controller, l = gains, kP, kI)`` for ``plant``.
+
+    ``lyapunov``: ``hong`` (Hong's ``V1``) or ``synthesised`` (``V = F + W_r`` found by
+    :func:`certify.synthesis.synthesise` with ``synthesis``; the result's ``synthesis`` records it).
 
     **Returns:** a :class:`CheckResult`; hypotheses that fail are ``refuted`` with a counterexample
     confirmed in 50-digit arithmetic, and whatever depends on them is ``not_applicable``.
     """
+    if lyapunov not in LYAPUNOV:
+        raise InvalidParameterError(f"`lyapunov` must be one of {', '.join(LYAPUNOV)}, got {lyapunov!r}.")
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # singular sets are data here
-        return _check(order, controller, gains, kP, kI, plant, options)
+        return _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis)
 
 
-def _check(order, controller, gains, kP, kI, plant, options) -> CheckResult:
+def lyapunov_controller(result: CheckResult):
+    """The controller object a result was computed with: the base controller, or it with the synthesised ``V1``."""
+    inp = result.input
+    base = make_controller(inp["controller"], inp["order"], inp["gains"])
+    if inp.get("lyapunov", "hong") == "hong":
+        return base
+    from controllers.synthesised import Synthesised
+
+    if result.synthesis is None or result.synthesis.get("status") != "found":
+        raise InvalidParameterError("this result has no synthesised Lyapunov function.")
+    return Synthesised.from_spec(base, result.synthesis)
+
+
+def _no_synthesis(inputs, syn) -> CheckResult:
+    """H1 for the family: ``refuted`` with an exactly checked Farkas certificate, else ``not_applicable``."""
+    status = Status.REFUTED if syn.status == "infeasible" else Status.NOT_APPLICABLE
+    reason = f"synthesis {syn.status}: {syn.message}"
+    h1 = H1(status, c=None, argmin=None, reason=reason)
+    na = H2(Status.NOT_APPLICABLE, max_drV1_u0=float("nan"), argmax=())
+    h3 = H3(Status.NOT_APPLICABLE, v1=float("nan"), argmax=())
+    why = "no synthesised Lyapunov function"
+    return CheckResult(inputs, Hypotheses(h1, na, h3, samples=0), Theorem1(Status.NOT_APPLICABLE, reason=why),
+                       Theorem2(Status.NOT_APPLICABLE, reason=why), Theorem3(Status.NOT_APPLICABLE, reason=why),
+                       Prop1(Status.NOT_APPLICABLE, reason=why), {"synthesis": syn.seconds},
+                       synthesis=syn.to_dict())
+
+
+def _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis_options) -> CheckResult:
     ctrl = make_controller(controller, order, gains)
-    problem = Problem(ctrl, HostGains(kP, kI), plant)
     if options.initial_state is None and order == 4:
         options = CheckOptions(**{**options.__dict__, "initial_state": PAPER_INITIAL_STATE})
+    inputs = dict(order=order, controller=controller, gains=list(ctrl.gains), kP=kP, kI=kI,
+                  plant=dict(gamma_m=plant.gamma_m, gamma_M=plant.gamma_M, gamma_dot_max=plant.gammabar,
+                             phi_dot_max=plant.phibar, phi_max=plant.phi_M),
+                  samples=options.samples, seed=options.seed, decay_fraction=options.decay_fraction,
+                  reset_period=options.reset_period, lyapunov=lyapunov,
+                  initial_state=None if options.initial_state is None else list(options.initial_state))
+    timings, record = {}, None
+    if lyapunov == "synthesised":
+        syn = synthesise(ctrl, synthesis_options)
+        timings["synthesis"] = syn.seconds
+        if syn.lyapunov is None:
+            return _no_synthesis(inputs, syn)
+        ctrl, record = syn.lyapunov, syn.to_dict()
+    problem = Problem(ctrl, HostGains(kP, kI), plant)
     rng = np.random.default_rng(options.seed)
     clock = time.perf_counter()
-    timings = {}
     z = sample_sphere(ctrl, max(options.samples // 2, 50), rng).z
     hyp, t = _hypotheses(problem, z, options)
     timings["hypotheses"] = time.perf_counter() - clock
-    inputs = dict(order=order, controller=controller, gains=list(ctrl.gains), kP=problem.gains.kP,
-                  kI=problem.gains.kI, plant=dict(gamma_m=plant.gamma_m, gamma_M=plant.gamma_M,
-                                                  gamma_dot_max=plant.gammabar, phi_dot_max=plant.phibar,
-                                                  phi_max=plant.phi_M),
-                  samples=options.samples, seed=options.seed, decay_fraction=options.decay_fraction,
-                  reset_period=options.reset_period, lyapunov="hong",
-                  initial_state=None if options.initial_state is None else list(options.initial_state))
     if not hyp.hold:
         na = "a hypothesis of Theorem 1 is refuted"
         return CheckResult(inputs, hyp, Theorem1(Status.NOT_APPLICABLE, reason=na),
                            Theorem2(Status.NOT_APPLICABLE, reason=na), Theorem3(Status.NOT_APPLICABLE, reason=na),
-                           Prop1(Status.NOT_APPLICABLE, reason=na), timings)
+                           Prop1(Status.NOT_APPLICABLE, reason=na), timings, synthesis=record)
     clock = time.perf_counter()
     pts, h = _extended_points(problem, z, t, options, rng)
     th1, pts, h, pieces = _theorem1(problem, pts, h, options)
@@ -396,12 +452,12 @@ def _check(order, controller, gains, kP, kI, plant, options) -> CheckResult:
         na = "Theorem 1 is refuted"
         return CheckResult(inputs, hyp, th1, Theorem2(Status.NOT_APPLICABLE, reason=na),
                            Theorem3(Status.NOT_APPLICABLE, reason=na), Prop1(Status.NOT_APPLICABLE, reason=na),
-                           timings)
+                           timings, synthesis=record)
     clock = time.perf_counter()
     v1 = hyp.H3.v1
     th2 = _theorem2(problem, pts, h, pieces, th1, v1, options)
     th3 = _theorem3(problem, h, pieces, th1, th2, v1, options)
     pr1 = _prop1(problem, h, pieces, th1, th2)
     timings["theorems2_3_prop1"] = time.perf_counter() - clock
-    return CheckResult(inputs, hyp, th1, th2, th3, pr1, timings)
+    return CheckResult(inputs, hyp, th1, th2, th3, pr1, timings, synthesis=record)
 

@@ -56,7 +56,12 @@ class HypothesisClaim:
 
     @property
     def strict(self):
-        return (False,)
+        return (False, True) if self._positivity else (False,)
+
+    @property
+    def _positivity(self) -> bool:
+        """A synthesised ``V`` is not positive by construction: H1 also proves ``V > 0``."""
+        return self.hypothesis == "H1" and self.controller.lyapunov == "synthesised"
 
     def charts(self):
         return sphere_charts(self.controller.r, _switching(self.controller))
@@ -64,7 +69,8 @@ class HypothesisClaim:
     def enclose(self, chart, params):
         t, _ = _terms(self.controller, chart, params)
         if self.hypothesis == "H1":
-            return [t.V1dot + self.value * xp.pow_abs(t.V1, Fraction(1, 2))]
+            h1 = t.V1dot + self.value * xp.pow_abs(t.V1, Fraction(1, 2))
+            return [h1, -t.V0] if self._positivity else [h1]
         if self.hypothesis == "H2":
             # u0 = -l_r sig(w_r)^a (both controllers), so d_r V1 u0 = -l_r V0^{lam-1} |w_r|^{1+a}:
             # the factored form keeps the enclosure nonpositive on boxes meeting w_r = 0.

@@ -65,6 +65,7 @@ class H1:
     c_sampled: float | None = None
     c_certified: float | None = None
     proofs: tuple = ()
+    reason: str = ""
 
     @property
     def value(self):
@@ -189,6 +190,7 @@ class CheckResult:
     prop1: Prop1
     timings: dict = field(default_factory=dict)
     rigorous: dict | None = None  # how the rigorous stage ran (margin, budget, switching treatment), or None
+    synthesis: dict | None = None  # the synthesised Lyapunov function (basis, theta, LP record), or None
 
     @property
     def holds(self) -> bool:

@@ -138,6 +138,7 @@ class Levels:
     """Levels ``1..r-1`` of Hong's recursion and the assembly of ``V0, V1`` and their gradient."""
 
     name = "hong"
+    lyapunov = "hong"
 
     def __init__(self, r: int, gains):
         self.weights = Weights(r)
@@ -148,11 +149,11 @@ class Levels:
     def __repr__(self):
         return f"{type(self).__name__}(r={self.r}, gains={self.gains})"
 
-    def _lower(self, z, xp):
-        """``v_k, w_k, W_k`` for ``k = 1..r-1`` (THEORY 1.1)."""
+    def _lower(self, z, xp, depth=None):
+        """``v_k, w_k, W_k`` for ``k = 1..depth`` (default ``r - 1``; THEORY 1.1)."""
         ex, l = self.exponents, self.gains
         v, w, W = [], [], []
-        for k in range(1, self.r):
+        for k in range(1, self.r if depth is None else depth + 1):
             wk, Wk = self._error(z, v, k, xp)
             w.append(wk)
             W.append(Wk)
@@ -192,7 +193,7 @@ class Levels:
         """
         if len(z) != self.r:
             raise ValueError(f"`z` must have r = {self.r} components, got {len(z)}.")
-        ex, l, r = self.exponents, self.gains, self.r
+        ex, r = self.exponents, self.r
         v, w, W = self._lower(z, xp)
         top = self._top(z, v, xp, switch)
         w.append(top.w)
@@ -205,29 +206,7 @@ class Levels:
         V1 = xp.pow_abs(V0, lam) / xp.const(lam)
         P = xp.pow_abs(V0, lam - 1)
 
-        grad0 = [None] * r
-        grad0[r - 1] = top.w
-        G, R = top.G, top.R
-        for k in range(r - 1, 0, -1):
-            # dV0/dz_k = w_k + adj(v_k) dv_k/dz_k, in the fused form of THEORY 1.1.
-            alpha, lk_beta = xp.const(ex.alpha[k - 1]), xp.pow_abs(xp.const(l[k - 1]), ex.beta[k])
-            dz = ex.beta[k - 1] - 1
-            fused = xp.pow_abs(z[0], ex.beta[0] * ex.e(1) + dz) if k == 1 else (
-                xp.pow_abs(w[k - 1], ex.e(k)) * xp.pow_abs(z[k - 1], dz)
-            )
-            gk = w[k - 1] - alpha * lk_beta * fused * G
-            if R is not None:
-                raw = xp.pow_abs(w[k - 1], ex.a(k) - 1)
-                gk = gk - alpha * l[k - 1] * raw * xp.pow_abs(z[k - 1], dz) * R
-            if top.grad_extra is not None:
-                gk = gk + top.grad_extra[k - 1]
-            grad0[k - 1] = gk
-            if k > 1:
-                # The adjoint of v_{k-1} is |v_{k-1}|^{beta_{k-1}-1} G_{k-1}.
-                G_next = -xp.const(ex.beta[k - 1]) * (z[k - 1] - v[k - 2]) + alpha * lk_beta * xp.pow_abs(w[k - 1], ex.e(k)) * G
-                if R is not None:
-                    G_next = G_next + alpha * l[k - 1] * xp.pow_abs(w[k - 1], ex.a(k) - 1) * R
-                G, R = G_next, None
+        grad0 = self._descend(z, v, w, r - 1, top.G, top.R, xp, own=True, extra=top.grad_extra) + [top.w]
         grad = tuple(P * g for g in grad0)
         flow = top.w * top.u0
         for j in range(r - 1):
@@ -236,6 +215,59 @@ class Levels:
         return ControllerTerms(
             z=tuple(z), v=tuple(v), w=tuple(w), W=tuple(W), V0=V0, V1=V1, grad_V1=grad, V1dot=V1dot
         )
+
+    def _descend(self, z, v, w, k0, G, R, xp, own=True, extra=None):
+        """``d/dz_k`` for ``k = 1..k0`` of a sum of level terms, by reverse accumulation (THEORY 1.1).
+
+        The adjoint of ``v_{k0}`` is ``|v_{k0}|^{beta_{k0}-1} G + R``; ``own`` adds each
+        ``W_k`` (``k <= k0``) to the sum, ``extra`` adds further ``dV0/dz_k``.
+        """
+        ex, l = self.exponents, self.gains
+        grad0 = [None] * k0
+        for k in range(k0, 0, -1):
+            # d/dz_k = w_k + adj(v_k) dv_k/dz_k, in the fused form of THEORY 1.1.
+            alpha, lk_beta = xp.const(ex.alpha[k - 1]), xp.pow_abs(xp.const(l[k - 1]), ex.beta[k])
+            dz = ex.beta[k - 1] - 1
+            fused = xp.pow_abs(z[0], ex.beta[0] * ex.e(1) + dz) if k == 1 else (
+                xp.pow_abs(w[k - 1], ex.e(k)) * xp.pow_abs(z[k - 1], dz)
+            )
+            gk = -alpha * lk_beta * fused * G
+            if own:
+                gk = w[k - 1] + gk
+            if R is not None:
+                raw = xp.pow_abs(w[k - 1], ex.a(k) - 1)
+                gk = gk - alpha * l[k - 1] * raw * xp.pow_abs(z[k - 1], dz) * R
+            if extra is not None:
+                gk = gk + extra[k - 1]
+            grad0[k - 1] = gk
+            if k > 1:
+                # The adjoint of v_{k-1} is |v_{k-1}|^{beta_{k-1}-1} G_{k-1}.
+                G_next = alpha * lk_beta * xp.pow_abs(w[k - 1], ex.e(k)) * G
+                if own:
+                    G_next = -xp.const(ex.beta[k - 1]) * (z[k - 1] - v[k - 2]) + G_next
+                if R is not None:
+                    G_next = G_next + alpha * l[k - 1] * xp.pow_abs(w[k - 1], ex.a(k) - 1) * R
+                G, R = G_next, None
+        return grad0
+
+    def level(self, z, k, xp=numpy_namespace):
+        """``W_k`` of a lower level (``1 <= k <= r-1``) and its gradient ``(d_1 W_k, ..., d_k W_k)``."""
+        if not 1 <= k < self.r:
+            raise ValueError(f"`k` must lie in 1..{self.r - 1}, got {k}.")
+        v, w, W = self._lower(z, xp, k)
+        if k == 1:
+            return W[0], (w[0],)
+        G = -xp.const(self.exponents.beta[k - 1]) * (z[k - 1] - v[k - 2])
+        return W[k - 1], tuple(self._descend(z, v, w, k - 1, G, None, xp, own=False)) + (w[k - 1],)
+
+    def last_level(self, z, xp=numpy_namespace, switch=None):
+        """``(v, w, top, grad W_r)``: the levels, the last one, and the gradient of ``W_r`` alone."""
+        v, w, _ = self._lower(z, xp)
+        top = self._top(z, v, xp, switch)
+        if self.r == 1:
+            return v, w, top, (top.w,)
+        lower = self._descend(z, v, w, self.r - 1, top.G, top.R, xp, own=False, extra=top.grad_extra)
+        return v, w, top, tuple(lower) + (top.w,)
 
     def u0(self, z, xp=numpy_namespace):
         """The feedback ``u0(z)`` alone (the last virtual control)."""

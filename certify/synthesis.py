@@ -1,0 +1,325 @@
+"""Synthesis of ``V = F + W_r`` by linear programming with cutting planes (issue 6).
+
+``Vdot`` and ``F`` are linear in ``theta`` (``controllers.synthesised``). On
+points ``z_i`` of the sphere of ``R^r`` and ``y_j`` of that of ``R^{r-1}``::
+
+    maximise eta  s.t.  sum_k theta_k Vdot_k(z_i) + Vdot_r(z_i) + eta <= 0,
+                        sum_k theta_k phi_k(y_j) >= eps,   |theta_k| <= bound,   eta <= eta_max
+
+solved by cvxpy (HiGHS; only status OPTIMAL is accepted). Fresh samples that
+violate the constraints at half margins (``Vdot > -eta/2`` or ``F < eps/2``)
+are added as cutting planes until ``fresh`` new samples show none. Everything
+here is *sampled*: the rigorous stage proves the resulting ``V1`` or not.
+
+When the optimal margin is ``<= 0`` the LP's dual (the multipliers ``y`` of the
+``Vdot`` rows and ``mu`` of the ``F`` rows) is a Farkas certificate: for every
+``theta`` in the box with ``F >= 0`` on the ``y_j``, the margin at the ``z_i``
+is at most ``(-y.Vdot_r - eps sum mu + bound |D^T y - Phi^T mu|_1) / sum y``.
+:func:`check_infeasibility` re-evaluates the rows it involves in 50 digits and
+computes that bound in exact rationals; ``<= 0`` means that no member of the
+family makes ``Vdot < 0`` at those points.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import cvxpy as cp
+import mpmath
+import numpy as np
+
+from controllers import Weights, components
+from controllers.namespace import mpmath_namespace
+from controllers.synthesised import Synthesised, default_basis, flow_rows
+
+from .programs import SolverError
+from .sampling import sample_sphere
+
+__all__ = ["SynthesisOptions", "Synthesis", "Infeasibility", "synthesise", "check_infeasibility",
+           "solve_margin_lp", "sample_subsphere"]
+
+
+@dataclass(frozen=True)
+class SynthesisOptions:
+    """Sizes and bounds of the cutting-plane loop (defaults: the issue's 10^6 fresh samples)."""
+
+    samples: int = 20_000  # initial points on the sphere of R^r
+    positivity_samples: int = 5_000  # initial points on the sphere of R^{r-1}
+    batch: int = 100_000  # fresh points per round
+    fresh: int = 1_000_000  # fresh points that must show no violation
+    cuts: int = 2_000  # worst violations added per round
+    rounds: int = 25
+    bound: float = 1e3  # |theta_k| <= bound
+    eps: float = 1e-3  # F >= eps on the sphere of R^{r-1}
+    eta_max: float = 1.0
+    keep: float = 0.5  # the margin kept when theta is made small: keep * the largest margin
+    seed: int = 0
+    solver: str = "HIGHS"
+
+    def __post_init__(self):
+        for name in ("samples", "positivity_samples", "batch", "fresh", "cuts", "rounds"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"`{name}` must be a positive integer, got {value!r}.")
+        if not 0 < self.keep <= 1:
+            raise ValueError(f"`keep` must lie in (0, 1], got {self.keep!r}.")
+        for name in ("bound", "eps", "eta_max"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"`{name}` must be positive, got {getattr(self, name)!r}.")
+
+
+@dataclass(frozen=True)
+class Infeasibility:
+    """A Farkas certificate on the points it involves (``z`` on ``S^{r-1}``... see the module docstring)."""
+
+    z: tuple  # points of the sphere of R^r with y > 0
+    y: tuple
+    positivity_points: tuple  # points of the sphere of R^{r-1} with mu > 0
+    mu: tuple
+    bound: float
+    eps: float
+
+
+@dataclass(frozen=True)
+class Synthesis:
+    """The outcome: ``status`` is ``found`` (margin > 0, no violation on ``validated`` fresh points),
+    ``infeasible`` (margin <= 0 on the samples, with a certificate) or ``not_converged``."""
+
+    status: str
+    lyapunov: Synthesised | None
+    eta: float | None
+    rounds: int
+    constraints: int
+    coefficients: int
+    validated: int = 0
+    violations: int = 0
+    seconds: float = 0.0
+    lp_seconds: float = 0.0
+    infeasibility: Infeasibility | None = None
+    certificate_check: float | None = None  # the exact Farkas bound (<= 0: the certificate holds)
+    history: tuple = ()  # per round: (constraints, eta, violations in the fresh batch)
+    message: str = ""
+
+    def to_dict(self) -> dict:
+        out = {k: getattr(self, k) for k in ("status", "eta", "rounds", "constraints", "coefficients", "validated",
+                                             "violations", "seconds", "lp_seconds", "certificate_check",
+                                             "history", "message")}
+        if self.lyapunov is not None:
+            out.update(self.lyapunov.spec())
+        if self.infeasibility is not None:
+            inf = self.infeasibility
+            out["infeasibility"] = {"z": [list(p) for p in inf.z], "y": list(inf.y),
+                                    "positivity_points": [list(p) for p in inf.positivity_points],
+                                    "mu": list(inf.mu), "bound": inf.bound, "eps": inf.eps}
+        return out
+
+
+@contextlib.contextmanager
+def _solver_output_to_stderr():
+    """HiGHS prints its banner on the C-level stdout; keep stdout for the JSON a command may write."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _solve(problem, opts, what):
+    try:
+        with _solver_output_to_stderr():
+            problem.solve(solver=getattr(cp, opts.solver))
+    except cp.error.SolverError as exc:
+        raise SolverError(f"the {what} failed in {opts.solver}: {exc}") from None
+    if problem.status != cp.OPTIMAL:
+        raise SolverError(f"the {what} ended with status {problem.status!r}, not 'optimal'.")
+
+
+def sample_subsphere(weights: Weights, n: int, rng) -> np.ndarray:
+    """``n`` points ``(z_1..z_{r-1})`` of the max-norm sphere of ``R^{r-1}`` with weights ``p_1..p_{r-1}``."""
+    k = weights.r - 1
+    p = np.array([float(x) for x in weights.p[:k]])
+    x = rng.uniform(-1, 1, size=(n, k))
+    small = rng.random((n, k)) < 0.3
+    x[small] *= 10.0 ** rng.uniform(-9, 0, size=int(small.sum()))
+    x[np.arange(n), rng.integers(0, k, size=n)] = rng.choice([-1.0, 1.0], size=n)
+    return x / np.max(np.abs(x) ** (1 / p), axis=1)[:, None] ** p
+
+
+def _rows(base, basis, z):
+    """``(D, d0)``: ``Vdot = D theta + d0`` at the points ``z`` (N, r)."""
+    _, flows, _, flow_r = flow_rows(base, basis, components(z))
+    D = np.column_stack(flows) if flows else np.zeros((len(z), 0))
+    return D, np.asarray(flow_r, dtype=float)
+
+
+def _values(base, basis, y):
+    """``Phi``: ``F = Phi theta`` at the points ``y`` (N, r-1)."""
+    z = np.concatenate([y, np.zeros((len(y), 1))], axis=1)
+    values, _, _, _ = flow_rows(base, basis, components(z))
+    return np.column_stack(values) if values else np.zeros((len(y), 0))
+
+
+def solve_margin_lp(D, d0, Phi, opts: SynthesisOptions, eps=None):
+    """The LP of the module docstring: ``(theta, eta, y, mu, seconds)``; ``SolverError`` unless OPTIMAL."""
+    eps = opts.eps if eps is None else eps
+    K = D.shape[1]
+    theta, eta = cp.Variable(K), cp.Variable()
+    flow = [D @ theta + d0 + eta <= 0] if K else [d0 + eta <= 0]
+    cons = flow + [eta <= opts.eta_max]
+    if K:
+        cons += [Phi @ theta >= eps, cp.abs(theta) <= opts.bound]
+    problem = cp.Problem(cp.Maximize(eta), cons)
+    clock = time.perf_counter()
+    _solve(problem, opts, "synthesis LP")
+    seconds = time.perf_counter() - clock
+    th = np.asarray(theta.value, dtype=float) if K else np.zeros(0)
+    y = np.maximum(np.asarray(flow[0].dual_value, dtype=float).reshape(-1), 0.0)
+    mu = np.maximum(np.asarray(cons[2].dual_value, dtype=float).reshape(-1), 0.0) if K else np.zeros(0)
+    return th, float(eta.value), y, mu, seconds
+
+
+def smallest_theta(D, d0, Phi, opts: SynthesisOptions, eta: float) -> np.ndarray:
+    """The ``theta`` of least ``|theta|_1`` with margin ``eta`` (a second LP): small, sparse
+    coefficients keep ``F`` free of large cancelling terms, which interval enclosures overestimate."""
+    K = D.shape[1]
+    if K == 0:
+        return np.zeros(0)
+    theta = cp.Variable(K)
+    cons = [D @ theta + d0 + eta <= 0, Phi @ theta >= opts.eps, cp.abs(theta) <= opts.bound]
+    problem = cp.Problem(cp.Minimize(cp.norm1(theta)), cons)
+    _solve(problem, opts, "regularising LP")
+    return np.asarray(theta.value, dtype=float)
+
+
+def _violations(base, basis, theta, eta, z, y, opts, chunk=100_000):
+    """Scores ``> 0`` where a point violates a constraint at half margin: ``Vdot + eta/2`` on ``z``
+    and ``eps/2 - F`` on ``y``."""
+    def vdot(part):
+        D, d0 = _rows(base, basis, part)
+        return D @ theta + d0
+
+    sz = np.concatenate([vdot(z[i:i + chunk]) + eta / 2 for i in range(0, len(z), chunk)]) if len(z) else np.zeros(0)
+    sy = np.concatenate([opts.eps / 2 - _values(base, basis, y[i:i + chunk]) @ theta
+                         for i in range(0, len(y), chunk)]) if len(y) else np.zeros(0)
+    return np.nan_to_num(sz, nan=np.inf), np.nan_to_num(sy, nan=np.inf)
+
+
+def _worst(scores, n):
+    bad = np.flatnonzero(scores > 0)
+    return bad[np.argsort(-scores[bad])[:n]]
+
+
+def synthesise(base, opts: SynthesisOptions = SynthesisOptions(), basis=None) -> Synthesis:
+    """Find ``theta`` for the base controller (a :class:`controllers.hong.Levels`) by cutting planes."""
+    clock = time.perf_counter()
+    basis = default_basis(base) if basis is None else tuple(basis)
+    rng = np.random.default_rng(opts.seed)
+    r = base.r
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        z = sample_sphere(base, opts.samples, rng).z
+        y = sample_subsphere(base.weights, opts.positivity_samples, rng) if r > 1 else np.zeros((0, 0))
+        D, d0 = _rows(base, basis, z)
+        Phi = _values(base, basis, y) if r > 1 else np.zeros((0, len(basis)))
+        history, lp_seconds = [], 0.0
+        for rounds in range(1, opts.rounds + 1):
+            theta, eta, dual_y, mu, sec = solve_margin_lp(D, d0, Phi, opts)
+            lp_seconds += sec
+            common = dict(rounds=rounds, constraints=len(D) + len(Phi), coefficients=len(basis))
+            if eta <= 0:
+                return _infeasible(base, basis, z, y, D, d0, Phi, opts, clock, lp_seconds, history, common)
+            lp_clock = time.perf_counter()
+            eta = opts.keep * eta
+            theta = smallest_theta(D, d0, Phi, opts, eta)
+            lp_seconds += time.perf_counter() - lp_clock
+            checked, found_bad = 0, None
+            while checked < opts.fresh:
+                n = min(opts.batch, opts.fresh - checked)
+                fz = sample_sphere(base, n, rng).z
+                fy = sample_subsphere(base.weights, max(n // 4, 1), rng) if r > 1 else np.zeros((0, 0))
+                sz, sy = _violations(base, basis, theta, eta, fz, fy, opts)
+                checked += n
+                bad = int((sz > 0).sum() + (sy > 0).sum())
+                if bad:
+                    found_bad = (fz, fy, sz, sy, bad)
+                    break
+            if found_bad is None:
+                history.append((common["constraints"], eta, 0))
+                return Synthesis("found", Synthesised(base, basis, theta), eta, validated=checked, violations=0,
+                                 seconds=time.perf_counter() - clock, lp_seconds=lp_seconds,
+                                 history=tuple(history), **common)
+            fz, fy, sz, sy, bad = found_bad
+            history.append((common["constraints"], eta, bad))
+            iz, iy = _worst(sz, opts.cuts), _worst(sy, opts.cuts)
+            Dz, dz = _rows(base, basis, fz[iz])
+            keep = np.all(np.isfinite(Dz), axis=1) & np.isfinite(dz)
+            D, d0, z = np.concatenate([D, Dz[keep]]), np.concatenate([d0, dz[keep]]), np.concatenate([z, fz[iz][keep]])
+            if len(iy):
+                Phi, y = np.concatenate([Phi, _values(base, basis, fy[iy])]), np.concatenate([y, fy[iy]])
+    return Synthesis("not_converged", None, eta, seconds=time.perf_counter() - clock, lp_seconds=lp_seconds,
+                     history=tuple(history), violations=bad,
+                     message=f"{opts.rounds} rounds left {bad} violations in a fresh batch", **common)
+
+
+def _infeasible(base, basis, z, y, D, d0, Phi, opts, clock, lp_seconds, history, common) -> Synthesis:
+    """Margin ``<= 0``: re-solve with ``eps = 0`` (the strongest statement) and check its dual exactly."""
+    _, eta0, dual_y, mu, sec = solve_margin_lp(D, d0, Phi, opts, eps=0.0)
+    history.append((common["constraints"], eta0, None))
+    iy, imu = np.flatnonzero(dual_y > 0), np.flatnonzero(mu > 0)
+    cert = Infeasibility(z=tuple(map(tuple, z[iy])), y=tuple(dual_y[iy]), positivity_points=tuple(map(tuple, y[imu])),
+                         mu=tuple(mu[imu]), bound=opts.bound, eps=0.0)
+    value = check_infeasibility(base, basis, cert)
+    ok = value <= 0
+    return Synthesis("infeasible" if ok else "not_converged", None, eta0, seconds=time.perf_counter() - clock,
+                     lp_seconds=lp_seconds + sec, infeasibility=cert, certificate_check=float(value),
+                     history=tuple(history),
+                     message=(f"no theta with |theta_k| <= {opts.bound:g} and F >= 0 on the samples makes Vdot < 0 "
+                              f"on the {len(iy)} points of the certificate (exact Farkas bound {float(value):.3g})"
+                              if ok else f"the LP margin is {eta0:.3g} but its dual does not check "
+                                         f"(exact bound {float(value):.3g} > 0)"), **common)
+
+
+def _exact(x) -> Fraction:
+    """The exact value of a finite ``mpf``."""
+    if not mpmath.isfinite(x):
+        raise ValueError("a certificate row is not finite.")
+    man, exp = mpmath.mpf(x).man_exp
+    return Fraction(man) * Fraction(2) ** exp
+
+
+def check_infeasibility(base, basis, cert: Infeasibility) -> Fraction:
+    """The Farkas bound on the margin, in exact rationals from 50-digit values of the involved rows.
+
+    ``<= 0``: every ``theta`` with ``|theta_k| <= bound`` and ``F >= eps`` at the positivity points
+    has ``Vdot >= 0`` at one of the certificate's points. A tampered certificate gives ``> 0``.
+    """
+    if len(cert.y) != len(cert.z) or len(cert.mu) != len(cert.positivity_points):
+        raise ValueError("a certificate needs one multiplier per point.")
+    if any(v < 0 for v in cert.y + cert.mu) or not any(v > 0 for v in cert.y):
+        raise ValueError("a certificate's multipliers are nonnegative and some y is positive.")
+    K = len(basis)
+    total = [Fraction(0)] * K
+    rhs = Fraction(0)
+    with mpmath.workdps(50):
+        for point, yi in zip(cert.z, cert.y):
+            mp = tuple(mpmath.mpf(float(c)) for c in point)
+            _, flows, _, flow_r = flow_rows(base, basis, mp, mpmath_namespace)
+            yi = Fraction(yi)
+            rhs -= yi * _exact(flow_r)
+            total = [t + yi * _exact(f) for t, f in zip(total, flows)]
+        for point, mi in zip(cert.positivity_points, cert.mu):
+            mp = tuple(mpmath.mpf(float(c)) for c in point) + (mpmath.mpf(0),)
+            values, _, _, _ = flow_rows(base, basis, mp, mpmath_namespace)
+            mi = Fraction(mi)
+            rhs -= mi * Fraction(cert.eps)
+            total = [t - mi * _exact(v) for t, v in zip(total, values)]
+    bound = Fraction(cert.bound)
+    return (rhs + bound * sum(abs(t) for t in total)) / sum(Fraction(v) for v in cert.y)

@@ -1,0 +1,235 @@
+"""Synthesised Lyapunov functions ``V = F(z_1..z_{r-1}) + W_r`` for a base controller (issue 6).
+
+``F = sum_k theta_k phi_k`` is a combination of homogeneous functions of
+``z_1..z_{r-1}`` of Hong's degree ``m = B = beta_0 + 1`` (THEORY 1.1):
+
+- :class:`LevelTerm`: Hong's ``W_k`` (``k <= r-1``), with the controller's
+  gains or with other *virtual* gains ``l'_1..l'_{k-1}``; its gradient is the
+  fused reverse accumulation of :meth:`controllers.hong.Levels.level`;
+- :class:`Monomial`: ``prod_i f_i(z_i)``, ``f_i = |z_i|^{a_i}`` or
+  ``sig(z_i)^{a_i}``, with ``sum_i a_i p_i = m``; every exponent is ``0``,
+  ``>= 1`` for ``sig`` or ``> 1`` for ``|.|``, so ``phi`` is C^1.
+
+``W_r`` is the base controller's last term, the only one with ``z_r``, so
+``d_r V = w_r`` and H2 (``d_r V1 u0 = V^{lam-1} w_r u0 <= 0``) holds by
+construction. ``V1 = V^lam / lam`` with Hong's ``lam = p_r / m``
+(degree ``2 p_{r+1}``). Everything is written over the array namespace, so
+the sampler, the branch-and-bound and the simulation use it unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from functools import cached_property
+from itertools import combinations
+
+from .hong import ControllerTerms, Levels
+from .namespace import numpy_namespace
+
+__all__ = ["LevelTerm", "Monomial", "default_basis", "Synthesised", "flow_rows"]
+
+
+@dataclass(frozen=True)
+class LevelTerm:
+    """Hong's ``W_k`` of order ``r`` with virtual gains ``l'_1..l'_{k-1}`` (degree ``m``, ``>= 0``)."""
+
+    r: int
+    k: int
+    gains: tuple = ()
+
+    @cached_property
+    def _levels(self) -> Levels:
+        return Levels(self.r, tuple(self.gains) + (1.0,) * (self.r - len(self.gains)))
+
+    @property
+    def name(self) -> str:
+        return f"W_{self.k}" + (f"(l' = {', '.join(f'{g:g}' for g in self.gains)})" if self.gains else "")
+
+    def spec(self) -> dict:
+        return {"kind": "level", "k": self.k, "gains": list(self.gains)}
+
+    def evaluate(self, z, xp):
+        """``(phi, (d_1 phi, ..., d_{r-1} phi))`` at ``z`` (at least ``k`` components)."""
+        value, grad = self._levels.level(tuple(z), self.k, xp)
+        zero = xp.const(0) * z[0]
+        return value, tuple(grad) + (zero,) * (self.r - 1 - self.k)
+
+
+@dataclass(frozen=True)
+class Monomial:
+    """``prod_i f_i(z_i)`` with ``f_i = sig(z_i)^{a_i}`` (``odd[i]``) or ``|z_i|^{a_i}``."""
+
+    exponents: tuple  # Fractions a_1..a_{r-1}
+    odd: tuple  # bools
+
+    @property
+    def name(self) -> str:
+        parts = [f"{'sig' if o else 'abs'}(z{i + 1})^{a}" for i, (a, o) in enumerate(zip(self.exponents, self.odd))
+                 if a != 0]
+        return " ".join(parts)
+
+    def spec(self) -> dict:
+        return {"kind": "monomial", "exponents": [str(a) for a in self.exponents], "odd": list(self.odd)}
+
+    def evaluate(self, z, xp):
+        factors, slopes = [], []
+        for zi, a, o in zip(z, self.exponents, self.odd):
+            if a == 0:
+                factors.append(None)
+                slopes.append(None)
+                continue
+            factors.append(xp.sig(zi, a) if o else xp.pow_abs(zi, a))
+            # d/dz sig(z)^a = a |z|^{a-1}; d/dz |z|^a = a sig(z)^{a-1}.
+            slopes.append(xp.const(a) * (xp.pow_abs(zi, a - 1) if o else xp.sig(zi, a - 1)))
+        n = len(self.exponents)
+        zero = xp.const(0) * z[0]
+        value = _product([f for f in factors if f is not None], xp, z[0])
+        grad = []
+        for j in range(n):
+            if factors[j] is None:
+                grad.append(zero)
+            else:
+                grad.append(_product([slopes[j]] + [f for i, f in enumerate(factors) if i != j and f is not None],
+                                     xp, z[0]))
+        return value, tuple(grad)
+
+
+def _product(items, xp, like):
+    out = xp.const(1) + xp.const(0) * like
+    for x in items:
+        out = out * x
+    return out
+
+
+def _from_spec(r: int, spec: dict):
+    if spec["kind"] == "level":
+        return LevelTerm(r, int(spec["k"]), tuple(float(g) for g in spec["gains"]))
+    return Monomial(tuple(Fraction(a) for a in spec["exponents"]), tuple(bool(o) for o in spec["odd"]))
+
+
+def default_basis(base: Levels, scales=(Fraction(1, 4), Fraction(1, 2), 1, 2, 4),
+                  grid=(Fraction(0), Fraction(1, 2), Fraction(1))) -> tuple:
+    """The family of issue 6 for ``base``: Hong's ``W_k`` with the controller's gains and with virtual
+    gains ``s l_{k-1}`` (``s`` in ``scales``), and every C^1 monomial of degree ``m`` in one or two of
+    ``z_1..z_{r-1}`` whose exponents sit on ``grid`` (fractions of their admissible range)."""
+    r, p, m = base.r, base.weights.p, base.exponents.degree
+    n = r - 1
+    terms = [LevelTerm(r, 1)]
+    for k in range(2, r):
+        own = tuple(base.gains[: k - 1])
+        for s in scales:
+            terms.append(LevelTerm(r, k, own[:-1] + (float(s * own[-1]),)))
+    seen = set()
+
+    def add(exps, odd):
+        if any((a == 1 and not o) for a, o in zip(exps, odd) if a != 0):
+            return  # |z|^1 is not C^1
+        key = (exps, odd)
+        if key not in seen:
+            seen.add(key)
+            terms.append(Monomial(exps, odd))
+
+    for i in range(n):
+        exps = tuple(m / p[i] if j == i else Fraction(0) for j in range(n))
+        for o in ((True,) if i == 0 else (False, True)):  # |z_1|^m = m W_1
+            add(exps, tuple(o if j == i else False for j in range(n)))
+    for i, j in combinations(range(n), 2):
+        top = (m - p[j]) / p[i]  # a_i in [1, top] keeps a_j = (m - a_i p_i) / p_j >= 1
+        if top < 1:
+            continue
+        for t in grid:
+            ai = 1 + t * (top - 1)
+            aj = (m - ai * p[i]) / p[j]
+            exps = tuple(ai if x == i else aj if x == j else Fraction(0) for x in range(n))
+            for oi in (False, True):
+                for oj in (False, True):
+                    add(exps, tuple(oi if x == i else oj if x == j else False for x in range(n)))
+    return tuple(terms)
+
+
+def flow_rows(base: Levels, basis, z, xp=numpy_namespace, switch=None):
+    """What the synthesis LP needs at ``z`` (components): per basis function ``phi_k`` and ``Vdot``
+    contribution ``sum_{j<r} d_j phi_k z_{j+1}``, and the fixed part ``W_r`` with
+    ``sum_{j<r} d_j W_r z_{j+1} + w_r u0``. Returns ``(values, flows, W_r, flow_r)``."""
+    r = base.r
+    _, _, top, grad_r = base.last_level(z, xp, switch)
+    flow_r = top.w * top.u0
+    for j in range(r - 1):
+        flow_r = grad_r[j] * z[j + 1] + flow_r
+    values, flows = [], []
+    for phi in basis:
+        value, grad = phi.evaluate(z[: r - 1], xp)
+        f = grad[0] * z[1]
+        for j in range(1, r - 1):
+            f = f + grad[j] * z[j + 1]
+        values.append(value)
+        flows.append(f)
+    return values, flows, top.W, flow_r
+
+
+class Synthesised:
+    """The base controller with ``V1`` replaced by ``(F + W_r)^lam / lam``, ``F = sum theta_k phi_k``.
+
+    Same interface as the controllers (``terms``, ``feedback``, ``u0``): the feedback ``u0`` is the
+    base controller's; only the Lyapunov function changes.
+    """
+
+    lyapunov = "synthesised"
+
+    def __init__(self, base: Levels, basis, theta):
+        if len(basis) != len(theta):
+            raise ValueError(f"`theta` must have one coefficient per basis function ({len(basis)}), got {len(theta)}.")
+        self.base = base
+        self.basis = tuple(basis)
+        self.theta = tuple(float(t) for t in theta)
+        self.name, self.r, self.gains = base.name, base.r, base.gains
+        self.weights, self.exponents = base.weights, base.exponents
+
+    def __repr__(self):
+        return f"Synthesised({self.base!r}, {len(self.basis)} basis functions)"
+
+    def spec(self) -> dict:
+        return {"basis": [phi.spec() for phi in self.basis], "names": [phi.name for phi in self.basis],
+                "theta": list(self.theta)}
+
+    @classmethod
+    def from_spec(cls, base: Levels, spec: dict) -> "Synthesised":
+        return cls(base, tuple(_from_spec(base.r, s) for s in spec["basis"]), spec["theta"])
+
+    def _F(self, z, xp):
+        zero = xp.const(0) * z[0]
+        F, grad = zero, [zero] * (self.r - 1)
+        for th, phi in zip(self.theta, self.basis):
+            if th == 0:
+                continue
+            value, g = phi.evaluate(z[: self.r - 1], xp)
+            F = F + th * value
+            grad = [a + th * b for a, b in zip(grad, g)]
+        return F, grad
+
+    def terms(self, z, xp=numpy_namespace, switch=None) -> ControllerTerms:
+        """THEORY 1's quantities with the synthesised ``V`` in place of ``V0`` (``W = (F, W_r)``)."""
+        if len(z) != self.r:
+            raise ValueError(f"`z` must have r = {self.r} components, got {len(z)}.")
+        v, w, top, grad_r = self.base.last_level(z, xp, switch)
+        F, grad_F = self._F(z, xp)
+        V = F + top.W
+        grad0 = [a + b for a, b in zip(grad_F, grad_r[:-1])] + [top.w]
+        lam = self.exponents.lam
+        P = xp.pow_abs(V, lam - 1)
+        flow = top.w * top.u0
+        for j in range(self.r - 1):
+            flow = grad0[j] * z[j + 1] + flow
+        return ControllerTerms(z=tuple(z), v=tuple(v) + (top.u0,), w=tuple(w) + (top.w,), W=(F, top.W), V0=V,
+                               V1=xp.pow_abs(V, lam) / xp.const(lam), grad_V1=tuple(P * g for g in grad0),
+                               V1dot=P * flow)
+
+    def u0(self, z, xp=numpy_namespace):
+        return self.base.u0(z, xp)
+
+    def feedback(self, z, xp=numpy_namespace):
+        """``(u0, d_r V1) = (u0, V^{lam-1} w_r)``."""
+        _, _, top, _ = self.base.last_level(z, xp)
+        F, _ = self._F(z, xp)
+        return top.u0, xp.pow_abs(F + top.W, self.exponents.lam - 1) * top.w
