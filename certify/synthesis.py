@@ -291,8 +291,8 @@ def _exact(x) -> Fraction:
     """The exact value of a finite ``mpf``."""
     if not mpmath.isfinite(x):
         raise ValueError("a certificate row is not finite.")
-    man, exp = mpmath.mpf(x).man_exp
-    return Fraction(man) * Fraction(2) ** exp
+    sign, man, exp, _ = mpmath.mpf(x)._mpf_  # x = (-1)^sign man 2^exp exactly
+    return (-1) ** sign * Fraction(man) * Fraction(2) ** exp
 
 
 def check_infeasibility(base, basis, cert: Infeasibility) -> Fraction:
