@@ -9,7 +9,7 @@ from .certificate import certificate_data
 from .check import CheckOptions, Problem, check_tuning, lyapunov_controller
 from .results import CheckResult
 from .rigorous import RigorOptions, certify_result
-from .synthesis import SynthesisOptions
+from .synthesis import Synthesis, SynthesisOptions
 
 __all__ = ["certify_tuning"]
 
@@ -17,7 +17,7 @@ __all__ = ["certify_tuning"]
 def certify_tuning(order: int, controller: str, gains, kP: float = 1.0, kI: float = 1.0,
                    plant: PlantBounds = PAPER_PLANT, options: CheckOptions = CheckOptions(),
                    rigor: RigorOptions | None = RigorOptions(), *, with_certificate: bool = False,
-                   lyapunov: str = "hong", synthesis: SynthesisOptions = SynthesisOptions()):
+                   lyapunov: str = "hong", synthesis: SynthesisOptions | Synthesis = SynthesisOptions()):
     """Sample the constants of Theorems 1-3 and Proposition 1, then (unless ``rigor`` is ``None``)
     prove them on the whole sphere. ``lyapunov``, ``synthesis``: as in :func:`check_tuning`.
 

@@ -27,7 +27,7 @@ from .programs import SolverError, largest_box
 from .results import (H1, H2, H3, CheckResult, Counterexample, Hypotheses, Prop1, Status, Theorem1, Theorem2,
                       Theorem3)
 from .sampling import polar_to_points, sample_extended, sample_sphere
-from .synthesis import SynthesisOptions, synthesise
+from .synthesis import Synthesis, SynthesisOptions, synthesise
 
 __all__ = ["CheckOptions", "check_tuning", "Problem", "LYAPUNOV", "lyapunov_controller"]
 
@@ -374,11 +374,12 @@ def _prop1(problem: Problem, h, pieces, th1: Theorem1, th2: Theorem2) -> Prop1:
 
 def check_tuning(order: int, controller: str, gains, kP: float = 1.0, kI: float = 1.0,
                  plant: PlantBounds = PAPER_PLANT, options: CheckOptions = CheckOptions(),
-                 lyapunov: str = "hong", synthesis: SynthesisOptions = SynthesisOptions()) -> CheckResult:
+                 lyapunov: str = "hong", synthesis: SynthesisOptions | Synthesis = SynthesisOptions()) -> CheckResult:
     """The sampled certificate of the HOST tuning ``(controller, l = gains, kP, kI)`` for ``plant``.
 
     ``lyapunov``: ``hong`` (Hong's ``V1``) or ``synthesised`` (``V = F + W_r`` found by
-    :func:`certify.synthesis.synthesise` with ``synthesis``; the result's ``synthesis`` records it).
+    :func:`certify.synthesis.synthesise` with ``synthesis``, or given as a :class:`Synthesis` for
+    this controller; the result's ``synthesis`` records it).
 
     **Returns:** a :class:`CheckResult`; hypotheses that fail are ``refuted`` with a counterexample
     confirmed in 50-digit arithmetic, and whatever depends on them is ``not_applicable``.
@@ -407,8 +408,8 @@ def _no_synthesis(inputs, syn) -> CheckResult:
     status = Status.REFUTED if syn.status == "infeasible" else Status.NOT_APPLICABLE
     reason = f"synthesis {syn.status}: {syn.message}"
     h1 = H1(status, c=None, argmin=None, reason=reason)
-    na = H2(Status.NOT_APPLICABLE, max_drV1_u0=float("nan"), argmax=())
-    h3 = H3(Status.NOT_APPLICABLE, v1=float("nan"), argmax=())
+    na = H2(Status.NOT_APPLICABLE, max_drV1_u0=None, argmax=())
+    h3 = H3(Status.NOT_APPLICABLE, v1=None, argmax=())
     why = "no synthesised Lyapunov function"
     return CheckResult(inputs, Hypotheses(h1, na, h3, samples=0), Theorem1(Status.NOT_APPLICABLE, reason=why),
                        Theorem2(Status.NOT_APPLICABLE, reason=why), Theorem3(Status.NOT_APPLICABLE, reason=why),
@@ -428,7 +429,12 @@ def _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis
                   initial_state=None if options.initial_state is None else list(options.initial_state))
     timings, record = {}, None
     if lyapunov == "synthesised":
-        syn = synthesise(ctrl, synthesis_options)
+        if isinstance(synthesis_options, Synthesis):
+            syn = synthesis_options
+            if syn.lyapunov is not None and (syn.lyapunov.name, syn.lyapunov.gains) != (ctrl.name, ctrl.gains):
+                raise InvalidParameterError("`synthesis` was found for another controller or other gains.")
+        else:
+            syn = synthesise(ctrl, synthesis_options)
         timings["synthesis"] = syn.seconds
         if syn.lyapunov is None:
             return _no_synthesis(inputs, syn)

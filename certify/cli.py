@@ -77,6 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--seed", type=int, default=0)
     check.add_argument("--reset-period", type=float, default=1.0, help="h of Theorem 3 (resets at n h / lambda)")
     check.add_argument("--json", type=Path, help="write the result as JSON to this file")
+    _add_lyapunov(check)
     rig = check.add_argument_group("rigorous stage (interval branch-and-bound over the whole sphere)")
     rig.add_argument("--no-rigorous", action="store_true", help="stop after sampling (every value stays 'sampled')")
     rig.add_argument("--margin", type=float, default=0.05,
@@ -106,6 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("--seed", type=int, default=0)
     tune.add_argument("--no-rigorous", action="store_true", help="return the sampled certificate only")
     tune.add_argument("--json", type=Path, help="write the tuning and its certificate to this file")
+    _add_lyapunov(tune)
     simulate = sub.add_parser("simulate", parents=[common], help="closed-loop simulations of the paper's loops",
                               epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     simulate.add_argument("--scenario", choices=["pure", "host", "theorem2", "theorem3", "prop1", "paper"],
@@ -129,6 +131,24 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--json", type=Path, help="write the per-loop results to this file")
     simulate.add_argument("--out", type=Path, help="folder for the paper's run data and figures (scenario paper)")
     return parser
+
+
+def _add_lyapunov(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("Lyapunov function V1 (issue 6)")
+    g.add_argument("--lyapunov", choices=["hong", "synthesised"], default="hong",
+                   help="Hong's V1, or V = F + W_r synthesised by linear programming (default hong)")
+    g.add_argument("--synthesis-fresh", type=int, default=1_000_000,
+                   help="fresh samples that must show no violation of the synthesised V (default 10^6)")
+    g.add_argument("--synthesis-bound", type=float, default=1e3, help="bound on |theta_k| (default 1000)")
+
+
+def _synthesis_options(args):
+    from .synthesis import SynthesisOptions
+
+    try:
+        return SynthesisOptions(fresh=args.synthesis_fresh, bound=args.synthesis_bound, seed=args.seed)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def _add_paper_options(p: argparse.ArgumentParser) -> None:
@@ -171,6 +191,11 @@ def _summary(result) -> str:
     for name, group, key in rows:
         value, sampled = getattr(group, key), getattr(group, f"{key}_sampled", None)
         lines.append(f"{name:<20} {group.status.value:<15} {_num(value):>12} {_num(sampled):>12}")
+    from reports.render import lyapunov_lines
+
+    lines += lyapunov_lines(result.to_dict())
+    if h.H1.reason:
+        lines.append(f"H1: {h.H1.reason}")
     if h.H1.counterexample is not None:
         ce = h.H1.counterexample
         lines.append(f"H1 counterexample: z = {tuple(round(float(c), 6) for c in ce.point)}, "
@@ -210,7 +235,8 @@ def _run_check(args) -> int:
     elif args.claim or args.certificate:
         raise UsageError("`--claim` and `--certificate` need the rigorous stage (drop `--no-rigorous`)")
     result, certificate = certify_tuning(args.order, args.controller, args.gains, args.kp, args.ki, _plant(args),
-                                         options, rigor, with_certificate=True)
+                                         options, rigor, with_certificate=True, lyapunov=args.lyapunov,
+                                         synthesis=_synthesis_options(args))
     print(_summary(result))
     if args.json is not None:
         _write_text(args.json, result.to_json())
@@ -267,7 +293,8 @@ def _run_tune(args) -> int:
 
     options = TuningOptions(objective=args.objective, seconds=args.time_budget,
                             start=None if args.start is None else tuple(args.start), max_gain=args.max_gain,
-                            samples=args.samples, seed=args.seed, rigorous=not args.no_rigorous)
+                            samples=args.samples, seed=args.seed, rigorous=not args.no_rigorous,
+                            lyapunov=args.lyapunov, synthesis=_synthesis_options(args))
     tuning = admissible_tuning(args.order, args.controller, _plant(args), options)
     if not tuning.found:
         print(f"no admissible tuning found: {tuning.message}")

@@ -281,8 +281,9 @@ def _infeasible(base, basis, z, y, D, d0, Phi, opts, clock, lp_seconds, history,
     return Synthesis("infeasible" if ok else "not_converged", None, eta0, seconds=time.perf_counter() - clock,
                      lp_seconds=lp_seconds + sec, infeasibility=cert, certificate_check=float(value),
                      history=tuple(history),
-                     message=(f"no theta with |theta_k| <= {opts.bound:g} and F >= 0 on the samples makes Vdot < 0 "
-                              f"on the {len(iy)} points of the certificate (exact Farkas bound {float(value):.3g})"
+                     message=(f"no theta with |theta_k| <= {opts.bound:g} and F >= 0 at the certificate's {len(imu)} "
+                              f"points of the sphere of R^{base.r - 1} makes Vdot < 0 at all its {len(iy)} points "
+                              f"of the sphere of R^{base.r} (exact Farkas bound {float(value):.3g})"
                               if ok else f"the LP margin is {eta0:.3g} but its dual does not check "
                                          f"(exact bound {float(value):.3g} > 0)"), **common)
 

@@ -29,6 +29,7 @@ from .api import certify_tuning
 from .check import CheckOptions
 from .results import CheckResult, Status
 from .rigorous import RigorOptions
+from .synthesis import SynthesisOptions, synthesise
 
 __all__ = ["TuningOptions", "Tuning", "admissible_tuning", "truncated_ratio", "truncated_margin"]
 
@@ -49,8 +50,12 @@ class TuningOptions:
     kP_grid: tuple = (1.0, 1.5, 2.0)
     kI_grid: tuple = (0.25, 0.5, 1.0, 2.0)
     rigorous: bool = True
+    lyapunov: str = "hong"  # or "synthesised": only l_r is searched, the other gains are `start`'s
+    synthesis: SynthesisOptions = SynthesisOptions()
 
     def __post_init__(self):
+        if self.lyapunov not in ("hong", "synthesised"):
+            raise InvalidParameterError(f"`lyapunov` must be hong or synthesised, got {self.lyapunov!r}.")
         if self.objective not in OBJECTIVES:
             raise InvalidParameterError(f"`objective` must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}.")
 
@@ -65,7 +70,7 @@ class Tuning:
     kI: float | None
     lam: float | None
     certificate: CheckResult | None
-    levels: tuple  # per level: (k, l_k, truncated margin)
+    levels: tuple  # per level: (k, l_k, truncated margin); synthesised family: ((r, l_r, LP margin eta),)
     seconds: float
     message: str
 
@@ -128,6 +133,8 @@ def admissible_tuning(order: int, controller: str = "hong", plant: PlantBounds =
     gains = list(options.start) if options.start is not None else [1.0] * r
     if len(gains) != r:
         raise InvalidParameterError(f"`start` must have r = {r} gains, got {len(gains)}.")
+    if options.lyapunov == "synthesised":
+        return _synthesised_tuning(r, controller, gains, plant, options, start)
     levels = []
     for k in range(2, r + 1):
         zk = _sphere_of_level(r, k, options.samples, rng)
@@ -157,6 +164,37 @@ def admissible_tuning(order: int, controller: str = "hong", plant: PlantBounds =
     return _integral_gains(r, controller, gains, plant, options, levels, start)
 
 
+def _synthesised_tuning(r, controller, gains, plant, options, start) -> Tuning:
+    """The smallest ``l_r`` (doubling from ``start``'s, then 4 geometric bisection steps) for which a
+    synthesised ``V`` is found, then the integral gains for it."""
+    found = {}
+
+    def synthesis_at(g):
+        if time.perf_counter() - start > options.seconds:
+            raise TimeoutError
+        found[g] = synthesise(make_controller(controller, r, gains[:-1] + [g]), options.synthesis)
+        return found[g].status == "found"
+
+    g, low = gains[-1], None
+    try:
+        while not synthesis_at(g):
+            low, g = g, 2 * g
+            if g > options.max_gain:
+                return Tuning(False, None, None, None, None, None, (), time.perf_counter() - start,
+                              f"no synthesised V for l_{r} <= {options.max_gain:g}")
+        for _ in range(4 if low is not None else 0):
+            mid = float(np.sqrt(low * g))
+            low, g = (low, mid) if synthesis_at(mid) else (mid, g)
+    except TimeoutError:
+        if not any(s.status == "found" for s in found.values()):
+            return Tuning(False, None, None, None, None, None, (), time.perf_counter() - start,
+                          f"time budget spent searching l_{r}")
+        g = min(k for k, s in found.items() if s.status == "found")
+    gains[-1] = g
+    levels = ((r, g, found[g].eta),)
+    return _integral_gains(r, controller, gains, plant, options, levels, start, found[g])
+
+
 def _score(result: CheckResult, objective: str) -> float:
     if result.theorem1.status in (Status.REFUTED, Status.NOT_APPLICABLE) or result.theorem1.d is None:
         return np.inf
@@ -166,12 +204,13 @@ def _score(result: CheckResult, objective: str) -> float:
     return np.inf if lam is None else lam
 
 
-def _integral_gains(r, controller, gains, plant, options, levels, start) -> Tuning:
+def _integral_gains(r, controller, gains, plant, options, levels, start, synthesis=None) -> Tuning:
     check = CheckOptions(samples=options.samples, seed=options.seed)
+    family = dict(lyapunov=options.lyapunov, synthesis=synthesis) if synthesis is not None else {}
     best = None
     for kP in options.kP_grid:
         for kI in options.kI_grid:
-            res = certify_tuning(r, controller, gains, kP, kI, plant, check, rigor=None)
+            res = certify_tuning(r, controller, gains, kP, kI, plant, check, rigor=None, **family)
             score = _score(res, options.objective)
             if best is None or score < best[0]:
                 best = (score, kP, kI, res)
@@ -182,7 +221,7 @@ def _integral_gains(r, controller, gains, plant, options, levels, start) -> Tuni
     if options.rigorous:
         left = max(options.seconds - (time.perf_counter() - start), 10.0)
         rigor = RigorOptions(seconds=left / 10, progress=False)
-        res = certify_tuning(r, controller, gains, kP, kI, plant, check, rigor)
+        res = certify_tuning(r, controller, gains, kP, kI, plant, check, rigor, **family)
         if res.hypotheses.H1.status is Status.REFUTED or res.theorem1.status is Status.REFUTED:
             return Tuning(False, None, None, None, None, res, tuple(levels), time.perf_counter() - start,
                           "the rigorous stage refuted the sampled tuning")

@@ -115,6 +115,8 @@ def default_basis(base: Levels, scales=(Fraction(1, 4), Fraction(1, 2), 1, 2, 4)
     ``z_1..z_{r-1}`` whose exponents sit on ``grid`` (fractions of their admissible range)."""
     r, p, m = base.r, base.weights.p, base.exponents.degree
     n = r - 1
+    if n == 0:
+        return ()  # r = 1: V = W_1 = |z_1|^{3/2} / (3/2), nothing to synthesise
     terms = [LevelTerm(r, 1)]
     for k in range(2, r):
         own = tuple(base.gains[: k - 1])

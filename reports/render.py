@@ -12,7 +12,7 @@ from pathlib import Path
 from .figures import draw
 from .model import Report
 
-__all__ = ["markdown", "html_page", "write_report", "summary_rows"]
+__all__ = ["markdown", "html_page", "write_report", "summary_rows", "lyapunov_lines"]
 
 CONSTANTS = (
     ("H1 c", "hypotheses", "H1", "c"), ("H2 max d_rV1 u0", "hypotheses", "H2", "max_drV1_u0"),
@@ -42,9 +42,28 @@ def summary_rows(check: dict) -> list[tuple[str, str, str, str, str]]:
     return rows
 
 
+def lyapunov_lines(check: dict) -> list[str]:
+    """Which ``V1`` a check used; for a synthesised one its LP record and its nonzero ``theta``."""
+    syn = check.get("synthesis")
+    if check["input"].get("lyapunov", "hong") == "hong" or syn is None:
+        return ["Lyapunov function: Hong's V1 (THEORY 1.1)."]
+    lines = [f"Lyapunov function: synthesised V = F + W_r, V1 = V^lam / lam (issue 6); synthesis {syn['status']} "
+             f"(sampled): margin eta = {_fmt(syn['eta'])}, {syn['constraints']} LP constraints x "
+             f"{syn['coefficients']} coefficients, {syn['rounds']} cutting-plane rounds, {syn['validated']} fresh "
+             f"samples checked with {syn['violations']} violations, {syn['seconds']:.1f} s "
+             f"({syn['lp_seconds']:.1f} s in the LP)."]
+    if syn.get("theta") is not None:
+        terms = [f"{t:+.6g} {n}" for n, t in zip(syn["names"], syn["theta"]) if t != 0]
+        lines.append("F = " + " ".join(terms) if terms else "F = 0")
+    if syn.get("message"):
+        lines.append(syn["message"] + ".")
+    return lines
+
+
 def _check_title(check: dict) -> str:
     i = check["input"]
-    return (f"{i['controller']}, r = {i['order']}, l = {tuple(i['gains'])}, kP = {i['kP']}, kI = {i['kI']} "
+    family = "synthesised V1" if i.get("lyapunov", "hong") == "synthesised" else "Hong's V1"
+    return (f"{i['controller']}, r = {i['order']}, l = {tuple(i['gains'])}, kP = {i['kP']}, kI = {i['kI']}, {family} "
             f"({i['samples']} samples{', rigorous stage' if check.get('rigorous') else ', sampled only'})")
 
 
@@ -58,10 +77,13 @@ def markdown(report: Report) -> str:
         out += [f"## Check: {_check_title(check)}", "", "| constant | status | value | sampled | certified |",
                 "| --- | --- | --- | --- | --- |"]
         out += [f"| {' | '.join(row)} |" for row in summary_rows(check)]
+        out += [""] + lyapunov_lines(check)
         ce = check["hypotheses"]["H1"]["counterexample"]
         if ce:
             out += ["", f"H1 counterexample at z = {tuple(round(c, 6) for c in ce['point'])}: "
                         f"V1dot / V1^(1/2) = {ce['value_high_precision']} (50 digits)."]
+        if check["hypotheses"]["H1"].get("reason"):
+            out.append(f"- H1: {check['hypotheses']['H1']['reason']}")
         for group in ("theorem1", "theorem2", "theorem3", "prop1"):
             if check[group].get("reason"):
                 out.append(f"- {group}: {check[group]['reason']}")
@@ -107,7 +129,7 @@ def html_page(report: Report, directory: Path) -> str:
         for label, status, value, sampled, cert in summary_rows(check):
             parts.append(f"<tr><td>{e(label)}</td><td class='{e(status)}'>{e(status)}</td><td>{e(value)}</td>"
                          f"<td>{e(sampled)}</td><td>{e(cert)}</td></tr>")
-        parts.append("</table>")
+        parts.append("</table>" + "".join(f"<p>{e(line)}</p>" for line in lyapunov_lines(check)))
     parts.append("<h2>The paper's statements, checked</h2><table><tr><th>where</th><th>statement</th>"
                  "<th>verdict</th><th>evidence</th></tr>")
     for s in report.statements:

@@ -1,0 +1,217 @@
+"""Synthesised Lyapunov functions (issue 6): the family, the LP with cutting planes, the Farkas
+certificate, and the synthesised V1 through the sampled and rigorous stages."""
+
+from dataclasses import replace
+
+import mpmath
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from certify import synthesis as S
+from certify.api import certify_tuning
+from certify.branch_and_bound import Outcome, prove
+from certify.certificate import recheck
+from certify.check import CheckOptions, Problem, check_tuning, lyapunov_controller
+from certify.claims import HypothesisClaim
+from certify.interval import Interval, interval_namespace
+from certify.results import Status
+from certify.rigorous import RigorOptions
+from controllers import Weights, components, make_controller
+from controllers.host import HostGains
+from controllers.plants import PAPER_PLANT
+from controllers.synthesised import LevelTerm, Synthesised, default_basis
+from test_controllers import degrees, evaluate, mp_gradient, sphere_points
+
+FAST = S.SynthesisOptions(samples=4_000, positivity_samples=1_000, batch=20_000, fresh=40_000, cuts=200)
+seeds = st.integers(min_value=0, max_value=2**32 - 1)
+
+
+def random_synthesised(r, rng, name="hong"):
+    base = make_controller(name, r, rng.uniform(0.5, 5.0, size=r))
+    basis = default_basis(base)
+    return Synthesised(base, basis, rng.uniform(-1, 1, size=len(basis)))
+
+
+@pytest.mark.parametrize("r", [1, 2])
+def test_synthesis_finds_a_strict_lyapunov_function_for_low_orders(r):
+    base = make_controller("hong", r, (1.0, 2.0)[:r])
+    syn = S.synthesise(base, FAST)
+    assert syn.status == "found" and syn.eta > 0 and syn.violations == 0 and syn.validated == FAST.fresh
+    t = syn.lyapunov.terms(components(sphere_points(r, 5_000, np.random.default_rng(7))))
+    assert np.all(t.V0 > 0) and np.all(t.V1dot < 0)
+
+
+@settings(max_examples=15, deadline=None)
+@given(r=st.integers(1, 4), seed=seeds, eps=st.floats(0.05, 20.0))
+def test_synthesised_V1_is_homogeneous(r, seed, eps):
+    rng = np.random.default_rng(seed)
+    ctrl = random_synthesised(r, rng)
+    x = sphere_points(r, 32, rng) * rng.uniform(0.2, 3.0, size=(32, 1))
+    xi = rng.uniform(-2, 2, size=32)
+    w = Weights(r)
+    base, scaled = evaluate(ctrl, x, xi), evaluate(ctrl, w.dilate(x, eps), xi * eps ** float(w.q))
+    for key in ("u0", "V0", "V1", "drV1", "V1dot", "W", "Wdot"):
+        if key in ("V1", "drV1", "W", "Wdot") and np.any(base["V0"] <= 0):
+            continue  # V^lam of a non-positive V is not the function of the theorem
+        expect = eps ** float(degrees(r)[key]) * base[key]
+        np.testing.assert_allclose(scaled[key], expect, rtol=1e-9, atol=1e-11 * np.max(np.abs(expect)), err_msg=key)
+
+
+@settings(max_examples=15, deadline=None)
+@given(r=st.integers(2, 4), seed=seeds)
+def test_synthesised_gradient_matches_high_precision_differences(r, seed):
+    rng = np.random.default_rng(seed)
+    ctrl = random_synthesised(r, rng)
+    point = sphere_points(r, 1, rng)[0]
+    t = ctrl.terms(components(point))
+    if any(abs(float(wk)) < 1e-3 for wk in t.w) or not float(t.V0) > 1e-3:
+        return  # too close to a singular set for a difference quotient, or V not positive
+    with mpmath.workdps(50):
+        reference = mp_gradient(ctrl, point)
+    for j, (g, ref) in enumerate(zip(t.grad_V1, reference)):
+        assert abs(float(g) - float(ref)) <= 1e-7 * max(1.0, abs(float(ref))), (j, float(g), float(ref))
+
+
+@settings(max_examples=20, deadline=None)
+@given(r=st.integers(1, 5), seed=seeds, name=st.sampled_from(["hong", "modified-hong-v"]))
+def test_H2_holds_identically_for_every_synthesised_V1(r, seed, name):
+    """``d_r V = w_r`` whatever ``theta``: ``F`` does not depend on ``z_r``, so ``d_r V1 u0 <= 0``."""
+    rng = np.random.default_rng(seed)
+    ctrl = random_synthesised(r, rng, name)
+    z = sphere_points(r, 500, rng)
+    t = ctrl.terms(components(z))
+    np.testing.assert_array_equal(t.drV1, np.abs(t.V0) ** float(ctrl.exponents.lam - 1) * t.w[-1])
+    assert np.all(t.drV1 * t.u0 <= 0)
+    moved = z.copy()
+    moved[:, -1] = rng.uniform(-1, 1, size=len(z))
+    np.testing.assert_array_equal(ctrl.terms(components(moved)).W[0], t.W[0])  # F ignores z_r
+
+
+@pytest.mark.parametrize("r", [2, 3, 4])
+def test_own_gain_level_terms_rebuild_hongs_V1(r):
+    """``theta = 1`` on Hong's own ``W_1..W_{r-1}`` gives Hong's ``V1``, gradient and ``V1dot``."""
+    base = make_controller("hong", r, (1.0, 2.0, 5.0, 30.0)[:r])
+    basis = tuple(LevelTerm(r, k, tuple(base.gains[: k - 1])) for k in range(1, r))
+    ctrl = Synthesised(base, basis, (1.0,) * len(basis))
+    z = components(sphere_points(r, 2_000, np.random.default_rng(r)))
+    a, b = ctrl.terms(z), base.terms(z)
+    for key in ("V0", "V1", "V1dot", "u0"):
+        np.testing.assert_allclose(getattr(a, key), getattr(b, key), rtol=1e-12, atol=1e-13, err_msg=key)
+    for ga, gb in zip(a.grad_V1, b.grad_V1):
+        np.testing.assert_allclose(ga, gb, rtol=1e-12, atol=1e-13)
+
+
+def test_interval_terms_enclose_the_point_values():
+    rng = np.random.default_rng(3)
+    ctrl = random_synthesised(3, rng)
+    centre = sphere_points(3, 200, rng)
+    width = 10.0 ** rng.uniform(-6, -2, size=(200, 3))
+    lo, hi = np.clip(centre - width, -1, 1), np.clip(centre + width, -1, 1)
+    boxes = ctrl.terms(tuple(Interval(lo[:, j], hi[:, j]) for j in range(3)), interval_namespace)
+    inside = lo + rng.random((200, 3)) * (hi - lo)
+    points = ctrl.terms(components(inside))
+    for key in ("V0", "V1dot"):
+        assert np.all(getattr(boxes, key).contains(getattr(points, key))), key
+
+
+def test_cutting_planes_never_report_success_while_a_fresh_sample_violates(monkeypatch):
+    """A fresh batch that always holds a violating point (a NaN row, score +inf, never a valid cut)."""
+    real = S.sample_sphere
+    calls = []
+
+    def poisoned(controller, n, rng):
+        sample = real(controller, n, rng)
+        calls.append(n)
+        if len(calls) == 1:  # the initial LP points stay honest
+            return sample
+        z = sample.z.copy()
+        z[0] = np.nan
+        return replace(sample, z=z)
+
+    monkeypatch.setattr(S, "sample_sphere", poisoned)
+    syn = S.synthesise(make_controller("hong", 2, (1.0, 2.0)), replace(FAST, rounds=3))
+    assert syn.status == "not_converged" and syn.lyapunov is None and syn.rounds == 3
+    assert all(bad > 0 for _, _, bad in syn.history)
+
+
+def test_cutting_planes_add_violations_until_fresh_samples_show_none():
+    opts = replace(FAST, samples=60, positivity_samples=20, cuts=50)
+    base = make_controller("hong", 3, (1.0, 2.0, 8.0))
+    syn = S.synthesise(base, opts)
+    assert syn.status == "found" and syn.rounds > 1  # 60 points were not enough: cuts were needed
+    assert syn.history[0][2] > 0 and syn.history[-1][2] == 0
+    assert syn.constraints > opts.samples + opts.positivity_samples
+    rng = np.random.default_rng(12345)  # an independent fresh set
+    sz, sy = S._violations(base, syn.lyapunov.basis, np.array(syn.lyapunov.theta), syn.eta,
+                           S.sample_sphere(base, 50_000, rng).z, S.sample_subsphere(base.weights, 10_000, rng), opts)
+    assert np.mean(sz > 0) < 1e-3 and np.mean(sy > 0) < 1e-3
+
+
+@pytest.fixture(scope="module")
+def infeasible():
+    base = make_controller("hong", 3, (1.0, 2.0, 1.0))
+    return base, S.synthesise(base, FAST)
+
+
+def test_infeasible_tuning_comes_with_an_exactly_checked_certificate(infeasible):
+    base, syn = infeasible
+    assert syn.status == "infeasible" and syn.eta < 0 and syn.certificate_check <= 0
+    assert S.check_infeasibility(base, default_basis(base), syn.infeasibility) <= 0
+    # The certificate's statement, checked directly: the best theta on its points alone has Vdot >= 0 somewhere.
+    cert = syn.infeasibility
+    D, d0 = S._rows(base, default_basis(base), np.array(cert.z))
+    Phi = S._values(base, default_basis(base), np.array(cert.positivity_points))
+    _, eta, _, _, _ = S.solve_margin_lp(D, d0, Phi, FAST, eps=0.0)
+    assert eta <= 0
+
+
+def test_tampered_infeasibility_certificate_is_rejected(infeasible):
+    base, syn = infeasible
+    basis, cert = default_basis(base), syn.infeasibility
+    rng = np.random.default_rng(0)
+    other = tuple(map(tuple, S.sample_sphere(base, len(cert.z), rng).z))
+    tampered = [
+        replace(cert, z=other),  # the multipliers on other points
+        replace(cert, mu=tuple(0.0 for _ in cert.mu)),  # positivity of F dropped
+        replace(cert, y=tuple(v * (1 + 9 * (i == 0)) for i, v in enumerate(cert.y))),  # one weight changed
+    ]
+    for t in tampered:
+        assert S.check_infeasibility(base, basis, t) > 0
+    with pytest.raises(ValueError):
+        S.check_infeasibility(base, basis, replace(cert, y=tuple(-v for v in cert.y)))
+
+
+def test_infeasible_synthesis_refutes_H1_for_the_family():
+    res = check_tuning(3, "hong", (1.0, 2.0, 1.0), options=CheckOptions(samples=2_000), lyapunov="synthesised",
+                       synthesis=FAST)
+    assert res.hypotheses.H1.status is Status.REFUTED and "Farkas" in res.hypotheses.H1.reason
+    assert res.synthesis["status"] == "infeasible" and res.refuted and not res.holds
+
+
+def test_a_non_positive_synthesised_V_is_refuted_on_samples_and_by_the_prover():
+    base = make_controller("hong", 2, (1.0, 2.0))
+    basis = default_basis(base)
+    ctrl = Synthesised(base, basis, tuple(-1.0 if b.name == "W_1" else 0.0 for b in basis))  # F = -W_1 < 0
+    problem = Problem(ctrl, HostGains(1.0, 1.0), PAPER_PLANT)
+    from certify.check import _hypotheses
+
+    hyp, _ = _hypotheses(problem, S.sample_sphere(base, 2_000, np.random.default_rng(0)).z, CheckOptions())
+    assert hyp.H1.status is Status.REFUTED and hyp.H1.counterexample.claim == "V > 0"
+    assert prove(HypothesisClaim(ctrl, "H1", 0.0), max_boxes=20_000, seconds=30).outcome is Outcome.REFUTED
+
+
+def test_order_two_synthesised_certificate_is_proved_and_rechecks(tmp_path):
+    result, certificate = certify_tuning(2, "hong", (1.0, 2.0), options=CheckOptions(samples=20_000),
+                                         rigor=RigorOptions(seconds=60, progress=False, keep_boxes=True),
+                                         with_certificate=True, lyapunov="synthesised", synthesis=FAST)
+    h = result.hypotheses
+    assert all(g.status is Status.CERTIFIED for g in (h.H1, h.H2, h.H3, result.theorem1))
+    assert result.input["lyapunov"] == "synthesised" and result.synthesis["status"] == "found"
+    assert isinstance(lyapunov_controller(result), Synthesised)
+    path = tmp_path / "cert.json"
+    import json
+
+    path.write_text(json.dumps(certificate))
+    assert recheck(path).confirmed
