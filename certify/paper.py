@@ -81,6 +81,8 @@ def run_paper(out: Path, options: PaperOptions = PaperOptions(), quiet: bool = F
     for name in CONTROLLERS:
         _say(f"checking the paper's tuning with {name} ...", quiet)
         checks[name] = certify_tuning(4, name, PAPER_GAINS, 1.0, 1.0, PAPER_PLANT, check, rigor)
+    _say("checking the paper's tuning with a synthesised V1 (Hong's u0) ...", quiet)
+    synthesised = certify_tuning(4, "hong", PAPER_GAINS, 1.0, 1.0, PAPER_PLANT, check, rigor, lyapunov="synthesised")
     r, name, gains = REFERENCE
     _say("certifying the reference tuning r = 2, Hong, l = (1, 2) ...", quiet)
     reference = certify_tuning(r, name, gains, 1.0, 1.0, PAPER_PLANT, check, rigor)
@@ -104,10 +106,10 @@ def run_paper(out: Path, options: PaperOptions = PaperOptions(), quiet: bool = F
         title="hostcert: the paper's example",
         generated=time.strftime("%Y-%m-%d %H:%M:%S"),
         wall_time=time.perf_counter() - start,
-        checks=tuple(c.to_dict() for c in (*checks.values(), reference)),
+        checks=tuple(c.to_dict() for c in (*checks.values(), synthesised, reference)),
         simulations=tuple(paper_runs) + tuple(confirmation["runs"]),
         tuning=_tuning_dict(tuning),
-        statements=tuple(_statements(checks, reference, paper_runs, confirmation["runs"], tuning)),
+        statements=tuple(_statements(checks, reference, paper_runs, confirmation["runs"], tuning, synthesised)),
         figures=tuple(figures),
         notes=("Sampled values are extrema over finitely many sphere points; only 'certified' values are proved.",),
     )
@@ -274,7 +276,7 @@ def _paper_run_figures(directory: Path) -> list[FigureData]:
     return figs
 
 
-def _statements(checks, reference, paper_runs, confirmation, tuning) -> list[Statement]:
+def _statements(checks, reference, paper_runs, confirmation, tuning, synthesised) -> list[Statement]:
     hong, mh, mhv = checks["hong"], checks["modified-hong"], checks["modified-hong-v"]
 
     def h1_verdict(c: CheckResult) -> tuple[str, str]:
@@ -314,6 +316,8 @@ def _statements(checks, reference, paper_runs, confirmation, tuning) -> list[Sta
         Statement("Simulations", "the simulation tuning l = (1, 1, 4, 8) satisfies the hypotheses of Theorem 1 "
                   "with Hong's V1", *h1_verdict(hong)),
         Statement("Simulations", "... with the v-reading of modified Hong", *h1_verdict(mhv)),
+        Statement("Simulations", "... with some V1 = (F + W_r)^lam / lam of the synthesised family (Hong's u0; "
+                  "issue 6)", *_family_verdict(synthesised)),
         Statement("theo1", "HOST stabilises the chain (r = 2 reference, Hong, l = (1, 2))",
                   "confirmed" if reference.theorem1.status is Status.CERTIFIED else "uncertified",
                   f"Theorem 1 {reference.theorem1.status.value}: A = {reference.theorem1.A}, d = {reference.theorem1.d}"),
@@ -338,6 +342,18 @@ def _statements(checks, reference, paper_runs, confirmation, tuning) -> list[Sta
                          f"level-by-level search: {tuning.message}, l = {tuning.gains}; H1 "
                          f"{'-' if h1 is None else h1.status.value} (c = {None if h1 is None else h1.c})"))
     return out
+
+
+def _family_verdict(c: CheckResult) -> tuple[str, str]:
+    """Refuted only by an exactly checked Farkas certificate; confirmed only when H1-H3 are certified."""
+    h, syn = c.hypotheses, c.synthesis
+    if syn["status"] != "found":
+        return ("refuted" if h.H1.status is Status.REFUTED else "uncertified"), f"synthesis {syn['status']}: " + syn["message"]
+    if h.H1.status is Status.REFUTED:
+        return "refuted", f"the synthesised V fails H1 at z = {h.H1.counterexample.point}"
+    proved = all(g.status is Status.CERTIFIED for g in (h.H1, h.H2, h.H3))
+    return ("confirmed" if proved else "uncertified"), (f"V found with margin eta = {syn['eta']:.3g}; H1 "
+                                                         f"{h.H1.status.value} (c = {h.H1.c})")
 
 
 def _max(v):

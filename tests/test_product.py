@@ -136,3 +136,14 @@ def test_simulate_command_writes_the_fields(tmp_path):
     assert {"scenario", "controller", "lambda", "h", "T", "converged", "settling_time", "settling_time_bound",
             "envelope_ok", "max_envelope_violation", "final_abs_z"} <= set(run)
     assert run["converged"] and run["envelope_ok"] and run["settling_time"] <= run["settling_time_bound"]
+
+
+def test_papers_tuning_has_no_synthesised_V1_and_the_report_says_why(paper_report):
+    """Issue 6's verdict for l = (1, 1, 4, 8): no V of the family, backed by an exactly checked Farkas certificate."""
+    _, out = paper_report
+    data = json.loads((out / "report.json").read_text())
+    check = next(c for c in data["checks"] if c["input"]["lyapunov"] == "synthesised")
+    assert check["synthesis"]["status"] == "infeasible" and check["synthesis"]["certificate_check"] <= 0
+    statement = next(s for s in data["statements"] if "synthesised family" in s["text"])
+    assert statement["verdict"] == "refuted" and "Farkas" in statement["evidence"]
+    assert "Lyapunov function: synthesised" in (out / "report.md").read_text()
