@@ -232,6 +232,7 @@ class Synthesised:
 
     def feedback(self, z, xp=numpy_namespace):
         """``(u0, d_r V1) = (u0, V^{lam-1} w_r)``."""
-        _, _, top, _ = self.base.last_level(z, xp)
+        v, _, _ = self.base._lower(z, xp)
+        top = self.base._top(z, v, xp, None)
         F, _ = self._F(z, xp)
         return top.u0, xp.pow_abs(F + top.W, self.exponents.lam - 1) * top.w

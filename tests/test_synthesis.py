@@ -1,6 +1,7 @@
 """Synthesised Lyapunov functions (issue 6): the family, the LP with cutting planes, the Farkas
 certificate, and the synthesised V1 through the sampled and rigorous stages."""
 
+import json
 from dataclasses import replace
 
 import mpmath
@@ -13,11 +14,13 @@ from certify import synthesis as S
 from certify.api import certify_tuning
 from certify.branch_and_bound import Outcome, prove
 from certify.certificate import recheck
+from certify.confirmation import certificate_root, check_envelope, converged
 from certify.check import CheckOptions, Problem, check_tuning, lyapunov_controller
 from certify.claims import HypothesisClaim
 from certify.interval import Interval, interval_namespace
 from certify.results import Status
 from certify.rigorous import RigorOptions
+from certify.simulation import ClosedLoop, simulate, sphere_initial_conditions
 from controllers import Weights, components, make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT
@@ -202,19 +205,37 @@ def test_a_non_positive_synthesised_V_is_refuted_on_samples_and_by_the_prover():
     assert prove(HypothesisClaim(ctrl, "H1", 0.0), max_boxes=20_000, seconds=30).outcome is Outcome.REFUTED
 
 
-def test_order_two_synthesised_certificate_is_proved_and_rechecks(tmp_path):
-    result, certificate = certify_tuning(2, "hong", (1.0, 2.0), options=CheckOptions(samples=20_000),
-                                         rigor=RigorOptions(seconds=60, progress=False, keep_boxes=True),
-                                         with_certificate=True, lyapunov="synthesised", synthesis=FAST)
+@pytest.fixture(scope="module")
+def order_two():
+    return certify_tuning(2, "hong", (1.0, 2.0), options=CheckOptions(samples=20_000),
+                          rigor=RigorOptions(seconds=60, progress=False, keep_boxes=True), with_certificate=True,
+                          lyapunov="synthesised", synthesis=FAST)
+
+
+def test_order_two_synthesised_certificate_is_proved_and_rechecks(order_two, tmp_path):
+    result, certificate = order_two
     h = result.hypotheses
     assert all(g.status is Status.CERTIFIED for g in (h.H1, h.H2, h.H3, result.theorem1))
     assert result.input["lyapunov"] == "synthesised" and result.synthesis["status"] == "found"
     assert isinstance(lyapunov_controller(result), Synthesised)
     path = tmp_path / "cert.json"
-    import json
-
     path.write_text(json.dumps(certificate))
     assert recheck(path).confirmed
+
+
+def test_host_loop_with_the_synthesised_V1_respects_its_certified_envelope(order_two):
+    """The HOST integral term uses d_r V1 of the synthesised V: trajectories of that loop stay below
+    W^{1/3}(0) - (d/3) t with the certified A and d."""
+    result, _ = order_two
+    ctrl, t1 = lyapunov_controller(result), result.theorem1
+    h = 2e-3
+    sim = simulate(ClosedLoop("host", ctrl, HostGains(1.0, 1.0), 1.0),
+                   sphere_initial_conditions(2, (0.3, 1.0, 3.0), 8, seed=2), horizon=12.0, h=h, record_every=1,
+                   progress=False)
+    root = certificate_root(sim, t1.A)
+    envelope = check_envelope(sim.t, root, d_prime=t1.d_certified, lam=1.0, floor=20 * h)
+    assert np.all(root[0] > 0) and envelope.ok.all(), envelope.worst
+    assert converged(sim, tol=1e-3).all()
 
 
 def test_tune_with_the_synthesised_family_returns_its_smallest_last_gain():
