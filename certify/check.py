@@ -202,24 +202,38 @@ def _pieces(h) -> K.LyapunovPieces:
 
 
 def _optimal(pieces: K.LyapunovPieces):
-    """``(A_pos, A_dec, blocked, A*, d(A*), argmin index)``; ``A*`` is ``None`` when ``blocked``."""
+    """``(A_pos, A_dec, blocked, A*, d(A*), argmin index)``; ``A*`` is ``None`` when ``blocked``: the
+    indices of points where no ``A`` works, or of the point whose ``A_up`` is below ``max(A_pos, A_dec)``."""
     A_pos, _ = K.positivity_bound(pieces)
     A_dec, _, blocked = K.decrease_bound(pieces)
+    A_up, i_up = K.increase_limit(pieces)
     if len(blocked):
         return A_pos, A_dec, blocked, None, None, None
-    return (A_pos, A_dec, blocked, *K.optimal_A(pieces, max(A_pos, A_dec)))
+    if A_up <= max(A_pos, A_dec):
+        return A_pos, A_dec, np.array([i_up]), None, None, None
+    return (A_pos, A_dec, blocked, *K.optimal_A(pieces, max(A_pos, A_dec), A_up))
 
 
 def _no_A(pts, pieces, A_pos, blocked) -> Theorem1:
-    """Theorem 1 refuted on the samples: at a point, ``a >= 0`` and ``b >= 0``, so no ``A`` gives ``Wdot < 0``."""
+    """Theorem 1 refuted on the samples: at a point ``a >= 0`` and ``b >= 0``, so no ``A`` gives
+    ``Wdot < 0``; or ``a > 0`` there, so ``Wdot < 0`` needs an ``A`` below what other points need."""
     i = int(blocked[0])
-    return Theorem1(Status.REFUTED, A_pos=A_pos, reason=(
-        f"no A makes Wdot < 0 at {tuple(pts[i])}: a = {pieces.a[i]:.3g} >= 0 and b = {pieces.b[i]:.3g} >= 0"))
+    a, b = pieces.a[i], pieces.b[i]
+    if b >= 0:
+        why = f"no A makes Wdot < 0 at {tuple(pts[i])}: a = {a:.3g} >= 0 and b = {b:.3g} >= 0"
+    else:
+        why = (f"Wdot < 0 at {tuple(pts[i])} (a = {a:.3g} > 0: V1dot > 0 there) needs A < {-b / a:.4g}, "
+               f"below the A that W > 0 and Wdot < 0 need elsewhere")
+    return Theorem1(Status.REFUTED, A_pos=A_pos, reason=why)
 
 
 def _theorem1(problem: Problem, pts, h, opts: CheckOptions):
+    keep = ~problem.controller.near_switching(components(pts[:, : problem.r]))
+    if not keep.all():  # float formulas on a switching surface are no Filippov selection (THEORY 7)
+        pts, h = pts[keep], _select_host(h, keep)
     # Refine the extrema behind A_pos and A_dec: a sliver where b/(-a) peaks makes A too small.
     extra = _refine_A_bounds(problem, pts, _pieces(h), opts)
+    extra = _off_surface(problem, extra)
     if len(extra):
         pts, h = np.concatenate([pts, extra]), _concat_host(h, problem.host_at(extra))
     pieces = _pieces(h)
@@ -235,7 +249,7 @@ def _theorem1(problem: Problem, pts, h, opts: CheckOptions):
     starts = pts[_best(_finite(ratio, 1e300), opts.refine_starts)]
     starts = starts[np.max(np.abs(starts[:, : problem.r]), axis=1) > 0]  # z = 0 is kept as sampled
     if len(starts):
-        refined = refine_minimum(ratio_at, starts)
+        refined = _off_surface(problem, refine_minimum(ratio_at, starts))
         pts, h = np.concatenate([pts, refined]), _concat_host(h, problem.host_at(refined))
         pieces = _pieces(h)
         A_pos, A_dec, blocked, A, d, imin = _optimal(pieces)
@@ -246,6 +260,12 @@ def _theorem1(problem: Problem, pts, h, opts: CheckOptions):
     th1 = Theorem1(Status.SAMPLED, A_pos=A_pos, A_dec=A_dec, A=A, d=d, argmin=tuple(pts[imin]), samples=len(pts),
                    history=history)
     return th1, pts, h, pieces
+
+
+def _off_surface(problem: Problem, points: np.ndarray) -> np.ndarray:
+    """Refined points without those a local search drove onto a switching surface, where the float
+    formulas (``sign(0) = 0``) evaluate no Filippov selection (THEORY 7); the rigorous stage covers it."""
+    return points[~problem.controller.near_switching(components(points[:, : problem.r]))] if len(points) else points
 
 
 def _refine_A_bounds(problem: Problem, pts, pieces, opts: CheckOptions) -> np.ndarray:
@@ -268,6 +288,15 @@ def _refine_A_bounds(problem: Problem, pts, pieces, opts: CheckOptions) -> np.nd
             if len(starts):
                 found.append(refine_minimum(fun, starts))
     return np.concatenate(found) if found else np.empty((0, pts.shape[1]))
+
+
+def _select_host(h, keep):
+    """The closed-loop pieces at the points ``keep`` selects."""
+    from controllers.host import HostTerms
+
+    chain = type(h.chain)(*(np.asarray(getattr(h.chain, f))[keep] for f in ("V1", "V1dot", "u0", "drV1", "zr")))
+    return HostTerms(chain=chain, xi=h.xi[keep], gains=h.gains, V=h.V[keep], sqrtV=h.sqrtV[keep], a=h.a[keep],
+                     b=h.b[keep])
 
 
 def _concat_host(h, hr):

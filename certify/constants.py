@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-__all__ = ["LyapunovPieces", "decay_rate", "optimal_A", "positivity_bound", "decrease_bound"]
+__all__ = ["LyapunovPieces", "decay_rate", "optimal_A", "positivity_bound", "decrease_bound", "increase_limit"]
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,18 @@ def decrease_bound(pieces: LyapunovPieces) -> tuple[float, int, np.ndarray]:
     return float(ratio[i]), i, blocked
 
 
+def increase_limit(pieces: LyapunovPieces) -> tuple[float, int]:
+    """``A_up = min_{a>0, b<0} -b/a`` and its index: where ``a > 0`` (``V1dot > 0``, H1 fails there),
+    ``Wdot < 0`` needs ``A < A_up``; ``inf`` when ``a <= 0`` at every sample (H1 on the samples)."""
+    up = (pieces.a > 0) & (pieces.b < 0)
+    if not up.any():
+        return np.inf, -1
+    ratio = np.full(pieces.a.shape, np.inf)
+    ratio[up] = -pieces.b[up] / pieces.a[up]
+    i = int(np.argmin(ratio))
+    return float(ratio[i]), i
+
+
 def decay_rate(pieces: LyapunovPieces, A: float) -> tuple[float, int]:
     """``d(A) = min (-Wdot) / W^{2/3}`` over the samples, and its index."""
     ratio = -pieces.Wdot(A) / np.cbrt(pieces.W(A)) ** 2
@@ -59,11 +71,13 @@ def decay_rate(pieces: LyapunovPieces, A: float) -> tuple[float, int]:
     return float(ratio[i]), i
 
 
-def optimal_A(pieces: LyapunovPieces, A_low: float, grid: int = 40, span: float = 1e4) -> tuple[float, float, int]:
-    """``A* = argmax_{A > A_low} d(A)``: a log-spaced grid (``d`` is not concave), then a bounded
+def optimal_A(pieces: LyapunovPieces, A_low: float, A_high: float = np.inf, grid: int = 40,
+              span: float = 1e4) -> tuple[float, float, int]:
+    """``A* = argmax_{A_low < A < A_high} d(A)``: a log-spaced grid (``d`` is not concave), then a bounded
     Brent search between the best grid point's neighbours. Returns ``(A*, d(A*), index)``."""
     A_low = max(A_low, 1e-12)
-    logs = np.log(A_low) + np.log(span) * np.linspace(0, 1, grid + 1)[1:] ** 2
+    width = min(np.log(span), np.log(A_high) - np.log(A_low))
+    logs = np.log(A_low) + width * np.linspace(0, 1, grid + 2)[1:-1] ** 2
     values = np.array([decay_rate(pieces, np.exp(t))[0] for t in logs])
     k = int(np.argmax(values))
     lo = logs[k - 1] if k > 0 else np.log(A_low)

@@ -154,6 +154,13 @@ def sample_subsphere(weights: Weights, n: int, rng) -> np.ndarray:
     return x / np.max(np.abs(x) ** (1 / p), axis=1)[:, None] ** p
 
 
+def _off_switching(base, z: np.ndarray) -> np.ndarray:
+    """Points to keep: for a switching controller ``Vdot`` is set-valued on ``z_r = v_{r-1}`` (THEORY 7),
+    so points within rounding of that surface (where float and 50-digit evaluations may take different
+    sides) give no constraint; their neighbours on both sides do, and the rigorous stage covers the surface."""
+    return ~base.near_switching(components(z))
+
+
 def _rows(base, basis, z):
     """``(D, d0)``: ``Vdot = D theta + d0`` at the points ``z`` (N, r)."""
     _, flows, _, flow_r = flow_rows(base, basis, components(z))
@@ -226,6 +233,7 @@ def synthesise(base, opts: SynthesisOptions = SynthesisOptions(), basis=None) ->
     r = base.r
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         z = sample_sphere(base, opts.samples, rng).z
+        z = z[_off_switching(base, z)]
         y = sample_subsphere(base.weights, opts.positivity_samples, rng) if r > 1 else np.zeros((0, 0))
         D, d0 = _rows(base, basis, z)
         Phi = _values(base, basis, y) if r > 1 else np.zeros((0, len(basis)))
@@ -244,6 +252,7 @@ def synthesise(base, opts: SynthesisOptions = SynthesisOptions(), basis=None) ->
             while checked < opts.fresh:
                 n = min(opts.batch, opts.fresh - checked)
                 fz = sample_sphere(base, n, rng).z
+                fz = fz[_off_switching(base, fz)]
                 fy = sample_subsphere(base.weights, max(n // 4, 1), rng) if r > 1 else np.zeros((0, 0))
                 sz, sy = _violations(base, basis, theta, eta, fz, fy, opts)
                 checked += n

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from fractions import Fraction
 from functools import cached_property
 
+import numpy as np
+
 from .homogeneity import Weights
 from .namespace import numpy_namespace
 from .validation import check_gains
@@ -268,6 +270,14 @@ class Levels:
             return v, w, top, (top.w,)
         lower = self._descend(z, v, w, self.r - 1, top.G, top.R, xp, own=False, extra=top.grad_extra)
         return v, w, top, tuple(lower) + (top.w,)
+
+    def near_switching(self, z, rtol: float = 1e-9):
+        """Where ``z_r`` is within rounding of the switching surface ``z_r = v_{r-1}`` (float batches):
+        there a float evaluation (``sign(0) = 0``) is no Filippov selection. Hong's controller is continuous."""
+        if self.name == "hong" or self.r == 1:
+            return np.zeros(np.shape(z[0]), dtype=bool)
+        v = self._lower(z, numpy_namespace)[0][self.r - 2]
+        return np.abs(z[self.r - 1] - v) <= rtol * (1 + np.abs(v))
 
     def u0(self, z, xp=numpy_namespace):
         """The feedback ``u0(z)`` alone (the last virtual control)."""

@@ -230,6 +230,9 @@ class Synthesised:
     def u0(self, z, xp=numpy_namespace):
         return self.base.u0(z, xp)
 
+    def near_switching(self, z, rtol: float = 1e-9):
+        return self.base.near_switching(z, rtol)
+
     def feedback(self, z, xp=numpy_namespace):
         """``(u0, d_r V1) = (u0, V^{lam-1} w_r)``."""
         v, _, _ = self.base._lower(z, xp)
