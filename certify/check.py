@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import mpmath
 import numpy as np
-from scipy.optimize import minimize
 
 from controllers import components, make_controller
 from controllers.host import HostGains, host_terms
@@ -24,6 +23,7 @@ from controllers.validation import InvalidParameterError, check_positive
 
 from . import constants as K
 from .programs import SolverError, largest_box
+from .refine import refine_minimum
 from .results import (H1, H2, H3, CheckResult, Counterexample, Hypotheses, Prop1, Status, Theorem1, Theorem2,
                       Theorem3)
 from .sampling import polar_to_points, sample_extended, sample_sphere
@@ -91,28 +91,6 @@ class Problem:
 
 def _finite(values: np.ndarray, fill: float) -> np.ndarray:
     return np.where(np.isfinite(values), values, fill)
-
-
-def refine_minimum(fun, starts: np.ndarray) -> np.ndarray:
-    """Local minimisation of ``fun`` (points ``(N, n)`` -> values) from each start, staying on its face
-    of the cube (L-BFGS-B on the free coordinates). Returns the end points, shape ``(len(starts), n)``."""
-    n = starts.shape[1]
-    if n == 1:
-        return starts.copy()
-    out = []
-    for x0 in starts:
-        axis = int(np.argmax(np.abs(x0)))
-        side = np.sign(x0[axis])
-
-        def f(free, axis=axis, side=side):
-            value = fun(np.insert(free, axis, side)[None, :])[0]
-            return float(value) if np.isfinite(value) else 1e300
-
-        res = minimize(f, np.delete(x0, axis), method="L-BFGS-B", bounds=[(-1.0, 1.0)] * (n - 1),
-                       options={"maxiter": 200})
-        best = res.x if res.fun <= f(np.delete(x0, axis)) else np.delete(x0, axis)
-        out.append(np.insert(best, axis, side))
-    return np.array(out)
 
 
 def _best(values: np.ndarray, k: int) -> np.ndarray:

@@ -8,7 +8,8 @@ points ``z_i`` of the sphere of ``R^r`` and ``y_j`` of that of ``R^{r-1}``::
 
 solved by cvxpy (HiGHS; only status OPTIMAL is accepted). Fresh samples that
 violate the constraints at half margins (``Vdot > -eta/2`` or ``F < eps/2``)
-are added as cutting planes until ``fresh`` new samples show none. Everything
+are added as cutting planes until ``fresh`` new samples show none, and neither does a local
+maximisation of the violation from the worst of them. Everything
 here is *sampled*: the rigorous stage proves the resulting ``V1`` or not.
 
 When the optimal margin is ``<= 0`` the LP's dual (the multipliers ``y`` of the
@@ -38,6 +39,7 @@ from controllers.namespace import mpmath_namespace
 from controllers.synthesised import Synthesised, default_basis, flow_rows
 
 from .programs import SolverError
+from .refine import refine_minimum
 from .sampling import sample_sphere
 
 __all__ = ["SynthesisOptions", "Synthesis", "Infeasibility", "synthesise", "check_infeasibility",
@@ -53,6 +55,7 @@ class SynthesisOptions:
     batch: int = 100_000  # fresh points per round
     fresh: int = 1_000_000  # fresh points that must show no violation
     cuts: int = 2_000  # worst violations added per round
+    refine: int = 6  # worst fresh points refined locally once a fresh set shows no violation
     rounds: int = 25
     bound: float = 1e3  # |theta_k| <= bound
     eps: float = 1e-3  # F >= eps on the sphere of R^{r-1}
@@ -62,7 +65,7 @@ class SynthesisOptions:
     solver: str = "HIGHS"
 
     def __post_init__(self):
-        for name in ("samples", "positivity_samples", "batch", "fresh", "cuts", "rounds"):
+        for name in ("samples", "positivity_samples", "batch", "fresh", "cuts", "rounds", "refine"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"`{name}` must be a positive integer, got {value!r}.")
@@ -220,6 +223,46 @@ def _violations(base, basis, theta, eta, z, y, opts, chunk=100_000):
     return np.nan_to_num(sz, nan=np.inf), np.nan_to_num(sy, nan=np.inf)
 
 
+def _search_violations(base, basis, theta, eta, opts, rng):
+    """Fresh samples in batches until one shows a violation, then (if none did) local refinement from
+    the ``refine`` worst fresh points by two measures: the LP's (``Vdot + eta/2``, ``eps/2 - F``) and H1's
+    (``V1dot / V1^{1/2}``, which weighs regions where ``V`` is small). Returns ``(checked, z, y, sz, sy)``:
+    the points of the violating batch (or the refined points) and their scores."""
+    r, checked, top = base.r, 0, {"z": [], "h1": [], "y": []}
+    lyapunov = Synthesised(base, basis, theta)
+
+    def h1(p):
+        t = lyapunov.terms(components(p))
+        return np.nan_to_num(t.V1dot / np.sqrt(t.V1), nan=np.inf)
+
+    while checked < opts.fresh:
+        n = min(opts.batch, opts.fresh - checked)
+        fz = sample_sphere(base, n, rng).z
+        fz = fz[_off_switching(base, fz)]
+        fy = sample_subsphere(base.weights, max(n // 4, 1), rng) if r > 1 else np.zeros((0, 0))
+        sz, sy = _violations(base, basis, theta, eta, fz, fy, opts)
+        checked += n
+        if (sz > 0).any() or (sy > 0).any():
+            return checked, fz, fy, sz, sy
+        for key, scores, points in (("z", sz, fz), ("h1", h1(fz), fz), ("y", sy, fy)):
+            keep = np.argsort(-scores)[:opts.refine]
+            top[key].append((scores[keep], points[keep]))
+
+    def best(key):
+        scores, points = (np.concatenate(x) for x in zip(*top[key]))
+        return points[np.argsort(-scores)[:opts.refine]]
+
+    empty_y, empty_z = np.zeros((0, max(r - 1, 0))), np.zeros((0, r))
+    rz = np.concatenate([refine_minimum(lambda p: -_violations(base, basis, theta, eta, p, empty_y, opts)[0],
+                                        best("z")), refine_minimum(lambda p: -h1(p), best("h1"))])
+    rz = rz[_off_switching(base, rz)]
+    ry = (refine_minimum(lambda p: -_violations(base, basis, theta, eta, empty_z, p, opts)[1], best("y"))
+          if r > 1 else np.zeros((0, 0)))
+    sz, sy = _violations(base, basis, theta, eta, rz, ry, opts)
+    sz = np.where(h1(rz) >= 0, np.maximum(sz, 0.0) + np.finfo(float).tiny, sz)  # V1dot >= 0 is a violation
+    return checked, rz, ry, sz, sy
+
+
 def _worst(scores, n):
     bad = np.flatnonzero(scores > 0)
     return bad[np.argsort(-scores[bad])[:n]]
@@ -248,24 +291,13 @@ def synthesise(base, opts: SynthesisOptions = SynthesisOptions(), basis=None) ->
             eta = opts.keep * eta
             theta = smallest_theta(D, d0, Phi, opts, eta)
             lp_seconds += time.perf_counter() - lp_clock
-            checked, found_bad = 0, None
-            while checked < opts.fresh:
-                n = min(opts.batch, opts.fresh - checked)
-                fz = sample_sphere(base, n, rng).z
-                fz = fz[_off_switching(base, fz)]
-                fy = sample_subsphere(base.weights, max(n // 4, 1), rng) if r > 1 else np.zeros((0, 0))
-                sz, sy = _violations(base, basis, theta, eta, fz, fy, opts)
-                checked += n
-                bad = int((sz > 0).sum() + (sy > 0).sum())
-                if bad:
-                    found_bad = (fz, fy, sz, sy, bad)
-                    break
-            if found_bad is None:
+            checked, fz, fy, sz, sy = _search_violations(base, basis, theta, eta, opts, rng)
+            bad = int((sz > 0).sum() + (sy > 0).sum())
+            if not bad:
                 history.append((common["constraints"], eta, 0))
                 return Synthesis("found", Synthesised(base, basis, theta), eta, validated=checked, violations=0,
                                  seconds=time.perf_counter() - clock, lp_seconds=lp_seconds,
                                  history=tuple(history), **common)
-            fz, fy, sz, sy, bad = found_bad
             history.append((common["constraints"], eta, bad))
             iz, iy = _worst(sz, opts.cuts), _worst(sy, opts.cuts)
             Dz, dz = _rows(base, basis, fz[iz])
