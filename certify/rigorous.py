@@ -5,16 +5,26 @@ and gains ``X_sampled`` and ``X_certified``. A status becomes ``certified``
 only when every claim behind it was proved on every box of every chart;
 ``refuted`` when a point violates it (proved in interval arithmetic at that
 point); ``uncertified`` when the budget ran out first.
+
+A sampled ``c`` or ``d`` is optimistic. When its proof is refuted at a point
+where the hypothesis itself holds (``V1dot < 0``; ``W > 0`` and ``Wdot < 0``),
+the value at that point (50 digits) bounds the true constant: the claim is
+retried at ``(1 - margin)`` times it, up to :data:`RETRIES` times, and ends
+``uncertified``, not ``refuted``, if every retry fails that way. A point where
+the hypothesis fails (``V1dot >= 0``, or ``V <= 0`` for a synthesised ``V``)
+refutes H1, whichever proof met it. User claims are never retried.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+import mpmath
+
 from .branch_and_bound import Outcome, ProofResult, prove
 from .check import Problem
 from .claims import FlowClaim, HypothesisClaim, XiGainClaim
-from .results import CheckResult, Proof, Prop1, Status, Theorem2, Theorem3
+from .results import CheckResult, Counterexample, Proof, Prop1, Status, Theorem2, Theorem3
 
 __all__ = ["RigorOptions", "certify_result", "CLAIMABLE"]
 
@@ -40,6 +50,31 @@ class RigorOptions:
         for name, _ in self.claims:
             if name not in CLAIMABLE:
                 raise ValueError(f"`claim` names one of {', '.join(CLAIMABLE)}, got {name!r}.")
+
+
+RETRIES = 6  # a refuted sampled-derived c or d is retried below the value at the counterexample
+
+
+def _h1_at(problem: Problem, z):
+    """At ``z`` in 50 digits: ``(Counterexample, None)`` where H1's sign fails (``V1dot >= 0`` or, for a
+    synthesised ``V``, ``V <= 0``), else ``(None, -V1dot / V1^{1/2})``, a bound on the true ``c``."""
+    with mpmath.workdps(50):
+        t = problem.mp_terms(z)
+        if problem.controller.lyapunov == "synthesised" and t.V0 <= 0:
+            return Counterexample(tuple(float(c) for c in z), float(t.V0), mpmath.nstr(t.V0, 20), "V > 0"), None
+        ratio = t.V1dot / mpmath.sqrt(t.V1)
+        if ratio >= 0:
+            return Counterexample(tuple(float(c) for c in z), float(ratio), mpmath.nstr(ratio, 20),
+                                  "V1dot / V1^(1/2) < 0"), None
+        return None, float(-ratio)
+
+
+def _decay_at(problem: Problem, A: float, x):
+    """``-Wdot / W^{2/3}`` at ``x`` in 50 digits, or ``None`` where ``W <= 0`` or ``Wdot >= 0``."""
+    with mpmath.workdps(50):
+        h = problem.mp_host(x)
+        W, Wdot = h.W(A), h.Wdot(A)
+        return float(-Wdot / mpmath.cbrt(W) ** 2) if W > 0 and Wdot < 0 else None
 
 
 def _status(*proofs: ProofResult) -> Status:
@@ -83,11 +118,23 @@ def certify_result(result: CheckResult, problem: Problem,
 
     h1 = hyp.H1
     if h1.status is Status.SAMPLED or "c" in user:
-        c_cert = user.get("c", (1 - m) * (h1.c or 0.0))
-        p, rec = prover(HypothesisClaim(ctrl, "H1", c_cert), f"V1dot <= -{c_cert:.6g} V1^(1/2) on the sphere")
+        c_cert, records = user.get("c", (1 - m) * (h1.c or 0.0)), []
+        for attempt in range(RETRIES + 1):
+            p, rec = prover(HypothesisClaim(ctrl, "H1", c_cert), f"V1dot <= -{c_cert:.6g} V1^(1/2) on the sphere")
+            records.append(rec)
+            if p.outcome is not Outcome.REFUTED or "c" in user:
+                break
+            found = _h1_at(problem, p.counterexample)
+            if found[0] is not None:  # V1dot >= 0 or V <= 0 there: H1 itself fails
+                h1 = replace(h1, counterexample=found[0])
+                break
+            if attempt < RETRIES:  # only c was too large: the point bounds the true c
+                c_cert = (1 - m) * found[1]
         st = _status(p)
+        if st is Status.REFUTED and h1.counterexample is None and "c" not in user:
+            st = Status.UNCERTIFIED  # every refuted c was too large, but H1's sign holds at the points
         h1 = replace(h1, status=st, c_sampled=h1.c, c_certified=c_cert if st is Status.CERTIFIED else None,
-                     c=c_cert if st is Status.CERTIFIED else h1.c, proofs=(rec,))
+                     c=c_cert if st is Status.CERTIFIED else h1.c, proofs=tuple(records))
     h2 = hyp.H2
     if h2.status is Status.SAMPLED:
         p, rec = prover(HypothesisClaim(ctrl, "H2"), "d_r V1 u0 <= 0 on the sphere")
@@ -110,11 +157,27 @@ def certify_result(result: CheckResult, problem: Problem,
         return replace(out, rigorous=rig), prover.results
 
     A = user.get("A", t1.A)
-    d_cert = user.get("d", (1 - m) * t1.d)
-    p, rec = prover(FlowClaim(ctrl, gains, A, d_cert), f"W > 0 and Wdot <= -{d_cert:.6g} W^(2/3) with A = {A:.6g}")
+    d_cert, records, too_large = user.get("d", (1 - m) * t1.d), [], False
+    for attempt in range(RETRIES + 1):
+        p, rec = prover(FlowClaim(ctrl, gains, A, d_cert), f"W > 0 and Wdot <= -{d_cert:.6g} W^(2/3) with A = {A:.6g}")
+        records.append(rec)
+        if p.outcome is not Outcome.REFUTED or "d" in user:
+            break
+        found = _h1_at(problem, p.counterexample[: ctrl.r])
+        if found[0] is not None:  # the Theorem 1 proof met a point where H1 fails
+            h1 = replace(h1, status=Status.REFUTED, counterexample=found[0], c_certified=None)
+            out = replace(out, hypotheses=replace(hyp, H1=h1))
+            break
+        ratio = _decay_at(problem, A, p.counterexample)
+        too_large = ratio is not None
+        if ratio is None or attempt == RETRIES:  # W <= 0 or Wdot >= 0 there: this A fails
+            break
+        d_cert = (1 - m) * ratio  # only d was too large: the point bounds d(A)
     st1 = _status(p)
+    if st1 is Status.REFUTED and too_large:
+        st1 = Status.UNCERTIFIED  # W > 0 and Wdot < 0 at the last point: only the retried d was too large
     t1 = replace(t1, status=st1, A=A, d_sampled=t1.d, d_certified=d_cert if st1 is Status.CERTIFIED else None,
-                 d=d_cert if st1 is Status.CERTIFIED else t1.d, proofs=(rec,))
+                 d=d_cert if st1 is Status.CERTIFIED else t1.d, proofs=tuple(records))
     out = replace(out, theorem1=t1)
     if st1 is Status.REFUTED:
         na = "Theorem 1 is refuted by the rigorous stage"

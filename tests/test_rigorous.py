@@ -94,3 +94,34 @@ def test_no_rigorous_keeps_sampled_labels(tmp_path):
     assert data["hypotheses"]["H1"]["status"] == "sampled" and data["theorem1"]["status"] == "sampled"
     assert data["rigorous"] is None
     assert main(["check", "--order", "2", "--gains", "1,2", "--no-rigorous", "--claim", "d=1"]) == 1
+
+
+def _inflated(result, c=None, d=None):
+    """The sampled result with an optimistic c or d, as a sampler that missed a thin region gives."""
+    from dataclasses import replace
+
+    hyp = result.hypotheses
+    if c is not None:
+        hyp = replace(hyp, H1=replace(hyp.H1, status=Status.SAMPLED, c=c, proofs=()))
+    t1 = result.theorem1 if d is None else replace(result.theorem1, status=Status.SAMPLED, d=d, proofs=())
+    return replace(result, hypotheses=hyp, theorem1=t1, rigorous=None)
+
+
+def test_a_too_large_sampled_constant_is_retried_below_the_counterexample_never_refuted():
+    """H1's sign holds everywhere for l = (1, 2): a proof of c = 2 (true c about 0.59) fails at a point
+    with V1dot < 0, which bounds the true c; the retries go below it and H1 ends certified, not refuted."""
+    from certify.check import Problem, check_tuning
+    from certify.rigorous import certify_result
+    from controllers import make_controller
+    from controllers.host import HostGains
+    from controllers.plants import PAPER_PLANT
+
+    sampled = check_tuning(2, "hong", [1.0, 2.0], options=CheckOptions(samples=20_000))
+    problem = Problem(make_controller("hong", 2, [1.0, 2.0]), HostGains(1.0, 1.0), PAPER_PLANT)
+    out, _ = certify_result(_inflated(sampled, c=2.0, d=3.0), problem, RigorOptions(seconds=30, progress=False))
+    h1, t1 = out.hypotheses.H1, out.theorem1
+    assert h1.status is Status.CERTIFIED and len(h1.proofs) >= 2 and h1.proofs[0].outcome == "refuted"
+    assert h1.c_certified <= sampled.hypotheses.H1.c and h1.counterexample is None
+    assert t1.status in (Status.CERTIFIED, Status.UNCERTIFIED) and t1.proofs[0].outcome == "refuted"
+    if t1.status is Status.CERTIFIED:
+        assert t1.d_certified <= sampled.theorem1.d

@@ -251,3 +251,21 @@ def test_tune_with_the_synthesised_family_returns_its_smallest_last_gain():
     assert S.synthesise(make_controller("hong", 3, (1.0, 2.0, l3)), FAST).status == "found"
     below = S.synthesise(make_controller("hong", 3, (1.0, 2.0, l3 / 1.05)), FAST)  # below the resolution 2^(1/16)
     assert below.status == "infeasible" and below.certificate_check <= 0
+
+
+def test_rigorous_stage_reports_where_a_synthesised_V_is_not_positive():
+    """A sampled H1 that the prover refutes at a point with V <= 0 is H1 refuted, with that point."""
+    from certify.rigorous import certify_result
+
+    base = make_controller("hong", 2, (1.0, 2.0))
+    basis = default_basis(base)
+    ctrl = Synthesised(base, basis, tuple(-1.0 if b.name == "W_1" else 0.0 for b in basis))
+    given = S.Synthesis("found", ctrl, 0.1, rounds=1, constraints=0, coefficients=len(basis))
+    sampled = check_tuning(2, "hong", (1.0, 2.0), options=CheckOptions(samples=2_000), lyapunov="synthesised",
+                           synthesis=given)
+    assert sampled.hypotheses.H1.status is Status.REFUTED  # already on samples
+    h1 = replace(sampled.hypotheses.H1, status=Status.SAMPLED, c=0.1, counterexample=None)
+    pretend = replace(sampled, hypotheses=replace(sampled.hypotheses, H1=h1))
+    out, _ = certify_result(pretend, Problem(ctrl, HostGains(1.0, 1.0), PAPER_PLANT),
+                            RigorOptions(seconds=30, progress=False))
+    assert out.hypotheses.H1.status is Status.REFUTED and out.hypotheses.H1.counterexample.claim == "V > 0"
