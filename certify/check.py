@@ -157,6 +157,8 @@ def _h1(problem: Problem, z, ratio, history) -> H1:
         if ratio[i] > 0:
             break
         mp = problem.mp_terms(z[i])
+        if not mp.V1 > 0:
+            continue  # V = 0 on the sphere: no ratio here (a synthesised V is refuted by its positivity check)
         with mpmath.workdps(50):
             value = mp.V1dot / mpmath.sqrt(mp.V1)
         if value >= 0:

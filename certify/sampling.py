@@ -2,8 +2,8 @@
 
 The sphere of ``R^r`` is the surface of the cube ``[-1, 1]^r``. Besides
 uniform points on its faces, structured points sit near the sets where the
-error variables vanish (``z_i = v_{i-1}``, log-uniform offsets), near
-``z_i = 0`` and near the faces' edges: violations of the hypotheses live in
+error variables vanish (``z_i = v_{i-1}``, log-uniform offsets), near and
+on ``z_i = 0`` and near the faces' edges: violations of the hypotheses live in
 such thin regions.
 
 The sphere of ``R^{r+1}`` is covered as the branch-and-bound covers it: the
@@ -87,12 +87,16 @@ def sample_sphere(controller, n: int, rng: np.random.Generator) -> SphereSample:
         near = rng.uniform(-1, 1, size=(m, r))
         small = rng.random((m, r)) < 0.25
         near[small] = _signed_log_uniform(rng, int(small.sum()))
+        # Exactly 0 too: a C^1 term such as |z_i|^{5/4} has a derivative steep near z_i = 0 (|z_i|^{1/4}),
+        # so a violation can live in a sliver |z_i| < 1e-9 that log-uniform offsets rarely reach.
+        near[rng.random((m, r)) < 0.05] = 0.0
         for i in range(1, r):
             # z_{i+1} = v_i + offset: close to the zero set of w_{i+1} (exactly on it for offset 0).
             pick = rng.random(m) < 0.6
             padded = near.copy()
             padded[:, i:] = 0.0
-            v = controller.terms(components(padded)).v[i - 1]
+            with np.errstate(invalid="ignore", divide="ignore"):  # padded points may be 0: only v is used
+                v = controller.terms(components(padded)).v[i - 1]
             offset = _signed_log_uniform(rng, m, -12.0, 0.0) * (1 + np.abs(v))
             offset[rng.random(m) < 0.05] = 0.0
             near[pick, i] = (v + offset)[pick]

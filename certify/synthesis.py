@@ -242,8 +242,10 @@ def _search_violations(base, basis, theta, eta, opts, rng):
         fy = sample_subsphere(base.weights, max(n // 4, 1), rng) if r > 1 else np.zeros((0, 0))
         sz, sy = _violations(base, basis, theta, eta, fz, fy, opts)
         checked += n
-        if (sz > 0).any() or (sy > 0).any():
-            return checked, fz, fy, sz, sy
+        if (sz > 0).any() or (sy > 0).any():  # cut at the locally worst points of the violated regions too
+            rz, ry = _refined(base, basis, theta, eta, opts, fz[_worst(sz, opts.refine)], fy[_worst(sy, opts.refine)])
+            rsz, rsy = _violations(base, basis, theta, eta, rz, ry, opts)
+            return checked, np.concatenate([fz, rz]), _stack(fy, ry), np.concatenate([sz, rsz]), np.concatenate([sy, rsy])
         for key, scores, points in (("z", sz, fz), ("h1", h1(fz), fz), ("y", sy, fy)):
             keep = np.argsort(-scores)[:opts.refine]
             top[key].append((scores[keep], points[keep]))
@@ -252,15 +254,28 @@ def _search_violations(base, basis, theta, eta, opts, rng):
         scores, points = (np.concatenate(x) for x in zip(*top[key]))
         return points[np.argsort(-scores)[:opts.refine]]
 
-    empty_y, empty_z = np.zeros((0, max(r - 1, 0))), np.zeros((0, r))
-    rz = np.concatenate([refine_minimum(lambda p: -_violations(base, basis, theta, eta, p, empty_y, opts)[0],
-                                        best("z")), refine_minimum(lambda p: -h1(p), best("h1"))])
-    rz = rz[_off_switching(base, rz)]
-    ry = (refine_minimum(lambda p: -_violations(base, basis, theta, eta, empty_z, p, opts)[1], best("y"))
-          if r > 1 else np.zeros((0, 0)))
+    rz, ry = _refined(base, basis, theta, eta, opts, best("z"), best("y"))
+    hz = refine_minimum(lambda p: -h1(p), best("h1"))
+    rz = np.concatenate([rz, hz[_off_switching(base, hz)]])
     sz, sy = _violations(base, basis, theta, eta, rz, ry, opts)
     sz = np.where(h1(rz) >= 0, np.maximum(sz, 0.0) + np.finfo(float).tiny, sz)  # V1dot >= 0 is a violation
     return checked, rz, ry, sz, sy
+
+
+def _refined(base, basis, theta, eta, opts, starts_z, starts_y):
+    """Local maximisation of the LP's violation scores from the given points of each sphere."""
+    r = base.r
+    empty_y, empty_z = np.zeros((0, max(r - 1, 0))), np.zeros((0, r))
+    rz = (refine_minimum(lambda p: -_violations(base, basis, theta, eta, p, empty_y, opts)[0], starts_z)
+          if len(starts_z) else empty_z)
+    rz = rz[_off_switching(base, rz)]
+    ry = (refine_minimum(lambda p: -_violations(base, basis, theta, eta, empty_z, p, opts)[1], starts_y)
+          if r > 1 and len(starts_y) else empty_y)
+    return rz, ry
+
+
+def _stack(a, b):
+    return np.concatenate([a, b]) if len(b) else a
 
 
 def _worst(scores, n):

@@ -144,8 +144,41 @@ def test_cli_exit_codes(tmp_path, capsys):
 def test_refined_A_dec_covers_the_sliver_the_rigorous_stage_found():
     """r = 4, l = (1, 1.5, 9, 1e9): with A_dec taken from raw samples (1.598e8) the rigorous stage
     refuted Theorem 1 at a point where b/(-a) = 1.604e8 in 50 digits (benchmarks/rigorous.py).
-    Refining A_dec's extremum locally must reach past that attained value."""
+    Refining A_dec's extremum locally must reach past that attained value. (H1 fails for this tuning,
+    see the next test, so A_dec is computed here directly.)"""
+    import numpy as np
+
+    from certify import constants as K
+    from certify.check import Problem, _concat_host, _extended_points, _pieces, _refine_A_bounds
+    from certify.sampling import sample_sphere
+    from controllers import make_controller
+    from controllers.host import HostGains
+    from controllers.plants import PAPER_PLANT
+
+    problem = Problem(make_controller("hong", 4, [1.0, 1.5, 9.0, 1e9]), HostGains(1.0, 1.0), PAPER_PLANT)
+    opts, rng = CheckOptions(samples=200_000, seed=0), np.random.default_rng(0)
+    z = sample_sphere(problem.controller, 100_000, rng).z
+    with np.errstate(all="ignore"):
+        t = problem.chain_at(z)
+        pts, h = _extended_points(problem, z, t, opts, rng)
+        raw = K.decrease_bound(_pieces(h))[0]
+        extra = _refine_A_bounds(problem, pts, _pieces(h), opts)
+        refined = K.decrease_bound(_pieces(_concat_host(h, problem.host_at(extra))))[0]
+    assert refined >= raw and refined > 1.604e8  # (with today's sampler the raw samples already pass it)
+
+
+def test_hongs_V1_fails_H1_for_the_large_gain_tuning_of_order_four():
+    """Found once the sampler also put coordinates exactly at 0 (which changed its random stream): at this
+    point V1dot / V1^(1/2) = +0.0978 in 50 digits, so H1 fails for l = (1, 1.5, 9, 1e9) with Hong's V1."""
+    import mpmath
+
+    from controllers import make_controller
+    from controllers.namespace import mpmath_namespace
+
+    ctrl = make_controller("hong", 4, [1.0, 1.5, 9.0, 1e9])
+    point = (0.06223161503757677, 0.5246633455412671, -1.0, -0.001041668609497397)
+    with mpmath.workdps(50):
+        t = ctrl.terms(tuple(mpmath.mpf(c) for c in point), mpmath_namespace)
+        assert t.V1dot / mpmath.sqrt(t.V1) > mpmath.mpf("0.0977")
     res = check_tuning(4, "hong", [1.0, 1.5, 9.0, 1e9], options=CheckOptions(samples=200_000, seed=0))
-    assert res.hypotheses.H1.status is Status.SAMPLED
-    assert res.theorem1.A_dec > 1.604e8
-    assert res.theorem1.A > res.theorem1.A_dec
+    assert res.hypotheses.H1.status is Status.REFUTED
