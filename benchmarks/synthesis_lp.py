@@ -56,19 +56,19 @@ def main():
                                                   Phi @ theta >= opts.eps, cp.abs(theta) <= opts.bound])
 
     start = time.perf_counter()
-    problem()[1].get_problem_data(cp.HIGHS)
+    problem()[1].get_problem_data(cp.HIGHS, canon_backend=cp.SCIPY_CANON_BACKEND)
     t_build = time.perf_counter() - start
     eta, lp = problem()
     start = time.perf_counter()
     with S._solver_output_to_stderr():
-        lp.solve(solver=cp.HIGHS)
+        lp.solve(solver=cp.HIGHS, canon_backend=cp.SCIPY_CANON_BACKEND)  # as certify.synthesis does
     t_total = time.perf_counter() - start
     t_solver = lp.solver_stats.solve_time
 
     print(f"LP: {len(D) + len(Phi)} constraints x {len(basis)} coefficients, status {lp.status}, "
           f"eta = {eta.value:.6g}")
     print(f"rows (basis evaluation): {t_rows:.2f} s")
-    print(f"construction (cvxpy canonicalisation alone): {t_build:.2f} s")
+    print(f"construction (cvxpy canonicalisation alone, SciPy backend): {t_build:.2f} s")
     print(f"solve (HiGHS, as reported): {t_solver:.2f} s")
     print(f"problem.solve() wall, construction included: {t_total:.2f} s (target <= 60 s)")
     print(f"baseline lstsq of the same matrix: {t_base:.3f} s; ratios: HiGHS / baseline {t_solver / t_base:.1f}, "
