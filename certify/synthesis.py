@@ -296,6 +296,12 @@ def synthesise(base, opts: SynthesisOptions = SynthesisOptions(), basis=None) ->
         y = sample_subsphere(base.weights, opts.positivity_samples, rng) if r > 1 else np.zeros((0, 0))
         D, d0 = _rows(base, basis, z)
         Phi = _values(base, basis, y) if r > 1 else np.zeros((0, len(basis)))
+        # Rows that are not finite (the printed modified Hong is singular on {w_{r-1} = 0}) constrain
+        # nothing; the fresh samples still count such points as violations, so the loop cannot succeed there.
+        finite = np.all(np.isfinite(D), axis=1) & np.isfinite(d0)
+        z, D, d0 = z[finite], D[finite], d0[finite]
+        finite = np.all(np.isfinite(Phi), axis=1)
+        y, Phi = (y[finite], Phi[finite]) if r > 1 else (y, Phi)
         history, lp_seconds = [], 0.0
         for rounds in range(1, opts.rounds + 1):
             theta, eta, dual_y, mu, sec = solve_margin_lp(D, d0, Phi, opts)

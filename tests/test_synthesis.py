@@ -269,3 +269,10 @@ def test_rigorous_stage_reports_where_a_synthesised_V_is_not_positive():
     out, _ = certify_result(pretend, Problem(ctrl, HostGains(1.0, 1.0), PAPER_PLANT),
                             RigorOptions(seconds=30, progress=False))
     assert out.hypotheses.H1.status is Status.REFUTED and out.hypotheses.H1.counterexample.claim == "V > 0"
+
+
+def test_printed_modified_hong_has_no_synthesised_V_either():
+    """W_r's gradient is unbounded near {w_{r-1} = 0} for the printed reading (THEORY 1.2), whatever F:
+    non-finite rows constrain nothing, and the finite ones near the set already refute the family."""
+    syn = S.synthesise(make_controller("modified-hong", 3, (1.0, 2.0, 8.0)), FAST)
+    assert syn.status == "infeasible" and syn.certificate_check <= 0
