@@ -270,24 +270,24 @@ def _refine_A_bounds(problem: Problem, pts, pieces, opts: CheckOptions) -> np.nd
     return np.concatenate(found) if found else np.empty((0, pts.shape[1]))
 
 
-def _select_host(h, keep):
-    """The closed-loop pieces at the points ``keep`` selects."""
+def _host_map(fn, *hs):
+    """The closed-loop pieces (the fields the constants use) with ``fn`` applied across ``hs`` field by field."""
     from controllers.host import HostTerms
 
-    chain = type(h.chain)(*(np.asarray(getattr(h.chain, f))[keep] for f in ("V1", "V1dot", "u0", "drV1", "zr")))
-    return HostTerms(chain=chain, xi=h.xi[keep], gains=h.gains, V=h.V[keep], sqrtV=h.sqrtV[keep], a=h.a[keep],
-                     b=h.b[keep])
+    chain = type(hs[0].chain)(*(fn(*(np.asarray(getattr(h.chain, f)) for h in hs))
+                                for f in ("V1", "V1dot", "u0", "drV1", "zr")))
+    return HostTerms(chain=chain, gains=hs[0].gains,
+                     **{f: fn(*(getattr(h, f) for h in hs)) for f in ("xi", "V", "sqrtV", "a", "b")})
+
+
+def _select_host(h, keep):
+    """The closed-loop pieces at the points ``keep`` selects."""
+    return _host_map(lambda x: x[keep], h)
 
 
 def _concat_host(h, hr):
-    """Samples and refined points in one set of closed-loop pieces (the fields the constants use)."""
-    from controllers.host import HostTerms
-
-    chain = type(h.chain)(*(np.concatenate([getattr(h.chain, f), getattr(hr.chain, f)])
-                            for f in ("V1", "V1dot", "u0", "drV1", "zr")))
-    return HostTerms(chain=chain, xi=np.concatenate([h.xi, hr.xi]), gains=h.gains,
-                     V=np.concatenate([h.V, hr.V]), sqrtV=np.concatenate([h.sqrtV, hr.sqrtV]),
-                     a=np.concatenate([h.a, hr.a]), b=np.concatenate([h.b, hr.b]))
+    """Samples and refined points in one set of closed-loop pieces."""
+    return _host_map(lambda x, y: np.concatenate([x, y]), h, hr)
 
 
 def _flow_margin(h, pieces, A, decay):
