@@ -10,6 +10,7 @@ from pathlib import Path
 from controllers import CONTROLLERS
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError
+from reports.output import check_file, check_folder, write_folder, write_json
 
 from . import __version__
 
@@ -234,14 +235,16 @@ def _run_check(args) -> int:
                              progress=True if args.verbose else False if args.quiet else None)
     elif args.claim or args.certificate:
         raise UsageError("`--claim` and `--certificate` need the rigorous stage (drop `--no-rigorous`)")
+    check_file(args.json, "--json")
+    check_file(args.certificate, "--certificate")
     result, certificate = certify_tuning(args.order, args.controller, args.gains, args.kp, args.ki, _plant(args),
                                          options, rigor, with_certificate=True, lyapunov=args.lyapunov,
                                          synthesis=_synthesis_options(args))
     print(_summary(result))
     if args.json is not None:
-        _write_text(args.json, result.to_json())
+        write_json(args.json, result.to_dict(), "--json")
     if args.certificate is not None:
-        _write_text(args.certificate, json.dumps(certificate))
+        write_json(args.certificate, certificate, "--certificate")
     return EXIT_OK if result.holds else EXIT_REFUTED
 
 
@@ -251,7 +254,7 @@ def _run_paper(args) -> int:
     options = PaperOptions(samples=args.samples, rigorous_seconds=args.time_budget, tuning_seconds=args.tuning_budget,
                            horizon=args.horizon, h=args.step, batch=args.batch,
                            progress=True if args.verbose else False if args.quiet else None)
-    _check_writable(args.out)
+    check_folder(args.out, "report.json", "--out")
     report = run_paper(args.out, options, quiet=args.quiet)
     if args.quiet:
         print(f"report written to {args.out}/ in {report.wall_time:.0f} s")
@@ -278,16 +281,6 @@ def _paper_exit(report) -> int:
     return EXIT_OK if verdicts <= {"confirmed", "corrected"} else EXIT_REFUTED
 
 
-def _check_writable(out: Path) -> None:
-    parent = out.resolve().parent
-    if not parent.is_dir():
-        raise UsageError(f"`--out` folder's parent `{parent}` does not exist")
-    import os
-
-    if not os.access(parent, os.W_OK) or (out.exists() and not out.is_dir()):
-        raise UsageError(f"`--out` `{out}` cannot be written")
-
-
 def _run_tune(args) -> int:
     from .tuning import TuningOptions, admissible_tuning
 
@@ -295,6 +288,7 @@ def _run_tune(args) -> int:
                             start=None if args.start is None else tuple(args.start), max_gain=args.max_gain,
                             samples=args.samples, seed=args.seed, rigorous=not args.no_rigorous,
                             lyapunov=args.lyapunov, synthesis=_synthesis_options(args))
+    check_file(args.json, "--json")
     tuning = admissible_tuning(args.order, args.controller, _plant(args), options)
     if not tuning.found:
         print(f"no admissible tuning found: {tuning.message}")
@@ -305,18 +299,23 @@ def _run_tune(args) -> int:
         data = dict(gains=list(tuning.gains), kP=tuning.kP, kI=tuning.kI, **{"lambda": tuning.lam},
                     message=tuning.message, levels=[list(v) for v in tuning.levels],
                     certificate=tuning.certificate.to_dict())
-        _write_text(args.json, json.dumps(data, indent=2))
+        write_json(args.json, data, "--json")
     return EXIT_OK if tuning.certificate.holds and tuning.certificate.rigorous is not None else EXIT_REFUTED
 
 
 def _run_simulate(args) -> int:
-    from .simulation import simulate_to_json, write_paper_data
+    from .simulation import simulate_to_json
 
     plant = _plant(args)
     if (args.gamma_min, args.gamma_max, args.gamma_dot_max, args.phi_dot_max, args.phi_max) != (
             PAPER_PLANT.gamma_m, PAPER_PLANT.gamma_M, PAPER_PLANT.gammabar, PAPER_PLANT.phibar, PAPER_PLANT.phi_M):
         raise UsageError("`simulate` runs the paper's perturbations (phi = sin t, gamma = 3 + sin(t/2)/2); "
                          "plant options other than their bounds are not simulated")
+    check_file(args.json, "--json")
+    if args.out is not None:
+        if args.scenario != "paper":
+            raise UsageError("`--out` writes the paper's runs: it needs `--scenario paper`")
+        check_folder(args.out, "summary.json", "--out")
     cert = {}
     if args.certificate:
         from .check import CheckOptions, check_tuning
@@ -332,13 +331,10 @@ def _run_simulate(args) -> int:
         print(f"{run['scenario']:<9} {run.get('loop', ''):<9} converged={run['converged']} "
               f"settling_time={_num(run['settling_time'])} bound={_num(run['settling_time_bound'])} "
               f"envelope_ok={run['envelope_ok']}")
-    if args.out is not None and args.scenario == "paper":
-        from reports.paper_figures import plot_directory
-
-        write_paper_data(args.out, horizon=args.horizon, h=args.step, progress=not args.quiet)
-        plot_directory(args.out)
+    if args.out is not None:
+        write_folder(args.out, "summary.json", lambda stage: _paper_data(stage, args), "--out")
     if args.json is not None:
-        _write_text(args.json, json.dumps(runs, indent=2))
+        write_json(args.json, dict(format=1, runs=runs), "--json")
     return EXIT_OK if all(run["converged"] for run in runs) else EXIT_REFUTED
 
 
@@ -351,15 +347,17 @@ def _run_recheck(args) -> int:
     return EXIT_OK if outcome.confirmed else EXIT_REFUTED
 
 
-def _write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` whole, or leave nothing behind."""
-    tmp = path.with_name(path.name + ".partial")
-    try:
-        tmp.write_text(text)
-        tmp.replace(path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise UsageError(f"cannot write `{path}`: {exc.strerror}") from None
+def _paper_data(stage: Path, args) -> list[str]:
+    """The paper's runs (data and figures) in ``stage``, and their manifest ``summary.json``."""
+    from reports.output import stamp
+    from reports.paper_figures import plot_directory
+
+    from .simulation import write_paper_data
+
+    runs = write_paper_data(stage, horizon=args.horizon, h=args.step, progress=not args.quiet)
+    names = sorted(p.name for p in stage.glob("*.npz")) + [p.name for p in plot_directory(stage)] + ["summary.json"]
+    (stage / "summary.json").write_text(json.dumps(stamp(dict(format=1, files=names, runs=runs)), indent=2))
+    return names
 
 
 def _subparser(parser, command: str):

@@ -44,7 +44,6 @@ are nodes of the time grid, so they are hit exactly.
 
 from __future__ import annotations
 
-import json
 import math
 import multiprocessing
 import sys
@@ -774,12 +773,10 @@ def write_paper_data(directory, *, controllers=("hong", "modified-hong", "modifi
                      method: str = "euler", tol: float = 1e-3, workers: int = 1, progress: bool = True) -> list[dict]:
     """Simulate the paper's section ``Simulations`` (r = 4, ``l = (1, 1, 4, 8)``, ``kP = kI = 1``,
     ``z(0) = (-5, 2, 4, 4)``) for each controller and save, per run of :data:`PAPER_RUNS`,
-    ``<controller>_<run>.npz`` (``t``, ``z``, ``u``, ``eta``, ``u_ref = -phi/gamma``) and ``summary.json``
-    (the :func:`loop_report` dicts, returned) in ``directory``, which is created. ``workers``
-    processes share the runs.
+    ``<controller>_<run>.npz`` (``t``, ``z``, ``u``, ``eta``, ``u_ref = -phi/gamma``) in the existing
+    folder ``directory``; returns the :func:`loop_report` dicts. ``workers`` processes share the runs.
     """
     directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
     runs = [(name, run, loop) for name in controllers for run, loop in zip(
         PAPER_RUNS, scenario_loops("paper", make_controller(name, 4, PAPER_GAINS), lam=lam, perturbed=perturbed))]
 
@@ -796,6 +793,4 @@ def write_paper_data(directory, *, controllers=("hong", "modified-hong", "modifi
         )
         return loop_report(sim, scenario="paper", tol=tol)
 
-    reports = _forked_map(task, len(runs), _check_workers(workers))
-    (directory / "summary.json").write_text(json.dumps(reports, indent=2))
-    return reports
+    return _forked_map(task, len(runs), _check_workers(workers))

@@ -5,17 +5,18 @@ recomputed while rendering or plotting.
 
 Changelog of ``format``:
   1. first version: checks, simulations, tuning, statements, figures.
+  2. ``generator`` (the tool and its version) and ``files`` (every file of the report folder,
+     the files a later run may replace).
 """
 
 from __future__ import annotations
 
 import enum
-import json
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-FORMAT = 1
+FORMAT = 2
 
 __all__ = ["FORMAT", "Statement", "FigureData", "Report", "plain"]
 
@@ -68,9 +69,6 @@ class Report:
         out.update(asdict(self))
         out["figures"] = [dict(asdict(f), file=f.file, data=None) for f in self.figures]
         return plain(out)
-
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=2, allow_nan=False)
 
 
 def plain(obj):

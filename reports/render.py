@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import base64
 import html
-import shutil
-import tempfile
+import json
 from pathlib import Path
 
 from .figures import draw
 from .model import Report
+from .output import stamp, write_folder
 
 __all__ = ["markdown", "html_page", "write_report", "summary_rows", "lyapunov_lines"]
 
@@ -146,25 +146,20 @@ def html_page(report: Report, directory: Path) -> str:
     return "\n".join(parts)
 
 
-def write_report(report: Report, out: Path) -> Path:
-    """Write ``report.json``, ``report.md``, ``report.html`` and every figure into ``out``.
+def write_report(report: Report, out: Path, option: str = "--out") -> Path:
+    """Write ``report.json``, ``report.md``, ``report.html`` and every figure into the folder ``out``,
+    under the rule of :mod:`reports.output`: a new or empty folder, or one holding an earlier report
+    (whose own files alone are replaced); everything is staged first, so a failure changes nothing.
+    ``report.json`` lists the files the report consists of."""
 
-    The folder is assembled beside ``out`` and moved into place whole, so a failure leaves no
-    partial report behind.
-    """
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
-    try:
+    def fill(stage: Path) -> list[str]:
         for figure in report.figures:
-            draw(figure, tmp)
-        (tmp / "report.json").write_text(report.to_json())
-        (tmp / "report.md").write_text(markdown(report))
-        (tmp / "report.html").write_text(html_page(report, tmp))
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
+            draw(figure, stage)
+        names = [f.file for f in report.figures] + ["report.md", "report.html", "report.json"]
+        (stage / "report.md").write_text(markdown(report))
+        (stage / "report.html").write_text(html_page(report, stage))
+        data = stamp(dict(report.to_dict(), files=names))
+        (stage / "report.json").write_text(json.dumps(data, indent=2, allow_nan=False))
+        return names
+
+    return write_folder(Path(out), "report.json", fill, option)

@@ -132,7 +132,7 @@ def test_simulate_command_writes_the_fields(tmp_path):
     code = main(["simulate", "--scenario", "host", "--order", "2", "--gains", "1,2", "--z0", "1,-1", "--horizon", "8",
                  "--step", "1e-3", "--certificate", "--json", str(out), "--quiet"])
     assert code == 0
-    run = json.loads(out.read_text())[0]
+    run = json.loads(out.read_text())["runs"][0]
     assert {"scenario", "controller", "lambda", "h", "T", "converged", "settling_time", "settling_time_bound",
             "envelope_ok", "max_envelope_violation", "final_abs_z"} <= set(run)
     assert run["converged"] and run["envelope_ok"] and run["settling_time"] <= run["settling_time_bound"]

@@ -323,7 +323,7 @@ def test_paper_figures_from_saved_data(tmp_path):
 
     reports = write_paper_data(tmp_path, controllers=("hong",), h=1e-3, horizon=0.2, record_every=5, progress=False)
     assert [r["loop"] for r in reports] == ["pure", "host", "prop1"]
-    assert json.loads((tmp_path / "summary.json").read_text()) == reports
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["hong_host.npz", "hong_perturbed.npz", "hong_pure.npz"]
     pngs = plot_directory(tmp_path)
     assert [p.name for p in pngs] == ["hong_host.png", "hong_perturbed.png", "hong_pure.png"]
     assert all(p.stat().st_size > 10_000 for p in pngs)
