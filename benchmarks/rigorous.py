@@ -21,9 +21,9 @@ import time
 
 import numpy as np
 
-from certify.branch_and_bound import prove
-from certify.check import CheckOptions, Problem, check_tuning
-from certify.claims import FlowClaim, HypothesisClaim
+from certify.rigorous.branch_and_bound import prove
+from certify.sampled.stage import CheckOptions, Problem, check_tuning
+from certify.rigorous.claims import FlowClaim, HypothesisClaim
 from controllers import components, make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT

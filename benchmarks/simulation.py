@@ -5,7 +5,7 @@
    worker processes, against a baseline measured in the same run: one
    evaluation of ``u0`` alone on the batch.
 2. Where the time goes: a profile of the right-hand side grouped by function
-   (the namespace operations of ``controllers.namespace`` and the controller code).
+   (the namespace operations of ``controllers.arith.floats`` and the controller code).
 3. ``scipy.integrate.solve_ivp`` (RK45, LSODA; rtol 1e-6, atol 1e-9) against Euler
    (h = 1e-4) and implicit Euler (h = 1e-3) on the first second of the paper's HOST
    trajectory, each under a wall-clock cap (checked inside the right-hand side).
@@ -25,7 +25,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from certify.simulation import PAPER_GAINS, PAPER_Z0, ClosedLoop, integrate, simulate, sphere_initial_conditions
+from certify.simulation.loops import PAPER_GAINS, PAPER_Z0, ClosedLoop, integrate, simulate, sphere_initial_conditions
 from controllers import components, make_controller
 
 

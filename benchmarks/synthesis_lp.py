@@ -16,8 +16,8 @@ from fractions import Fraction
 import cvxpy as cp
 import numpy as np
 
-from certify import synthesis as S
-from certify.sampling import sample_sphere
+from certify.synthesis import cutting_planes as S
+from certify.core.sphere import sample_sphere
 from controllers import make_controller
 from controllers.synthesised import default_basis
 
@@ -61,7 +61,7 @@ def main():
     eta, lp = problem()
     start = time.perf_counter()
     with S._solver_output_to_stderr():
-        lp.solve(solver=cp.HIGHS, canon_backend=cp.SCIPY_CANON_BACKEND)  # as certify.synthesis does
+        lp.solve(solver=cp.HIGHS, canon_backend=cp.SCIPY_CANON_BACKEND)  # as certify.synthesis.cutting_planes does
     t_total = time.perf_counter() - start
     t_solver = lp.solver_stats.solve_time
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT, PlantBounds
 
-from .certificate import certificate_data
-from .check import CheckOptions, Problem, check_tuning, lyapunov_controller
-from .results import CheckResult
-from .rigorous import RigorOptions, certify_result
-from .synthesis import Synthesis, SynthesisOptions
+from certify.rigorous.certificate import certificate_data
+from certify.sampled.stage import CheckOptions, Problem, check_tuning, lyapunov_controller
+from certify.core.results import CheckResult
+from certify.rigorous.stage import RigorOptions, certify_result
+from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions
 
 __all__ = ["certify_tuning"]
 
@@ -21,7 +21,7 @@ def certify_tuning(order: int, controller: str, gains, kP: float = 1.0, kI: floa
     """Sample the constants of Theorems 1-3 and Proposition 1, then (unless ``rigor`` is ``None``)
     prove them on the whole sphere. ``lyapunov``, ``synthesis``: as in :func:`check_tuning`.
 
-    **Returns:** a :class:`~certify.results.CheckResult`; with ``with_certificate``, also the
+    **Returns:** a :class:`~certify.core.results.CheckResult`; with ``with_certificate``, also the
     re-checkable certificate data of the proved claims (``None`` without the rigorous stage).
     """
     result: CheckResult = check_tuning(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis)

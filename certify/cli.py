@@ -144,7 +144,7 @@ def _add_lyapunov(p: argparse.ArgumentParser) -> None:
 
 
 def _synthesis_options(args):
-    from .synthesis import SynthesisOptions
+    from certify.synthesis.cutting_planes import SynthesisOptions
 
     try:
         return SynthesisOptions(fresh=args.synthesis_fresh, bound=args.synthesis_bound, seed=args.seed)
@@ -163,7 +163,7 @@ def _add_paper_options(p: argparse.ArgumentParser) -> None:
 
 
 def _claim(text: str) -> tuple[str, float]:
-    from .rigorous import CLAIMABLE
+    from certify.rigorous.stage import CLAIMABLE
 
     name, sep, value = text.partition("=")
     if not sep or name not in CLAIMABLE:
@@ -220,8 +220,8 @@ def _num(value) -> str:
 
 
 def _run_check(args) -> int:
-    from .check import CheckOptions
-    from .rigorous import RigorOptions
+    from certify.sampled.stage import CheckOptions
+    from certify.rigorous.stage import RigorOptions
     from .api import certify_tuning
 
     options = CheckOptions(samples=args.samples, seed=args.seed, decay_fraction=args.decay_fraction,
@@ -304,7 +304,7 @@ def _run_tune(args) -> int:
 
 
 def _run_simulate(args) -> int:
-    from .simulation import simulate_to_json
+    from certify.simulation.loops import simulate_to_json
 
     plant = _plant(args)
     if (args.gamma_min, args.gamma_max, args.gamma_dot_max, args.phi_dot_max, args.phi_max) != (
@@ -318,7 +318,7 @@ def _run_simulate(args) -> int:
         check_folder(args.out, "summary.json", "--out")
     cert = {}
     if args.certificate:
-        from .check import CheckOptions, check_tuning
+        from certify.sampled.stage import CheckOptions, check_tuning
 
         res = check_tuning(args.order, args.controller, args.gains, args.kp, args.ki, plant, CheckOptions(samples=20_000))
         if res.theorem1.A is None:
@@ -339,7 +339,7 @@ def _run_simulate(args) -> int:
 
 
 def _run_recheck(args) -> int:
-    from .certificate import recheck
+    from certify.rigorous.certificate import recheck
 
     outcome = recheck(args.certificate)
     print(f"{'confirmed' if outcome.confirmed else 'rejected'}: {outcome.message} "
@@ -352,7 +352,7 @@ def _paper_data(stage: Path, args) -> list[str]:
     from reports.output import stamp
     from reports.paper_figures import plot_directory
 
-    from .simulation import write_paper_data
+    from certify.simulation.loops import write_paper_data
 
     runs = write_paper_data(stage, horizon=args.horizon, h=args.step, progress=not args.quiet)
     names = sorted(p.name for p in stage.glob("*.npz")) + [p.name for p in plot_directory(stage)] + ["summary.json"]

@@ -28,12 +28,12 @@ from reports.model import FigureData, Report, Statement
 from reports.render import write_report
 
 from .api import certify_tuning
-from .check import CheckOptions
-from .results import CheckResult, Status
-from .rigorous import RigorOptions
-from .sampling import sample_extended, sample_sphere
-from .confirmation import certificate_root
-from .simulation import PAPER_GAINS, scenario_loops, simulate, simulate_to_json, write_paper_data
+from certify.sampled.stage import CheckOptions
+from certify.core.results import CheckResult, Status
+from certify.rigorous.stage import RigorOptions
+from certify.core.sphere import sample_extended, sample_sphere
+from certify.simulation.confirmation import certificate_root
+from certify.simulation.loops import PAPER_GAINS, scenario_loops, simulate, simulate_to_json, write_paper_data
 from .tuning import TuningOptions, admissible_tuning
 
 __all__ = ["PaperOptions", "run_paper"]

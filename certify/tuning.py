@@ -26,10 +26,10 @@ from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_order
 
 from .api import certify_tuning
-from .check import CheckOptions
-from .results import CheckResult, Status
-from .rigorous import RigorOptions
-from .synthesis import SynthesisOptions, synthesise
+from certify.sampled.stage import CheckOptions
+from certify.core.results import CheckResult, Status
+from certify.rigorous.stage import RigorOptions
+from certify.synthesis.cutting_planes import SynthesisOptions, synthesise
 
 __all__ = ["TuningOptions", "Tuning", "admissible_tuning", "truncated_ratio", "truncated_margin"]
 

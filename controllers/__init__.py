@@ -4,7 +4,7 @@ controllers, the HOST extended closed loop, plants and scenarios."""
 from .homogeneity import Face, Weights, faces
 from .hong import ChainData, ControllerTerms, Exponents, Hong
 from .modified_hong import ModifiedHong, ModifiedHongV
-from .namespace import components, numpy_namespace, stack
+from controllers.arith.floats import components, numpy_namespace, stack
 from .validation import InvalidParameterError
 
 CONTROLLERS = {cls.name: cls for cls in (Hong, ModifiedHong, ModifiedHongV)}

@@ -22,7 +22,7 @@ from functools import cached_property
 import numpy as np
 
 from .homogeneity import Weights
-from .namespace import numpy_namespace
+from controllers.arith.floats import numpy_namespace
 from .validation import check_gains
 
 __all__ = ["Exponents", "ChainData", "ControllerTerms", "Levels", "Hong"]

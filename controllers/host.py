@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 from .hong import ChainData
-from .namespace import numpy_namespace
+from controllers.arith.floats import numpy_namespace
 from .validation import InvalidParameterError, check_positive
 
 __all__ = ["HostGains", "HostTerms", "host_terms"]

@@ -25,7 +25,7 @@ from functools import cached_property
 from itertools import combinations
 
 from .hong import ControllerTerms, Levels
-from .namespace import numpy_namespace
+from controllers.arith.floats import numpy_namespace
 
 __all__ = ["LevelTerm", "Monomial", "default_basis", "Synthesised", "flow_rows"]
 

@@ -58,7 +58,7 @@ class Report:
     generated: str
     wall_time: float
     checks: tuple = ()  # CheckResult.to_dict() of each tuning checked
-    simulations: tuple = ()  # one dict per simulated loop (certify.simulation.simulate_to_json)
+    simulations: tuple = ()  # one dict per simulated loop (certify.simulation.loops.simulate_to_json)
     tuning: dict | None = None
     statements: tuple = ()
     figures: tuple = ()

@@ -1,7 +1,7 @@
 """The paper's figures (section ``Simulations``) as PNG files, from saved simulation data.
 
 Plotting only: the data are the ``<controller>_<run>.npz`` files written by
-:func:`certify.simulation.write_paper_data` (``run`` in ``pure``, ``host``,
+:func:`certify.simulation.loops.write_paper_data` (``run`` in ``pure``, ``host``,
 ``perturbed``). One figure per file, as in the paper: (a) the control ``u``
 (with ``-phi/gamma`` for the perturbed run, Figures ``up``/``up_qq``), (b) the
 states ``z_1..z_4``, (c) the integral action, and (d) ``max_i |z_i|`` on a log
@@ -9,7 +9,7 @@ scale, which shows convergence down to the discretisation floor (or its absence)
 
 Usage::
 
-    python -c "from certify.simulation import write_paper_data; write_paper_data('build/paper')"
+    python -c "from certify.simulation.loops import write_paper_data; write_paper_data('build/paper')"
     python -m reports.paper_figures build/paper [OUT_DIR]
 """
 

@@ -12,13 +12,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from certify.branch_and_bound import Outcome, extended_charts, prove, sphere_charts
-from certify.check import CheckOptions, Problem, check_tuning
-from certify.claims import FlowClaim, HypothesisClaim
-from certify.interval import Interval, interval_namespace as ixp
+from certify.rigorous.branch_and_bound import Outcome, extended_charts, prove, sphere_charts
+from certify.sampled.stage import CheckOptions, Problem, check_tuning
+from certify.rigorous.claims import FlowClaim, HypothesisClaim
+from controllers.arith.interval import Interval, interval_namespace as ixp
 from controllers import make_controller
 from controllers.host import HostGains, host_terms
-from controllers.namespace import mpmath_namespace
+from controllers.arith.floats import mpmath_namespace
 from controllers.plants import PAPER_PLANT
 
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")  # interval code must not leak warnings

@@ -6,13 +6,13 @@ import mpmath
 import numpy as np
 import pytest
 
-from certify import constants as K
-from certify.check import CheckOptions, check_tuning
+from certify.sampled import extrema as K
+from certify.sampled.stage import CheckOptions, check_tuning
 from certify.cli import main
-from certify.programs import SolverError, largest_box
-from certify.results import Status
+from certify.sampled.box_program import SolverError, largest_box
+from certify.core.results import Status
 from controllers import make_controller
-from controllers.namespace import mpmath_namespace
+from controllers.arith.floats import mpmath_namespace
 
 
 @pytest.fixture(scope="module")
@@ -148,9 +148,9 @@ def test_refined_A_dec_covers_the_sliver_the_rigorous_stage_found():
     see the next test, so A_dec is computed here directly.)"""
     import numpy as np
 
-    from certify import constants as K
-    from certify.check import Problem, _concat_host, _extended_points, _pieces, _refine_A_bounds
-    from certify.sampling import sample_sphere
+    from certify.sampled import extrema as K
+    from certify.sampled.stage import Problem, _concat_host, _extended_points, _pieces, _refine_A_bounds
+    from certify.core.sphere import sample_sphere
     from controllers import make_controller
     from controllers.host import HostGains
     from controllers.plants import PAPER_PLANT
@@ -173,7 +173,7 @@ def test_hongs_V1_fails_H1_for_the_large_gain_tuning_of_order_four():
     import mpmath
 
     from controllers import make_controller
-    from controllers.namespace import mpmath_namespace
+    from controllers.arith.floats import mpmath_namespace
 
     ctrl = make_controller("hong", 4, [1.0, 1.5, 9.0, 1e9])
     point = (0.06223161503757677, 0.5246633455412671, -1.0, -0.001041668609497397)

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from controllers import CONTROLLERS, Weights, components, faces, make_controller, stack
 from controllers.host import HostGains, host_terms
-from controllers.namespace import mpmath_namespace
+from controllers.arith.floats import mpmath_namespace
 
 SMOOTH = ("hong", "modified-hong-v")  # no unbounded gradient anywhere on the sphere
 ALL = tuple(CONTROLLERS)

@@ -1,4 +1,4 @@
-"""Tests of certify.interval: exact bounds, rounding edge cases, and the
+"""Tests of controllers.arith.interval: exact bounds, rounding edge cases, and the
 enclosure property ``f(x) in F(X)`` against a 50-digit mpmath reference."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from certify.interval import (
+from controllers.arith.interval import (
     AmbiguousComparisonError,
     Interval,
     IntervalNamespace,
@@ -27,7 +27,7 @@ from certify.interval import (
     possibly_nonpositive,
     possibly_positive,
 )
-from controllers.namespace import numpy_namespace
+from controllers.arith.floats import numpy_namespace
 
 pytestmark = pytest.mark.filterwarnings("error")  # no numpy warning may leak
 

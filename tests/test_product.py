@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from certify.cli import main
-from certify.results import Status
-from certify.simulation import simulate_to_json
+from certify.core.results import Status
+from certify.simulation.loops import simulate_to_json
 from certify.tuning import TuningOptions, admissible_tuning
 from reports.figures import draw
 from reports.model import FigureData

@@ -5,11 +5,11 @@ import json
 import pytest
 
 from certify.api import certify_tuning
-from certify.certificate import recheck
-from certify.check import CheckOptions
+from certify.rigorous.certificate import recheck
+from certify.sampled.stage import CheckOptions
 from certify.cli import main
-from certify.results import Status
-from certify.rigorous import RigorOptions
+from certify.core.results import Status
+from certify.rigorous.stage import RigorOptions
 
 
 @pytest.fixture(scope="module")
@@ -110,8 +110,8 @@ def _inflated(result, c=None, d=None):
 def test_a_too_large_sampled_constant_is_retried_below_the_counterexample_never_refuted():
     """H1's sign holds everywhere for l = (1, 2): a proof of c = 2 (true c about 0.59) fails at a point
     with V1dot < 0, which bounds the true c; the retries go below it and H1 ends certified, not refuted."""
-    from certify.check import Problem, check_tuning
-    from certify.rigorous import certify_result
+    from certify.sampled.stage import Problem, check_tuning
+    from certify.rigorous.stage import certify_result
     from controllers import make_controller
     from controllers.host import HostGains
     from controllers.plants import PAPER_PLANT

@@ -9,11 +9,11 @@ from scipy.linalg import expm
 from controllers import InvalidParameterError, Weights, components, faces, make_controller
 from controllers.host import HostGains, host_terms
 from controllers.plants import Scenario, paper_scenario
-from certify.confirmation import (
+from certify.simulation.confirmation import (
     bisect_lambda, certificate_root, check_compensation, check_envelope, check_resets, check_settling, converged,
     settling_times,
 )
-from certify.simulation import (
+from certify.simulation.loops import (
     LOOPS, METHODS, ClosedLoop, constant_gamma_scenario, integrate, simulate, simulate_to_json,
     sphere_initial_conditions,
 )
@@ -28,7 +28,7 @@ def make_loop(kind, controller, lam=1.0, reset_period=None):
 
 
 # ------------------------------------------------------------------ a sampled certificate, for these tests only
-# TODO(certificate): replace by the library's sampled/certified constants (certify.constants) once merged.
+# TODO(certificate): replace by the library's sampled/certified constants (certify.sampled.extrema) once merged.
 # A small self-contained estimate of THEORY 2: dense midpoint grids on the 2n faces of the unit sphere of
 # R^{r+1} (no point has z = 0, where d_r V1 is undefined), A above A_pos and A_dec, d = min(-Wdot/W^{2/3}),
 # d' = d/2. At z = 0 on the xi faces the ratio is 2 kI / A^{2/3} exactly (a = 0, b = -xi^2, W = A V^{3/2});
@@ -307,7 +307,7 @@ def test_divergence_is_data():
 @pytest.mark.parametrize("name", CONTROLLERS)
 @pytest.mark.parametrize("r", [1, 2, 4, 6])
 def test_simulation_namespace_is_bit_identical_to_numpy(name, r):
-    from certify.simulation import simulation_namespace
+    from certify.simulation.loops import simulation_namespace
 
     ctrl = make_controller(name, r, np.linspace(1.0, 3.0, r))
     z = np.random.default_rng(r).normal(size=(200, r)) * 3
@@ -318,7 +318,7 @@ def test_simulation_namespace_is_bit_identical_to_numpy(name, r):
 
 
 def test_paper_figures_from_saved_data(tmp_path):
-    from certify.simulation import write_paper_data
+    from certify.simulation.loops import write_paper_data
     from reports.paper_figures import plot_directory
 
     reports = write_paper_data(tmp_path, controllers=("hong",), h=1e-3, horizon=0.2, record_every=5, progress=False)

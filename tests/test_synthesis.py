@@ -10,17 +10,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from certify import synthesis as S
+from certify.synthesis import cutting_planes as S
 from certify.api import certify_tuning
-from certify.branch_and_bound import Outcome, prove
-from certify.certificate import recheck
-from certify.confirmation import certificate_root, check_envelope, converged
-from certify.check import CheckOptions, Problem, check_tuning, lyapunov_controller
-from certify.claims import HypothesisClaim
-from certify.interval import Interval, interval_namespace
-from certify.results import Status
-from certify.rigorous import RigorOptions
-from certify.simulation import ClosedLoop, simulate, sphere_initial_conditions
+from certify.rigorous.branch_and_bound import Outcome, prove
+from certify.rigorous.certificate import recheck
+from certify.simulation.confirmation import certificate_root, check_envelope, converged
+from certify.sampled.stage import CheckOptions, Problem, check_tuning, lyapunov_controller
+from certify.rigorous.claims import HypothesisClaim
+from controllers.arith.interval import Interval, interval_namespace
+from certify.core.results import Status
+from certify.rigorous.stage import RigorOptions
+from certify.simulation.loops import ClosedLoop, simulate, sphere_initial_conditions
 from controllers import Weights, components, make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT
@@ -198,7 +198,7 @@ def test_a_non_positive_synthesised_V_is_refuted_on_samples_and_by_the_prover():
     basis = default_basis(base)
     ctrl = Synthesised(base, basis, tuple(-1.0 if b.name == "W_1" else 0.0 for b in basis))  # F = -W_1 < 0
     problem = Problem(ctrl, HostGains(1.0, 1.0), PAPER_PLANT)
-    from certify.check import _hypotheses
+    from certify.sampled.stage import _hypotheses
 
     hyp, _ = _hypotheses(problem, S.sample_sphere(base, 2_000, np.random.default_rng(0)).z, CheckOptions())
     assert hyp.H1.status is Status.REFUTED and hyp.H1.counterexample.claim == "V > 0"
@@ -255,7 +255,7 @@ def test_tune_with_the_synthesised_family_returns_its_smallest_last_gain():
 
 def test_rigorous_stage_reports_where_a_synthesised_V_is_not_positive():
     """A sampled H1 that the prover refutes at a point with V <= 0 is H1 refuted, with that point."""
-    from certify.rigorous import certify_result
+    from certify.rigorous.stage import certify_result
 
     base = make_controller("hong", 2, (1.0, 2.0))
     basis = default_basis(base)

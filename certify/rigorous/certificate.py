@@ -22,7 +22,7 @@ from controllers.synthesised import Synthesised
 
 from .branch_and_bound import _certain
 from .claims import FlowClaim, HypothesisClaim, XiGainClaim
-from .interval import Interval
+from controllers.arith.interval import Interval
 
 __all__ = ["CERTIFICATE_FORMAT", "certificate_data", "RecheckResult", "recheck"]
 

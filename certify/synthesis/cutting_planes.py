@@ -35,12 +35,12 @@ import mpmath
 import numpy as np
 
 from controllers import Weights, components
-from controllers.namespace import mpmath_namespace
+from controllers.arith.floats import mpmath_namespace
 from controllers.synthesised import Synthesised, default_basis, flow_rows
 
-from .programs import SolverError
-from .refine import refine_minimum
-from .sampling import sample_sphere
+from certify.sampled.box_program import SolverError
+from certify.core.refine import refine_minimum
+from certify.core.sphere import sample_sphere
 
 __all__ = ["SynthesisOptions", "Synthesis", "Infeasibility", "synthesise", "check_infeasibility",
            "solve_margin_lp", "sample_subsphere"]

@@ -2,7 +2,7 @@
 
 An :class:`Interval` is an array of closed intervals ``[lo, hi]``; together
 with :data:`interval_namespace` it satisfies the array namespace contract of
-:mod:`controllers.namespace`, so every formula of the paper evaluates on boxes
+:mod:`controllers.arith.floats`, so every formula of the paper evaluates on boxes
 unchanged.
 
 **Invariant.** ``lo`` and ``hi`` are read-only float64 arrays of one shape with
@@ -106,7 +106,7 @@ class AmbiguousComparisonError(TypeError):
 def _ambiguous(*_):
     raise AmbiguousComparisonError(
         "Comparing intervals is ambiguous; use the certainly_*/possibly_* "
-        "predicates of certify.interval instead."
+        "predicates of controllers.arith.interval instead."
     )
 
 
@@ -531,7 +531,7 @@ def possibly_nonnegative(x: Interval) -> np.ndarray:
 
 
 class IntervalNamespace:
-    """The :mod:`controllers.namespace` contract on :class:`Interval` arrays
+    """The :mod:`controllers.arith.floats` contract on :class:`Interval` arrays
     (``sign`` of an interval with 0 inside is ``[-1, 1]``)."""
 
     name = "interval"

@@ -58,7 +58,7 @@ import numpy as np
 
 from controllers import InvalidParameterError, Weights, components, make_controller
 from controllers.host import HostGains
-from controllers.namespace import NumpyNamespace
+from controllers.arith.floats import NumpyNamespace
 from controllers.plants import PlantBounds, Scenario, paper_scenario
 from controllers.validation import check_positive
 from reports.model import plain
@@ -254,7 +254,7 @@ class ClosedLoop:
 
 
 class SimulationNamespace(NumpyNamespace):
-    """:class:`~controllers.namespace.NumpyNamespace` for the inner loop of the simulator.
+    """:class:`~controllers.arith.floats.NumpyNamespace` for the inner loop of the simulator.
 
     Bit-identical results (the same numpy calls on the same float exponents),
     without the per-call ``Fraction`` construction and ``errstate`` context of
@@ -729,7 +729,7 @@ def simulate_to_json(
     paper's own runs (they use the HOST feedback with no time scaling). With ``batch > 0``,
     ``monte_carlo`` summarises a seeded batch on the homogeneous spheres ``radii``
     (:func:`sphere_initial_conditions`); with ``lam0`` (perturbed loops),
-    ``lambda_search`` is :func:`certify.confirmation.bisect_lambda` on that batch (or on
+    ``lambda_search`` is :func:`certify.simulation.confirmation.bisect_lambda` on that batch (or on
     ``z0``) down to ``lam_min`` (default ``lam0 / 100``). Theorem 3 runs also report
     ``resets`` when ``c2`` and ``v1`` are given.
     """

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .interval import Interval, certainly_negative, certainly_nonpositive, certainly_positive
+from controllers.arith.interval import Interval, certainly_negative, certainly_nonpositive, certainly_positive
 
 __all__ = ["Chart", "sphere_charts", "extended_charts", "Outcome", "ProofResult", "prove"]
 

@@ -22,9 +22,9 @@ from dataclasses import dataclass, replace
 import mpmath
 
 from .branch_and_bound import Outcome, ProofResult, prove
-from .check import Problem
+from certify.sampled.stage import Problem
 from .claims import FlowClaim, HypothesisClaim, XiGainClaim
-from .results import CheckResult, Counterexample, Proof, Prop1, Status, Theorem2, Theorem3
+from certify.core.results import CheckResult, Counterexample, Proof, Prop1, Status, Theorem2, Theorem3
 
 __all__ = ["RigorOptions", "certify_result", "CLAIMABLE"]
 

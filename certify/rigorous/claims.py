@@ -1,7 +1,7 @@
 """The inequalities the rigorous stage proves, each evaluated by the same formulas as the sampler.
 
 Every claim is a list of homogeneous inequalities ``g_k <= 0`` (``< 0`` where
-``strict``) on a sphere; :func:`certify.branch_and_bound.prove` covers the
+``strict``) on a sphere; :func:`certify.rigorous.branch_and_bound.prove` covers the
 sphere with charts and calls :meth:`enclose` on batches of boxes.
 """
 
@@ -15,7 +15,7 @@ import numpy as np
 from controllers.host import HostGains, host_terms
 
 from .branch_and_bound import Chart, extended_charts, sphere_charts
-from .interval import Interval, interval_namespace as xp
+from controllers.arith.interval import Interval, interval_namespace as xp
 
 __all__ = ["HypothesisClaim", "FlowClaim", "XiGainClaim"]
 

@@ -21,7 +21,7 @@ from controllers import InvalidParameterError, components
 from controllers.host import host_terms
 from controllers.validation import check_positive
 
-from .simulation import ClosedLoop, Simulation, simulate
+from .loops import ClosedLoop, Simulation, simulate
 
 __all__ = [
     "EnvelopeCheck", "SettlingCheck", "CompensationCheck", "ResetCheck", "LambdaSearch",

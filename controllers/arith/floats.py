@@ -3,7 +3,7 @@
 Each formula of the paper (``u0``, ``V1``, ``d_r V1``, ``W``, ...) is written
 once, as a function of state components and an array namespace ``xp``, so the
 same code runs on float arrays (sampling, simulation) and on interval arrays
-(rigorous branch-and-bound, ``certify.interval``).
+(rigorous branch-and-bound, ``controllers.arith.interval``).
 
 **The contract.** An array type used with the formulas must support
 

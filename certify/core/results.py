@@ -41,7 +41,7 @@ class Counterexample:
 
 @dataclass(frozen=True)
 class Proof:
-    """The rigorous stage's record of one claim (``certify.branch_and_bound.ProofResult`` in plain data)."""
+    """The rigorous stage's record of one claim (``certify.rigorous.branch_and_bound.ProofResult`` in plain data)."""
 
     claim: str
     statement: str

@@ -2,9 +2,9 @@
 
 :func:`check_tuning` samples both spheres, refines every extremum locally,
 confirms counterexamples in 50-digit arithmetic and returns a frozen
-:class:`~certify.results.CheckResult` in which every value is labelled
+:class:`~certify.core.results.CheckResult` in which every value is labelled
 ``sampled``, ``refuted`` or ``not_applicable`` (``certified`` is the rigorous
-stage's, ``certify.rigorous``).
+stage's, ``certify.rigorous.stage``).
 """
 
 from __future__ import annotations
@@ -17,17 +17,17 @@ import numpy as np
 
 from controllers import components, make_controller
 from controllers.host import HostGains, host_terms
-from controllers.namespace import mpmath_namespace
+from controllers.arith.floats import mpmath_namespace
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_positive
 
-from . import constants as K
-from .programs import SolverError, largest_box
-from .refine import refine_minimum
-from .results import (H1, H2, H3, CheckResult, Counterexample, Hypotheses, Prop1, Status, Theorem1, Theorem2,
+from certify.sampled import extrema as K
+from .box_program import SolverError, largest_box
+from certify.core.refine import refine_minimum
+from certify.core.results import (H1, H2, H3, CheckResult, Counterexample, Hypotheses, Prop1, Status, Theorem1, Theorem2,
                       Theorem3)
-from .sampling import polar_to_points, sample_extended, sample_sphere
-from .synthesis import Synthesis, SynthesisOptions, synthesise
+from certify.core.sphere import polar_to_points, sample_extended, sample_sphere
+from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions, synthesise
 
 __all__ = ["CheckOptions", "check_tuning", "Problem", "LYAPUNOV", "lyapunov_controller"]
 
@@ -387,7 +387,7 @@ def check_tuning(order: int, controller: str, gains, kP: float = 1.0, kI: float 
     """The sampled certificate of the HOST tuning ``(controller, l = gains, kP, kI)`` for ``plant``.
 
     ``lyapunov``: ``hong`` (Hong's ``V1``) or ``synthesised`` (``V = F + W_r`` found by
-    :func:`certify.synthesis.synthesise` with ``synthesis``, or given as a :class:`Synthesis` for
+    :func:`certify.synthesis.cutting_planes.synthesise` with ``synthesis``, or given as a :class:`Synthesis` for
     this controller; the result's ``synthesis`` records it).
 
     **Returns:** a :class:`CheckResult`; hypotheses that fail are ``refuted`` with a counterexample

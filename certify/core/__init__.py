@@ -1,0 +1,1 @@
+"""What every stage shares: results and statuses, the sphere samplers, local refinement."""

@@ -1,0 +1,1 @@
+"""The sampled stage: extrema of every constant over finitely many points of the spheres."""

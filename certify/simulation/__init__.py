@@ -1,0 +1,1 @@
+"""Closed-loop simulation of the paper's loops and confirmation of certificates."""

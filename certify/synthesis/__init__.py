@@ -1,0 +1,1 @@
+"""Synthesis of Lyapunov functions by linear programming with cutting planes."""
