@@ -22,15 +22,21 @@ import time
 import numpy as np
 
 from certify.rigorous.branch_and_bound import prove
-from certify.sampled.stage import CheckOptions, Problem, check_tuning
 from certify.rigorous.claims import FlowClaim, HypothesisClaim
+from certify.sampled.stage import CheckOptions, Problem, check_tuning
 from controllers import components, make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT
 
 BATCH = 4096
-R4_CANDIDATES = [(1, 2, 40, 1e5), (1, 2, 11, 1e8), (1, 1.5, 9, 1e8), (1, 1.5, 9, 1e9), (1, 1.5, 9, 1e10),
-                 (1, 1.5, 12, 1e11)]
+R4_CANDIDATES = [
+    (1, 2, 40, 1e5),
+    (1, 2, 11, 1e8),
+    (1, 1.5, 9, 1e8),
+    (1, 1.5, 9, 1e9),
+    (1, 1.5, 9, 1e10),
+    (1, 1.5, 12, 1e11),
+]
 
 
 def _cube_surface(n: int, dim: int, rng) -> np.ndarray:
@@ -48,15 +54,18 @@ def float_rate(claim, n: int, rng) -> float:
     start = time.perf_counter()
     with np.errstate(all="ignore"):
         for k in range(0, n, BATCH):
-            x = pts[k:k + BATCH]
+            x = pts[k : k + BATCH]
             if flow:
                 h = problem.host_at(x)
                 W = h.W(claim.A)
                 _ = (-W, h.Wdot(claim.A) + claim.decay * np.cbrt(W) ** 2)
             else:
                 t = ctrl.terms(components(x))
-                _ = {"H1": lambda: t.V1dot + claim.value * np.sqrt(t.V1), "H2": lambda: t.drV1 * t.u0,
-                     "H3": lambda: np.abs(t.drV1) - claim.value}[claim.hypothesis]()
+                _ = {
+                    "H1": lambda: t.V1dot + claim.value * np.sqrt(t.V1),
+                    "H2": lambda: t.drV1 * t.u0,
+                    "H3": lambda: np.abs(t.drV1) - claim.value,
+                }[claim.hypothesis]()
     return n / (time.perf_counter() - start)
 
 
@@ -70,8 +79,11 @@ def run(claim, label: str, args, rng):
         extra = f", {p.undecided} undecided, worst enclosure {p.worst_enclosure:.3g}"
     elif p.outcome.value == "refuted":
         extra = f", counterexample {p.counterexample} on {p.chart}"
-    print(f"  {label:<44} {p.outcome.value:<11} {p.seconds:8.2f} s {p.boxes:>10} boxes"
-          f"  {rate:>9.0f} boxes/s  float {fr:>10.0f} pts/s  ratio {rate / fr:.4f}{extra}", flush=True)
+    print(
+        f"  {label:<44} {p.outcome.value:<11} {p.seconds:8.2f} s {p.boxes:>10} boxes"
+        f"  {rate:>9.0f} boxes/s  float {fr:>10.0f} pts/s  ratio {rate / fr:.4f}{extra}",
+        flush=True,
+    )
     return p
 
 
@@ -80,8 +92,10 @@ def tuning(order: int, gains, args, rng, theorem1_margins):
     start = time.perf_counter()
     res = check_tuning(order, "hong", list(gains), options=CheckOptions(samples=args.samples))
     h, t1 = res.hypotheses, res.theorem1
-    print(f"r = {order}, Hong, l = {tuple(gains)}, kP = kI = 1 (sampled check {time.perf_counter() - start:.1f} s,"
-          f" {args.samples} samples): c = {h.H1.c}, v1 = {h.H3.v1:.6g}, A = {t1.A}, d = {t1.d}")
+    print(
+        f"r = {order}, Hong, l = {tuple(gains)}, kP = kI = 1 (sampled check {time.perf_counter() - start:.1f} s,"
+        f" {args.samples} samples): c = {h.H1.c}, v1 = {h.H3.v1:.6g}, A = {t1.A}, d = {t1.d}"
+    )
     m = args.margin
     if h.H1.c is None:
         print(f"  sampled H1 refuted: {h.H1.counterexample}")

@@ -87,8 +87,10 @@ def main(argv=None):
     loop = ClosedLoop("host", ctrl)
     z0 = sphere_initial_conditions(4, (0.5, 1.0, 2.0), -(-args.batch // 3), seed=0)[: args.batch]
     X = np.asfortranarray(np.concatenate([z0, np.zeros((args.batch, 1))], axis=1))
-    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}; batch {args.batch}, "
-          f"{args.steps} Euler steps of h = 1e-4")
+    print(
+        f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}; batch {args.batch}, "
+        f"{args.steps} Euler steps of h = 1e-4"
+    )
 
     base = best_of(lambda: ctrl.u0(components(z0)), 10)
     rhs = best_of(lambda: loop.rhs(0.0, X), 10)
@@ -97,8 +99,12 @@ def main(argv=None):
     print(f"{'baseline: u0 alone on the batch':34s}{base:12.3e}{args.batch / base:16.3e}{1.0:12.2f}")
     print(f"{'rhs (u0, d_r V1 and the chain)':34s}{rhs:12.3e}{args.batch / rhs:16.3e}{rhs / base:12.2f}")
     for workers in (1, 2):
-        run = best_of(lambda: simulate(loop, z0, horizon=args.steps * 1e-4, h=1e-4, record_every=args.steps,
-                                       workers=workers, progress=False), args.repeats)
+        run = best_of(
+            lambda: simulate(
+                loop, z0, horizon=args.steps * 1e-4, h=1e-4, record_every=args.steps, workers=workers, progress=False
+            ),
+            args.repeats,
+        )
         step = run / args.steps
         print(f"{f'Euler, {workers} worker(s)':34s}{step:12.3e}{args.batch / step:16.3e}{step / base:12.2f}")
 
@@ -120,8 +126,9 @@ def main(argv=None):
     for name, h, method in (("Euler h=1e-4", 1e-4, "euler"), ("implicit Euler h=1e-3", 1e-3, "implicit-euler")):
         counting = CountingController(ctrl)
         start = time.perf_counter()
-        sol = integrate(ClosedLoop("host", counting), x0, horizon=1.0, h=h, method=method, record_every=10**6,
-                        progress=False)
+        sol = integrate(
+            ClosedLoop("host", counting), x0, horizon=1.0, h=h, method=method, record_every=10**6, progress=False
+        )
         runs[name] = (time.perf_counter() - start, counting.calls, sol.X[-1, 0], 1.0)
     for method in ("RK45", "LSODA"):
         runs[f"solve_ivp {method}"] = capped_solve_ivp(loop, x0, method, args.cap)
@@ -131,11 +138,15 @@ def main(argv=None):
     euler_time = runs["Euler h=1e-4"][0]
     print(f"{'':24s}{'seconds':>9s}{'/ Euler':>9s}{'rhs calls':>11s}  max |state(1) - {label}'s|")
     for name, (seconds, calls, state, reached) in runs.items():
-        diff = f"stopped at the {args.cap:g} s cap at t = {reached:.4f}" if state is None else (
-            f"{np.max(np.abs(state - reference)):.2e}")
+        diff = (
+            f"stopped at the {args.cap:g} s cap at t = {reached:.4f}"
+            if state is None
+            else (f"{np.max(np.abs(state - reference)):.2e}")
+        )
         print(f"{name:24s}{seconds:9.3f}{seconds / euler_time:9.2f}{calls:11d}  {diff}")
     print(f"{label}'s state at t = 1: {np.array2string(reference, precision=6)}")
     print("(implicit Euler: rhs calls = evaluations of the feedback inside its scalar solves)")
+
 
 if __name__ == "__main__":
     main()

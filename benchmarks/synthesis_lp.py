@@ -16,8 +16,8 @@ from fractions import Fraction
 import cvxpy as cp
 import numpy as np
 
-from certify.synthesis import cutting_planes as S
 from certify.core.sphere import sample_sphere
+from certify.synthesis import cutting_planes as S
 from controllers import make_controller
 from controllers.synthesised import default_basis
 
@@ -52,8 +52,10 @@ def main():
 
     def problem():
         theta, eta = cp.Variable(len(basis)), cp.Variable()
-        return eta, cp.Problem(cp.Maximize(eta), [D @ theta + d0 + eta <= 0, eta <= opts.eta_max,
-                                                  Phi @ theta >= opts.eps, cp.abs(theta) <= opts.bound])
+        return eta, cp.Problem(
+            cp.Maximize(eta),
+            [D @ theta + d0 + eta <= 0, eta <= opts.eta_max, Phi @ theta >= opts.eps, cp.abs(theta) <= opts.bound],
+        )
 
     start = time.perf_counter()
     problem()[1].get_problem_data(cp.HIGHS, canon_backend=cp.SCIPY_CANON_BACKEND)
@@ -65,14 +67,15 @@ def main():
     t_total = time.perf_counter() - start
     t_solver = lp.solver_stats.solve_time
 
-    print(f"LP: {len(D) + len(Phi)} constraints x {len(basis)} coefficients, status {lp.status}, "
-          f"eta = {eta.value:.6g}")
+    print(f"LP: {len(D) + len(Phi)} constraints x {len(basis)} coefficients, status {lp.status}, eta = {eta.value:.6g}")
     print(f"rows (basis evaluation): {t_rows:.2f} s")
     print(f"construction (cvxpy canonicalisation alone, SciPy backend): {t_build:.2f} s")
     print(f"solve (HiGHS, as reported): {t_solver:.2f} s")
     print(f"problem.solve() wall, construction included: {t_total:.2f} s (target <= 60 s)")
-    print(f"baseline lstsq of the same matrix: {t_base:.3f} s; ratios: HiGHS / baseline {t_solver / t_base:.1f}, "
-          f"construction / baseline {t_build / t_base:.1f}")
+    print(
+        f"baseline lstsq of the same matrix: {t_base:.3f} s; ratios: HiGHS / baseline {t_solver / t_base:.1f}, "
+        f"construction / baseline {t_build / t_base:.1f}"
+    )
 
 
 if __name__ == "__main__":

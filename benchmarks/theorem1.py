@@ -12,8 +12,8 @@ import time
 
 import numpy as np
 
-from certify.sampled import extrema as K
 from certify.core.sphere import polar_to_points, sample_extended, sample_sphere
+from certify.sampled import extrema as K
 from controllers import components, make_controller
 from controllers.host import HostGains, host_terms
 

@@ -2,22 +2,31 @@
 
 from __future__ import annotations
 
+from certify.core.results import CheckResult
+from certify.rigorous.certificate import certificate_data
+from certify.rigorous.stage import RigorOptions, certify_result
+from certify.sampled.stage import CheckOptions, Problem, check_tuning, lyapunov_controller
+from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT, PlantBounds
-
-from certify.rigorous.certificate import certificate_data
-from certify.sampled.stage import CheckOptions, Problem, check_tuning, lyapunov_controller
-from certify.core.results import CheckResult
-from certify.rigorous.stage import RigorOptions, certify_result
-from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions
 
 __all__ = ["certify_tuning"]
 
 
-def certify_tuning(order: int, controller: str, gains, kP: float = 1.0, kI: float = 1.0,
-                   plant: PlantBounds = PAPER_PLANT, options: CheckOptions = CheckOptions(),
-                   rigor: RigorOptions | None = RigorOptions(), *, with_certificate: bool = False,
-                   lyapunov: str = "hong", synthesis: SynthesisOptions | Synthesis = SynthesisOptions()):
+def certify_tuning(
+    order: int,
+    controller: str,
+    gains,
+    kP: float = 1.0,
+    kI: float = 1.0,
+    plant: PlantBounds = PAPER_PLANT,
+    options: CheckOptions = CheckOptions(),
+    rigor: RigorOptions | None = RigorOptions(),
+    *,
+    with_certificate: bool = False,
+    lyapunov: str = "hong",
+    synthesis: SynthesisOptions | Synthesis = SynthesisOptions(),
+):
     """Sample the constants of Theorems 1-3 and Proposition 1, then (unless ``rigor`` is ``None``)
     prove them on the whole sphere. ``lyapunov``, ``synthesis``: as in :func:`check_tuning`.
 

@@ -21,15 +21,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from certify.core.results import CheckResult, Status
+from certify.rigorous.stage import RigorOptions
+from certify.sampled.stage import CheckOptions
+from certify.synthesis.cutting_planes import SynthesisOptions, synthesise
 from controllers import make_controller
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_order
 
 from .api import certify_tuning
-from certify.sampled.stage import CheckOptions
-from certify.core.results import CheckResult, Status
-from certify.rigorous.stage import RigorOptions
-from certify.synthesis.cutting_planes import SynthesisOptions, synthesise
 
 __all__ = ["TuningOptions", "Tuning", "admissible_tuning", "truncated_ratio", "truncated_margin"]
 
@@ -124,8 +124,9 @@ def _smallest_gain(margin_of, low: float, high: float, fraction: float) -> tuple
     return hi, m_hi
 
 
-def admissible_tuning(order: int, controller: str = "hong", plant: PlantBounds = PAPER_PLANT,
-                      options: TuningOptions = TuningOptions()) -> Tuning:
+def admissible_tuning(
+    order: int, controller: str = "hong", plant: PlantBounds = PAPER_PLANT, options: TuningOptions = TuningOptions()
+) -> Tuning:
     """Gains ``l``, ``kP``, ``kI`` and a scale ``lambda`` whose certificate is not refuted."""
     r = check_order(order)
     start = time.perf_counter()
@@ -142,25 +143,53 @@ def admissible_tuning(order: int, controller: str = "hong", plant: PlantBounds =
         def margin_of(g, k=k, zk=zk):
             if time.perf_counter() - start > options.seconds:
                 raise TimeoutError
-            return truncated_margin(truncated_ratio(controller, r, gains[:k - 1] + [g] + gains[k:], k, zk))
+            return truncated_margin(truncated_ratio(controller, r, gains[: k - 1] + [g] + gains[k:], k, zk))
 
         try:
             found = _smallest_gain(margin_of, gains[k - 1], options.max_gain, options.margin_fraction)
         except TimeoutError:
-            return Tuning(False, None, None, None, None, None, tuple(levels), time.perf_counter() - start,
-                          f"time budget spent at level {k}")
+            return Tuning(
+                False,
+                None,
+                None,
+                None,
+                None,
+                None,
+                tuple(levels),
+                time.perf_counter() - start,
+                f"time budget spent at level {k}",
+            )
         if found is None:
-            return Tuning(False, None, None, None, None, None, tuple(levels), time.perf_counter() - start,
-                          f"no gain l_{k} <= {options.max_gain:g} satisfies the level-{k} condition")
+            return Tuning(
+                False,
+                None,
+                None,
+                None,
+                None,
+                None,
+                tuple(levels),
+                time.perf_counter() - start,
+                f"no gain l_{k} <= {options.max_gain:g} satisfies the level-{k} condition",
+            )
         gains[k - 1] = float(found[0])
         levels.append((k, float(found[0]), float(found[1])))
     check = CheckOptions(samples=options.samples, seed=options.seed)
-    while certify_tuning(r, controller, gains, 1.0, 1.0, plant, check, rigor=None).hypotheses.H1.status \
-            is Status.REFUTED:  # the thorough sampler found what the level samples missed
+    while (
+        certify_tuning(r, controller, gains, 1.0, 1.0, plant, check, rigor=None).hypotheses.H1.status is Status.REFUTED
+    ):  # the thorough sampler found what the level samples missed
         gains[-1] *= 2
         if gains[-1] > options.max_gain or time.perf_counter() - start > options.seconds:
-            return Tuning(False, None, None, None, None, None, tuple(levels), time.perf_counter() - start,
-                          f"H1 still refuted on the samples at l_{r} = {gains[-1] / 2:g}")
+            return Tuning(
+                False,
+                None,
+                None,
+                None,
+                None,
+                None,
+                tuple(levels),
+                time.perf_counter() - start,
+                f"H1 still refuted on the samples at l_{r} = {gains[-1] / 2:g}",
+            )
     return _integral_gains(r, controller, gains, plant, options, levels, start)
 
 
@@ -180,15 +209,33 @@ def _synthesised_tuning(r, controller, gains, plant, options, start) -> Tuning:
         while not synthesis_at(g):
             low, g = g, 2 * g
             if g > options.max_gain:
-                return Tuning(False, None, None, None, None, None, (), time.perf_counter() - start,
-                              f"no synthesised V for l_{r} <= {options.max_gain:g}")
+                return Tuning(
+                    False,
+                    None,
+                    None,
+                    None,
+                    None,
+                    None,
+                    (),
+                    time.perf_counter() - start,
+                    f"no synthesised V for l_{r} <= {options.max_gain:g}",
+                )
         for _ in range(4 if low is not None else 0):
             mid = float(np.sqrt(low * g))
             low, g = (low, mid) if synthesis_at(mid) else (mid, g)
     except TimeoutError:
         if not any(s.status == "found" for s in found.values()):
-            return Tuning(False, None, None, None, None, None, (), time.perf_counter() - start,
-                          f"time budget spent searching l_{r}")
+            return Tuning(
+                False,
+                None,
+                None,
+                None,
+                None,
+                None,
+                (),
+                time.perf_counter() - start,
+                f"time budget spent searching l_{r}",
+            )
         g = min(k for k, s in found.items() if s.status == "found")
     gains[-1] = g
     levels = ((r, g, found[g].eta),)
@@ -216,16 +263,42 @@ def _integral_gains(r, controller, gains, plant, options, levels, start, synthes
                 best = (score, kP, kI, res)
     score, kP, kI, res = best
     if not np.isfinite(score):
-        return Tuning(False, None, None, None, None, res, tuple(levels), time.perf_counter() - start,
-                      "the level-by-level gains do not satisfy H1 on the samples")
+        return Tuning(
+            False,
+            None,
+            None,
+            None,
+            None,
+            res,
+            tuple(levels),
+            time.perf_counter() - start,
+            "the level-by-level gains do not satisfy H1 on the samples",
+        )
     if options.rigorous:
         left = max(options.seconds - (time.perf_counter() - start), 10.0)
         rigor = RigorOptions(seconds=left / 10, progress=False)
         res = certify_tuning(r, controller, gains, kP, kI, plant, check, rigor, **family)
         if res.hypotheses.H1.status is Status.REFUTED or res.theorem1.status is Status.REFUTED:
-            return Tuning(False, None, None, None, None, res, tuple(levels), time.perf_counter() - start,
-                          "the rigorous stage refuted the sampled tuning")
+            return Tuning(
+                False,
+                None,
+                None,
+                None,
+                None,
+                res,
+                tuple(levels),
+                time.perf_counter() - start,
+                "the rigorous stage refuted the sampled tuning",
+            )
     lam = res.theorem2.lambda0
-    return Tuning(True, tuple(gains), kP, kI, lam, res, tuple(levels), time.perf_counter() - start,
-                  "certified" if res.holds and res.rigorous is not None else "sampled (not proved)")
-
+    return Tuning(
+        True,
+        tuple(gains),
+        kP,
+        kI,
+        lam,
+        res,
+        tuple(levels),
+        time.perf_counter() - start,
+        "certified" if res.holds and res.rigorous is not None else "sampled (not proved)",
+    )

@@ -1,10 +1,11 @@
 """The paper's objects: weights and dilations, Hong's and the modified Hong's
 controllers, the HOST extended closed loop, plants and scenarios."""
 
+from controllers.arith.floats import components, numpy_namespace, stack
+
 from .homogeneity import Face, Weights, faces
 from .hong import ChainData, ControllerTerms, Exponents, Hong
 from .modified_hong import ModifiedHong, ModifiedHongV
-from controllers.arith.floats import components, numpy_namespace, stack
 from .validation import InvalidParameterError
 
 CONTROLLERS = {cls.name: cls for cls in (Hong, ModifiedHong, ModifiedHongV)}
@@ -15,14 +16,24 @@ def make_controller(name: str, r: int, gains):
     try:
         cls = CONTROLLERS[name]
     except KeyError:
-        raise InvalidParameterError(
-            f"`controller` must be one of {', '.join(CONTROLLERS)}, got {name!r}."
-        ) from None
+        raise InvalidParameterError(f"`controller` must be one of {', '.join(CONTROLLERS)}, got {name!r}.") from None
     return cls(r, gains)
 
 
 __all__ = [
-    "CONTROLLERS", "ChainData", "ControllerTerms", "Exponents", "Face", "Hong", "InvalidParameterError",
-    "ModifiedHong", "ModifiedHongV", "Weights", "components", "faces", "make_controller", "numpy_namespace",
+    "CONTROLLERS",
+    "ChainData",
+    "ControllerTerms",
+    "Exponents",
+    "Face",
+    "Hong",
+    "InvalidParameterError",
+    "ModifiedHong",
+    "ModifiedHongV",
+    "Weights",
+    "components",
+    "faces",
+    "make_controller",
+    "numpy_namespace",
     "stack",
 ]

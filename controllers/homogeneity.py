@@ -13,8 +13,8 @@ faces ``{x_i = +-1, |x_j| <= 1}``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 from fractions import Fraction
+from functools import cached_property
 
 import numpy as np
 
@@ -51,7 +51,7 @@ class Weights:
         x = np.asarray(x, dtype=float)
         w = self._weights_for(x.shape[-1])
         eps = np.asarray(eps, dtype=float)[..., None]
-        return x * eps ** w
+        return x * eps**w
 
     def norm(self, x: np.ndarray) -> np.ndarray:
         """Max-type homogeneous norm ``N(x) = max_i |x_i|^{1/w_i}`` (degree 1)."""

@@ -21,8 +21,9 @@ from functools import cached_property
 
 import numpy as np
 
-from .homogeneity import Weights
 from controllers.arith.floats import numpy_namespace
+
+from .homogeneity import Weights
 from .validation import check_gains
 
 __all__ = ["Exponents", "ChainData", "ControllerTerms", "Levels", "Hong"]
@@ -89,7 +90,7 @@ class ChainData:
     drV1: object
     zr: object
 
-    def scaled(self, e, xp=numpy_namespace) -> "ChainData":
+    def scaled(self, e, xp=numpy_namespace) -> ChainData:
         e2 = xp.pow_abs(e, 2)
         return ChainData(V1=e2 * self.V1, V1dot=e * self.V1dot, u0=e * self.u0, drV1=self.drV1, zr=e2 * self.zr)
 
@@ -214,9 +215,7 @@ class Levels:
         for j in range(r - 1):
             flow = grad0[j] * z[j + 1] + flow
         V1dot = P * flow
-        return ControllerTerms(
-            z=tuple(z), v=tuple(v), w=tuple(w), W=tuple(W), V0=V0, V1=V1, grad_V1=grad, V1dot=V1dot
-        )
+        return ControllerTerms(z=tuple(z), v=tuple(v), w=tuple(w), W=tuple(W), V0=V0, V1=V1, grad_V1=grad, V1dot=V1dot)
 
     def _descend(self, z, v, w, k0, G, R, xp, own=True, extra=None):
         """``d/dz_k`` for ``k = 1..k0`` of a sum of level terms, by reverse accumulation (THEORY 1.1).
@@ -230,8 +229,10 @@ class Levels:
             # d/dz_k = w_k + adj(v_k) dv_k/dz_k, in the fused form of THEORY 1.1.
             alpha, lk_beta = xp.const(ex.alpha[k - 1]), xp.pow_abs(xp.const(l[k - 1]), ex.beta[k])
             dz = ex.beta[k - 1] - 1
-            fused = xp.pow_abs(z[0], ex.beta[0] * ex.e(1) + dz) if k == 1 else (
-                xp.pow_abs(w[k - 1], ex.e(k)) * xp.pow_abs(z[k - 1], dz)
+            fused = (
+                xp.pow_abs(z[0], ex.beta[0] * ex.e(1) + dz)
+                if k == 1
+                else (xp.pow_abs(w[k - 1], ex.e(k)) * xp.pow_abs(z[k - 1], dz))
             )
             gk = -alpha * lk_beta * fused * G
             if own:

@@ -16,8 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
-from .hong import ChainData
 from controllers.arith.floats import numpy_namespace
+
+from .hong import ChainData
 from .validation import InvalidParameterError, check_positive
 
 __all__ = ["HostGains", "HostTerms", "host_terms"]

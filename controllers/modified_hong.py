@@ -36,8 +36,11 @@ class _Switching(Levels):
             s = xp.sign(zr) if switch is None else switch(zr)
             K = xp.pow_abs(zr, b)
             return Top(
-                w=K * s, W=xp.pow_abs(zr, b + 1) / xp.const(b + 1),
-                u0=-self.gains[0] * xp.pow_abs(K, ex.a(1)) * s, G=None, R=None,
+                w=K * s,
+                W=xp.pow_abs(zr, b + 1) / xp.const(b + 1),
+                u0=-self.gains[0] * xp.pow_abs(K, ex.a(1)) * s,
+                G=None,
+                R=None,
             )
         vp = v[r - 2]
         s = xp.sign(zr - vp) if switch is None else switch(zr - vp)
@@ -48,7 +51,8 @@ class _Switching(Levels):
         return Top(w=K * s, W=Wr, u0=u0, G=G, R=R, grad_extra=extra)
 
     def _v_reading(self, z, v, s, xp):
-        """``M = |v_{r-1}|^b``; adjoint of ``v_{r-1}`` is ``|v_{r-1}|^{b-1}(-2 s |v_{r-1}| + b sign(v_{r-1}) |z_r - v_{r-1}|)``."""
+        """``M = |v_{r-1}|^b``; the adjoint of ``v_{r-1}`` is
+        ``|v_{r-1}|^{b-1}(-2 s |v_{r-1}| + b sign(v_{r-1}) |z_r - v_{r-1}|)``."""
         b = self.exponents.beta[self.r - 1]
         vp, zr = v[self.r - 2], z[self.r - 1]
         M = xp.pow_abs(vp, b)

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -28,9 +28,7 @@ class PlantBounds:
         set_(self, "gamma_m", check_positive("gamma_m", self.gamma_m))
         set_(self, "gamma_M", check_positive("gamma_M", self.gamma_M))
         if self.gamma_m > self.gamma_M:
-            raise InvalidParameterError(
-                f"`gamma_m` must not exceed `gamma_M`, got {self.gamma_m} > {self.gamma_M}."
-            )
+            raise InvalidParameterError(f"`gamma_m` must not exceed `gamma_M`, got {self.gamma_m} > {self.gamma_M}.")
         set_(self, "gammabar", check_nonnegative("gammabar", self.gammabar))
         set_(self, "phibar", check_nonnegative("phibar", self.phibar))
         if self.phi_M is not None:
@@ -73,4 +71,3 @@ def paper_scenario() -> Scenario:
         gamma=lambda t: 3.0 + 0.5 * np.sin(0.5 * np.asarray(t)),
         bounds=PAPER_PLANT,
     )
-

@@ -24,8 +24,9 @@ from fractions import Fraction
 from functools import cached_property
 from itertools import combinations
 
-from .hong import ControllerTerms, Levels
 from controllers.arith.floats import numpy_namespace
+
+from .hong import ControllerTerms, Levels
 
 __all__ = ["LevelTerm", "Monomial", "default_basis", "Synthesised", "flow_rows"]
 
@@ -65,8 +66,9 @@ class Monomial:
 
     @property
     def name(self) -> str:
-        parts = [f"{'sig' if o else 'abs'}(z{i + 1})^{a}" for i, (a, o) in enumerate(zip(self.exponents, self.odd))
-                 if a != 0]
+        parts = [
+            f"{'sig' if o else 'abs'}(z{i + 1})^{a}" for i, (a, o) in enumerate(zip(self.exponents, self.odd)) if a != 0
+        ]
         return " ".join(parts)
 
     def spec(self) -> dict:
@@ -90,8 +92,9 @@ class Monomial:
             if factors[j] is None:
                 grad.append(zero)
             else:
-                grad.append(_product([slopes[j]] + [f for i, f in enumerate(factors) if i != j and f is not None],
-                                     xp, z[0]))
+                grad.append(
+                    _product([slopes[j]] + [f for i, f in enumerate(factors) if i != j and f is not None], xp, z[0])
+                )
         return value, tuple(grad)
 
 
@@ -108,8 +111,9 @@ def _from_spec(r: int, spec: dict):
     return Monomial(tuple(Fraction(a) for a in spec["exponents"]), tuple(bool(o) for o in spec["odd"]))
 
 
-def default_basis(base: Levels, scales=(Fraction(1, 4), Fraction(1, 2), 1, 2, 4),
-                  grid=(Fraction(0), Fraction(1, 2), Fraction(1))) -> tuple:
+def default_basis(
+    base: Levels, scales=(Fraction(1, 4), Fraction(1, 2), 1, 2, 4), grid=(Fraction(0), Fraction(1, 2), Fraction(1))
+) -> tuple:
     """The family of issue 6 for ``base``: Hong's ``W_k`` with the controller's gains and with virtual
     gains ``s l_{k-1}`` (``s`` in ``scales``), and every C^1 monomial of degree ``m`` in one or two of
     ``z_1..z_{r-1}`` whose exponents sit on ``grid`` (fractions of their admissible range)."""
@@ -134,7 +138,7 @@ def default_basis(base: Levels, scales=(Fraction(1, 4), Fraction(1, 2), 1, 2, 4)
 
     for i in range(n):
         exps = tuple(m / p[i] if j == i else Fraction(0) for j in range(n))
-        for o in ((True,) if i == 0 else (False, True)):  # |z_1|^m = m W_1
+        for o in (True,) if i == 0 else (False, True):  # |z_1|^m = m W_1
             add(exps, tuple(o if j == i else False for j in range(n)))
     for i, j in combinations(range(n), 2):
         top = (m - p[j]) / p[i]  # a_i in [1, top] keeps a_j = (m - a_i p_i) / p_j >= 1
@@ -192,11 +196,14 @@ class Synthesised:
         return f"Synthesised({self.base!r}, {len(self.basis)} basis functions)"
 
     def spec(self) -> dict:
-        return {"basis": [phi.spec() for phi in self.basis], "names": [phi.name for phi in self.basis],
-                "theta": list(self.theta)}
+        return {
+            "basis": [phi.spec() for phi in self.basis],
+            "names": [phi.name for phi in self.basis],
+            "theta": list(self.theta),
+        }
 
     @classmethod
-    def from_spec(cls, base: Levels, spec: dict) -> "Synthesised":
+    def from_spec(cls, base: Levels, spec: dict) -> Synthesised:
         return cls(base, tuple(_from_spec(base.r, s) for s in spec["basis"]), spec["theta"])
 
     def _F(self, z, xp):
@@ -223,9 +230,16 @@ class Synthesised:
         flow = top.w * top.u0
         for j in range(self.r - 1):
             flow = grad0[j] * z[j + 1] + flow
-        return ControllerTerms(z=tuple(z), v=tuple(v) + (top.u0,), w=tuple(w) + (top.w,), W=(F, top.W), V0=V,
-                               V1=xp.pow_abs(V, lam) / xp.const(lam), grad_V1=tuple(P * g for g in grad0),
-                               V1dot=P * flow)
+        return ControllerTerms(
+            z=tuple(z),
+            v=tuple(v) + (top.u0,),
+            w=tuple(w) + (top.w,),
+            W=(F, top.W),
+            V0=V,
+            V1=xp.pow_abs(V, lam) / xp.const(lam),
+            grad_V1=tuple(P * g for g in grad0),
+            V1dot=P * flow,
+        )
 
     def u0(self, z, xp=numpy_namespace):
         return self.base.u0(z, xp)

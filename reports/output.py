@@ -30,8 +30,8 @@ import os
 import shutil
 import tempfile
 import uuid
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from controllers.validation import InvalidParameterError
 
@@ -40,8 +40,7 @@ __all__ = ["GENERATOR", "OutputError", "check_file", "check_folder", "write_fold
 GENERATOR = "hostcert"
 
 # Top-level fields by which outputs of earlier formats (before the ``generator`` stamp) are recognised.
-_LEGACY_FIELDS = ({"checks", "statements", "figures"}, {"input", "hypotheses"}, {"claims"},
-                  {"gains", "certificate"})
+_LEGACY_FIELDS = ({"checks", "statements", "figures"}, {"input", "hypotheses"}, {"claims"}, {"gains", "certificate"})
 
 
 class OutputError(InvalidParameterError):
@@ -91,8 +90,9 @@ def check_file(path: Path | None, option: str) -> None:
     if path.is_dir():
         raise OutputError(f"`{option}`: `{path}` is a folder, not a file")
     if path.exists() and not _ours(_read_json(path)):
-        raise OutputError(f"`{option}`: `{path}` exists and was not written by {GENERATOR}; "
-                          "choose another name or remove it")
+        raise OutputError(
+            f"`{option}`: `{path}` exists and was not written by {GENERATOR}; choose another name or remove it"
+        )
 
 
 def write_json(path: Path, data, option: str) -> Path:
@@ -143,8 +143,10 @@ def check_folder(path: Path, manifest: str, option: str) -> list[str]:
         return []
     owned = _owned_files(path, manifest)
     if owned is None:
-        raise OutputError(f"`{option}`: `{path}` is not empty and holds no earlier {GENERATOR} output "
-                          f"(no {manifest} of ours); choose an empty or new folder")
+        raise OutputError(
+            f"`{option}`: `{path}` is not empty and holds no earlier {GENERATOR} output "
+            f"(no {manifest} of ours); choose an empty or new folder"
+        )
     return owned
 
 

@@ -59,8 +59,10 @@ def plot_run(data_file, out_file) -> Path:
         a.set_xlabel("time (s)")
     for a in ax.flat:
         a.grid(alpha=0.3)
-    fig.suptitle(f"{CAPTIONS[run]}\n{controller}, loop {loop}, $\\lambda$ = {float(d['lam']):g}, "
-                 f"{str(d['method'])} h = {float(d['h']):g}")
+    fig.suptitle(
+        f"{CAPTIONS[run]}\n{controller}, loop {loop}, $\\lambda$ = {float(d['lam']):g}, "
+        f"{str(d['method'])} h = {float(d['h']):g}"
+    )
     out_file = Path(out_file)
     fig.savefig(out_file, dpi=120)
     plt.close(fig)

@@ -4,8 +4,6 @@ controller's switching is treated soundly, and a spent budget is reported as suc
 
 from __future__ import annotations
 
-from fractions import Fraction
-
 import mpmath
 import numpy as np
 import pytest
@@ -13,12 +11,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from certify.rigorous.branch_and_bound import Outcome, extended_charts, prove, sphere_charts
-from certify.sampled.stage import CheckOptions, Problem, check_tuning
 from certify.rigorous.claims import FlowClaim, HypothesisClaim
-from controllers.arith.interval import Interval, interval_namespace as ixp
+from certify.sampled.stage import CheckOptions, Problem, check_tuning
 from controllers import make_controller
-from controllers.host import HostGains, host_terms
 from controllers.arith.floats import mpmath_namespace
+from controllers.arith.interval import Interval
+from controllers.arith.interval import interval_namespace as ixp
+from controllers.host import HostGains, host_terms
 from controllers.plants import PAPER_PLANT
 
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")  # interval code must not leak warnings
@@ -103,8 +102,14 @@ def test_controller_terms_enclose_their_float_values_on_face_boxes(case):
 
 
 @PROPERTY
-@given(face_boxes(max_order=4), st.floats(0.05, 20.0), st.floats(1.0, 3.0), st.floats(0.2, 5.0),
-       st.floats(-1.0, 1.0), st.floats(-6, -1))
+@given(
+    face_boxes(max_order=4),
+    st.floats(0.05, 20.0),
+    st.floats(1.0, 3.0),
+    st.floats(0.2, 5.0),
+    st.floats(-1.0, 1.0),
+    st.floats(-6, -1),
+)
 def test_host_terms_enclose_their_float_values_on_boxes(case, A, kP, kI, xi_centre, log_width):
     ctrl, lo, hi, rng = case
     scale = rng.uniform(0.1, 2.0)  # boxes of R^{r+1}, off the sphere too
@@ -138,8 +143,7 @@ def _sub_box(rng, chart):
 
 
 @PROPERTY
-@given(st.integers(1, 3), st.sampled_from(NAMES), st.integers(0, 2**32 - 1), st.floats(0.3, 20.0),
-       st.floats(0.0, 2.0))
+@given(st.integers(1, 3), st.sampled_from(NAMES), st.integers(0, 2**32 - 1), st.floats(0.3, 20.0), st.floats(0.0, 2.0))
 def test_flow_claim_on_charts_encloses_the_float_inequality(r, name, seed, A, decay):
     """``FlowClaim.enclose`` on a chart (homogeneous polar coordinates on the ``xi`` faces) against the same
     inequality evaluated directly with numpy at ``chart.point``: the same formulas on both array types."""

@@ -6,11 +6,11 @@ import mpmath
 import numpy as np
 import pytest
 
-from certify.sampled import extrema as K
-from certify.sampled.stage import CheckOptions, check_tuning
 from certify.cli import main
-from certify.sampled.box_program import SolverError, largest_box
 from certify.core.results import Status
+from certify.sampled import extrema as K
+from certify.sampled.box_program import SolverError, largest_box
+from certify.sampled.stage import CheckOptions, check_tuning
 from controllers import make_controller
 from controllers.arith.floats import mpmath_namespace
 
@@ -58,8 +58,12 @@ def test_minimum_over_superset_is_never_larger():
     v1 = [v for _, v in res.hypotheses.H3.history]
     assert c == sorted(c, reverse=True) and v1 == sorted(v1)
     rng = np.random.default_rng(0)
-    pieces = K.LyapunovPieces(a=-rng.uniform(0.1, 1, 1000), b=rng.normal(size=1000),
-                              P=rng.uniform(0.5, 1, 1000), Q=rng.uniform(-0.2, 0.2, 1000))
+    pieces = K.LyapunovPieces(
+        a=-rng.uniform(0.1, 1, 1000),
+        b=rng.normal(size=1000),
+        P=rng.uniform(0.5, 1, 1000),
+        Q=rng.uniform(-0.2, 0.2, 1000),
+    )
     for A in (2.0, 5.0, 50.0):
         assert K.decay_rate(pieces, A)[0] <= K.decay_rate(pieces.head(300), A)[0]
 
@@ -114,8 +118,22 @@ def test_box_program_inaccurate_status_is_an_error(monkeypatch):
 
 def test_json_round_trip_and_field_names(tmp_path):
     out = tmp_path / "out.json"
-    code = main(["check", "--order", "2", "--controller", "hong", "--gains", "1,2", "--samples", "5000", "--no-rigorous",
-                 "--json", str(out)])
+    code = main(
+        [
+            "check",
+            "--order",
+            "2",
+            "--controller",
+            "hong",
+            "--gains",
+            "1,2",
+            "--samples",
+            "5000",
+            "--no-rigorous",
+            "--json",
+            str(out),
+        ]
+    )
     assert code == 0
     data = json.loads(out.read_text())
     assert isinstance(data["format"], int)
@@ -125,8 +143,15 @@ def test_json_round_trip_and_field_names(tmp_path):
     assert set(data["hypotheses"]["H3"]) >= {"status", "v1"}
     assert set(data["theorem1"]) >= {"status", "A_pos", "A_dec", "A", "d"}
     assert set(data["theorem2"]) >= {"status", "decay", "phi_star", "phi_star_paper", "lambda0"}
-    assert set(data["theorem3"]) >= {"status", "delta0", "phi_star", "gamma_tilde", "reset_margin", "lambda0",
-                                     "lambda0_paper"}
+    assert set(data["theorem3"]) >= {
+        "status",
+        "delta0",
+        "phi_star",
+        "gamma_tilde",
+        "reset_margin",
+        "lambda0",
+        "lambda0_paper",
+    }
     assert set(data["prop1"]) >= {"status", "delta0", "Phi_star", "lambda0"}
     assert data["theorem1"]["status"] == "sampled"
     assert json.loads(json.dumps(data)) == data
@@ -148,9 +173,9 @@ def test_refined_A_dec_covers_the_sliver_the_rigorous_stage_found():
     see the next test, so A_dec is computed here directly.)"""
     import numpy as np
 
+    from certify.core.sphere import sample_sphere
     from certify.sampled import extrema as K
     from certify.sampled.stage import Problem, _concat_host, _extended_points, _pieces, _refine_A_bounds
-    from certify.core.sphere import sample_sphere
     from controllers import make_controller
     from controllers.host import HostGains
     from controllers.plants import PAPER_PLANT

@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from controllers import CONTROLLERS, Weights, components, faces, make_controller, stack
-from controllers.host import HostGains, host_terms
 from controllers.arith.floats import mpmath_namespace
+from controllers.host import HostGains, host_terms
 
 SMOOTH = ("hong", "modified-hong-v")  # no unbounded gradient anywhere on the sphere
 ALL = tuple(CONTROLLERS)
@@ -63,6 +63,7 @@ def test_homogeneity(name, r, seed, eps):
 
 def mp_gradient(ctrl, point, h=mpmath.mpf("1e-18")):
     """Central differences of V1 in 50-digit arithmetic."""
+
     def V1(p):
         return ctrl.terms(tuple(p), mpmath_namespace).V1
 

@@ -12,6 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from controllers.arith.floats import numpy_namespace
 from controllers.arith.interval import (
     AmbiguousComparisonError,
     Interval,
@@ -21,13 +22,12 @@ from controllers.arith.interval import (
     certainly_nonpositive,
     certainly_positive,
     const,
-    interval_namespace as ixp,
     possibly_negative,
     possibly_nonnegative,
     possibly_nonpositive,
     possibly_positive,
 )
-from controllers.arith.floats import numpy_namespace
+from controllers.arith.interval import interval_namespace as ixp
 
 pytestmark = pytest.mark.filterwarnings("error")  # no numpy warning may leak
 
@@ -168,8 +168,9 @@ def test_midpoint_width_contains():
     assert np.array_equal(mid, [2.0, 0.0, -MAX, MAX, 0.0])
     assert np.all(x.contains(mid))
     assert np.array_equal(x.width(), [2.0, INF, INF, INF, INF])
-    assert np.array_equal(Interval(1.0, 3.0).contains(np.array([0.0, 1.0, 2.0, 3.0, 4.0])),
-                          [False, True, True, True, False])
+    assert np.array_equal(
+        Interval(1.0, 3.0).contains(np.array([0.0, 1.0, 2.0, 3.0, 4.0])), [False, True, True, True, False]
+    )
 
 
 def test_pow_abs_hand_bounds():
@@ -249,7 +250,7 @@ def test_libm_power_error_is_far_inside_the_budget():
     for a in (F(1, 3), F(2, 3), F(4, 5), F(5, 4), F(7, 3)):
         af = float(a)
         with np.errstate(over="ignore"):
-            y = t ** af
+            y = t**af
         for ti, yi in zip(t, y):
             if 0 < yi < INF:
                 ref = MP.power(MP.mpf(ti), MP.mpf(af))
@@ -325,8 +326,7 @@ def test_zero_times_infinity_is_zero():
 # -- comparisons and predicates ---------------------------------------------------
 
 
-@pytest.mark.parametrize("op", [operator.lt, operator.le, operator.gt, operator.ge,
-                                operator.eq, operator.ne])
+@pytest.mark.parametrize("op", [operator.lt, operator.le, operator.gt, operator.ge, operator.eq, operator.ne])
 def test_comparisons_raise(op):
     x = Interval(0.0, 1.0)
     for other in (x, 0.5, np.array([0.5, 2.0])):

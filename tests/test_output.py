@@ -13,9 +13,16 @@ from reports.render import write_report
 
 
 def _report(title="hostcert test", figures=2):
-    figs = tuple(FigureData(f"fig{i}", "curve", f"figure {i}", "caption",
-                            dict(series=[dict(x=[0, 1], y=[1, i], label="s")], x_label="x", y_label="y"))
-                 for i in range(figures))
+    figs = tuple(
+        FigureData(
+            f"fig{i}",
+            "curve",
+            f"figure {i}",
+            "caption",
+            dict(series=[dict(x=[0, 1], y=[1, i], label="s")], x_label="x", y_label="y"),
+        )
+        for i in range(figures)
+    )
     return Report(title=title, generated="now", wall_time=0.0, figures=figs)
 
 
@@ -41,8 +48,7 @@ def test_a_user_file_beside_a_previous_report_survives_its_replacement(tmp_path)
     (out / "keep.txt").write_text("mine")
     write_report(_report(title="second", figures=1), out)
     assert (out / "keep.txt").read_text() == "mine"
-    assert sorted(p.name for p in out.iterdir()) == ["fig0.png", "keep.txt", "report.html", "report.json",
-                                                    "report.md"]
+    assert sorted(p.name for p in out.iterdir()) == ["fig0.png", "keep.txt", "report.html", "report.json", "report.md"]
     assert json.loads((out / "report.json").read_text())["title"] == "second"
 
 

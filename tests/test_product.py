@@ -16,8 +16,21 @@ from certify.tuning import TuningOptions, admissible_tuning
 from reports.figures import draw
 from reports.model import FigureData
 
-SMALL = ["--samples", "4000", "--time-budget", "3", "--tuning-budget", "20", "--horizon", "1.0", "--step", "1e-3",
-         "--batch", "2", "--quiet"]
+SMALL = [
+    "--samples",
+    "4000",
+    "--time-budget",
+    "3",
+    "--tuning-budget",
+    "20",
+    "--horizon",
+    "1.0",
+    "--step",
+    "1e-3",
+    "--batch",
+    "2",
+    "--quiet",
+]
 
 
 @pytest.fixture(scope="module")
@@ -65,21 +78,35 @@ def test_figures_come_from_the_data_object_alone(tmp_path):
     imported = {n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
     imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     assert not any(m.startswith(("certify", "controllers")) for m in imported)
-    fig = FigureData("f", "curve", "t", "c", dict(series=[dict(x=[0, 1], y=[1, 0], label="s")], x_label="x",
-                                                    y_label="y"))
+    fig = FigureData(
+        "f", "curve", "t", "c", dict(series=[dict(x=[0, 1], y=[1, 0], label="s")], x_label="x", y_label="y")
+    )
     assert draw(fig, tmp_path).is_file()
 
 
 def test_tune_order_two_is_certified_and_its_simulation_respects_the_envelope():
-    tuning = admissible_tuning(2, "hong", options=TuningOptions(seconds=120, samples=10_000, kP_grid=(1.0,),
-                                                                 kI_grid=(1.0,)))
+    tuning = admissible_tuning(
+        2, "hong", options=TuningOptions(seconds=120, samples=10_000, kP_grid=(1.0,), kI_grid=(1.0,))
+    )
     assert tuning.found and tuning.certificate.holds
     cert = tuning.certificate
     assert cert.theorem1.status is Status.CERTIFIED
     lam = cert.theorem2.lambda0
-    runs = simulate_to_json("theorem2", controller="hong", r=2, gains=tuning.gains, kP=tuning.kP, kI=tuning.kI,
-                            lam=lam, h=1e-3 / lam, horizon=20.0 / lam, z0=(1.0, -1.0), A=cert.theorem1.A,
-                            d_prime=cert.theorem2.decay, progress=False)
+    runs = simulate_to_json(
+        "theorem2",
+        controller="hong",
+        r=2,
+        gains=tuning.gains,
+        kP=tuning.kP,
+        kI=tuning.kI,
+        lam=lam,
+        h=1e-3 / lam,
+        horizon=20.0 / lam,
+        z0=(1.0, -1.0),
+        A=cert.theorem1.A,
+        d_prime=cert.theorem2.decay,
+        progress=False,
+    )
     assert all(r["envelope_ok"] for r in runs)
 
 
@@ -87,13 +114,16 @@ def _cli(*args, cwd):
     return subprocess.run([sys.executable, "-m", "certify.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
-@pytest.mark.parametrize("args, option", [
-    (["check", "--order", "2", "--gains", "1"], "gains"),
-    (["check", "--order", "2", "--gains", "1,-2", "--no-rigorous"], "gains[1]"),
-    (["check", "--order", "2", "--gains", "1,2", "--gamma-min", "4", "--gamma-max", "3"], "gamma_m"),
-    (["paper", "--out", "missing-parent/report"], "--out"),
-    (["--config", "nope.toml", "check", "--order", "2", "--gains", "1,2"], "--config"),
-])
+@pytest.mark.parametrize(
+    "args, option",
+    [
+        (["check", "--order", "2", "--gains", "1"], "gains"),
+        (["check", "--order", "2", "--gains", "1,-2", "--no-rigorous"], "gains[1]"),
+        (["check", "--order", "2", "--gains", "1,2", "--gamma-min", "4", "--gamma-max", "3"], "gamma_m"),
+        (["paper", "--out", "missing-parent/report"], "--out"),
+        (["--config", "nope.toml", "check", "--order", "2", "--gains", "1,2"], "--config"),
+    ],
+)
 def test_bad_input_is_one_line_exit_one_no_report(tmp_path, args, option):
     proc = _cli(*args, cwd=tmp_path)
     assert proc.returncode == 1
@@ -129,12 +159,42 @@ def test_version():
 
 def test_simulate_command_writes_the_fields(tmp_path):
     out = tmp_path / "sim.json"
-    code = main(["simulate", "--scenario", "host", "--order", "2", "--gains", "1,2", "--z0", "1,-1", "--horizon", "8",
-                 "--step", "1e-3", "--certificate", "--json", str(out), "--quiet"])
+    code = main(
+        [
+            "simulate",
+            "--scenario",
+            "host",
+            "--order",
+            "2",
+            "--gains",
+            "1,2",
+            "--z0",
+            "1,-1",
+            "--horizon",
+            "8",
+            "--step",
+            "1e-3",
+            "--certificate",
+            "--json",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert code == 0
     run = json.loads(out.read_text())["runs"][0]
-    assert {"scenario", "controller", "lambda", "h", "T", "converged", "settling_time", "settling_time_bound",
-            "envelope_ok", "max_envelope_violation", "final_abs_z"} <= set(run)
+    assert {
+        "scenario",
+        "controller",
+        "lambda",
+        "h",
+        "T",
+        "converged",
+        "settling_time",
+        "settling_time_bound",
+        "envelope_ok",
+        "max_envelope_violation",
+        "final_abs_z",
+    } <= set(run)
     assert run["converged"] and run["envelope_ok"] and run["settling_time"] <= run["settling_time_bound"]
 
 

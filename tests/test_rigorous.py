@@ -5,17 +5,23 @@ import json
 import pytest
 
 from certify.api import certify_tuning
-from certify.rigorous.certificate import recheck
-from certify.sampled.stage import CheckOptions
 from certify.cli import main
 from certify.core.results import Status
+from certify.rigorous.certificate import recheck
 from certify.rigorous.stage import RigorOptions
+from certify.sampled.stage import CheckOptions
 
 
 @pytest.fixture(scope="module")
 def order_two(tmp_path_factory):
-    result, certificate = certify_tuning(2, "hong", [1.0, 2.0], options=CheckOptions(samples=20_000),
-                                         rigor=RigorOptions(seconds=60, keep_boxes=True), with_certificate=True)
+    result, certificate = certify_tuning(
+        2,
+        "hong",
+        [1.0, 2.0],
+        options=CheckOptions(samples=20_000),
+        rigor=RigorOptions(seconds=60, keep_boxes=True),
+        with_certificate=True,
+    )
     path = tmp_path_factory.mktemp("cert") / "certificate.json"
     path.write_text(json.dumps(certificate))
     return result, certificate, path
@@ -76,8 +82,9 @@ def test_certificate_rechecks_and_tampering_is_rejected(order_two, tmp_path):
 
 def test_claim_above_the_true_decay_is_refuted(tmp_path):
     out = tmp_path / "r.json"
-    code = main(["check", "--order", "2", "--gains", "1,2", "--samples", "5000", "--claim", "d=1.2",
-                 "--json", str(out)])
+    code = main(
+        ["check", "--order", "2", "--gains", "1,2", "--samples", "5000", "--claim", "d=1.2", "--json", str(out)]
+    )
     assert code == 2
     data = json.loads(out.read_text())
     assert data["theorem1"]["status"] == "refuted"
@@ -88,8 +95,9 @@ def test_claim_above_the_true_decay_is_refuted(tmp_path):
 
 def test_no_rigorous_keeps_sampled_labels(tmp_path):
     out = tmp_path / "s.json"
-    assert main(["check", "--order", "2", "--gains", "1,2", "--samples", "5000", "--no-rigorous",
-                 "--json", str(out)]) == 0
+    assert (
+        main(["check", "--order", "2", "--gains", "1,2", "--samples", "5000", "--no-rigorous", "--json", str(out)]) == 0
+    )
     data = json.loads(out.read_text())
     assert data["hypotheses"]["H1"]["status"] == "sampled" and data["theorem1"]["status"] == "sampled"
     assert data["rigorous"] is None
@@ -110,8 +118,8 @@ def _inflated(result, c=None, d=None):
 def test_a_too_large_sampled_constant_is_retried_below_the_counterexample_never_refuted():
     """H1's sign holds everywhere for l = (1, 2): a proof of c = 2 (true c about 0.59) fails at a point
     with V1dot < 0, which bounds the true c; the retries go below it and H1 ends certified, not refuted."""
-    from certify.sampled.stage import Problem, check_tuning
     from certify.rigorous.stage import certify_result
+    from certify.sampled.stage import Problem, check_tuning
     from controllers import make_controller
     from controllers.host import HostGains
     from controllers.plants import PAPER_PLANT

@@ -6,17 +6,29 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from controllers import InvalidParameterError, Weights, components, faces, make_controller
-from controllers.host import HostGains, host_terms
-from controllers.plants import Scenario, paper_scenario
 from certify.simulation.confirmation import (
-    bisect_lambda, certificate_root, check_compensation, check_envelope, check_resets, check_settling, converged,
+    bisect_lambda,
+    certificate_root,
+    check_compensation,
+    check_envelope,
+    check_resets,
+    check_settling,
+    converged,
     settling_times,
 )
 from certify.simulation.loops import (
-    LOOPS, METHODS, ClosedLoop, constant_gamma_scenario, integrate, simulate, simulate_to_json,
+    LOOPS,
+    METHODS,
+    ClosedLoop,
+    constant_gamma_scenario,
+    integrate,
+    simulate,
+    simulate_to_json,
     sphere_initial_conditions,
 )
+from controllers import InvalidParameterError, Weights, components, faces, make_controller
+from controllers.host import HostGains, host_terms
+from controllers.plants import Scenario, paper_scenario
 
 CONTROLLERS = ("hong", "modified-hong", "modified-hong-v")
 GAINS = HostGains(1.0, 1.0)
@@ -78,8 +90,12 @@ def test_order_on_a_smooth_problem(method):
     x0 = np.array([1.0, -0.5, 0.0])
     exact = expm(2.0 * M) @ x0
     hs = 2.0 / np.array([200, 400, 800, 1600])
-    errors = [np.max(np.abs(simulate(loop, x0[:2], horizon=2.0, h=h, method=method, progress=False).solution.X[-1, 0]
-                            - exact)) for h in hs]
+    errors = [
+        np.max(
+            np.abs(simulate(loop, x0[:2], horizon=2.0, h=h, method=method, progress=False).solution.X[-1, 0] - exact)
+        )
+        for h in hs
+    ]
     slope = np.polyfit(np.log(hs), np.log(errors), 1)[0]
     assert abs(slope - METHODS[method].order) < 0.1, (slope, errors)
 
@@ -157,14 +173,28 @@ def test_time_scaling_is_the_scaled_system_mapped_back():
     lam, h, T = 2.5, 1e-3, 1.5
     ctrl = make_controller("hong", 3, (1.0, 2.0, 3.0))
     plant = paper_scenario()
-    scaled_plant = Scenario("scaled", lambda tau: plant.phi(tau / lam), lambda tau: plant.gamma(tau / lam), plant.bounds)
+    scaled_plant = Scenario(
+        "scaled", lambda tau: plant.phi(tau / lam), lambda tau: plant.gamma(tau / lam), plant.bounds
+    )
     z0 = sphere_initial_conditions(3, (1.0,), 4, seed=2)
     D = Weights(3).time_scaling(lam)
     for kind in ("pure", "host", "prop1"):
-        original = simulate(ClosedLoop(kind, ctrl, GAINS, lam, plant if kind == "prop1" else None), z0,
-                            horizon=T, h=h, record_every=10, progress=False)
-        scaled = simulate(ClosedLoop(kind, ctrl, GAINS, 1.0, scaled_plant if kind == "prop1" else None), z0 * D,
-                          horizon=lam * T, h=lam * h, record_every=10, progress=False)
+        original = simulate(
+            ClosedLoop(kind, ctrl, GAINS, lam, plant if kind == "prop1" else None),
+            z0,
+            horizon=T,
+            h=h,
+            record_every=10,
+            progress=False,
+        )
+        scaled = simulate(
+            ClosedLoop(kind, ctrl, GAINS, 1.0, scaled_plant if kind == "prop1" else None),
+            z0 * D,
+            horizon=lam * T,
+            h=lam * h,
+            record_every=10,
+            progress=False,
+        )
         np.testing.assert_allclose(scaled.t, lam * original.t, rtol=1e-12)
         np.testing.assert_allclose(scaled.z / D, original.z, rtol=1e-9, atol=1e-10)
         if kind != "pure":
@@ -183,8 +213,14 @@ def test_envelope_and_settling_bound(r, gains, per_axis, horizon, lam):
     ctrl = make_controller("hong", r, gains)
     A, d_prime, _, _ = sampled_certificate(ctrl, GAINS, per_axis)
     h = 2e-3 / lam
-    sim = simulate(ClosedLoop("host", ctrl, GAINS, lam), sphere_initial_conditions(r, (0.3, 1.0, 3.0), 12, seed=r),
-                   horizon=horizon / lam, h=h, record_every=1, progress=False)
+    sim = simulate(
+        ClosedLoop("host", ctrl, GAINS, lam),
+        sphere_initial_conditions(r, (0.3, 1.0, 3.0), 12, seed=r),
+        horizon=horizon / lam,
+        h=h,
+        record_every=1,
+        progress=False,
+    )
     root = certificate_root(sim, A)
     assert np.all(root[0] > 0)
     envelope = check_envelope(sim.t, root, d_prime=d_prime, lam=lam, floor=20 * lam * h)
@@ -214,8 +250,14 @@ def test_perturbed_loop_compensates_the_perturbation():
     """Proposition 1 (and Theorem 2): after convergence u = -phi/gamma (paper, Figure s_u)."""
     ctrl = make_controller("hong", 2, (1.0, 2.0))
     for kind in ("prop1", "theorem2"):
-        sim = simulate(make_loop(kind, ctrl, lam=2.0), sphere_initial_conditions(2, (1.0,), 4, seed=0), horizon=8.0,
-                       h=1e-3, record_every=10, progress=False)
+        sim = simulate(
+            make_loop(kind, ctrl, lam=2.0),
+            sphere_initial_conditions(2, (1.0,), 4, seed=0),
+            horizon=8.0,
+            h=1e-3,
+            record_every=10,
+            progress=False,
+        )
         settle = settling_times(sim.t, sim.z, tol=1e-3)
         assert np.all(settle < 6.0)
         comp = check_compensation(sim, after=settle)
@@ -226,8 +268,14 @@ def test_reset_excursions_within_the_bound():
     """Theorem 3: each reset moves xi by at most (gamma_M/gamma_d) kI v1 h and W^{1/3} by at most c2/3 of that."""
     ctrl = make_controller("hong", 2, (1.0, 2.0))
     A, d_prime, c2, v1 = sampled_certificate(ctrl, GAINS, 200)
-    sim = simulate(make_loop("theorem3", ctrl, lam=3.0), sphere_initial_conditions(2, (0.5, 2.0), 3, seed=9),
-                   horizon=4.0, h=1e-3, record_every=5, progress=False)
+    sim = simulate(
+        make_loop("theorem3", ctrl, lam=3.0),
+        sphere_initial_conditions(2, (0.5, 2.0), 3, seed=9),
+        horizon=4.0,
+        h=1e-3,
+        record_every=5,
+        progress=False,
+    )
     check = check_resets(sim, A=A, d_prime=d_prime, c2=c2, v1=v1, slack=20 * 3.0 * 1e-3)
     assert check.times.size == 12
     assert check.ok.all()
@@ -237,8 +285,16 @@ def test_reset_excursions_within_the_bound():
 def test_lambda_bisection_brackets_the_empirical_scale():
     ctrl = make_controller("hong", 1, (1.5,))
     z0 = sphere_initial_conditions(1, (0.5, 2.0), 3, seed=3)
-    search = bisect_lambda(lambda lam: make_loop("prop1", ctrl, lam), z0, lam0=4.0, lam_min=0.01,
-                           tau_horizon=12.0, tau_step=4e-3, tol=1e-3, iterations=4)
+    search = bisect_lambda(
+        lambda lam: make_loop("prop1", ctrl, lam),
+        z0,
+        lam0=4.0,
+        lam_min=0.01,
+        tau_horizon=12.0,
+        tau_step=4e-3,
+        tol=1e-3,
+        iterations=4,
+    )
     assert search.converged_at_lam0
     assert search.lam_emp is not None and search.lam_emp <= 4.0 and search.ratio >= 1.0
     assert search.lam_fail is not None and search.lam_fail < search.lam_emp
@@ -250,11 +306,32 @@ def test_lambda_bisection_brackets_the_empirical_scale():
 
 
 def test_simulate_to_json_reports_every_loop():
-    reports = simulate_to_json("paper", r=2, gains=(1.0, 2.0), z0=(1.0, -1.0), h=2e-3, horizon=6.0, A=30.0,
-                               d_prime=0.6, batch=6, progress=False)
+    reports = simulate_to_json(
+        "paper",
+        r=2,
+        gains=(1.0, 2.0),
+        z0=(1.0, -1.0),
+        h=2e-3,
+        horizon=6.0,
+        A=30.0,
+        d_prime=0.6,
+        batch=6,
+        progress=False,
+    )
     assert [r["loop"] for r in reports] == ["pure", "host", "prop1"]
-    keys = {"scenario", "controller", "lambda", "h", "T", "converged", "settling_time", "settling_time_bound",
-            "envelope_ok", "max_envelope_violation", "final_abs_z"}
+    keys = {
+        "scenario",
+        "controller",
+        "lambda",
+        "h",
+        "T",
+        "converged",
+        "settling_time",
+        "settling_time_bound",
+        "envelope_ok",
+        "max_envelope_violation",
+        "final_abs_z",
+    }
     for report in reports:
         assert keys <= report.keys()
         assert report["converged"] is True and report["monte_carlo"]["count"] == 6
@@ -266,9 +343,13 @@ def test_simulate_to_json_reports_every_loop():
 
 @pytest.mark.parametrize(
     "kwargs, match",
-    [(dict(kind="pid"), "`kind`"), (dict(kind="prop1"), "`scenario` is required"),
-     (dict(kind="host", scenario=paper_scenario()), "`scenario` must be None"),
-     (dict(kind="host", reset_period=1.0), "`reset_period`"), (dict(kind="host", lam=0.0), "`lam`")],
+    [
+        (dict(kind="pid"), "`kind`"),
+        (dict(kind="prop1"), "`scenario` is required"),
+        (dict(kind="host", scenario=paper_scenario()), "`scenario` must be None"),
+        (dict(kind="host", reset_period=1.0), "`reset_period`"),
+        (dict(kind="host", lam=0.0), "`lam`"),
+    ],
 )
 def test_bad_loops(kwargs, match):
     with pytest.raises(InvalidParameterError, match=match):

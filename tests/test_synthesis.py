@@ -9,23 +9,23 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_controllers import degrees, evaluate, mp_gradient, sphere_points
 
-from certify.synthesis import cutting_planes as S
 from certify.api import certify_tuning
+from certify.core.results import Status
 from certify.rigorous.branch_and_bound import Outcome, prove
 from certify.rigorous.certificate import recheck
-from certify.simulation.confirmation import certificate_root, check_envelope, converged
-from certify.sampled.stage import CheckOptions, Problem, check_tuning, lyapunov_controller
 from certify.rigorous.claims import HypothesisClaim
-from controllers.arith.interval import Interval, interval_namespace
-from certify.core.results import Status
 from certify.rigorous.stage import RigorOptions
+from certify.sampled.stage import CheckOptions, Problem, check_tuning, lyapunov_controller
+from certify.simulation.confirmation import certificate_root, check_envelope, converged
 from certify.simulation.loops import ClosedLoop, simulate, sphere_initial_conditions
+from certify.synthesis import cutting_planes as S
 from controllers import Weights, components, make_controller
+from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT
 from controllers.synthesised import LevelTerm, Synthesised, default_basis
-from test_controllers import degrees, evaluate, mp_gradient, sphere_points
 
 FAST = S.SynthesisOptions(samples=4_000, positivity_samples=1_000, batch=20_000, fresh=40_000, cuts=200)
 seeds = st.integers(min_value=0, max_value=2**32 - 1)
@@ -147,8 +147,15 @@ def test_cutting_planes_add_violations_until_fresh_samples_show_none():
     assert syn.history[0][2] > 0 and syn.history[-1][2] == 0
     assert syn.constraints > opts.samples + opts.positivity_samples
     rng = np.random.default_rng(12345)  # an independent fresh set
-    sz, sy = S._violations(base, syn.lyapunov.basis, np.array(syn.lyapunov.theta), syn.eta,
-                           S.sample_sphere(base, 50_000, rng).z, S.sample_subsphere(base.weights, 10_000, rng), opts)
+    sz, sy = S._violations(
+        base,
+        syn.lyapunov.basis,
+        np.array(syn.lyapunov.theta),
+        syn.eta,
+        S.sample_sphere(base, 50_000, rng).z,
+        S.sample_subsphere(base.weights, 10_000, rng),
+        opts,
+    )
     assert np.mean(sz > 0) < 1e-3 and np.mean(sy > 0) < 1e-3
 
 
@@ -187,8 +194,9 @@ def test_tampered_infeasibility_certificate_is_rejected(infeasible):
 
 
 def test_infeasible_synthesis_refutes_H1_for_the_family():
-    res = check_tuning(3, "hong", (1.0, 2.0, 1.0), options=CheckOptions(samples=2_000), lyapunov="synthesised",
-                       synthesis=FAST)
+    res = check_tuning(
+        3, "hong", (1.0, 2.0, 1.0), options=CheckOptions(samples=2_000), lyapunov="synthesised", synthesis=FAST
+    )
     assert res.hypotheses.H1.status is Status.REFUTED and "Farkas" in res.hypotheses.H1.reason
     assert res.synthesis["status"] == "infeasible" and res.refuted and not res.holds
 
@@ -207,9 +215,16 @@ def test_a_non_positive_synthesised_V_is_refuted_on_samples_and_by_the_prover():
 
 @pytest.fixture(scope="module")
 def order_two():
-    return certify_tuning(2, "hong", (1.0, 2.0), options=CheckOptions(samples=20_000),
-                          rigor=RigorOptions(seconds=60, progress=False, keep_boxes=True), with_certificate=True,
-                          lyapunov="synthesised", synthesis=FAST)
+    return certify_tuning(
+        2,
+        "hong",
+        (1.0, 2.0),
+        options=CheckOptions(samples=20_000),
+        rigor=RigorOptions(seconds=60, progress=False, keep_boxes=True),
+        with_certificate=True,
+        lyapunov="synthesised",
+        synthesis=FAST,
+    )
 
 
 def test_order_two_synthesised_certificate_is_proved_and_rechecks(order_two, tmp_path):
@@ -229,9 +244,14 @@ def test_host_loop_with_the_synthesised_V1_respects_its_certified_envelope(order
     result, _ = order_two
     ctrl, t1 = lyapunov_controller(result), result.theorem1
     h = 2e-3
-    sim = simulate(ClosedLoop("host", ctrl, HostGains(1.0, 1.0), 1.0),
-                   sphere_initial_conditions(2, (0.3, 1.0, 3.0), 8, seed=2), horizon=12.0, h=h, record_every=1,
-                   progress=False)
+    sim = simulate(
+        ClosedLoop("host", ctrl, HostGains(1.0, 1.0), 1.0),
+        sphere_initial_conditions(2, (0.3, 1.0, 3.0), 8, seed=2),
+        horizon=12.0,
+        h=h,
+        record_every=1,
+        progress=False,
+    )
     root = certificate_root(sim, t1.A)
     envelope = check_envelope(sim.t, root, d_prime=t1.d_certified, lam=1.0, floor=20 * h)
     assert np.all(root[0] > 0) and envelope.ok.all(), envelope.worst
@@ -241,9 +261,19 @@ def test_host_loop_with_the_synthesised_V1_respects_its_certified_envelope(order
 def test_tune_with_the_synthesised_family_returns_its_smallest_last_gain():
     from certify.tuning import TuningOptions, admissible_tuning
 
-    t = admissible_tuning(3, "hong", options=TuningOptions(start=(1.0, 2.0, 1.0), samples=3_000, rigorous=False,
-                                                           kP_grid=(1.0,), kI_grid=(1.0,), lyapunov="synthesised",
-                                                           synthesis=FAST))
+    t = admissible_tuning(
+        3,
+        "hong",
+        options=TuningOptions(
+            start=(1.0, 2.0, 1.0),
+            samples=3_000,
+            rigorous=False,
+            kP_grid=(1.0,),
+            kI_grid=(1.0,),
+            lyapunov="synthesised",
+            synthesis=FAST,
+        ),
+    )
     assert t.found and t.certificate.input["lyapunov"] == "synthesised"
     assert t.certificate.synthesis["status"] == "found"
     l3 = t.gains[-1]
@@ -261,13 +291,15 @@ def test_rigorous_stage_reports_where_a_synthesised_V_is_not_positive():
     basis = default_basis(base)
     ctrl = Synthesised(base, basis, tuple(-1.0 if b.name == "W_1" else 0.0 for b in basis))
     given = S.Synthesis("found", ctrl, 0.1, rounds=1, constraints=0, coefficients=len(basis))
-    sampled = check_tuning(2, "hong", (1.0, 2.0), options=CheckOptions(samples=2_000), lyapunov="synthesised",
-                           synthesis=given)
+    sampled = check_tuning(
+        2, "hong", (1.0, 2.0), options=CheckOptions(samples=2_000), lyapunov="synthesised", synthesis=given
+    )
     assert sampled.hypotheses.H1.status is Status.REFUTED  # already on samples
     h1 = replace(sampled.hypotheses.H1, status=Status.SAMPLED, c=0.1, counterexample=None)
     pretend = replace(sampled, hypotheses=replace(sampled.hypotheses, H1=h1))
-    out, _ = certify_result(pretend, Problem(ctrl, HostGains(1.0, 1.0), PAPER_PLANT),
-                            RigorOptions(seconds=30, progress=False))
+    out, _ = certify_result(
+        pretend, Problem(ctrl, HostGains(1.0, 1.0), PAPER_PLANT), RigorOptions(seconds=30, progress=False)
+    )
     assert out.hypotheses.H1.status is Status.REFUTED and out.hypotheses.H1.counterexample.claim == "V > 0"
 
 

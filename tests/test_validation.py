@@ -17,9 +17,15 @@ def test_bad_order(r):
 
 @pytest.mark.parametrize(
     "gains, match",
-    [([1.0], "r = 2 entries"), ([1.0, 2.0, 3.0], "r = 2 entries"), ([1.0, 0.0], r"`gains\[1\]`"),
-     ([-1.0, 1.0], r"`gains\[0\]`"), ([1.0, math.inf], r"`gains\[1\]`"), ([math.nan, 1.0], r"`gains\[0\]`"),
-     (5.0, "`gains`")],
+    [
+        ([1.0], "r = 2 entries"),
+        ([1.0, 2.0, 3.0], "r = 2 entries"),
+        ([1.0, 0.0], r"`gains\[1\]`"),
+        ([-1.0, 1.0], r"`gains\[0\]`"),
+        ([1.0, math.inf], r"`gains\[1\]`"),
+        ([math.nan, 1.0], r"`gains\[0\]`"),
+        (5.0, "`gains`"),
+    ],
 )
 @pytest.mark.parametrize("name", ["hong", "modified-hong", "modified-hong-v"])
 def test_bad_gains(name, gains, match):
@@ -40,9 +46,14 @@ def test_bad_integral_gains(kP, kI, match):
 
 @pytest.mark.parametrize(
     "kwargs, match",
-    [(dict(gamma_m=0, gamma_M=1), "`gamma_m`"), (dict(gamma_m=2, gamma_M=1), "`gamma_m` must not exceed"),
-     (dict(gamma_m=1, gamma_M=2, gammabar=-1), "`gammabar`"), (dict(gamma_m=1, gamma_M=2, phibar=math.nan), "`phibar`"),
-     (dict(gamma_m=1, gamma_M=2, phi_M=-0.1), "`phi_M`"), (dict(gamma_m=-1, gamma_M=2), "`gamma_m`")],
+    [
+        (dict(gamma_m=0, gamma_M=1), "`gamma_m`"),
+        (dict(gamma_m=2, gamma_M=1), "`gamma_m` must not exceed"),
+        (dict(gamma_m=1, gamma_M=2, gammabar=-1), "`gammabar`"),
+        (dict(gamma_m=1, gamma_M=2, phibar=math.nan), "`phibar`"),
+        (dict(gamma_m=1, gamma_M=2, phi_M=-0.1), "`phi_M`"),
+        (dict(gamma_m=-1, gamma_M=2), "`gamma_m`"),
+    ],
 )
 def test_bad_plant(kwargs, match):
     with pytest.raises(InvalidParameterError, match=match):

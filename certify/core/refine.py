@@ -23,8 +23,9 @@ def refine_minimum(fun, starts: np.ndarray) -> np.ndarray:
             value = fun(np.insert(free, axis, side)[None, :])[0]
             return float(value) if np.isfinite(value) else 1e300
 
-        res = minimize(f, np.delete(x0, axis), method="L-BFGS-B", bounds=[(-1.0, 1.0)] * (n - 1),
-                       options={"maxiter": 200})
+        res = minimize(
+            f, np.delete(x0, axis), method="L-BFGS-B", bounds=[(-1.0, 1.0)] * (n - 1), options={"maxiter": 200}
+        )
         best = res.x if res.fun <= f(np.delete(x0, axis)) else np.delete(x0, axis)
         out.append(np.insert(best, axis, side))
     return np.array(out)

@@ -18,10 +18,21 @@ from reports.model import plain
 
 FORMAT = 1
 
-__all__ = ["Status", "Counterexample", "Proof", "Hypotheses", "Theorem1", "Theorem2", "Theorem3", "Prop1", "CheckResult", "FORMAT"]
+__all__ = [
+    "Status",
+    "Counterexample",
+    "Proof",
+    "Hypotheses",
+    "Theorem1",
+    "Theorem2",
+    "Theorem3",
+    "Prop1",
+    "CheckResult",
+    "FORMAT",
+]
 
 
-class Status(str, enum.Enum):
+class Status(enum.StrEnum):
     SAMPLED = "sampled"
     CERTIFIED = "certified"
     REFUTED = "refuted"

@@ -51,7 +51,7 @@ class ExtendedSample:
         pick = ChainData(*(np.asarray(f)[self.index] for f in (base.V1, base.V1dot, base.u0, base.drV1, base.zr)))
         return pick.scaled(self.e)
 
-    def head(self, n: int) -> "ExtendedSample":
+    def head(self, n: int) -> ExtendedSample:
         return ExtendedSample(self.index[:n], self.e[:n], self.xi[:n])
 
 

@@ -74,7 +74,7 @@ class Chart:
     def split(self, params):
         """``(zhat components, extra, s)`` from parameter components (Intervals or floats)."""
         free = list(params[: self.r - 1])
-        zhat = free[: self.axis] + [float(self.side)] + free[self.axis:]
+        zhat = free[: self.axis] + [float(self.side)] + free[self.axis :]
         k = self.r - 1
         extra = params[k] if self.kind != "z" else None
         s = params[-1] if self.switching else None
@@ -103,7 +103,7 @@ def extended_charts(r: int, switching: bool) -> list[Chart]:
     return charts
 
 
-class Outcome(str, enum.Enum):
+class Outcome(enum.StrEnum):
     CERTIFIED = "certified"
     REFUTED = "refuted"
     UNCERTIFIED = "uncertified"
@@ -166,7 +166,7 @@ def _pop(stack: list, batch: int):
 
 def _push(stack: list, lo: np.ndarray, hi: np.ndarray, batch: int):
     for k in range(0, len(lo), batch):
-        stack.append((lo[k:k + batch], hi[k:k + batch]))
+        stack.append((lo[k : k + batch], hi[k : k + batch]))
 
 
 def _bisect(lo: np.ndarray, hi: np.ndarray, axis: np.ndarray):
@@ -230,8 +230,9 @@ def _probe(claim, chart: Chart, lo, hi, values, split: str):
     return np.where(tie, widest, axis), refuting
 
 
-def _prove_chart(claim, chart: Chart, max_boxes: int, batch: int, deadline: float, keep: bool, split: str,
-                 initial: int):
+def _prove_chart(
+    claim, chart: Chart, max_boxes: int, batch: int, deadline: float, keep: bool, split: str, initial: int
+):
     stack = []
     _push(stack, *_initial_boxes(chart, initial), batch)
     processed, proved, stuck = 0, [], []
@@ -253,7 +254,7 @@ def _prove_chart(claim, chart: Chart, max_boxes: int, batch: int, deadline: floa
         axis, bad = _probe(claim, chart, lo, hi, values, split)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            mid = 0.5 * lo[i:i + 1] + 0.5 * hi[i:i + 1]
+            mid = 0.5 * lo[i : i + 1] + 0.5 * hi[i : i + 1]
             point_vals = claim.enclose(chart, _point_params(chart, mid))
             violation = max(float(g.lo[0]) for g in point_vals)
             return Outcome.REFUTED, processed, tuple(float(c) for c in chart.point(mid[0])), violation, 0, None, ()
@@ -286,7 +287,7 @@ def _worst(claim, chart, lo, hi, batch):
     """The largest upper bound of the inequalities over the boxes ``lo, hi`` (in batches)."""
     worst = -np.inf
     for k in range(0, len(lo), batch):
-        values = claim.enclose(chart, _box_params(lo[k:k + batch], hi[k:k + batch]))
+        values = claim.enclose(chart, _box_params(lo[k : k + batch], hi[k : k + batch]))
         worst = max(worst, float(max(np.max(g.hi) for g in values)))
     return worst
 
@@ -296,9 +297,18 @@ def _run(args):
     return chart, _prove_chart(claim, chart, max_boxes, batch, time.monotonic() + seconds, keep, split, initial)
 
 
-def prove(claim, *, max_boxes: int = 2_000_000, seconds: float = 120.0, batch: int = 4096,
-          workers: int | None = None, keep_boxes: bool = False, progress: bool | None = None,
-          split: str = "collapse", initial_boxes: int = 256) -> ProofResult:
+def prove(
+    claim,
+    *,
+    max_boxes: int = 2_000_000,
+    seconds: float = 120.0,
+    batch: int = 4096,
+    workers: int | None = None,
+    keep_boxes: bool = False,
+    progress: bool | None = None,
+    split: str = "collapse",
+    initial_boxes: int = 256,
+) -> ProofResult:
     """Prove ``claim`` on every chart (in parallel across charts with ``concurrent.futures``).
 
     **Arguments:**
@@ -332,11 +342,20 @@ def prove(claim, *, max_boxes: int = 2_000_000, seconds: float = 120.0, batch: i
             total += n
             finals.extend(final)
             if progress:
-                print(f"  {claim.name}: chart {k + 1}/{len(charts)} {chart.label}: {outcome.value}, {n} boxes",
-                      file=sys.stderr)
+                print(
+                    f"  {claim.name}: chart {k + 1}/{len(charts)} {chart.label}: {outcome.value}, {n} boxes",
+                    file=sys.stderr,
+                )
             if outcome is Outcome.REFUTED:
-                return ProofResult(claim.name, outcome, total, time.perf_counter() - start, counterexample=point,
-                                   chart=chart.label, violation=violation)
+                return ProofResult(
+                    claim.name,
+                    outcome,
+                    total,
+                    time.perf_counter() - start,
+                    counterexample=point,
+                    chart=chart.label,
+                    violation=violation,
+                )
             if outcome is Outcome.UNCERTIFIED:
                 undecided += left
                 worst = w if worst is None else max(worst, w)
@@ -344,5 +363,12 @@ def prove(claim, *, max_boxes: int = 2_000_000, seconds: float = 120.0, batch: i
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
     outcome = Outcome.UNCERTIFIED if undecided else Outcome.CERTIFIED
-    return ProofResult(claim.name, outcome, total, time.perf_counter() - start, undecided=undecided,
-                       worst_enclosure=worst, final_boxes=tuple(finals))
+    return ProofResult(
+        claim.name,
+        outcome,
+        total,
+        time.perf_counter() - start,
+        undecided=undecided,
+        worst_enclosure=worst,
+        final_boxes=tuple(finals),
+    )

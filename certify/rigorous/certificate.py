@@ -17,12 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers import make_controller
+from controllers.arith.interval import Interval
 from controllers.host import HostGains
 from controllers.synthesised import Synthesised
 
 from .branch_and_bound import _certain
 from .claims import FlowClaim, HypothesisClaim, XiGainClaim
-from controllers.arith.interval import Interval
 
 __all__ = ["CERTIFICATE_FORMAT", "certificate_data", "RecheckResult", "recheck"]
 
@@ -36,9 +36,16 @@ def _claim_data(claim) -> dict:
         data["lyapunov"] = ctrl.spec()
     if isinstance(claim, HypothesisClaim):
         return dict(data, type="hypothesis", hypothesis=claim.hypothesis, value=claim.value)
-    return dict(data, type="xi_gain" if isinstance(claim, XiGainClaim) else "flow", kP=claim.gains.kP,
-                kI=claim.gains.kI, A=claim.A, decay=claim.decay, label=claim.label,
-                coefficients=list(claim.coefficients))
+    return dict(
+        data,
+        type="xi_gain" if isinstance(claim, XiGainClaim) else "flow",
+        kP=claim.gains.kP,
+        kI=claim.gains.kI,
+        A=claim.A,
+        decay=claim.decay,
+        label=claim.label,
+        coefficients=list(claim.coefficients),
+    )
 
 
 def _claim_from(data: dict):

@@ -12,22 +12,25 @@ from fractions import Fraction
 
 import numpy as np
 
+from controllers.arith.interval import Interval
+from controllers.arith.interval import interval_namespace as xp
 from controllers.host import HostGains, host_terms
 
 from .branch_and_bound import Chart, extended_charts, sphere_charts
-from controllers.arith.interval import Interval, interval_namespace as xp
 
 __all__ = ["HypothesisClaim", "FlowClaim", "XiGainClaim"]
 
 
 def _switch(s):
     """``sign(g)`` where certain, the shared parameter ``s`` where a box may meet ``g = 0`` (THEORY 7)."""
+
     def choose(g):
         sgn = xp.sign(g)
         if s is None:
             return sgn
         ambiguous = (g.lo <= 0) & (g.hi >= 0)
         return Interval.where(ambiguous, s, sgn)
+
     return choose
 
 

@@ -21,10 +21,11 @@ from dataclasses import dataclass, replace
 
 import mpmath
 
-from .branch_and_bound import Outcome, ProofResult, prove
-from certify.sampled.stage import Problem
-from .claims import FlowClaim, HypothesisClaim, XiGainClaim
 from certify.core.results import CheckResult, Counterexample, Proof, Prop1, Status, Theorem2, Theorem3
+from certify.sampled.stage import Problem
+
+from .branch_and_bound import Outcome, ProofResult, prove
+from .claims import FlowClaim, HypothesisClaim, XiGainClaim
 
 __all__ = ["RigorOptions", "certify_result", "CLAIMABLE"]
 
@@ -64,8 +65,9 @@ def _h1_at(problem: Problem, z):
             return Counterexample(tuple(float(c) for c in z), float(t.V0), mpmath.nstr(t.V0, 20), "V > 0"), None
         ratio = t.V1dot / mpmath.sqrt(t.V1)
         if ratio >= 0:
-            return Counterexample(tuple(float(c) for c in z), float(ratio), mpmath.nstr(ratio, 20),
-                                  "V1dot / V1^(1/2) < 0"), None
+            return Counterexample(
+                tuple(float(c) for c in z), float(ratio), mpmath.nstr(ratio, 20), "V1dot / V1^(1/2) < 0"
+            ), None
         return None, float(-ratio)
 
 
@@ -87,9 +89,18 @@ def _status(*proofs: ProofResult) -> Status:
 
 
 def _record(p: ProofResult, statement: str) -> Proof:
-    return Proof(claim=p.claim, statement=statement, outcome=p.outcome.value, boxes=p.boxes, seconds=p.seconds,
-                 counterexample=p.counterexample, chart=p.chart, violation=p.violation, undecided=p.undecided,
-                 worst_enclosure=p.worst_enclosure)
+    return Proof(
+        claim=p.claim,
+        statement=statement,
+        outcome=p.outcome.value,
+        boxes=p.boxes,
+        seconds=p.seconds,
+        counterexample=p.counterexample,
+        chart=p.chart,
+        violation=p.violation,
+        undecided=p.undecided,
+        worst_enclosure=p.worst_enclosure,
+    )
 
 
 class _Prover:
@@ -99,14 +110,21 @@ class _Prover:
 
     def __call__(self, claim, statement: str):
         o = self.options
-        p = prove(claim, max_boxes=o.max_boxes, seconds=o.seconds, workers=o.workers, progress=o.progress,
-                  keep_boxes=o.keep_boxes)
+        p = prove(
+            claim,
+            max_boxes=o.max_boxes,
+            seconds=o.seconds,
+            workers=o.workers,
+            progress=o.progress,
+            keep_boxes=o.keep_boxes,
+        )
         self.results.append((claim, p))
         return p, _record(p, statement)
 
 
-def certify_result(result: CheckResult, problem: Problem,
-                   options: RigorOptions = RigorOptions()) -> tuple[CheckResult, list]:
+def certify_result(
+    result: CheckResult, problem: Problem, options: RigorOptions = RigorOptions()
+) -> tuple[CheckResult, list]:
     """Run the rigorous stage on a sampled :class:`CheckResult`.
 
     **Returns:** the updated result, and the evidence: a list of ``(claim, ProofResult)``.
@@ -133,8 +151,14 @@ def certify_result(result: CheckResult, problem: Problem,
         st = _status(p)
         if st is Status.REFUTED and h1.counterexample is None and "c" not in user:
             st = Status.UNCERTIFIED  # every refuted c was too large, but H1's sign holds at the points
-        h1 = replace(h1, status=st, c_sampled=h1.c, c_certified=c_cert if st is Status.CERTIFIED else None,
-                     c=c_cert if st is Status.CERTIFIED else h1.c, proofs=tuple(records))
+        h1 = replace(
+            h1,
+            status=st,
+            c_sampled=h1.c,
+            c_certified=c_cert if st is Status.CERTIFIED else None,
+            c=c_cert if st is Status.CERTIFIED else h1.c,
+            proofs=tuple(records),
+        )
     h2 = hyp.H2
     if h2.status is Status.SAMPLED:
         p, rec = prover(HypothesisClaim(ctrl, "H2"), "d_r V1 u0 <= 0 on the sphere")
@@ -144,14 +168,27 @@ def certify_result(result: CheckResult, problem: Problem,
         v1_cert = user.get("v1", (1 + m) * h3.v1)
         p, rec = prover(HypothesisClaim(ctrl, "H3", v1_cert), f"|d_r V1| <= {v1_cert:.6g} on the sphere")
         st = _status(p)
-        h3 = replace(h3, status=st, v1_sampled=h3.v1, v1_certified=v1_cert if st is Status.CERTIFIED else None,
-                     v1=v1_cert if st is Status.CERTIFIED else h3.v1, proofs=(rec,))
+        h3 = replace(
+            h3,
+            status=st,
+            v1_sampled=h3.v1,
+            v1_certified=v1_cert if st is Status.CERTIFIED else None,
+            v1=v1_cert if st is Status.CERTIFIED else h3.v1,
+            proofs=(rec,),
+        )
     hyp = replace(hyp, H1=h1, H2=h2, H3=h3)
     out = replace(result, hypotheses=hyp)
-    rig = dict(margin=m, seconds_per_chart=options.seconds, max_boxes_per_chart=options.max_boxes,
-               switching=("shared Filippov parameter s in [-1, 1] per box for sign(z_r - v_{r-1}) (THEORY 7)"
-                          if ctrl.name != "hong" else "none (continuous controller)"),
-               user_claims=dict(user))
+    rig = dict(
+        margin=m,
+        seconds_per_chart=options.seconds,
+        max_boxes_per_chart=options.max_boxes,
+        switching=(
+            "shared Filippov parameter s in [-1, 1] per box for sign(z_r - v_{r-1}) (THEORY 7)"
+            if ctrl.name != "hong"
+            else "none (continuous controller)"
+        ),
+        user_claims=dict(user),
+    )
     t1 = result.theorem1
     if t1.status is not Status.SAMPLED and not ("d" in user and t1.A is not None):
         return replace(out, rigorous=rig), prover.results
@@ -176,14 +213,25 @@ def certify_result(result: CheckResult, problem: Problem,
     st1 = _status(p)
     if st1 is Status.REFUTED and too_large:
         st1 = Status.UNCERTIFIED  # W > 0 and Wdot < 0 at the last point: only the retried d was too large
-    t1 = replace(t1, status=st1, A=A, d_sampled=t1.d, d_certified=d_cert if st1 is Status.CERTIFIED else None,
-                 d=d_cert if st1 is Status.CERTIFIED else t1.d, proofs=tuple(records))
+    t1 = replace(
+        t1,
+        status=st1,
+        A=A,
+        d_sampled=t1.d,
+        d_certified=d_cert if st1 is Status.CERTIFIED else None,
+        d=d_cert if st1 is Status.CERTIFIED else t1.d,
+        proofs=tuple(records),
+    )
     out = replace(out, theorem1=t1)
     if st1 is Status.REFUTED:
         na = "Theorem 1 is refuted by the rigorous stage"
-        return replace(out, theorem2=Theorem2(Status.NOT_APPLICABLE, reason=na),
-                       theorem3=Theorem3(Status.NOT_APPLICABLE, reason=na),
-                       prop1=Prop1(Status.NOT_APPLICABLE, reason=na), rigorous=rig), prover.results
+        return replace(
+            out,
+            theorem2=Theorem2(Status.NOT_APPLICABLE, reason=na),
+            theorem3=Theorem3(Status.NOT_APPLICABLE, reason=na),
+            prop1=Prop1(Status.NOT_APPLICABLE, reason=na),
+            rigorous=rig,
+        ), prover.results
     hyp_ok = all(h.status is Status.CERTIFIED for h in (h1, h2, h3))
     if st1 is not Status.CERTIFIED or not hyp_ok or result.theorem2.status is not Status.SAMPLED:
         return replace(out, rigorous=rig), prover.results
@@ -192,17 +240,29 @@ def certify_result(result: CheckResult, problem: Problem,
     t2 = result.theorem2
     decay = t2.decay
     phi_cert = user.get("phi_star", (1 - m) * t2.phi_star)
-    p, rec = prover(FlowClaim(ctrl, gains, A, decay, "theorem2", (phi_cert,)),
-                    f"Wdot + {phi_cert:.6g} |d_xi W| <= -{decay:.6g} W^(2/3)")
+    p, rec = prover(
+        FlowClaim(ctrl, gains, A, decay, "theorem2", (phi_cert,)),
+        f"Wdot + {phi_cert:.6g} |d_xi W| <= -{decay:.6g} W^(2/3)",
+    )
     st2 = _status(p)
     lam_cert = plant.phibar / phi_cert
-    t2 = replace(t2, status=st2, phi_star_sampled=t2.phi_star, lambda0_sampled=t2.lambda0,
-                 phi_star_certified=phi_cert if st2 is Status.CERTIFIED else None,
-                 lambda0_certified=lam_cert if st2 is Status.CERTIFIED else None,
-                 phi_star=phi_cert if st2 is Status.CERTIFIED else t2.phi_star,
-                 lambda0=lam_cert if st2 is Status.CERTIFIED else t2.lambda0, proofs=(rec,))
-    out = replace(out, theorem2=t2, theorem3=_theorem3(result.theorem3, prover, problem, A, v1_cert, t2.c2, m),
-                  prop1=_prop1(result.prop1, prover, problem, A, m))
+    t2 = replace(
+        t2,
+        status=st2,
+        phi_star_sampled=t2.phi_star,
+        lambda0_sampled=t2.lambda0,
+        phi_star_certified=phi_cert if st2 is Status.CERTIFIED else None,
+        lambda0_certified=lam_cert if st2 is Status.CERTIFIED else None,
+        phi_star=phi_cert if st2 is Status.CERTIFIED else t2.phi_star,
+        lambda0=lam_cert if st2 is Status.CERTIFIED else t2.lambda0,
+        proofs=(rec,),
+    )
+    out = replace(
+        out,
+        theorem2=t2,
+        theorem3=_theorem3(result.theorem3, prover, problem, A, v1_cert, t2.c2, m),
+        prop1=_prop1(result.prop1, prover, problem, A, m),
+    )
     return replace(out, rigorous=rig), prover.results
 
 
@@ -215,13 +275,17 @@ def _theorem3(t3, prover, problem, A, v1_cert, c2, m):
         return t3
     ctrl, gains, plant = problem.controller, problem.gains, problem.plant
     delta_c = (1 - m) * t3.delta0
-    p1, r1 = prover(FlowClaim(ctrl, gains, A, t3.decay, "theorem3", (delta_c * gains.kP, delta_c * gains.kI, 0.0)),
-                    f"flow condition (F) at rho = {delta_c:.6g}, no phi or gamma drift")
+    p1, r1 = prover(
+        FlowClaim(ctrl, gains, A, t3.decay, "theorem3", (delta_c * gains.kP, delta_c * gains.kI, 0.0)),
+        f"flow condition (F) at rho = {delta_c:.6g}, no phi or gamma drift",
+    )
     lam_c = t3.lambda0 / (1 - m)
     load = (plant.phibar + gains.kI * v1_cert * t3.reset_period * plant.gammabar / plant.gamma_d) / lam_c
     rho = plant.rho
-    p2, r2 = prover(FlowClaim(ctrl, gains, A, t3.decay, "theorem3", (rho * gains.kP, rho * gains.kI, load)),
-                    f"flow condition (F) for the plant at lambda = {lam_c:.6g}")
+    p2, r2 = prover(
+        FlowClaim(ctrl, gains, A, t3.decay, "theorem3", (rho * gains.kP, rho * gains.kI, load)),
+        f"flow condition (F) for the plant at lambda = {lam_c:.6g}",
+    )
     c2_cert = (1 + m) * c2
     p3, r3 = prover(XiGainClaim(ctrl, gains, A, c2_cert), f"|d_xi W| <= {c2_cert:.6g} W^(2/3)")
     margin = t3.decay - c2_cert * plant.gamma_M / plant.gamma_d * gains.kI * v1_cert
@@ -229,12 +293,19 @@ def _theorem3(t3, prover, problem, A, v1_cert, c2, m):
     if st is Status.CERTIFIED and margin <= 0:
         st = Status.UNCERTIFIED
     ok = st is Status.CERTIFIED
-    return replace(t3, status=st, delta0_sampled=t3.delta0, lambda0_sampled=t3.lambda0,
-                   delta0_certified=delta_c if ok else None, lambda0_certified=lam_c if ok else None,
-                   delta0=delta_c if ok else t3.delta0, lambda0=lam_c if ok else t3.lambda0,
-                   reset_margin=margin if ok else t3.reset_margin,
-                   reason="" if ok else f"certified bounds give a reset margin of {margin:.4g}",
-                   proofs=(r1, r2, r3))
+    return replace(
+        t3,
+        status=st,
+        delta0_sampled=t3.delta0,
+        lambda0_sampled=t3.lambda0,
+        delta0_certified=delta_c if ok else None,
+        lambda0_certified=lam_c if ok else None,
+        delta0=delta_c if ok else t3.delta0,
+        lambda0=lam_c if ok else t3.lambda0,
+        reset_margin=margin if ok else t3.reset_margin,
+        reason="" if ok else f"certified bounds give a reset margin of {margin:.4g}",
+        proofs=(r1, r2, r3),
+    )
 
 
 def _prop1(pr, prover, problem, A, m):
@@ -242,11 +313,18 @@ def _prop1(pr, prover, problem, A, m):
         return pr
     ctrl, gains, plant = problem.controller, problem.gains, problem.plant
     lam_c = pr.lambda0 / (1 - m)
-    Phi = plant.gamma_d * (plant.phibar * plant.gamma_M + plant.phi_M * plant.gammabar) / plant.gamma_m ** 2
-    p, rec = prover(FlowClaim(ctrl, gains, A, pr.decay, "prop1", (plant.rho, Phi / lam_c)),
-                    f"Proposition 1's flow condition for the plant at lambda = {lam_c:.6g}")
+    Phi = plant.gamma_d * (plant.phibar * plant.gamma_M + plant.phi_M * plant.gammabar) / plant.gamma_m**2
+    p, rec = prover(
+        FlowClaim(ctrl, gains, A, pr.decay, "prop1", (plant.rho, Phi / lam_c)),
+        f"Proposition 1's flow condition for the plant at lambda = {lam_c:.6g}",
+    )
     st = _status(p)
     ok = st is Status.CERTIFIED
-    return replace(pr, status=st, lambda0_sampled=pr.lambda0, lambda0_certified=lam_c if ok else None,
-                   lambda0=lam_c if ok else pr.lambda0, proofs=(rec,))
-
+    return replace(
+        pr,
+        status=st,
+        lambda0_sampled=pr.lambda0,
+        lambda0_certified=lam_c if ok else None,
+        lambda0=lam_c if ok else pr.lambda0,
+        proofs=(rec,),
+    )

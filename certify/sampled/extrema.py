@@ -24,7 +24,7 @@ class LyapunovPieces:
     P: np.ndarray
     Q: np.ndarray
 
-    def head(self, n: int) -> "LyapunovPieces":
+    def head(self, n: int) -> LyapunovPieces:
         return LyapunovPieces(self.a[:n], self.b[:n], self.P[:n], self.Q[:n])
 
     def W(self, A: float) -> np.ndarray:
@@ -71,8 +71,9 @@ def decay_rate(pieces: LyapunovPieces, A: float) -> tuple[float, int]:
     return float(ratio[i]), i
 
 
-def optimal_A(pieces: LyapunovPieces, A_low: float, A_high: float = np.inf, grid: int = 40,
-              span: float = 1e4) -> tuple[float, float, int]:
+def optimal_A(
+    pieces: LyapunovPieces, A_low: float, A_high: float = np.inf, grid: int = 40, span: float = 1e4
+) -> tuple[float, float, int]:
     """``A* = argmax_{A_low < A < A_high} d(A)``: a log-spaced grid (``d`` is not concave), then a bounded
     Brent search between the best grid point's neighbours. Returns ``(A*, d(A*), index)``."""
     A_low = max(A_low, 1e-12)
@@ -82,8 +83,9 @@ def optimal_A(pieces: LyapunovPieces, A_low: float, A_high: float = np.inf, grid
     k = int(np.argmax(values))
     lo = logs[k - 1] if k > 0 else np.log(A_low)
     hi = logs[min(k + 1, grid - 1)]
-    res = minimize_scalar(lambda t: -decay_rate(pieces, np.exp(t))[0], bounds=(lo, hi), method="bounded",
-                          options={"xatol": 1e-6})
+    res = minimize_scalar(
+        lambda t: -decay_rate(pieces, np.exp(t))[0], bounds=(lo, hi), method="bounded", options={"xatol": 1e-6}
+    )
     best_t = res.x if -res.fun > values[k] else logs[k]
     A = float(np.exp(best_t))
     d, i = decay_rate(pieces, A)

@@ -15,19 +15,30 @@ from dataclasses import dataclass
 import mpmath
 import numpy as np
 
+from certify.core.refine import refine_minimum
+from certify.core.results import (
+    H1,
+    H2,
+    H3,
+    CheckResult,
+    Counterexample,
+    Hypotheses,
+    Prop1,
+    Status,
+    Theorem1,
+    Theorem2,
+    Theorem3,
+)
+from certify.core.sphere import polar_to_points, sample_extended, sample_sphere
+from certify.sampled import extrema as K
+from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions, synthesise
 from controllers import components, make_controller
-from controllers.host import HostGains, host_terms
 from controllers.arith.floats import mpmath_namespace
+from controllers.host import HostGains, host_terms
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_positive
 
-from certify.sampled import extrema as K
 from .box_program import SolverError, largest_box
-from certify.core.refine import refine_minimum
-from certify.core.results import (H1, H2, H3, CheckResult, Counterexample, Hypotheses, Prop1, Status, Theorem1, Theorem2,
-                      Theorem3)
-from certify.core.sphere import polar_to_points, sample_extended, sample_sphere
-from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions, synthesise
 
 __all__ = ["CheckOptions", "check_tuning", "Problem", "LYAPUNOV", "lyapunov_controller"]
 
@@ -107,8 +118,12 @@ def _positivity(problem: Problem, z: np.ndarray, V: np.ndarray) -> H1 | None:
         value = problem.mp_terms(z[i]).V0
     if value > 0:
         return None
-    return H1(Status.REFUTED, c=None, argmin=tuple(z[i]),
-              counterexample=Counterexample(tuple(z[i]), float(V[i]), mpmath.nstr(value, 20), "V > 0"))
+    return H1(
+        Status.REFUTED,
+        c=None,
+        argmin=tuple(z[i]),
+        counterexample=Counterexample(tuple(z[i]), float(V[i]), mpmath.nstr(value, 20), "V > 0"),
+    )
 
 
 def _hypotheses(problem: Problem, z: np.ndarray, opts: CheckOptions) -> tuple[Hypotheses, np.ndarray]:
@@ -135,8 +150,12 @@ def _hypotheses(problem: Problem, z: np.ndarray, opts: CheckOptions) -> tuple[Hy
     if prod[i2] > 0:
         mp = problem.mp_terms(z[i2])
         if mp.drV1 * mp.u0 > 0:
-            h2 = H2(Status.REFUTED, float(prod[i2]), tuple(z[i2]),
-                    Counterexample(tuple(z[i2]), float(prod[i2]), mpmath.nstr(mp.drV1 * mp.u0, 20), "d_r V1 u0 <= 0"))
+            h2 = H2(
+                Status.REFUTED,
+                float(prod[i2]),
+                tuple(z[i2]),
+                Counterexample(tuple(z[i2]), float(prod[i2]), mpmath.nstr(mp.drV1 * mp.u0, 20), "d_r V1 u0 <= 0"),
+            )
 
     absd = np.abs(t.drV1)
     starts = z[_best(-absd, opts.refine_starts)]
@@ -145,8 +164,12 @@ def _hypotheses(problem: Problem, z: np.ndarray, opts: CheckOptions) -> tuple[Hy
     i3 = int(np.argmax(all_v))
     arg3 = np.concatenate([z, refined])[i3]
     v1 = float(all_v[i3])
-    h3 = H3(status=Status.SAMPLED if np.isfinite(v1) else Status.REFUTED, v1=v1, argmax=tuple(arg3),
-            history=tuple((m, float(absd[:m].max())) for m in (n // 10, n // 3, n)))
+    h3 = H3(
+        status=Status.SAMPLED if np.isfinite(v1) else Status.REFUTED,
+        v1=v1,
+        argmax=tuple(arg3),
+        history=tuple((m, float(absd[:m].max())) for m in (n // 10, n // 3, n)),
+    )
     return Hypotheses(H1=h1, H2=h2, H3=h3, samples=n), t
 
 
@@ -162,9 +185,15 @@ def _h1(problem: Problem, z, ratio, history) -> H1:
         with mpmath.workdps(50):
             value = mp.V1dot / mpmath.sqrt(mp.V1)
         if value >= 0:
-            return H1(Status.REFUTED, c=None, argmin=tuple(z[i]), history=history,
-                      counterexample=Counterexample(tuple(z[i]), float(-ratio[i]), mpmath.nstr(value, 20),
-                                                    "V1dot / V1^(1/2) < 0"))
+            return H1(
+                Status.REFUTED,
+                c=None,
+                argmin=tuple(z[i]),
+                history=history,
+                counterexample=Counterexample(
+                    tuple(z[i]), float(-ratio[i]), mpmath.nstr(value, 20), "V1dot / V1^(1/2) < 0"
+                ),
+            )
     keep = ratio > 0
     i = int(np.flatnonzero(keep)[np.argmin(ratio[keep])]) if keep.any() else int(order[0])
     return H1(Status.SAMPLED, c=float(ratio[i]), argmin=tuple(z[i]), history=history)
@@ -202,8 +231,10 @@ def _no_A(pts, pieces, A_pos, blocked) -> Theorem1:
     if b >= 0:
         why = f"no A makes Wdot < 0 at {tuple(pts[i])}: a = {a:.3g} >= 0 and b = {b:.3g} >= 0"
     else:
-        why = (f"Wdot < 0 at {tuple(pts[i])} (a = {a:.3g} > 0: V1dot > 0 there) needs A < {-b / a:.4g}, "
-               f"below the A that W > 0 and Wdot < 0 need elsewhere")
+        why = (
+            f"Wdot < 0 at {tuple(pts[i])} (a = {a:.3g} > 0: V1dot > 0 there) needs A < {-b / a:.4g}, "
+            f"below the A that W > 0 and Wdot < 0 need elsewhere"
+        )
     return Theorem1(Status.REFUTED, A_pos=A_pos, reason=why)
 
 
@@ -237,8 +268,9 @@ def _theorem1(problem: Problem, pts, h, opts: CheckOptions):
             return _no_A(pts, pieces, A_pos, blocked), pts, h, None
     n = opts.samples
     history = tuple((m, _optimal(pieces.head(m))[4]) for m in (n // 10, n // 3)) + ((n, d),)
-    th1 = Theorem1(Status.SAMPLED, A_pos=A_pos, A_dec=A_dec, A=A, d=d, argmin=tuple(pts[imin]), samples=len(pts),
-                   history=history)
+    th1 = Theorem1(
+        Status.SAMPLED, A_pos=A_pos, A_dec=A_dec, A=A, d=d, argmin=tuple(pts[imin]), samples=len(pts), history=history
+    )
     return th1, pts, h, pieces
 
 
@@ -250,6 +282,7 @@ def _off_surface(problem: Problem, points: np.ndarray) -> np.ndarray:
 
 def _refine_A_bounds(problem: Problem, pts, pieces, opts: CheckOptions) -> np.ndarray:
     """Local maximisation of ``z_r xi / V^{3/2}`` and of ``b / (-a)`` from their best samples (``z != 0``)."""
+
     def pos(points):
         hh = problem.host_at(points)
         return -(hh.chain.zr * hh.xi) / (hh.V * hh.sqrtV)
@@ -274,10 +307,12 @@ def _host_map(fn, *hs):
     """The closed-loop pieces (the fields the constants use) with ``fn`` applied across ``hs`` field by field."""
     from controllers.host import HostTerms
 
-    chain = type(hs[0].chain)(*(fn(*(np.asarray(getattr(h.chain, f)) for h in hs))
-                                for f in ("V1", "V1dot", "u0", "drV1", "zr")))
-    return HostTerms(chain=chain, gains=hs[0].gains,
-                     **{f: fn(*(getattr(h, f) for h in hs)) for f in ("xi", "V", "sqrtV", "a", "b")})
+    chain = type(hs[0].chain)(
+        *(fn(*(np.asarray(getattr(h.chain, f)) for h in hs)) for f in ("V1", "V1dot", "u0", "drV1", "zr"))
+    )
+    return HostTerms(
+        chain=chain, gains=hs[0].gains, **{f: fn(*(getattr(h, f) for h in hs)) for f in ("xi", "V", "sqrtV", "a", "b")}
+    )
 
 
 def _select_host(h, keep):
@@ -312,8 +347,17 @@ def _theorem2(problem: Problem, pts, h, pieces, th1: Theorem1, v1: float, opts: 
     if opts.initial_state is not None:
         lam = lambda0 if lambda0 > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
         bound = settling_time_bound(problem, A, decay, opts.initial_state, lam)
-    return Theorem2(Status.SAMPLED, decay=decay, phi_star=phi_star, phi_star_paper=(d - decay) / c2, c2=c2,
-                    lambda0=lambda0, settling_time_bound=bound, settling_time_lambda=lam, argmin=tuple(pts[i]))
+    return Theorem2(
+        Status.SAMPLED,
+        decay=decay,
+        phi_star=phi_star,
+        phi_star_paper=(d - decay) / c2,
+        c2=c2,
+        lambda0=lambda0,
+        settling_time_bound=bound,
+        settling_time_lambda=lam,
+        argmin=tuple(pts[i]),
+    )
 
 
 def settling_time_bound(problem: Problem, A: float, decay: float, z0, lam: float, xi0: float = 0.0) -> float:
@@ -340,15 +384,29 @@ def _theorem3(problem: Problem, h, pieces, th1: Theorem1, th2: Theorem2, v1: flo
     margin = decay - th2.c2 * ratio_jump
     margin_paper = decay / 2 - th2.c2 * ratio_jump
     rho = plant.rho
-    common = dict(decay=decay, delta0=delta0, delta_gamma=2 * delta0 / (1 + delta0),
-                  phi_star=box and box.phl, gamma_tilde=box and box.g, box_rho=box and box.rho,
-                  reset_margin=margin, reset_margin_paper=margin_paper,
-                  reset_period=opts.reset_period, lp_constraints=box.constraints if box else 0,
-                  convergence=("W^(1/3) at reset instants decreases by at least h m_R / 3 per period; "
-                               "exact convergence only where phi vanishes at reset instants (THEORY 4)"))
+    common = dict(
+        decay=decay,
+        delta0=delta0,
+        delta_gamma=2 * delta0 / (1 + delta0),
+        phi_star=box and box.phl,
+        gamma_tilde=box and box.g,
+        box_rho=box and box.rho,
+        reset_margin=margin,
+        reset_margin_paper=margin_paper,
+        reset_period=opts.reset_period,
+        lp_constraints=box.constraints if box else 0,
+        convergence=(
+            "W^(1/3) at reset instants decreases by at least h m_R / 3 per period; "
+            "exact convergence only where phi vanishes at reset instants (THEORY 4)"
+        ),
+    )
     if rho >= delta0:
-        return Theorem3(Status.REFUTED, reason=f"the plant's rho = {rho:.4g} is not below delta0 = {delta0:.4g}"
-                        + (f"; {box_reason}" if box_reason else ""), **common)
+        return Theorem3(
+            Status.REFUTED,
+            reason=f"the plant's rho = {rho:.4g} is not below delta0 = {delta0:.4g}"
+            + (f"; {box_reason}" if box_reason else ""),
+            **common,
+        )
     load = (plant.phibar + gains.kI * v1 * opts.reset_period * plant.gammabar / plant.gamma_d) * t_xi
     with np.errstate(divide="ignore"):
         inv = np.where(load > 0, (beta - rho * alpha) / load, np.inf)
@@ -357,9 +415,13 @@ def _theorem3(problem: Problem, h, pieces, th1: Theorem1, th2: Theorem2, v1: flo
     if box is not None and rho <= box.rho:
         lambda0_paper = max(plant.phibar / box.phl, plant.gammabar / (plant.gamma_d * box.g))
     if margin <= 0:
-        return Theorem3(Status.REFUTED, lambda0=lambda0, lambda0_paper=lambda0_paper,
-                        reason=f"reset condition (R) fails: m_R = {margin:.4g} <= 0"
-                        + (f"; {box_reason}" if box_reason else ""), **common)
+        return Theorem3(
+            Status.REFUTED,
+            lambda0=lambda0,
+            lambda0_paper=lambda0_paper,
+            reason=f"reset condition (R) fails: m_R = {margin:.4g} <= 0" + (f"; {box_reason}" if box_reason else ""),
+            **common,
+        )
     return Theorem3(Status.SAMPLED, lambda0=lambda0, lambda0_paper=lambda0_paper, reason=box_reason, **common)
 
 
@@ -373,17 +435,29 @@ def _prop1(problem: Problem, h, pieces, th1: Theorem1, th2: Theorem2) -> Prop1:
         return Prop1(Status.NOT_APPLICABLE, decay=decay, delta0=delta0, reason="the plant has no bound `phi_M`")
     rho = plant.rho
     if rho >= delta0:
-        return Prop1(Status.REFUTED, decay=decay, delta0=delta0,
-                     reason=f"the plant's rho = {rho:.4g} is not below delta0' = {delta0:.4g}")
+        return Prop1(
+            Status.REFUTED,
+            decay=decay,
+            delta0=delta0,
+            reason=f"the plant's rho = {rho:.4g} is not below delta0' = {delta0:.4g}",
+        )
     with np.errstate(divide="ignore"):
         Phi_star = float(np.min(np.where(t_phi > 0, (beta - rho * t_rho) / t_phi, np.inf)))
-    Phi = plant.gamma_d * (plant.phibar * plant.gamma_M + plant.phi_M * plant.gammabar) / plant.gamma_m ** 2
+    Phi = plant.gamma_d * (plant.phibar * plant.gamma_M + plant.phi_M * plant.gammabar) / plant.gamma_m**2
     return Prop1(Status.SAMPLED, decay=decay, delta0=delta0, Phi_star=Phi_star, lambda0=Phi / Phi_star)
 
 
-def check_tuning(order: int, controller: str, gains, kP: float = 1.0, kI: float = 1.0,
-                 plant: PlantBounds = PAPER_PLANT, options: CheckOptions = CheckOptions(),
-                 lyapunov: str = "hong", synthesis: SynthesisOptions | Synthesis = SynthesisOptions()) -> CheckResult:
+def check_tuning(
+    order: int,
+    controller: str,
+    gains,
+    kP: float = 1.0,
+    kI: float = 1.0,
+    plant: PlantBounds = PAPER_PLANT,
+    options: CheckOptions = CheckOptions(),
+    lyapunov: str = "hong",
+    synthesis: SynthesisOptions | Synthesis = SynthesisOptions(),
+) -> CheckResult:
     """The sampled certificate of the HOST tuning ``(controller, l = gains, kP, kI)`` for ``plant``.
 
     ``lyapunov``: ``hong`` (Hong's ``V1``) or ``synthesised`` (``V = F + W_r`` found by
@@ -420,22 +494,42 @@ def _no_synthesis(inputs, syn) -> CheckResult:
     na = H2(Status.NOT_APPLICABLE, max_drV1_u0=None, argmax=())
     h3 = H3(Status.NOT_APPLICABLE, v1=None, argmax=())
     why = "no synthesised Lyapunov function"
-    return CheckResult(inputs, Hypotheses(h1, na, h3, samples=0), Theorem1(Status.NOT_APPLICABLE, reason=why),
-                       Theorem2(Status.NOT_APPLICABLE, reason=why), Theorem3(Status.NOT_APPLICABLE, reason=why),
-                       Prop1(Status.NOT_APPLICABLE, reason=why), {"synthesis": syn.seconds},
-                       synthesis=syn.to_dict())
+    return CheckResult(
+        inputs,
+        Hypotheses(h1, na, h3, samples=0),
+        Theorem1(Status.NOT_APPLICABLE, reason=why),
+        Theorem2(Status.NOT_APPLICABLE, reason=why),
+        Theorem3(Status.NOT_APPLICABLE, reason=why),
+        Prop1(Status.NOT_APPLICABLE, reason=why),
+        {"synthesis": syn.seconds},
+        synthesis=syn.to_dict(),
+    )
 
 
 def _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis_options) -> CheckResult:
     ctrl = make_controller(controller, order, gains)
     if options.initial_state is None and order == 4:
         options = CheckOptions(**{**options.__dict__, "initial_state": PAPER_INITIAL_STATE})
-    inputs = dict(order=order, controller=controller, gains=list(ctrl.gains), kP=kP, kI=kI,
-                  plant=dict(gamma_m=plant.gamma_m, gamma_M=plant.gamma_M, gamma_dot_max=plant.gammabar,
-                             phi_dot_max=plant.phibar, phi_max=plant.phi_M),
-                  samples=options.samples, seed=options.seed, decay_fraction=options.decay_fraction,
-                  reset_period=options.reset_period, lyapunov=lyapunov,
-                  initial_state=None if options.initial_state is None else list(options.initial_state))
+    inputs = dict(
+        order=order,
+        controller=controller,
+        gains=list(ctrl.gains),
+        kP=kP,
+        kI=kI,
+        plant=dict(
+            gamma_m=plant.gamma_m,
+            gamma_M=plant.gamma_M,
+            gamma_dot_max=plant.gammabar,
+            phi_dot_max=plant.phibar,
+            phi_max=plant.phi_M,
+        ),
+        samples=options.samples,
+        seed=options.seed,
+        decay_fraction=options.decay_fraction,
+        reset_period=options.reset_period,
+        lyapunov=lyapunov,
+        initial_state=None if options.initial_state is None else list(options.initial_state),
+    )
     timings, record = {}, None
     if lyapunov == "synthesised":
         if isinstance(synthesis_options, Synthesis):
@@ -456,18 +550,32 @@ def _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis
     timings["hypotheses"] = time.perf_counter() - clock
     if not hyp.hold:
         na = "a hypothesis of Theorem 1 is refuted"
-        return CheckResult(inputs, hyp, Theorem1(Status.NOT_APPLICABLE, reason=na),
-                           Theorem2(Status.NOT_APPLICABLE, reason=na), Theorem3(Status.NOT_APPLICABLE, reason=na),
-                           Prop1(Status.NOT_APPLICABLE, reason=na), timings, synthesis=record)
+        return CheckResult(
+            inputs,
+            hyp,
+            Theorem1(Status.NOT_APPLICABLE, reason=na),
+            Theorem2(Status.NOT_APPLICABLE, reason=na),
+            Theorem3(Status.NOT_APPLICABLE, reason=na),
+            Prop1(Status.NOT_APPLICABLE, reason=na),
+            timings,
+            synthesis=record,
+        )
     clock = time.perf_counter()
     pts, h = _extended_points(problem, z, t, options, rng)
     th1, pts, h, pieces = _theorem1(problem, pts, h, options)
     timings["theorem1"] = time.perf_counter() - clock
     if th1.status is Status.REFUTED:
         na = "Theorem 1 is refuted"
-        return CheckResult(inputs, hyp, th1, Theorem2(Status.NOT_APPLICABLE, reason=na),
-                           Theorem3(Status.NOT_APPLICABLE, reason=na), Prop1(Status.NOT_APPLICABLE, reason=na),
-                           timings, synthesis=record)
+        return CheckResult(
+            inputs,
+            hyp,
+            th1,
+            Theorem2(Status.NOT_APPLICABLE, reason=na),
+            Theorem3(Status.NOT_APPLICABLE, reason=na),
+            Prop1(Status.NOT_APPLICABLE, reason=na),
+            timings,
+            synthesis=record,
+        )
     clock = time.perf_counter()
     v1 = hyp.H3.v1
     th2 = _theorem2(problem, pts, h, pieces, th1, v1, options)
@@ -475,4 +583,3 @@ def _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis
     pr1 = _prop1(problem, h, pieces, th1, th2)
     timings["theorems2_3_prop1"] = time.perf_counter() - clock
     return CheckResult(inputs, hyp, th1, th2, th3, pr1, timings, synthesis=record)
-

@@ -12,8 +12,8 @@ In scaled time ``tau = lambda t``, ``Wdot <= -d' W^{2/3}`` integrates to
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -24,9 +24,19 @@ from controllers.validation import check_positive
 from .loops import ClosedLoop, Simulation, simulate
 
 __all__ = [
-    "EnvelopeCheck", "SettlingCheck", "CompensationCheck", "ResetCheck", "LambdaSearch",
-    "certificate_root", "settling_times", "converged", "check_envelope", "check_settling",
-    "check_compensation", "check_resets", "bisect_lambda",
+    "EnvelopeCheck",
+    "SettlingCheck",
+    "CompensationCheck",
+    "ResetCheck",
+    "LambdaSearch",
+    "certificate_root",
+    "settling_times",
+    "converged",
+    "check_envelope",
+    "check_settling",
+    "check_compensation",
+    "check_resets",
+    "bisect_lambda",
 ]
 
 HOLD = 0.1  # a converged trajectory stays below the tolerance over at least this fraction of the horizon
@@ -131,8 +141,9 @@ class SettlingCheck:
     ok: np.ndarray
 
 
-def check_settling(t: np.ndarray, z: np.ndarray, root0: np.ndarray, *, d_prime: float, lam: float,
-                   tol: float) -> SettlingCheck:
+def check_settling(
+    t: np.ndarray, z: np.ndarray, root0: np.ndarray, *, d_prime: float, lam: float, tol: float
+) -> SettlingCheck:
     """``z`` (m, N, r) in original coordinates, ``root0 = W^{1/3}`` of the scaled initial extended state (N,)."""
     observed = settling_times(t, z, tol=tol)
     bound = 3 * root0 / (check_positive("d_prime", d_prime) * check_positive("lam", lam))
@@ -157,8 +168,9 @@ def check_compensation(sim: Simulation, *, after: np.ndarray) -> CompensationChe
     late = sim.t[:, None] >= np.asarray(after)[None, :]
     worst = np.max(np.where(late, residual, -np.inf), axis=0)
     worst = np.where(np.isnan(after), np.nan, worst)
-    return CompensationCheck(**_readonly(after=np.asarray(after, dtype=float).copy(), max_residual=worst,
-                                         final_residual=residual[-1].copy()))
+    return CompensationCheck(
+        **_readonly(after=np.asarray(after, dtype=float).copy(), max_residual=worst, final_residual=residual[-1].copy())
+    )
 
 
 @dataclass(frozen=True)
@@ -198,12 +210,21 @@ def check_resets(sim: Simulation, *, A: float, d_prime: float, c2: float, v1: fl
     root_before, root_after = certificate_root(sim, A, before, t), certificate_root(sim, A, after, t)
     root = certificate_root(sim, A)
     period = np.searchsorted(sol.jump_times, sol.t, side="right") - 1  # the reset each record follows
-    excursion = np.stack([np.max(root[period == k], axis=0) for k in range(sol.jump_times.size)]) if t.size \
+    excursion = (
+        np.stack([np.max(root[period == k], axis=0) for k in range(sol.jump_times.size)])
+        if t.size
         else np.empty((0, root.shape[1]))
+    )
     ok = (xi_jump <= xi_bound * (1 + 1e-12)) & (excursion <= root_before + root_bound + slack)
     m_R = d_prime - c2 * bounds.gamma_M / bounds.gamma_d * kI * v1
-    arrays = _readonly(times=sol.jump_times.copy(), xi_jump=xi_jump, root_before=root_before, root_after=root_after,
-                       excursion=excursion, ok=ok)
+    arrays = _readonly(
+        times=sol.jump_times.copy(),
+        xi_jump=xi_jump,
+        root_before=root_before,
+        root_after=root_after,
+        excursion=excursion,
+        ok=ok,
+    )
     return ResetCheck(**arrays, xi_jump_bound=xi_bound, root_jump_bound=root_bound, m_R=float(m_R))
 
 
@@ -227,8 +248,17 @@ class LambdaSearch:
 
 
 def bisect_lambda(
-    make_loop: Callable[[float], ClosedLoop], z0, *, lam0: float, lam_min: float, tau_horizon: float,
-    tau_step: float, tol: float, iterations: int = 8, method: str = "euler", workers: int = 1,
+    make_loop: Callable[[float], ClosedLoop],
+    z0,
+    *,
+    lam0: float,
+    lam_min: float,
+    tau_horizon: float,
+    tau_step: float,
+    tol: float,
+    iterations: int = 8,
+    method: str = "euler",
+    workers: int = 1,
 ) -> LambdaSearch:
     """Geometric bisection on ``lambda`` in ``[lam_min, lam0]`` for the smallest scale at which the batch ``z0``
     still converges (assumes convergence is monotone in ``lambda``).
@@ -243,8 +273,15 @@ def bisect_lambda(
     trials = []
 
     def fraction(lam):
-        sim = simulate(make_loop(lam), z0, horizon=tau_horizon / lam, h=tau_step / lam, method=method,
-                       workers=workers, progress=False)
+        sim = simulate(
+            make_loop(lam),
+            z0,
+            horizon=tau_horizon / lam,
+            h=tau_step / lam,
+            method=method,
+            workers=workers,
+            progress=False,
+        )
         f = float(np.mean(converged(sim, tol=tol)))
         trials.append((lam, f))
         return f

@@ -48,25 +48,42 @@ import math
 import multiprocessing
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 from controllers import InvalidParameterError, Weights, components, make_controller
-from controllers.host import HostGains
 from controllers.arith.floats import NumpyNamespace
+from controllers.host import HostGains
 from controllers.plants import PlantBounds, Scenario, paper_scenario
 from controllers.validation import check_positive
 from reports.model import plain
 
 __all__ = [
-    "LOOPS", "METHODS", "PAPER_GAINS", "PAPER_RUNS", "PAPER_Z0", "SCENARIOS", "ClosedLoop", "Method", "Simulation",
-    "SimulationNamespace", "Solution", "constant_gamma_scenario", "integrate", "loop_report", "scenario_loops",
-    "simulate", "simulate_to_json", "sphere_initial_conditions", "trajectory_checks", "write_paper_data",
+    "LOOPS",
+    "METHODS",
+    "PAPER_GAINS",
+    "PAPER_RUNS",
+    "PAPER_Z0",
+    "SCENARIOS",
+    "ClosedLoop",
+    "Method",
+    "Simulation",
+    "SimulationNamespace",
+    "Solution",
+    "constant_gamma_scenario",
+    "integrate",
+    "loop_report",
+    "scenario_loops",
+    "simulate",
+    "simulate_to_json",
+    "sphere_initial_conditions",
+    "trajectory_checks",
+    "write_paper_data",
 ]
 
 LOOPS = ("pure", "host", "theorem2", "theorem3", "prop1")
@@ -459,8 +476,18 @@ def _check_workers(workers) -> int:
 
 
 def integrate(
-    system, x0, *, horizon: float, h: float = 1e-4, method: str = "euler", jumps=(), jump=None,
-    record_every: int | None = None, blowup: float = 1e12, workers: int = 1, progress: bool = True,
+    system,
+    x0,
+    *,
+    horizon: float,
+    h: float = 1e-4,
+    method: str = "euler",
+    jumps=(),
+    jump=None,
+    record_every: int | None = None,
+    blowup: float = 1e12,
+    workers: int = 1,
+    progress: bool = True,
 ) -> Solution:
     """Fixed-step integration of ``X' = system.rhs(t, X)`` from ``X(0) = x0`` over ``[0, horizon]``.
 
@@ -510,8 +537,9 @@ def integrate(
     bar = _Progress(progress, steps)
 
     def run(i):
-        return _run(system, np.asfortranarray(chunks[i]), nodes, is_jump, record, scheme, jump, blowup,
-                    bar if i == 0 else None)
+        return _run(
+            system, np.asfortranarray(chunks[i]), nodes, is_jump, record, scheme, jump, blowup, bar if i == 0 else None
+        )
 
     try:
         parts = _forked_map(run, len(chunks), workers)
@@ -568,9 +596,18 @@ class Simulation:
         return self.loop.lam * self.t
 
 
-def simulate(loop: ClosedLoop, z0, *, horizon: float, h: float = 1e-4, method: str = "euler",
-             record_every: int | None = None, blowup: float = 1e12, workers: int = 1,
-             progress: bool = True) -> Simulation:
+def simulate(
+    loop: ClosedLoop,
+    z0,
+    *,
+    horizon: float,
+    h: float = 1e-4,
+    method: str = "euler",
+    record_every: int | None = None,
+    blowup: float = 1e12,
+    workers: int = 1,
+    progress: bool = True,
+) -> Simulation:
     """Simulate ``loop`` from ``z(0) = z0`` (``(N, r)`` or ``(r,)``) and ``eta(0) = 0``.
 
     Theorem 3's resets are jumps of the grid (:meth:`ClosedLoop.reset_times`).
@@ -581,8 +618,17 @@ def simulate(loop: ClosedLoop, z0, *, horizon: float, h: float = 1e-4, method: s
         raise InvalidParameterError(f"`z0` must have r = {loop.r} coordinates, got shape {np.shape(z0)}.")
     x0 = z0 if loop.kind == "pure" else np.concatenate([z0, np.zeros((z0.shape[0], 1))], axis=1)
     solution = integrate(
-        loop, x0, horizon=horizon, h=h, method=method, jumps=loop.reset_times(horizon), jump=loop.reset,
-        record_every=record_every, blowup=blowup, workers=workers, progress=progress,
+        loop,
+        x0,
+        horizon=horizon,
+        h=h,
+        method=method,
+        jumps=loop.reset_times(horizon),
+        jump=loop.reset,
+        record_every=record_every,
+        blowup=blowup,
+        workers=workers,
+        progress=progress,
     )
     return Simulation(loop, solution)
 
@@ -609,8 +655,15 @@ def sphere_initial_conditions(r: int, radii, per_radius: int, seed: int = 0) -> 
 SCENARIOS = ("pure", "host", "theorem2", "theorem3", "prop1", "paper")
 
 
-def scenario_loops(scenario: str, controller, *, gains: HostGains = HostGains(), lam: float = 1.0,
-                   perturbed: str = "prop1", reset_period: float | None = None) -> list[ClosedLoop]:
+def scenario_loops(
+    scenario: str,
+    controller,
+    *,
+    gains: HostGains = HostGains(),
+    lam: float = 1.0,
+    perturbed: str = "prop1",
+    reset_period: float | None = None,
+) -> list[ClosedLoop]:
     """The loops a scenario of :data:`SCENARIOS` simulates, with the paper's plant where one is needed.
 
     ``theorem3`` and ``prop1`` use :func:`controllers.plants.paper_scenario`; ``theorem2``
@@ -644,39 +697,66 @@ def trajectory_checks(sim: Simulation, *, tol: float, A=None, d_prime=None, floo
     The envelope floor is ``floor_factor lambda h`` (Euler's floor ``W^{1/3} ~ lambda h``
     measured at 2.4 (r = 1) and 9 (r = 2) times ``lambda h``).
     """
-    from .confirmation import (certificate_root, check_compensation, check_envelope, check_settling,
-                               converged, settling_times)  # confirmation imports this module
+    from .confirmation import (
+        certificate_root,
+        check_compensation,
+        check_envelope,
+        check_settling,
+        converged,  # confirmation imports this module
+        settling_times,
+    )
 
     loop, sol = sim.loop, sim.solution
     settle = settling_times(sol.t, sim.z, tol=tol)
     with np.errstate(invalid="ignore"):
-        out = dict(converged=converged(sim, tol=tol), diverged=sol.diverged, settling_time=settle,
-                   final_abs_z=np.abs(sim.z[-1]), max_abs_u=np.nanmax(np.abs(sim.control()), axis=0))
+        out = dict(
+            converged=converged(sim, tol=tol),
+            diverged=sol.diverged,
+            settling_time=settle,
+            final_abs_z=np.abs(sim.z[-1]),
+            max_abs_u=np.nanmax(np.abs(sim.control()), axis=0),
+        )
     certified = A is not None and d_prime is not None and loop.kind not in ("pure", "theorem3")
     if certified:
         root = certificate_root(sim, A)
         env = check_envelope(sol.t, root, d_prime=d_prime, lam=loop.lam, floor=floor_factor * loop.lam * sol.h)
         bound = check_settling(sol.t, sim.z, root[0], d_prime=d_prime, lam=loop.lam, tol=tol)
-        out.update(settling_time_bound=bound.bound, settling_ok=bound.ok, envelope_ok=env.ok,
-                   max_envelope_violation=env.max_violation)
+        out.update(
+            settling_time_bound=bound.bound,
+            settling_ok=bound.ok,
+            envelope_ok=env.ok,
+            max_envelope_violation=env.max_violation,
+        )
     if loop.scenario is not None:
         comp = check_compensation(sim, after=settle)
-        out.update(final_u_plus_phi_over_gamma=comp.final_residual,
-                   max_u_plus_phi_over_gamma_after_settling=comp.max_residual)
+        out.update(
+            final_u_plus_phi_over_gamma=comp.final_residual, max_u_plus_phi_over_gamma_after_settling=comp.max_residual
+        )
     return out
 
 
 def _describe(loop: ClosedLoop, sim: Simulation, scenario: str) -> dict:
     return dict(
-        scenario=scenario, loop=loop.kind, controller=loop.controller.name, r=loop.r, gains=loop.controller.gains,
-        kP=loop.gains.kP, kI=loop.gains.kI, plant=None if loop.scenario is None else loop.scenario.name,
-        gain_divisor=loop.gain, reset_period=loop.reset_period, method=sim.solution.method,
-        **{"lambda": loop.lam}, h=sim.solution.h, T=sim.solution.horizon,
+        scenario=scenario,
+        loop=loop.kind,
+        controller=loop.controller.name,
+        r=loop.r,
+        gains=loop.controller.gains,
+        kP=loop.gains.kP,
+        kI=loop.gains.kI,
+        plant=None if loop.scenario is None else loop.scenario.name,
+        gain_divisor=loop.gain,
+        reset_period=loop.reset_period,
+        method=sim.solution.method,
+        **{"lambda": loop.lam},
+        h=sim.solution.h,
+        T=sim.solution.horizon,
     )
 
 
-def loop_report(sim: Simulation, *, scenario: str, tol: float, A=None, d_prime=None, c2=None, v1=None,
-                floor_factor: float = 20.0) -> dict:
+def loop_report(
+    sim: Simulation, *, scenario: str, tol: float, A=None, d_prime=None, c2=None, v1=None, floor_factor: float = 20.0
+) -> dict:
     """The JSON-ready dict of one simulated trajectory (batch of one) of :func:`simulate_to_json`."""
     if sim.solution.X.shape[1] != 1:
         raise InvalidParameterError("`loop_report` describes a single trajectory.")
@@ -689,10 +769,15 @@ def loop_report(sim: Simulation, *, scenario: str, tol: float, A=None, d_prime=N
 
         slack = floor_factor * sim.loop.lam * sim.solution.h
         resets = check_resets(sim, A=A, d_prime=d_prime, c2=c2, v1=v1, slack=slack)
-        report["resets"] = dict(count=resets.times.size, all_ok=bool(np.all(resets.ok)), m_R=resets.m_R,
-                                max_xi_jump=np.max(resets.xi_jump, initial=0.0), xi_jump_bound=resets.xi_jump_bound,
-                                max_excursion=np.max(resets.excursion, initial=0.0),
-                                root_jump_bound=resets.root_jump_bound)
+        report["resets"] = dict(
+            count=resets.times.size,
+            all_ok=bool(np.all(resets.ok)),
+            m_R=resets.m_R,
+            max_xi_jump=np.max(resets.xi_jump, initial=0.0),
+            xi_jump_bound=resets.xi_jump_bound,
+            max_excursion=np.max(resets.excursion, initial=0.0),
+            root_jump_bound=resets.root_jump_bound,
+        )
     return plain(report)
 
 
@@ -701,10 +786,15 @@ def _batch_summary(checks: dict) -> dict:
         return None if key not in checks else int(np.sum(checks[key]))
 
     settle = checks["settling_time"]
-    summary = dict(count=int(settle.size), converged=ok("converged"), diverged=ok("diverged"),
-                   settling_time_max=np.nanmax(settle, initial=-np.inf), settling_time_median=np.nanmedian(settle)
-                   if np.any(np.isfinite(settle)) else None,
-                   envelope_ok=ok("envelope_ok"), settling_ok=ok("settling_ok"))
+    summary = dict(
+        count=int(settle.size),
+        converged=ok("converged"),
+        diverged=ok("diverged"),
+        settling_time_max=np.nanmax(settle, initial=-np.inf),
+        settling_time_median=np.nanmedian(settle) if np.any(np.isfinite(settle)) else None,
+        envelope_ok=ok("envelope_ok"),
+        settling_ok=ok("settling_ok"),
+    )
     if "settling_time_bound" in checks:
         summary["max_envelope_violation"] = np.max(checks["max_envelope_violation"])
         summary["max_settling_ratio"] = np.nanmax(settle / checks["settling_time_bound"], initial=-np.inf)
@@ -712,12 +802,33 @@ def _batch_summary(checks: dict) -> dict:
 
 
 def simulate_to_json(
-    scenario: str = "paper", *, controller: str = "hong", r: int = 4, gains=PAPER_GAINS, kP: float = 1.0,
-    kI: float = 1.0, lam: float = 1.0, h: float = 1e-4, horizon: float = 20.0, z0=None, method: str = "euler",
-    perturbed: str = "prop1", reset_period: float | None = None, tol: float = 1e-3, A: float | None = None,
-    d_prime: float | None = None, c2: float | None = None, v1: float | None = None, floor_factor: float = 20.0,
-    batch: int = 0, radii=(0.5, 1.0, 2.0), seed: int = 0, lam0: float | None = None, lam_min: float | None = None,
-    workers: int = 1, progress: bool = True,
+    scenario: str = "paper",
+    *,
+    controller: str = "hong",
+    r: int = 4,
+    gains=PAPER_GAINS,
+    kP: float = 1.0,
+    kI: float = 1.0,
+    lam: float = 1.0,
+    h: float = 1e-4,
+    horizon: float = 20.0,
+    z0=None,
+    method: str = "euler",
+    perturbed: str = "prop1",
+    reset_period: float | None = None,
+    tol: float = 1e-3,
+    A: float | None = None,
+    d_prime: float | None = None,
+    c2: float | None = None,
+    v1: float | None = None,
+    floor_factor: float = 20.0,
+    batch: int = 0,
+    radii=(0.5, 1.0, 2.0),
+    seed: int = 0,
+    lam0: float | None = None,
+    lam_min: float | None = None,
+    workers: int = 1,
+    progress: bool = True,
 ) -> list[dict]:
     """Simulate the loops of ``scenario`` (:func:`scenario_loops`) and report each as a JSON-ready dict.
 
@@ -740,8 +851,9 @@ def simulate_to_json(
         if r != 4:
             raise InvalidParameterError("`z0` is required when r != 4 (the paper's initial state is for r = 4).")
         z0 = PAPER_Z0
-    loops = scenario_loops(scenario, ctrl, gains=HostGains(kP, kI), lam=lam, perturbed=perturbed,
-                           reset_period=reset_period)
+    loops = scenario_loops(
+        scenario, ctrl, gains=HostGains(kP, kI), lam=lam, perturbed=perturbed, reset_period=reset_period
+    )
     run = dict(horizon=horizon, h=h, method=method, progress=progress)
     cert = dict(tol=tol, A=A, d_prime=d_prime, floor_factor=floor_factor)
     mc = sphere_initial_conditions(r, radii, math.ceil(batch / len(radii)), seed)[:batch] if batch > 0 else None
@@ -749,18 +861,33 @@ def simulate_to_json(
     for loop in loops:
         report = loop_report(simulate(loop, z0, **run), scenario=scenario, c2=c2, v1=v1, **cert)
         if mc is not None:
-            report["monte_carlo"] = dict(radii=list(radii), seed=seed, **_batch_summary(
-                trajectory_checks(simulate(loop, mc, workers=workers, **run), **cert)))
+            report["monte_carlo"] = dict(
+                radii=list(radii),
+                seed=seed,
+                **_batch_summary(trajectory_checks(simulate(loop, mc, workers=workers, **run), **cert)),
+            )
         if lam0 is not None and loop.scenario is not None:
             search = bisect_lambda(
                 lambda s, loop=loop: replace(loop, lam=s),
-                z0 if mc is None else mc, lam0=lam0, lam_min=lam0 / 100 if lam_min is None else lam_min,
-                tau_horizon=horizon * lam, tau_step=h * lam, tol=tol, method=method, workers=workers,
+                z0 if mc is None else mc,
+                lam0=lam0,
+                lam_min=lam0 / 100 if lam_min is None else lam_min,
+                tau_horizon=horizon * lam,
+                tau_step=h * lam,
+                tol=tol,
+                method=method,
+                workers=workers,
             )
-            report["lambda_search"] = plain(dict(
-                lam0=search.lam0, converged_at_lam0=search.converged_at_lam0, lam_emp=search.lam_emp,
-                lam_fail=search.lam_fail, ratio=search.ratio, trials=search.trials,
-            ))
+            report["lambda_search"] = plain(
+                dict(
+                    lam0=search.lam0,
+                    converged_at_lam0=search.converged_at_lam0,
+                    lam_emp=search.lam_emp,
+                    lam_fail=search.lam_fail,
+                    ratio=search.ratio,
+                    trials=search.trials,
+                )
+            )
         reports.append(report)
     return reports
 
@@ -768,28 +895,54 @@ def simulate_to_json(
 PAPER_RUNS = ("pure", "host", "perturbed")
 
 
-def write_paper_data(directory, *, controllers=("hong", "modified-hong", "modified-hong-v"), perturbed: str = "prop1",
-                     lam: float = 1.0, h: float = 1e-4, horizon: float = 20.0, record_every: int = 10,
-                     method: str = "euler", tol: float = 1e-3, workers: int = 1, progress: bool = True) -> list[dict]:
+def write_paper_data(
+    directory,
+    *,
+    controllers=("hong", "modified-hong", "modified-hong-v"),
+    perturbed: str = "prop1",
+    lam: float = 1.0,
+    h: float = 1e-4,
+    horizon: float = 20.0,
+    record_every: int = 10,
+    method: str = "euler",
+    tol: float = 1e-3,
+    workers: int = 1,
+    progress: bool = True,
+) -> list[dict]:
     """Simulate the paper's section ``Simulations`` (r = 4, ``l = (1, 1, 4, 8)``, ``kP = kI = 1``,
     ``z(0) = (-5, 2, 4, 4)``) for each controller and save, per run of :data:`PAPER_RUNS`,
     ``<controller>_<run>.npz`` (``t``, ``z``, ``u``, ``eta``, ``u_ref = -phi/gamma``) in the existing
     folder ``directory``; returns the :func:`loop_report` dicts. ``workers`` processes share the runs.
     """
     directory = Path(directory)
-    runs = [(name, run, loop) for name in controllers for run, loop in zip(
-        PAPER_RUNS, scenario_loops("paper", make_controller(name, 4, PAPER_GAINS), lam=lam, perturbed=perturbed))]
+    runs = [
+        (name, run, loop)
+        for name in controllers
+        for run, loop in zip(
+            PAPER_RUNS, scenario_loops("paper", make_controller(name, 4, PAPER_GAINS), lam=lam, perturbed=perturbed)
+        )
+    ]
 
     def task(i):
         name, run, loop = runs[i]
-        sim = simulate(loop, PAPER_Z0, horizon=horizon, h=h, method=method, record_every=record_every,
-                       progress=progress and i == 0)
+        sim = simulate(
+            loop, PAPER_Z0, horizon=horizon, h=h, method=method, record_every=record_every, progress=progress and i == 0
+        )
         nan = np.full(sim.t.shape, np.nan)
         gamma, phi = loop.plant(sim.t)
         np.savez_compressed(
-            directory / f"{name}_{run}.npz", t=sim.t, z=sim.z[:, 0], u=sim.control()[:, 0],
-            eta=nan if sim.eta is None else sim.eta[:, 0], u_ref=nan if loop.scenario is None else -phi / gamma,
-            run=run, loop=loop.kind, controller=name, lam=lam, h=h, method=method,
+            directory / f"{name}_{run}.npz",
+            t=sim.t,
+            z=sim.z[:, 0],
+            u=sim.control()[:, 0],
+            eta=nan if sim.eta is None else sim.eta[:, 0],
+            u_ref=nan if loop.scenario is None else -phi / gamma,
+            run=run,
+            loop=loop.kind,
+            controller=name,
+            lam=lam,
+            h=h,
+            method=method,
         )
         return loop_report(sim, scenario="paper", tol=tol)
 

@@ -27,23 +27,29 @@ import contextlib
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from fractions import Fraction
 
 import cvxpy as cp
 import mpmath
 import numpy as np
 
+from certify.core.refine import refine_minimum
+from certify.core.sphere import sample_sphere
+from certify.sampled.box_program import SolverError
 from controllers import Weights, components
 from controllers.arith.floats import mpmath_namespace
 from controllers.synthesised import Synthesised, default_basis, flow_rows
 
-from certify.sampled.box_program import SolverError
-from certify.core.refine import refine_minimum
-from certify.core.sphere import sample_sphere
-
-__all__ = ["SynthesisOptions", "Synthesis", "Infeasibility", "synthesise", "check_infeasibility",
-           "solve_margin_lp", "sample_subsphere"]
+__all__ = [
+    "SynthesisOptions",
+    "Synthesis",
+    "Infeasibility",
+    "synthesise",
+    "check_infeasibility",
+    "solve_margin_lp",
+    "sample_subsphere",
+]
 
 
 @dataclass(frozen=True)
@@ -109,16 +115,35 @@ class Synthesis:
     message: str = ""
 
     def to_dict(self) -> dict:
-        out = {k: getattr(self, k) for k in ("status", "eta", "rounds", "constraints", "coefficients", "validated",
-                                             "violations", "seconds", "lp_seconds", "certificate_check",
-                                             "history", "message")}
+        out = {
+            k: getattr(self, k)
+            for k in (
+                "status",
+                "eta",
+                "rounds",
+                "constraints",
+                "coefficients",
+                "validated",
+                "violations",
+                "seconds",
+                "lp_seconds",
+                "certificate_check",
+                "history",
+                "message",
+            )
+        }
         if self.lyapunov is not None:
             out.update(self.lyapunov.spec())
         if self.infeasibility is not None:
             inf = self.infeasibility
-            out["infeasibility"] = {"z": [list(p) for p in inf.z], "y": list(inf.y),
-                                    "positivity_points": [list(p) for p in inf.positivity_points],
-                                    "mu": list(inf.mu), "bound": inf.bound, "eps": inf.eps}
+            out["infeasibility"] = {
+                "z": [list(p) for p in inf.z],
+                "y": list(inf.y),
+                "positivity_points": [list(p) for p in inf.positivity_points],
+                "mu": list(inf.mu),
+                "bound": inf.bound,
+                "eps": inf.eps,
+            }
         return out
 
 
@@ -214,13 +239,17 @@ def smallest_theta(D, d0, Phi, opts: SynthesisOptions, eta: float) -> np.ndarray
 def _violations(base, basis, theta, eta, z, y, opts, chunk=100_000):
     """Scores ``> 0`` where a point violates a constraint at half margin: ``Vdot + eta/2`` on ``z``
     and ``eps/2 - F`` on ``y``."""
+
     def vdot(part):
         D, d0 = _rows(base, basis, part)
         return D @ theta + d0
 
-    sz = np.concatenate([vdot(z[i:i + chunk]) + eta / 2 for i in range(0, len(z), chunk)]) if len(z) else np.zeros(0)
-    sy = np.concatenate([opts.eps / 2 - _values(base, basis, y[i:i + chunk]) @ theta
-                         for i in range(0, len(y), chunk)]) if len(y) else np.zeros(0)
+    sz = np.concatenate([vdot(z[i : i + chunk]) + eta / 2 for i in range(0, len(z), chunk)]) if len(z) else np.zeros(0)
+    sy = (
+        np.concatenate([opts.eps / 2 - _values(base, basis, y[i : i + chunk]) @ theta for i in range(0, len(y), chunk)])
+        if len(y)
+        else np.zeros(0)
+    )
     return np.nan_to_num(sz, nan=np.inf), np.nan_to_num(sy, nan=np.inf)
 
 
@@ -246,14 +275,20 @@ def _search_violations(base, basis, theta, eta, opts, rng):
         if (sz > 0).any() or (sy > 0).any():  # cut at the locally worst points of the violated regions too
             rz, ry = _refined(base, basis, theta, eta, opts, fz[_worst(sz, opts.refine)], fy[_worst(sy, opts.refine)])
             rsz, rsy = _violations(base, basis, theta, eta, rz, ry, opts)
-            return checked, np.concatenate([fz, rz]), _stack(fy, ry), np.concatenate([sz, rsz]), np.concatenate([sy, rsy])
+            return (
+                checked,
+                np.concatenate([fz, rz]),
+                _stack(fy, ry),
+                np.concatenate([sz, rsz]),
+                np.concatenate([sy, rsy]),
+            )
         for key, scores, points in (("z", sz, fz), ("h1", h1(fz), fz), ("y", sy, fy)):
-            keep = np.argsort(-scores)[:opts.refine]
+            keep = np.argsort(-scores)[: opts.refine]
             top[key].append((scores[keep], points[keep]))
 
     def best(key):
         scores, points = (np.concatenate(x) for x in zip(*top[key]))
-        return points[np.argsort(-scores)[:opts.refine]]
+        return points[np.argsort(-scores)[: opts.refine]]
 
     rz, ry = _refined(base, basis, theta, eta, opts, best("z"), best("y"))
     hz = refine_minimum(lambda p: -h1(p), best("h1"))
@@ -267,11 +302,17 @@ def _refined(base, basis, theta, eta, opts, starts_z, starts_y):
     """Local maximisation of the LP's violation scores from the given points of each sphere."""
     r = base.r
     empty_y, empty_z = np.zeros((0, max(r - 1, 0))), np.zeros((0, r))
-    rz = (refine_minimum(lambda p: -_violations(base, basis, theta, eta, p, empty_y, opts)[0], starts_z)
-          if len(starts_z) else empty_z)
+    rz = (
+        refine_minimum(lambda p: -_violations(base, basis, theta, eta, p, empty_y, opts)[0], starts_z)
+        if len(starts_z)
+        else empty_z
+    )
     rz = rz[_off_switching(base, rz)]
-    ry = (refine_minimum(lambda p: -_violations(base, basis, theta, eta, empty_z, p, opts)[1], starts_y)
-          if r > 1 and len(starts_y) else empty_y)
+    ry = (
+        refine_minimum(lambda p: -_violations(base, basis, theta, eta, empty_z, p, opts)[1], starts_y)
+        if r > 1 and len(starts_y)
+        else empty_y
+    )
     return rz, ry
 
 
@@ -317,9 +358,17 @@ def synthesise(base, opts: SynthesisOptions = SynthesisOptions(), basis=None) ->
             bad = int((sz > 0).sum() + (sy > 0).sum())
             if not bad:
                 history.append((common["constraints"], eta, 0))
-                return Synthesis("found", Synthesised(base, basis, theta), eta, validated=checked, violations=0,
-                                 seconds=time.perf_counter() - clock, lp_seconds=lp_seconds,
-                                 history=tuple(history), **common)
+                return Synthesis(
+                    "found",
+                    Synthesised(base, basis, theta),
+                    eta,
+                    validated=checked,
+                    violations=0,
+                    seconds=time.perf_counter() - clock,
+                    lp_seconds=lp_seconds,
+                    history=tuple(history),
+                    **common,
+                )
             history.append((common["constraints"], eta, bad))
             iz, iy = _worst(sz, opts.cuts), _worst(sy, opts.cuts)
             Dz, dz = _rows(base, basis, fz[iz])
@@ -327,9 +376,17 @@ def synthesise(base, opts: SynthesisOptions = SynthesisOptions(), basis=None) ->
             D, d0, z = np.concatenate([D, Dz[keep]]), np.concatenate([d0, dz[keep]]), np.concatenate([z, fz[iz][keep]])
             if len(iy):
                 Phi, y = np.concatenate([Phi, _values(base, basis, fy[iy])]), np.concatenate([y, fy[iy]])
-    return Synthesis("not_converged", None, eta, seconds=time.perf_counter() - clock, lp_seconds=lp_seconds,
-                     history=tuple(history), violations=bad,
-                     message=f"{opts.rounds} rounds left {bad} violations in a fresh batch", **common)
+    return Synthesis(
+        "not_converged",
+        None,
+        eta,
+        seconds=time.perf_counter() - clock,
+        lp_seconds=lp_seconds,
+        history=tuple(history),
+        violations=bad,
+        message=f"{opts.rounds} rounds left {bad} violations in a fresh batch",
+        **common,
+    )
 
 
 def _infeasible(base, basis, z, y, D, d0, Phi, opts, clock, lp_seconds, history, common) -> Synthesis:
@@ -337,18 +394,34 @@ def _infeasible(base, basis, z, y, D, d0, Phi, opts, clock, lp_seconds, history,
     _, eta0, dual_y, mu, sec = solve_margin_lp(D, d0, Phi, opts, eps=0.0)
     history.append((common["constraints"], eta0, None))
     iy, imu = np.flatnonzero(dual_y > 0), np.flatnonzero(mu > 0)
-    cert = Infeasibility(z=tuple(map(tuple, z[iy])), y=tuple(dual_y[iy]), positivity_points=tuple(map(tuple, y[imu])),
-                         mu=tuple(mu[imu]), bound=opts.bound, eps=0.0)
+    cert = Infeasibility(
+        z=tuple(map(tuple, z[iy])),
+        y=tuple(dual_y[iy]),
+        positivity_points=tuple(map(tuple, y[imu])),
+        mu=tuple(mu[imu]),
+        bound=opts.bound,
+        eps=0.0,
+    )
     value = check_infeasibility(base, basis, cert)
     ok = value <= 0
-    return Synthesis("infeasible" if ok else "not_converged", None, eta0, seconds=time.perf_counter() - clock,
-                     lp_seconds=lp_seconds + sec, infeasibility=cert, certificate_check=float(value),
-                     history=tuple(history),
-                     message=(f"no theta with |theta_k| <= {opts.bound:g} and F >= 0 at the certificate's {len(imu)} "
-                              f"points of the sphere of R^{base.r - 1} makes Vdot < 0 at all its {len(iy)} points "
-                              f"of the sphere of R^{base.r} (exact Farkas bound {float(value):.3g})"
-                              if ok else f"the LP margin is {eta0:.3g} but its dual does not check "
-                                         f"(exact bound {float(value):.3g} > 0)"), **common)
+    return Synthesis(
+        "infeasible" if ok else "not_converged",
+        None,
+        eta0,
+        seconds=time.perf_counter() - clock,
+        lp_seconds=lp_seconds + sec,
+        infeasibility=cert,
+        certificate_check=float(value),
+        history=tuple(history),
+        message=(
+            f"no theta with |theta_k| <= {opts.bound:g} and F >= 0 at the certificate's {len(imu)} "
+            f"points of the sphere of R^{base.r - 1} makes Vdot < 0 at all its {len(iy)} points "
+            f"of the sphere of R^{base.r} (exact Farkas bound {float(value):.3g})"
+            if ok
+            else f"the LP margin is {eta0:.3g} but its dual does not check (exact bound {float(value):.3g} > 0)"
+        ),
+        **common,
+    )
 
 
 def _exact(x) -> Fraction:

@@ -42,7 +42,7 @@ import numpy as np
 __all__ = ["NumpyNamespace", "MpmathNamespace", "numpy_namespace", "mpmath_namespace", "components", "stack"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _float_exponent(a) -> tuple[bool, int | None, float]:
     """``(a == 0, a as a positive int or None, float(a))`` for an exact exponent, computed once."""
     a = Fraction(a)
@@ -77,11 +77,11 @@ class NumpyNamespace:
         if zero:
             return np.ones_like(ax)
         if integer is not None:
-            return ax ** integer
+            return ax**integer
         if value < 0:
             with np.errstate(divide="ignore"):
-                return ax ** value
-        return ax ** value
+                return ax**value
+        return ax**value
 
     @classmethod
     def sig(cls, x, a: int | Fraction):

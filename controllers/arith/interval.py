@@ -113,8 +113,7 @@ def _ambiguous(*_):
 def _round_out(lo, hi, exact_lo=False, exact_hi=False):
     """Move ``lo`` one float towards ``-inf`` and ``hi`` one towards ``+inf``, except where the
     bound is known to be exact (``exact_lo``/``exact_hi`` masks)."""
-    return (np.where(exact_lo, lo, np.nextafter(lo, -np.inf)),
-            np.where(exact_hi, hi, np.nextafter(hi, np.inf)))
+    return (np.where(exact_lo, lo, np.nextafter(lo, -np.inf)), np.where(exact_hi, hi, np.nextafter(hi, np.inf)))
 
 
 def _nonneg(x):
@@ -307,8 +306,9 @@ class Interval:
         zero = (other.lo <= 0) & (other.hi >= 0)
         ylo, yhi = np.where(zero, 1.0, other.lo), np.where(zero, 1.0, other.hi)
         q = (self.lo / ylo, self.lo / yhi, self.hi / ylo, self.hi / yhi)
-        lo, hi = _round_out(np.fmin(np.fmin(q[0], q[1]), np.fmin(q[2], q[3])),
-                            np.fmax(np.fmax(q[0], q[1]), np.fmax(q[2], q[3])))
+        lo, hi = _round_out(
+            np.fmin(np.fmin(q[0], q[1]), np.fmin(q[2], q[3])), np.fmax(np.fmax(q[0], q[1]), np.fmax(q[2], q[3]))
+        )
         return Interval._new(np.where(zero, -np.inf, lo), np.where(zero, np.inf, hi))
 
     def __rtruediv__(self, other) -> Interval:
@@ -354,11 +354,11 @@ class Interval:
         if a < 0:
             p = self.pow_abs(a)
             pos, neg = self.lo > 0, self.hi < 0
-            return Interval._new(np.where(pos, p.lo, np.where(neg, -p.hi, -np.inf)),
-                                 np.where(pos, p.hi, np.where(neg, -p.lo, np.inf)))
+            return Interval._new(
+                np.where(pos, p.lo, np.where(neg, -p.hi, -np.inf)), np.where(pos, p.hi, np.where(neg, -p.lo, np.inf))
+            )
         p = _pow_point(np.abs(np.stack((self.lo, self.hi))), a)
-        return Interval._new(np.where(self.lo >= 0, p.lo[0], -p.hi[0]),
-                             np.where(self.hi >= 0, p.hi[1], -p.lo[1]))
+        return Interval._new(np.where(self.lo >= 0, p.lo[0], -p.hi[0]), np.where(self.hi >= 0, p.hi[1], -p.lo[1]))
 
     # -- no ambiguous comparisons -------------------------------------------
 
@@ -429,8 +429,9 @@ def _pow_point(t: np.ndarray, a: Fraction) -> Interval:
         lo, hi = _round_out(1.0 / hi, 1.0 / lo)
         lo = _nonneg(lo)
     vanishes, blows_up = (zero, inf) if a > 0 else (inf, zero)
-    return Interval._new(np.where(vanishes, 0.0, np.where(blows_up, _MAX, lo)),
-                    np.where(vanishes, 0.0, np.where(blows_up, np.inf, hi)))
+    return Interval._new(
+        np.where(vanishes, 0.0, np.where(blows_up, _MAX, lo)), np.where(vanishes, 0.0, np.where(blows_up, np.inf, hi))
+    )
 
 
 def _pow_int(t: np.ndarray, n: int) -> Interval:
@@ -459,8 +460,7 @@ def _libm_constants(a: Fraction) -> tuple[float, float, float, float, float]:
     delta = abs(a - Fraction(af))
     if delta * _LN2_UP * _FREXP_BOUND > Fraction(1, 1024):
         raise ValueError(f"The exponent {a} is too large for `pow_abs`.")
-    return (af, _up_float(_EXP_Z_UP * delta * _LN2_UP), _up_float(_R1), _up_float(1 + 2 * _R1),
-            _up_float(2 * _ALPHA))
+    return (af, _up_float(_EXP_Z_UP * delta * _LN2_UP), _up_float(_R1), _up_float(1 + 2 * _R1), _up_float(2 * _ALPHA))
 
 
 def _up(x):
@@ -471,7 +471,7 @@ def _up(x):
 def _pow_libm(t: np.ndarray, a: Fraction) -> Interval:
     """``t^a`` for finite ``t > 0`` and non-integer ``a > 0`` (module docstring)."""
     af, c_rho, r1, k, alpha2 = _libm_constants(a)
-    y = t ** af
+    y = t**af
     overflow = y == np.inf
     y = np.where(overflow, _MAX, y)
     # The error term in floats, each operation rounded up by one float: all operands are >= 0 and
