@@ -21,9 +21,10 @@ import time
 
 import numpy as np
 
+from certify.core.problem import Problem
 from certify.rigorous.branch_and_bound import prove
 from certify.rigorous.claims import FlowClaim, HypothesisClaim
-from certify.sampled.stage import CheckOptions, Problem, check_tuning
+from certify.sampled.stage import CheckOptions, check_tuning
 from controllers import components, make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT

@@ -16,7 +16,7 @@ from fractions import Fraction
 import cvxpy as cp
 import numpy as np
 
-from certify.core.sphere import sample_sphere
+from certify.core.sphere import sample_sphere, subsphere_points
 from certify.synthesis import cutting_planes as S
 from controllers import make_controller
 from controllers.synthesised import default_basis
@@ -41,7 +41,7 @@ def main():
     start = time.perf_counter()
     with np.errstate(all="ignore"):
         z = sample_sphere(base, args.constraints - n_pos, rng).z
-        y = S.sample_subsphere(base.weights, n_pos, rng)
+        y = subsphere_points(base.weights.p[: base.r - 1], n_pos, rng)
         D, d0 = S._rows(base, basis, z)
         Phi = S._values(base, basis, y)
     t_rows = time.perf_counter() - start

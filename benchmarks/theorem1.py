@@ -39,7 +39,7 @@ def main():
     c = np.min(-t.V1dot / np.sqrt(t.V1))
     v1 = np.max(np.abs(t.drV1))
     h = host_terms(ext.chain(t.chain), ext.xi, HostGains(1.0, 1.0))
-    pieces = K.LyapunovPieces(a=h.a, b=h.b, P=h.V * h.sqrtV, Q=h.chain.zr * h.xi)
+    pieces = K.LyapunovPieces.of(h)
     A_pos, _ = K.positivity_bound(pieces)
     A_dec, _, _ = K.decrease_bound(pieces)
     A, d, _ = K.optimal_A(pieces, max(A_pos, A_dec))

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+from certify.core.problem import Problem
 from certify.core.results import CheckResult
 from certify.rigorous.certificate import certificate_data
 from certify.rigorous.stage import RigorOptions, certify_result
-from certify.sampled.stage import CheckOptions, Problem, check_tuning, lyapunov_controller
+from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controller
 from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT, PlantBounds

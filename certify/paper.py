@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from certify.core.conditions import W23, decay_ratio, h1_ratio, xi_gain_ratio
 from certify.core.results import CheckResult, Status
 from certify.core.sphere import sample_extended, sample_sphere
 from certify.rigorous.stage import RigorOptions
@@ -236,8 +237,7 @@ def _check_figures(hong: CheckResult, reference: CheckResult, options: PaperOpti
         ctrl = make_controller("hong", 4, PAPER_GAINS)
 
         def h1(pts):
-            t = ctrl.terms(components(pts))
-            return t.V1dot / np.sqrt(t.V1)
+            return h1_ratio(ctrl.terms(components(pts)))
 
         axes = _free_axes(ce.point)
         x, values = _face_map(h1, ce.point, axes)
@@ -267,14 +267,12 @@ def _check_figures(hong: CheckResult, reference: CheckResult, options: PaperOpti
     r, name, gains = REFERENCE
     ctrl, hg = make_controller(name, r, gains), HostGains(1.0, 1.0)
 
-    def decay_ratio(pts):
-        t = ctrl.terms(components(pts[:, :r]))
-        h = host_terms(t.chain, pts[:, r], hg)
-        return -h.Wdot(t1.A) / np.cbrt(h.W(t1.A)) ** 2
+    def decay_at(pts):
+        return decay_ratio(host_terms(ctrl.terms(components(pts[:, :r])).chain, pts[:, r], hg), t1.A)
 
     mark = np.asarray(t1.argmin)
     axes = [i for i in range(r + 1) if abs(abs(mark[i]) - 1) > 1e-12][:2] or [0, 1]
-    x, values = _face_map(decay_ratio, mark, axes)
+    x, values = _face_map(decay_at, mark, axes)
     figs.append(
         FigureData(
             "decay_tightness",
@@ -297,9 +295,9 @@ def _check_figures(hong: CheckResult, reference: CheckResult, options: PaperOpti
     zhat = sample_sphere(ctrl, 20_000, rng).z
     ext = sample_extended(len(zhat), 40_000, rng)
     h = host_terms(ext.chain(ctrl.terms(components(zhat)).chain), ext.xi, hg)
-    W23 = np.cbrt(h.W(t1.A)) ** 2
-    nominal = -h.Wdot(t1.A) / W23
-    tau = np.abs(h.dxi_W(t1.A)) / W23
+    w23 = W23(h, t1.A)
+    nominal = decay_ratio(h, t1.A)
+    tau = xi_gain_ratio(h, t1.A)
     d = float(nominal.min())
     decays = np.linspace(0.02, 0.98, 40) * d
     with np.errstate(divide="ignore"):
@@ -319,8 +317,9 @@ def _check_figures(hong: CheckResult, reference: CheckResult, options: PaperOpti
             ),
         )
     )
-    t_u, t_v, t_xi = (x / W23 for x in h.theorem3_terms(t1.A))
-    alpha = t_u + t_v
+    terms = h.theorem3_terms(t1.A)
+    t_xi = terms.drift / w23
+    alpha = terms.gain / w23 + terms.integral / w23
     beta = nominal - t2.decay
     rho_max = float(np.min(np.where(alpha > 0, beta / alpha, np.inf)))
     rhos = np.linspace(0, rho_max, 60)

@@ -21,11 +21,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from certify.core.conditions import h1_ratio
 from certify.core.results import CheckResult, Status
+from certify.core.sphere import subsphere_points
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.stage import CheckOptions
 from certify.synthesis.cutting_planes import SynthesisOptions, synthesise
-from controllers import make_controller
+from controllers import Weights, make_controller
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_order
 
@@ -75,16 +77,6 @@ class Tuning:
     message: str
 
 
-def _sphere_of_level(r: int, k: int, n: int, rng) -> np.ndarray:
-    """Points ``(z_1..z_k)`` on the max-norm sphere of ``R^k`` with the weights ``p_1..p_k`` of order ``r``."""
-    w = np.array([1 - i / (r + 1) for i in range(k)])
-    x = rng.uniform(-1, 1, size=(n, k))
-    small = rng.random((n, k)) < 0.3
-    x[small] *= 10.0 ** rng.uniform(-6, 0, size=int(small.sum()))
-    norm = np.max(np.abs(x) ** (1 / w), axis=1)
-    return x / norm[:, None] ** w
-
-
 def truncated_ratio(controller_name: str, r: int, gains, k: int, zk: np.ndarray) -> np.ndarray:
     """``V1dot / V1^{1/2}`` on the level-``k`` manifold at the points ``zk`` (all negative: the condition holds)."""
     ctrl = make_controller(controller_name, r, gains)
@@ -94,8 +86,7 @@ def truncated_ratio(controller_name: str, r: int, gains, k: int, zk: np.ndarray)
     if k < r:
         padded = z.copy()
         z[:, k] = ctrl.terms(tuple(padded.T)).v[k - 1]
-    t = ctrl.terms(tuple(z.T))
-    ratio = t.V1dot / np.sqrt(t.V1)
+    ratio = h1_ratio(ctrl.terms(tuple(z.T)))
     return ratio[np.isfinite(ratio)]
 
 
@@ -138,7 +129,7 @@ def admissible_tuning(
         return _synthesised_tuning(r, controller, gains, plant, options, start)
     levels = []
     for k in range(2, r + 1):
-        zk = _sphere_of_level(r, k, options.samples, rng)
+        zk = subsphere_points(Weights(r).p[:k], options.samples, rng)
 
         def margin_of(g, k=k, zk=zk):
             if time.perf_counter() - start > options.seconds:

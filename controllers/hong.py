@@ -142,6 +142,7 @@ class Levels:
 
     name = "hong"
     lyapunov = "hong"
+    switching = False  # whether u0 jumps across z_r = v_{r-1} (docs/theory.md §7)
 
     def __init__(self, r: int, gains):
         self.weights = Weights(r)
@@ -152,7 +153,7 @@ class Levels:
     def __repr__(self):
         return f"{type(self).__name__}(r={self.r}, gains={self.gains})"
 
-    def _lower(self, z, xp, depth=None):
+    def lower_levels(self, z, xp, depth=None):
         """``v_k, w_k, W_k`` for ``k = 1..depth`` (default ``r - 1``; THEORY 1.1)."""
         ex, l = self.exponents, self.gains
         v, w, W = [], [], []
@@ -176,7 +177,7 @@ class Levels:
         # The difference form cancels near z_k = v_{k-1}; clipping keeps floats and enclosures there sound.
         return wk, xp.maximum(Wk, xp.const(0))
 
-    def _top(self, z, v, xp, switch) -> Top:
+    def top_level(self, z, v, xp, switch) -> Top:
         """Hong's last level: ``u0 = v_r`` of the same form as the lower ones."""
         r, ex = self.r, self.exponents
         wr, Wr = self._error(z, v, r, xp)
@@ -197,8 +198,8 @@ class Levels:
         if len(z) != self.r:
             raise ValueError(f"`z` must have r = {self.r} components, got {len(z)}.")
         ex, r = self.exponents, self.r
-        v, w, W = self._lower(z, xp)
-        top = self._top(z, v, xp, switch)
+        v, w, W = self.lower_levels(z, xp)
+        top = self.top_level(z, v, xp, switch)
         w.append(top.w)
         W.append(top.W)
         v.append(top.u0)
@@ -257,7 +258,7 @@ class Levels:
         """``W_k`` of a lower level (``1 <= k <= r-1``) and its gradient ``(d_1 W_k, ..., d_k W_k)``."""
         if not 1 <= k < self.r:
             raise ValueError(f"`k` must lie in 1..{self.r - 1}, got {k}.")
-        v, w, W = self._lower(z, xp, k)
+        v, w, W = self.lower_levels(z, xp, k)
         if k == 1:
             return W[0], (w[0],)
         G = -xp.const(self.exponents.beta[k - 1]) * (z[k - 1] - v[k - 2])
@@ -265,8 +266,8 @@ class Levels:
 
     def last_level(self, z, xp=numpy_namespace, switch=None):
         """``(v, w, top, grad W_r)``: the levels, the last one, and the gradient of ``W_r`` alone."""
-        v, w, _ = self._lower(z, xp)
-        top = self._top(z, v, xp, switch)
+        v, w, _ = self.lower_levels(z, xp)
+        top = self.top_level(z, v, xp, switch)
         if self.r == 1:
             return v, w, top, (top.w,)
         lower = self._descend(z, v, w, self.r - 1, top.G, top.R, xp, own=False, extra=top.grad_extra)
@@ -275,20 +276,31 @@ class Levels:
     def near_switching(self, z, rtol: float = 1e-9):
         """Where ``z_r`` is within rounding of the switching surface ``z_r = v_{r-1}`` (float batches):
         there a float evaluation (``sign(0) = 0``) is no Filippov selection. Hong's controller is continuous."""
-        if self.name == "hong" or self.r == 1:
+        if not self.switching or self.r == 1:
             return np.zeros(np.shape(z[0]), dtype=bool)
-        v = self._lower(z, numpy_namespace)[0][self.r - 2]
+        v = self.lower_levels(z, numpy_namespace)[0][self.r - 2]
         return np.abs(z[self.r - 1] - v) <= rtol * (1 + np.abs(v))
+
+    def drV1_u0(self, terms: ControllerTerms, xp=numpy_namespace):
+        """``d_r V1 u0`` at ``terms`` in the factored form ``-l_r V^{lam-1} |w_r|^{1 + a_r}``.
+
+        Both controllers have ``u0 = -l_r sig(w_r)^{a_r}`` and ``d_r V1 = V^{lam-1} w_r`` (``V = V0``, or the
+        synthesised ``V``), so the product is nonpositive by construction (H2); the factored form keeps
+        its interval enclosure nonpositive on boxes that meet ``w_r = 0``.
+        """
+        r, ex = self.r, self.exponents
+        P = xp.pow_abs(terms.V0, ex.lam - 1)
+        return -self.gains[r - 1] * P * xp.pow_abs(terms.w[r - 1], 1 + ex.a(r))
 
     def u0(self, z, xp=numpy_namespace):
         """The feedback ``u0(z)`` alone (the last virtual control)."""
-        v, _, _ = self._lower(z, xp)
-        return self._top(z, v, xp, None).u0
+        v, _, _ = self.lower_levels(z, xp)
+        return self.top_level(z, v, xp, None).u0
 
     def feedback(self, z, xp=numpy_namespace):
         """``(u0, d_r V1)`` at ``z``: what the HOST loop needs, without the gradient's other entries."""
-        v, _, W = self._lower(z, xp)
-        top = self._top(z, v, xp, None)
+        v, _, W = self.lower_levels(z, xp)
+        top = self.top_level(z, v, xp, None)
         V0 = top.W
         for Wk in W:
             V0 = V0 + Wk

@@ -15,13 +15,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import cached_property
 
 from controllers.arith.floats import numpy_namespace
 
 from .hong import ChainData
 from .validation import InvalidParameterError, check_positive
 
-__all__ = ["HostGains", "HostTerms", "host_terms"]
+__all__ = ["HostGains", "HostTerms", "Prop1Terms", "Theorem3Terms", "host_terms"]
 
 _3_2 = Fraction(3, 2)
 
@@ -41,6 +42,26 @@ class HostGains:
 
 
 @dataclass(frozen=True)
+class Theorem3Terms:
+    """The perturbation terms of Theorem 3's flow condition (F) (paper (9), docs/theory.md §4), by the
+    coefficient each is multiplied with: ``gain = |d_r W u0|`` (``rho kP``), ``integral = |d_xi W d_r V1|``
+    (``rho kI``) and ``drift = |d_xi W|`` (``phibar/lambda + kI v1 h gammabar/(lambda gamma_d)``)."""
+
+    gain: object
+    integral: object
+    drift: object
+
+
+@dataclass(frozen=True)
+class Prop1Terms:
+    """The perturbation terms of Proposition 1's flow condition (docs/theory.md §5): ``gain =
+    |d_r W (kP u0 + xi)|`` (coefficient ``rho``) and ``drift = |d_xi W|`` (coefficient ``Phi / lambda``)."""
+
+    gain: object
+    drift: object
+
+
+@dataclass(frozen=True)
 class HostTerms:
     """The pieces of ``Wdot`` at points ``(z, xi)``, for the gains ``kP, kI`` (``A`` enters later)."""
 
@@ -52,9 +73,19 @@ class HostTerms:
     a: object
     b: object
 
+    @cached_property
+    def P(self):
+        """``V^{3/2}``: ``W = A P - Q`` is linear in ``A``."""
+        return self.V * self.sqrtV
+
+    @cached_property
+    def Q(self):
+        """``z_r xi``."""
+        return self.chain.zr * self.xi
+
     def W(self, A):
         """``W = A V^{3/2} - z_r xi`` (``ST-LF``)."""
-        return A * self.V * self.sqrtV - self.chain.zr * self.xi
+        return A * self.V * self.sqrtV - self.Q
 
     def Wdot(self, A):
         """``Wdot_nom = A a + b`` along ``pure-1``."""
@@ -68,21 +99,17 @@ class HostTerms:
         """``d_r W = (3/2) A V^{1/2} d_r V1 - xi``."""
         return xp.const(_3_2) * A * self.sqrtV * self.chain.drV1 - self.xi
 
-    def theorem3_terms(self, A, xp=numpy_namespace):
-        """``(|d_r W u0|, |d_xi W d_r V1|, |d_xi W|)``: coefficients of ``kP rho``, ``kI rho`` and the
-        ``phibar_lambda + kI v1 h g`` term in the flow condition (F) of Theorem 3 (THEORY 4)."""
+    def theorem3_terms(self, A, xp=numpy_namespace) -> Theorem3Terms:
+        """The perturbation terms of Theorem 3's flow condition (F) (docs/theory.md §4)."""
         dxi = self.dxi_W(A, xp)
-        return (
-            xp.abs(self.dr_W(A, xp) * self.chain.u0),
-            xp.abs(dxi * self.chain.drV1),
-            xp.abs(dxi),
+        return Theorem3Terms(
+            gain=xp.abs(self.dr_W(A, xp) * self.chain.u0), integral=xp.abs(dxi * self.chain.drV1), drift=xp.abs(dxi)
         )
 
-    def prop1_terms(self, A, xp=numpy_namespace):
-        """``(|d_r W (kP u0 + xi)|, |d_xi W|)``: coefficients of ``rho`` and ``Phi_lambda`` (THEORY 5)."""
-        return (
-            xp.abs(self.dr_W(A, xp) * (self.gains.kP * self.chain.u0 + self.xi)),
-            xp.abs(self.dxi_W(A, xp)),
+    def prop1_terms(self, A, xp=numpy_namespace) -> Prop1Terms:
+        """The perturbation terms of Proposition 1's flow condition (docs/theory.md §5)."""
+        return Prop1Terms(
+            gain=xp.abs(self.dr_W(A, xp) * (self.gains.kP * self.chain.u0 + self.xi)), drift=xp.abs(self.dxi_W(A, xp))
         )
 
 

@@ -29,7 +29,9 @@ __all__ = ["ModifiedHong", "ModifiedHongV"]
 class _Switching(Levels):
     """The switching last level shared by both readings."""
 
-    def _top(self, z, v, xp, switch) -> Top:
+    switching = True
+
+    def top_level(self, z, v, xp, switch) -> Top:
         r, ex = self.r, self.exponents
         b, zr = ex.beta[r - 1], z[r - 1]
         if r == 1:

@@ -189,7 +189,7 @@ class Synthesised:
         self.base = base
         self.basis = tuple(basis)
         self.theta = tuple(float(t) for t in theta)
-        self.name, self.r, self.gains = base.name, base.r, base.gains
+        self.name, self.r, self.gains, self.switching = base.name, base.r, base.gains, base.switching
         self.weights, self.exponents = base.weights, base.exponents
 
     def __repr__(self):
@@ -244,12 +244,16 @@ class Synthesised:
     def u0(self, z, xp=numpy_namespace):
         return self.base.u0(z, xp)
 
+    def drV1_u0(self, terms: ControllerTerms, xp=numpy_namespace):
+        """``d_r V1 u0`` in the base controller's factored form, with the synthesised ``V``."""
+        return self.base.drV1_u0(terms, xp)
+
     def near_switching(self, z, rtol: float = 1e-9):
         return self.base.near_switching(z, rtol)
 
     def feedback(self, z, xp=numpy_namespace):
         """``(u0, d_r V1) = (u0, V^{lam-1} w_r)``."""
-        v, _, _ = self.base._lower(z, xp)
-        top = self.base._top(z, v, xp, None)
+        v, _, _ = self.base.lower_levels(z, xp)
+        top = self.base.top_level(z, v, xp, None)
         F, _ = self._F(z, xp)
         return top.u0, xp.pow_abs(F + top.W, self.exponents.lam - 1) * top.w

@@ -10,9 +10,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from certify.core.problem import Problem
 from certify.rigorous.branch_and_bound import Outcome, extended_charts, prove, sphere_charts
 from certify.rigorous.claims import FlowClaim, HypothesisClaim
-from certify.sampled.stage import CheckOptions, Problem, check_tuning
+from certify.sampled.stage import CheckOptions, check_tuning
 from controllers import make_controller
 from controllers.arith.floats import mpmath_namespace
 from controllers.arith.interval import Interval

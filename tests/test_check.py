@@ -173,9 +173,10 @@ def test_refined_A_dec_covers_the_sliver_the_rigorous_stage_found():
     see the next test, so A_dec is computed here directly.)"""
     import numpy as np
 
+    from certify.core.problem import Problem
     from certify.core.sphere import sample_sphere
     from certify.sampled import extrema as K
-    from certify.sampled.stage import Problem, _concat_host, _extended_points, _pieces, _refine_A_bounds
+    from certify.sampled.theorem1 import concat_host, extended_samples, refine_A_bounds
     from controllers import make_controller
     from controllers.host import HostGains
     from controllers.plants import PAPER_PLANT
@@ -184,11 +185,11 @@ def test_refined_A_dec_covers_the_sliver_the_rigorous_stage_found():
     opts, rng = CheckOptions(samples=200_000, seed=0), np.random.default_rng(0)
     z = sample_sphere(problem.controller, 100_000, rng).z
     with np.errstate(all="ignore"):
-        t = problem.chain_at(z)
-        pts, h = _extended_points(problem, z, t, opts, rng)
-        raw = K.decrease_bound(_pieces(h))[0]
-        extra = _refine_A_bounds(problem, pts, _pieces(h), opts)
-        refined = K.decrease_bound(_pieces(_concat_host(h, problem.host_at(extra))))[0]
+        t = problem.terms_at(z)
+        pts, h = extended_samples(problem, z, t, opts.samples, rng)
+        raw = K.decrease_bound(h)[0]
+        extra = refine_A_bounds(problem, pts, h, opts.refine_starts)
+        refined = K.decrease_bound(concat_host(h, problem.host_at(extra)))[0]
     assert refined >= raw and refined > 1.604e8  # (with today's sampler the raw samples already pass it)
 
 

@@ -49,7 +49,11 @@ def test_certified_constants_lie_on_the_safe_side(order_two):
 def test_certificate_rechecks_and_tampering_is_rejected(order_two, tmp_path):
     _, certificate, path = order_two
     assert recheck(path).confirmed
-    flow = next(i for i, c in enumerate(certificate["claims"]) if c["claim"].get("label") == "theorem1")
+    flow = next(
+        i
+        for i, c in enumerate(certificate["claims"])
+        if c["claim"].get("perturbation", {}).get("theorem") == "theorem1"
+    )
 
     def tampered(edit):
         data = json.loads(json.dumps(certificate))
@@ -118,8 +122,9 @@ def _inflated(result, c=None, d=None):
 def test_a_too_large_sampled_constant_is_retried_below_the_counterexample_never_refuted():
     """H1's sign holds everywhere for l = (1, 2): a proof of c = 2 (true c about 0.59) fails at a point
     with V1dot < 0, which bounds the true c; the retries go below it and H1 ends certified, not refuted."""
+    from certify.core.problem import Problem
     from certify.rigorous.stage import certify_result
-    from certify.sampled.stage import Problem, check_tuning
+    from certify.sampled.stage import check_tuning
     from controllers import make_controller
     from controllers.host import HostGains
     from controllers.plants import PAPER_PLANT

@@ -12,12 +12,14 @@ from hypothesis import strategies as st
 from test_controllers import degrees, evaluate, mp_gradient, sphere_points
 
 from certify.api import certify_tuning
+from certify.core.problem import Problem
 from certify.core.results import Status
+from certify.core.sphere import subsphere_points
 from certify.rigorous.branch_and_bound import Outcome, prove
 from certify.rigorous.certificate import recheck
 from certify.rigorous.claims import HypothesisClaim
 from certify.rigorous.stage import RigorOptions
-from certify.sampled.stage import CheckOptions, Problem, check_tuning, lyapunov_controller
+from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controller
 from certify.simulation.confirmation import certificate_root, check_envelope, converged
 from certify.simulation.loops import ClosedLoop, simulate, sphere_initial_conditions
 from certify.synthesis import cutting_planes as S
@@ -153,7 +155,7 @@ def test_cutting_planes_add_violations_until_fresh_samples_show_none():
         np.array(syn.lyapunov.theta),
         syn.eta,
         S.sample_sphere(base, 50_000, rng).z,
-        S.sample_subsphere(base.weights, 10_000, rng),
+        subsphere_points(base.weights.p[: base.r - 1], 10_000, rng),
         opts,
     )
     assert np.mean(sz > 0) < 1e-3 and np.mean(sy > 0) < 1e-3
@@ -206,9 +208,9 @@ def test_a_non_positive_synthesised_V_is_refuted_on_samples_and_by_the_prover():
     basis = default_basis(base)
     ctrl = Synthesised(base, basis, tuple(-1.0 if b.name == "W_1" else 0.0 for b in basis))  # F = -W_1 < 0
     problem = Problem(ctrl, HostGains(1.0, 1.0), PAPER_PLANT)
-    from certify.sampled.stage import _hypotheses
+    from certify.sampled.hypotheses import sample_hypotheses
 
-    hyp, _ = _hypotheses(problem, S.sample_sphere(base, 2_000, np.random.default_rng(0)).z, CheckOptions())
+    hyp, _ = sample_hypotheses(problem, S.sample_sphere(base, 2_000, np.random.default_rng(0)).z, starts=6)
     assert hyp.H1.status is Status.REFUTED and hyp.H1.counterexample.claim == "V > 0"
     assert prove(HypothesisClaim(ctrl, "H1", 0.0), max_boxes=20_000, seconds=30).outcome is Outcome.REFUTED
 

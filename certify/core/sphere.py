@@ -22,7 +22,15 @@ import numpy as np
 
 from controllers import ChainData, Weights, components
 
-__all__ = ["SphereSample", "ExtendedSample", "sample_sphere", "sample_extended", "polar_to_points"]
+__all__ = [
+    "SphereSample",
+    "ExtendedSample",
+    "face_points",
+    "polar_to_points",
+    "sample_extended",
+    "sample_sphere",
+    "subsphere_points",
+]
 
 
 @dataclass(frozen=True)
@@ -71,6 +79,25 @@ def _on_faces(x: np.ndarray, rng) -> np.ndarray:
     return x
 
 
+def face_points(dim: int, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` points of the surface of the cube ``[-1, 1]^dim``: a face drawn uniformly, then a uniform point on it
+    (the max-norm sphere of any weights, docs/theory.md §0)."""
+    return _on_faces(rng.uniform(-1, 1, size=(n, dim)), rng)
+
+
+def subsphere_points(p, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` points of the homogeneous unit sphere of ``R^k`` with the weights ``p = (p_1..p_k)`` (a prefix of
+    the chain's): uniform on the faces, 30% of the coordinates scaled by log-uniform factors down to 1e-9, then
+    projected (``x / N(x)^p``). For the lower levels ``z_1..z_k`` of the chain (synthesis, tuning)."""
+    p = np.array([float(x) for x in p])
+    k = len(p)
+    x = rng.uniform(-1, 1, size=(n, k))
+    small = rng.random((n, k)) < 0.3
+    x[small] *= 10.0 ** rng.uniform(-9, 0, size=int(small.sum()))
+    x[np.arange(n), rng.integers(0, k, size=n)] = rng.choice([-1.0, 1.0], size=n)
+    return x / np.max(np.abs(x) ** (1 / p), axis=1)[:, None] ** p
+
+
 def _signed_log_uniform(rng, size, low=-9.0, high=0.0):
     return rng.choice([-1.0, 1.0], size=size) * 10.0 ** rng.uniform(low, high, size=size)
 
@@ -80,7 +107,7 @@ def sample_sphere(controller, n: int, rng: np.random.Generator) -> SphereSample:
     r = controller.r
     weights = Weights(r)
     n_uniform = n - n // 2
-    uniform = _on_faces(rng.uniform(-1, 1, size=(n_uniform, r)), rng)
+    uniform = face_points(r, n_uniform, rng)
     parts = [uniform]
     m = n - n_uniform
     if m:

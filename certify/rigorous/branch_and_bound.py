@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from certify.core.sphere import polar_to_points
+from controllers import Weights
 from controllers.arith.interval import Interval, certainly_negative, certainly_nonpositive, certainly_positive
 
 __all__ = ["Chart", "sphere_charts", "extended_charts", "Outcome", "ProofResult", "prove"]
@@ -88,8 +90,7 @@ class Chart:
             return zhat
         if self.kind == "zface":
             return np.append(zhat, extra)
-        e = float(extra)
-        return np.append(zhat * e ** np.arange(self.r + 1, 1, -1, dtype=float), float(self.side_xi))
+        return polar_to_points(Weights(self.r), zhat, float(extra), float(self.side_xi))
 
 
 def sphere_charts(r: int, switching: bool) -> list[Chart]:

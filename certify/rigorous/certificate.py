@@ -1,7 +1,7 @@
 """Re-checkable certificates: the proved claims with their final boxes, and an independent re-check.
 
 The file holds, for each claim, the parameters of its formulas (controller,
-gains, ``A``, decay, coefficients) and, per chart, the leaves of the
+gains, ``A``, decay, perturbation) and, per chart, the leaves of the
 bisection tree (``lo``, ``hi``; JSON floats round-trip exactly). ``recheck``
 does not search: it checks that the leaves tile each chart exactly as the
 leaves of a midpoint-bisection tree (:func:`_tiles`, whatever rule chose the
@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from certify.core.conditions import Perturbation, Theorem
 from controllers import make_controller
 from controllers.arith.interval import Interval
 from controllers.host import HostGains
@@ -26,7 +27,7 @@ from .claims import FlowClaim, HypothesisClaim, XiGainClaim
 
 __all__ = ["CERTIFICATE_FORMAT", "certificate_data", "RecheckResult", "recheck"]
 
-CERTIFICATE_FORMAT = 1
+CERTIFICATE_FORMAT = 2  # 2: flow claims carry a named perturbation (theorem, rho, drift)
 
 
 def _claim_data(claim) -> dict:
@@ -43,8 +44,9 @@ def _claim_data(claim) -> dict:
         kI=claim.gains.kI,
         A=claim.A,
         decay=claim.decay,
-        label=claim.label,
-        coefficients=list(claim.coefficients),
+        perturbation=dict(
+            theorem=claim.perturbation.theorem.value, rho=claim.perturbation.rho, drift=claim.perturbation.drift
+        ),
     )
 
 
@@ -57,7 +59,9 @@ def _claim_from(data: dict):
     gains = HostGains(data["kP"], data["kI"])
     if data["type"] == "xi_gain":
         return XiGainClaim(ctrl, gains, data["A"], data["decay"])
-    return FlowClaim(ctrl, gains, data["A"], data["decay"], data["label"], tuple(data["coefficients"]))
+    pert = data["perturbation"]
+    perturbation = Perturbation(Theorem(pert["theorem"]), rho=pert["rho"], drift=pert["drift"])
+    return FlowClaim(ctrl, gains, data["A"], data["decay"], perturbation)
 
 
 def certificate_data(evidence) -> dict:

@@ -1,4 +1,5 @@
-"""The inequalities the rigorous stage proves, each evaluated by the same formulas as the sampler.
+"""The inequalities the rigorous stage proves: the conditions of :mod:`certify.core.conditions`, which the
+sampled stage evaluates on floats, here on interval boxes.
 
 Every claim is a list of homogeneous inequalities ``g_k <= 0`` (``< 0`` where
 ``strict``) on a sphere; :func:`certify.rigorous.branch_and_bound.prove` covers the
@@ -8,10 +9,17 @@ sphere with charts and calls :meth:`enclose` on batches of boxes.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from fractions import Fraction
 
 import numpy as np
 
+from certify.core.conditions import (
+    W23,
+    Perturbation,
+    flow_inequality,
+    h1_inequality,
+    h2_product,
+    h3_inequality,
+)
 from controllers.arith.interval import Interval
 from controllers.arith.interval import interval_namespace as xp
 from controllers.host import HostGains, host_terms
@@ -22,7 +30,7 @@ __all__ = ["HypothesisClaim", "FlowClaim", "XiGainClaim"]
 
 
 def _switch(s):
-    """``sign(g)`` where certain, the shared parameter ``s`` where a box may meet ``g = 0`` (THEORY 7)."""
+    """``sign(g)`` where certain, the shared parameter ``s`` where a box may meet ``g = 0`` (docs/theory.md §7)."""
 
     def choose(g):
         sgn = xp.sign(g)
@@ -32,10 +40,6 @@ def _switch(s):
         return Interval.where(ambiguous, s, sgn)
 
     return choose
-
-
-def _switching(controller) -> bool:
-    return controller.name != "hong"
 
 
 def _terms(controller, chart: Chart, params):
@@ -67,48 +71,39 @@ class HypothesisClaim:
         return self.hypothesis == "H1" and self.controller.lyapunov == "synthesised"
 
     def charts(self):
-        return sphere_charts(self.controller.r, _switching(self.controller))
+        return sphere_charts(self.controller.r, self.controller.switching)
 
     def enclose(self, chart, params):
         t, _ = _terms(self.controller, chart, params)
         if self.hypothesis == "H1":
-            h1 = t.V1dot + self.value * xp.pow_abs(t.V1, Fraction(1, 2))
+            h1 = h1_inequality(t, self.value, xp)
             return [h1, -t.V0] if self._positivity else [h1]
         if self.hypothesis == "H2":
-            # u0 = -l_r sig(w_r)^a (both controllers), so d_r V1 u0 = -l_r V0^{lam-1} |w_r|^{1+a}:
-            # the factored form keeps the enclosure nonpositive on boxes meeting w_r = 0.
-            ex, r = self.controller.exponents, self.controller.r
-            P = xp.pow_abs(t.V0, ex.lam - 1)
-            return [-self.controller.gains[r - 1] * P * xp.pow_abs(t.w[r - 1], 1 + ex.a(r))]
-        return [xp.abs(t.drV1) - self.value]
+            return [h2_product(self.controller, t, xp)]
+        return [h3_inequality(t, self.value, xp)]
 
 
 @dataclass(frozen=True)
 class FlowClaim:
-    """``W > 0`` and ``Wdot_nom + <coefficients, terms> + d' W^{2/3} <= 0`` on the sphere of ``R^{r+1}``.
-
-    ``label`` picks the perturbation terms (THEORY 2-5): ``theorem1`` none; ``theorem2``
-    ``(|d_xi W|,)``; ``theorem3`` :meth:`~controllers.host.HostTerms.theorem3_terms`;
-    ``prop1`` :meth:`~controllers.host.HostTerms.prop1_terms`.
-    """
+    """``W > 0`` and the flow condition ``Wdot_nom + d' W^{2/3} + load <= 0`` on the sphere of ``R^{r+1}``,
+    the load given by ``perturbation`` (:class:`~certify.core.conditions.Perturbation`, docs/theory.md §2-5)."""
 
     controller: object
     gains: HostGains
     A: float
     decay: float
-    label: str = "theorem1"
-    coefficients: tuple = ()
+    perturbation: Perturbation = Perturbation()
 
     @property
     def name(self) -> str:
-        return self.label
+        return self.perturbation.theorem.value
 
     @property
     def strict(self):
         return (True, False)
 
     def charts(self):
-        return extended_charts(self.controller.r, _switching(self.controller))
+        return extended_charts(self.controller.r, self.controller.switching)
 
     def host(self, chart, params):
         """The closed-loop pieces on the boxes of a chart of the sphere of ``R^{r+1}``."""
@@ -123,26 +118,18 @@ class FlowClaim:
 
     def enclose(self, chart, params):
         h = self.host(chart, params)
-        W = h.W(self.A)
-        g = h.Wdot(self.A) + self.decay * xp.pow_abs(W, Fraction(2, 3))
-        terms = {
-            "theorem1": lambda: (),
-            "theorem2": lambda: (xp.abs(h.dxi_W(self.A, xp)),),
-            "theorem3": lambda: h.theorem3_terms(self.A, xp),
-            "prop1": lambda: h.prop1_terms(self.A, xp),
-        }[self.label]()
-        for coef, term in zip(self.coefficients, terms, strict=True):
-            g = g + coef * term
-        return [-W, g]
+        return [-h.W(self.A), flow_inequality(h, self.A, self.decay, self.perturbation, xp)]
 
 
 @dataclass(frozen=True)
 class XiGainClaim(FlowClaim):
-    """``W > 0`` and ``|d_xi W| <= c2 W^{2/3}`` (``decay`` holds ``c2``): the gain of the reset jump (THEORY 4)."""
+    """``W > 0`` and ``|d_xi W| <= c2 W^{2/3}`` (``decay`` holds ``c2``): the gain of the reset jump
+    (docs/theory.md §4)."""
 
-    label: str = "c2"
+    @property
+    def name(self) -> str:
+        return "c2"
 
     def enclose(self, chart, params):
         h = self.host(chart, params)
-        W = h.W(self.A)
-        return [-W, xp.abs(h.dxi_W(self.A, xp)) - self.decay * xp.pow_abs(W, Fraction(2, 3))]
+        return [-h.W(self.A), xp.abs(h.dxi_W(self.A, xp)) - self.decay * W23(h, self.A, xp)]

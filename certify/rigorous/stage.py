@@ -21,8 +21,18 @@ from dataclasses import dataclass, replace
 
 import mpmath
 
+from certify.core.conditions import (
+    Perturbation,
+    Theorem,
+    decay_ratio,
+    h1_ratio,
+    prop1_Phi,
+    reset_margin,
+    theorem3_drift,
+)
+from certify.core.problem import Problem
 from certify.core.results import CheckResult, Counterexample, Proof, Prop1, Status, Theorem2, Theorem3
-from certify.sampled.stage import Problem
+from controllers.arith.floats import mpmath_namespace
 
 from .branch_and_bound import Outcome, ProofResult, prove
 from .claims import FlowClaim, HypothesisClaim, XiGainClaim
@@ -63,7 +73,7 @@ def _h1_at(problem: Problem, z):
         t = problem.mp_terms(z)
         if problem.controller.lyapunov == "synthesised" and t.V0 <= 0:
             return Counterexample(tuple(float(c) for c in z), float(t.V0), mpmath.nstr(t.V0, 20), "V > 0"), None
-        ratio = t.V1dot / mpmath.sqrt(t.V1)
+        ratio = h1_ratio(t, mpmath_namespace)
         if ratio >= 0:
             return Counterexample(
                 tuple(float(c) for c in z), float(ratio), mpmath.nstr(ratio, 20), "V1dot / V1^(1/2) < 0"
@@ -76,7 +86,7 @@ def _decay_at(problem: Problem, A: float, x):
     with mpmath.workdps(50):
         h = problem.mp_host(x)
         W, Wdot = h.W(A), h.Wdot(A)
-        return float(-Wdot / mpmath.cbrt(W) ** 2) if W > 0 and Wdot < 0 else None
+        return float(decay_ratio(h, A, mpmath_namespace)) if W > 0 and Wdot < 0 else None
 
 
 def _status(*proofs: ProofResult) -> Status:
@@ -183,8 +193,8 @@ def certify_result(
         seconds_per_chart=options.seconds,
         max_boxes_per_chart=options.max_boxes,
         switching=(
-            "shared Filippov parameter s in [-1, 1] per box for sign(z_r - v_{r-1}) (THEORY 7)"
-            if ctrl.name != "hong"
+            "shared Filippov parameter s in [-1, 1] per box for sign(z_r - v_{r-1}) (docs/theory.md §7)"
+            if ctrl.switching
             else "none (continuous controller)"
         ),
         user_claims=dict(user),
@@ -241,7 +251,7 @@ def certify_result(
     decay = t2.decay
     phi_cert = user.get("phi_star", (1 - m) * t2.phi_star)
     p, rec = prover(
-        FlowClaim(ctrl, gains, A, decay, "theorem2", (phi_cert,)),
+        FlowClaim(ctrl, gains, A, decay, Perturbation(Theorem.THEOREM2, drift=phi_cert)),
         f"Wdot + {phi_cert:.6g} |d_xi W| <= -{decay:.6g} W^(2/3)",
     )
     st2 = _status(p)
@@ -276,19 +286,18 @@ def _theorem3(t3, prover, problem, A, v1_cert, c2, m):
     ctrl, gains, plant = problem.controller, problem.gains, problem.plant
     delta_c = (1 - m) * t3.delta0
     p1, r1 = prover(
-        FlowClaim(ctrl, gains, A, t3.decay, "theorem3", (delta_c * gains.kP, delta_c * gains.kI, 0.0)),
+        FlowClaim(ctrl, gains, A, t3.decay, Perturbation(Theorem.THEOREM3, rho=delta_c)),
         f"flow condition (F) at rho = {delta_c:.6g}, no phi or gamma drift",
     )
     lam_c = t3.lambda0 / (1 - m)
-    load = (plant.phibar + gains.kI * v1_cert * t3.reset_period * plant.gammabar / plant.gamma_d) / lam_c
-    rho = plant.rho
+    drift = theorem3_drift(plant, gains.kI, v1_cert, t3.reset_period, lam_c)
     p2, r2 = prover(
-        FlowClaim(ctrl, gains, A, t3.decay, "theorem3", (rho * gains.kP, rho * gains.kI, load)),
+        FlowClaim(ctrl, gains, A, t3.decay, Perturbation(Theorem.THEOREM3, rho=plant.rho, drift=drift)),
         f"flow condition (F) for the plant at lambda = {lam_c:.6g}",
     )
     c2_cert = (1 + m) * c2
     p3, r3 = prover(XiGainClaim(ctrl, gains, A, c2_cert), f"|d_xi W| <= {c2_cert:.6g} W^(2/3)")
-    margin = t3.decay - c2_cert * plant.gamma_M / plant.gamma_d * gains.kI * v1_cert
+    margin = reset_margin(t3.decay, c2_cert, plant, gains.kI, v1_cert)
     st = _status(p1, p2, p3)
     if st is Status.CERTIFIED and margin <= 0:
         st = Status.UNCERTIFIED
@@ -313,9 +322,9 @@ def _prop1(pr, prover, problem, A, m):
         return pr
     ctrl, gains, plant = problem.controller, problem.gains, problem.plant
     lam_c = pr.lambda0 / (1 - m)
-    Phi = plant.gamma_d * (plant.phibar * plant.gamma_M + plant.phi_M * plant.gammabar) / plant.gamma_m**2
+    perturbation = Perturbation(Theorem.PROP1, rho=plant.rho, drift=prop1_Phi(plant) / lam_c)
     p, rec = prover(
-        FlowClaim(ctrl, gains, A, pr.decay, "prop1", (plant.rho, Phi / lam_c)),
+        FlowClaim(ctrl, gains, A, pr.decay, perturbation),
         f"Proposition 1's flow condition for the plant at lambda = {lam_c:.6g}",
     )
     st = _status(p)

@@ -1,8 +1,10 @@
-"""Sampled constants of Theorems 1-3 and Proposition 1 from per-point arrays (THEORY 2-5).
+"""Sampled extrema of Theorem 1's constants from per-point arrays (docs/theory.md §2).
 
-Functions here take the values of the paper's formulas at sample points and
-return extrema with the index where they are attained. They know nothing of
-how the points were chosen.
+Functions here take the closed-loop pieces at sample points in the form linear in ``A``
+(``W = A P - Q``, ``Wdot = A a + b``: :class:`LyapunovPieces`, or the
+:class:`~controllers.host.HostTerms` themselves) and return extrema with the index where
+they are attained; the ratios are those of :mod:`certify.core.conditions`. They know
+nothing of how the points were chosen.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize_scalar
+
+from certify.core.conditions import decay_ratio, decrease_ratio, positivity_ratio
 
 __all__ = ["LyapunovPieces", "decay_rate", "optimal_A", "positivity_bound", "decrease_bound", "increase_limit"]
 
@@ -24,6 +28,11 @@ class LyapunovPieces:
     P: np.ndarray
     Q: np.ndarray
 
+    @classmethod
+    def of(cls, h) -> LyapunovPieces:
+        """The pieces of closed-loop terms ``h`` (:class:`~controllers.host.HostTerms` on float arrays)."""
+        return cls(a=h.a, b=h.b, P=h.P, Q=h.Q)
+
     def head(self, n: int) -> LyapunovPieces:
         return LyapunovPieces(self.a[:n], self.b[:n], self.P[:n], self.Q[:n])
 
@@ -36,7 +45,7 @@ class LyapunovPieces:
 
 def positivity_bound(pieces: LyapunovPieces) -> tuple[float, int]:
     """``A_pos = max Q/P``: ``W > 0`` on the samples iff ``A > A_pos``."""
-    ratio = pieces.Q / pieces.P
+    ratio = positivity_ratio(pieces)
     i = int(np.argmax(ratio))
     return float(ratio[i]), i
 
@@ -47,7 +56,8 @@ def decrease_bound(pieces: LyapunovPieces) -> tuple[float, int, np.ndarray]:
     neg = pieces.a < 0
     blocked = np.flatnonzero(~neg & (pieces.b >= 0))
     ratio = np.full(pieces.a.shape, -np.inf)
-    ratio[neg] = pieces.b[neg] / -pieces.a[neg]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio[neg] = decrease_ratio(pieces)[neg]
     i = int(np.argmax(ratio))
     return float(ratio[i]), i, blocked
 
@@ -66,7 +76,7 @@ def increase_limit(pieces: LyapunovPieces) -> tuple[float, int]:
 
 def decay_rate(pieces: LyapunovPieces, A: float) -> tuple[float, int]:
     """``d(A) = min (-Wdot) / W^{2/3}`` over the samples, and its index."""
-    ratio = -pieces.Wdot(A) / np.cbrt(pieces.W(A)) ** 2
+    ratio = decay_ratio(pieces, A)
     i = int(np.argmin(ratio))
     return float(ratio[i]), i
 

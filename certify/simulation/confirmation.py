@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from certify.core.conditions import reset_jump, reset_margin, settling_time_bound
 from controllers import InvalidParameterError, components
 from controllers.host import host_terms
 from controllers.validation import check_positive
@@ -146,7 +147,7 @@ def check_settling(
 ) -> SettlingCheck:
     """``z`` (m, N, r) in original coordinates, ``root0 = W^{1/3}`` of the scaled initial extended state (N,)."""
     observed = settling_times(t, z, tol=tol)
-    bound = 3 * root0 / (check_positive("d_prime", d_prime) * check_positive("lam", lam))
+    bound = settling_time_bound(root0, check_positive("d_prime", d_prime), check_positive("lam", lam))
     return SettlingCheck(tol=tol, **_readonly(observed=observed, bound=bound, ok=observed <= bound))
 
 
@@ -202,7 +203,7 @@ def check_resets(sim: Simulation, *, A: float, d_prime: float, c2: float, v1: fl
     if loop.kind != "theorem3":
         raise InvalidParameterError("`check_resets` applies to the theorem3 loop only.")
     bounds, kI = loop.scenario.bounds, loop.gains.kI
-    xi_bound = bounds.gamma_M / bounds.gamma_d * kI * check_positive("v1", v1) * loop.reset_period
+    xi_bound = reset_jump(bounds, kI, check_positive("v1", v1), loop.reset_period)
     root_bound = check_positive("c2", c2) / 3 * xi_bound
     t = sol.jump_times[:, None]
     before, after = sol.X_before_jump, sol.X[np.isin(sol.t, sol.jump_times)]
@@ -216,7 +217,7 @@ def check_resets(sim: Simulation, *, A: float, d_prime: float, c2: float, v1: fl
         else np.empty((0, root.shape[1]))
     )
     ok = (xi_jump <= xi_bound * (1 + 1e-12)) & (excursion <= root_before + root_bound + slack)
-    m_R = d_prime - c2 * bounds.gamma_M / bounds.gamma_d * kI * v1
+    m_R = reset_margin(d_prime, c2, bounds, kI, v1)
     arrays = _readonly(
         times=sol.jump_times.copy(),
         xi_jump=xi_jump,

@@ -56,6 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
+from certify.core.sphere import face_points
 from controllers import InvalidParameterError, Weights, components, make_controller
 from controllers.arith.floats import NumpyNamespace
 from controllers.host import HostGains
@@ -641,12 +642,7 @@ def sphere_initial_conditions(r: int, radii, per_radius: int, seed: int = 0) -> 
     """
     rng = np.random.default_rng(seed)
     w = Weights(r)
-    out = []
-    for rho in radii:
-        x = rng.uniform(-1, 1, size=(per_radius, r))
-        axis = rng.integers(0, r, size=per_radius)
-        x[np.arange(per_radius), axis] = rng.choice([-1.0, 1.0], size=per_radius)
-        out.append(w.dilate(x, check_positive("radii", rho)))
+    out = [w.dilate(face_points(r, per_radius, rng), check_positive("radii", rho)) for rho in radii]
     return np.concatenate(out)
 
 

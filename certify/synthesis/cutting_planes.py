@@ -34,10 +34,11 @@ import cvxpy as cp
 import mpmath
 import numpy as np
 
+from certify.core.conditions import h1_ratio
 from certify.core.refine import refine_minimum
-from certify.core.sphere import sample_sphere
+from certify.core.sphere import sample_sphere, subsphere_points
 from certify.sampled.box_program import SolverError
-from controllers import Weights, components
+from controllers import components
 from controllers.arith.floats import mpmath_namespace
 from controllers.synthesised import Synthesised, default_basis, flow_rows
 
@@ -48,7 +49,6 @@ __all__ = [
     "synthesise",
     "check_infeasibility",
     "solve_margin_lp",
-    "sample_subsphere",
 ]
 
 
@@ -172,17 +172,6 @@ def _solve(problem, opts, what):
         raise SolverError(f"the {what} ended with status {problem.status!r}, not 'optimal'.")
 
 
-def sample_subsphere(weights: Weights, n: int, rng) -> np.ndarray:
-    """``n`` points ``(z_1..z_{r-1})`` of the max-norm sphere of ``R^{r-1}`` with weights ``p_1..p_{r-1}``."""
-    k = weights.r - 1
-    p = np.array([float(x) for x in weights.p[:k]])
-    x = rng.uniform(-1, 1, size=(n, k))
-    small = rng.random((n, k)) < 0.3
-    x[small] *= 10.0 ** rng.uniform(-9, 0, size=int(small.sum()))
-    x[np.arange(n), rng.integers(0, k, size=n)] = rng.choice([-1.0, 1.0], size=n)
-    return x / np.max(np.abs(x) ** (1 / p), axis=1)[:, None] ** p
-
-
 def _off_switching(base, z: np.ndarray) -> np.ndarray:
     """Points to keep: for a switching controller ``Vdot`` is set-valued on ``z_r = v_{r-1}`` (THEORY 7),
     so points within rounding of that surface (where float and 50-digit evaluations may take different
@@ -262,14 +251,13 @@ def _search_violations(base, basis, theta, eta, opts, rng):
     lyapunov = Synthesised(base, basis, theta)
 
     def h1(p):
-        t = lyapunov.terms(components(p))
-        return np.nan_to_num(t.V1dot / np.sqrt(t.V1), nan=np.inf)
+        return np.nan_to_num(h1_ratio(lyapunov.terms(components(p))), nan=np.inf)
 
     while checked < opts.fresh:
         n = min(opts.batch, opts.fresh - checked)
         fz = sample_sphere(base, n, rng).z
         fz = fz[_off_switching(base, fz)]
-        fy = sample_subsphere(base.weights, max(n // 4, 1), rng) if r > 1 else np.zeros((0, 0))
+        fy = subsphere_points(base.weights.p[: r - 1], max(n // 4, 1), rng) if r > 1 else np.zeros((0, 0))
         sz, sy = _violations(base, basis, theta, eta, fz, fy, opts)
         checked += n
         if (sz > 0).any() or (sy > 0).any():  # cut at the locally worst points of the violated regions too
@@ -334,7 +322,7 @@ def synthesise(base, opts: SynthesisOptions = SynthesisOptions(), basis=None) ->
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         z = sample_sphere(base, opts.samples, rng).z
         z = z[_off_switching(base, z)]
-        y = sample_subsphere(base.weights, opts.positivity_samples, rng) if r > 1 else np.zeros((0, 0))
+        y = subsphere_points(base.weights.p[: r - 1], opts.positivity_samples, rng) if r > 1 else np.zeros((0, 0))
         D, d0 = _rows(base, basis, z)
         Phi = _values(base, basis, y) if r > 1 else np.zeros((0, len(basis)))
         # Rows that are not finite (the printed modified Hong is singular on {w_{r-1} = 0}) constrain

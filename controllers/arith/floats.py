@@ -22,7 +22,9 @@ Its namespace object must provide
 - ``pow_abs(x, a)`` = ``|x|^a`` and ``sig(x, a)`` = ``|x|^a sign(x)`` for a
   rational exponent ``a`` given as ``Fraction`` (or ``int``), with
   ``|x|^0 = 1`` and, for ``a < 0``, ``|0|^a = +inf``;
-- ``maximum(x, y)`` (elementwise).
+- ``maximum(x, y)`` (elementwise);
+- ``cbrt(x)``, the real cube root ``sig(x)^{1/3}`` (numpy's ``cbrt`` is more accurate than a power
+  with the float exponent ``1/3``, and ``W^{2/3} = |cbrt(W)|^2`` is how the constants take it).
 
 **Batch convention.** A state is passed as a sequence of components
 (``z = (z_1, ..., z_r)``), each an array of one common shape; every formula is
@@ -71,6 +73,10 @@ class NumpyNamespace:
         return np.maximum(x, y)
 
     @staticmethod
+    def cbrt(x):
+        return np.cbrt(x)
+
+    @staticmethod
     def pow_abs(x, a: int | Fraction):
         zero, integer, value = _float_exponent(a)
         ax = np.abs(x)
@@ -113,6 +119,10 @@ class MpmathNamespace:
     @staticmethod
     def maximum(x, y):
         return mpmath.mpf(max(x, y))
+
+    @classmethod
+    def cbrt(cls, x):
+        return cls.sig(x, Fraction(1, 3))
 
     @classmethod
     def pow_abs(cls, x, a: int | Fraction):

@@ -558,5 +558,9 @@ class IntervalNamespace:
     def maximum(x, y) -> Interval:
         return _as_interval(x).maximum(y)
 
+    @staticmethod
+    def cbrt(x) -> Interval:
+        return _as_interval(x).sig(Fraction(1, 3))
+
 
 interval_namespace = IntervalNamespace()

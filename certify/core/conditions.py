@@ -1,0 +1,184 @@
+"""Every condition of the theorems, written once over the array namespace (docs/theory.md §2-5).
+
+A condition takes what the controller gives at points of a sphere -- :class:`~controllers.hong.ControllerTerms`
+on the sphere of ``R^r``, :class:`~controllers.host.HostTerms` on that of ``R^{r+1}`` -- and returns an array
+over the same namespace: float64 for the sampled stage, the synthesis, the tuning and the simulations,
+50-digit mpmath to confirm counterexamples, intervals for the proofs. The paper's constants are extrema of
+these over the sphere; each ratio is homogeneous of degree 0, each inequality of one degree, so the sphere
+decides them everywhere (docs/theory.md §0).
+
+The Theorem 1 functions accept anything with the pieces linear in ``A`` (``W(A) = A P - Q``,
+``Wdot(A) = A a + b``): the closed-loop :class:`~controllers.host.HostTerms`, or the sampled stage's
+:class:`~certify.sampled.extrema.LyapunovPieces`.
+
+Plant-level numbers (the drift coefficient of Theorem 3, ``Phi`` of Proposition 1, the reset jump and the
+margin of condition (R), the settling-time bound) are plain floats.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from fractions import Fraction
+
+from controllers.arith.floats import numpy_namespace
+from controllers.host import HostGains
+from controllers.plants import PlantBounds
+
+__all__ = [
+    "Perturbation",
+    "Theorem",
+    "decay_ratio",
+    "decrease_ratio",
+    "flow_inequality",
+    "flow_margin",
+    "h1_inequality",
+    "h1_ratio",
+    "h2_product",
+    "h3_inequality",
+    "positivity_ratio",
+    "prop1_Phi",
+    "reset_jump",
+    "reset_margin",
+    "settling_time_bound",
+    "theorem3_drift",
+    "W23",
+    "xi_gain_ratio",
+]
+
+_1_2 = Fraction(1, 2)
+
+
+# -- hypotheses H1-H3 of Theorem 1, on the sphere of R^r (docs/theory.md §2) -------------------------------
+
+
+def h1_ratio(t, xp=numpy_namespace):
+    """``V1dot / V1^{1/2}``: negative where H1 holds; ``c = min_S (-h1_ratio)``."""
+    return t.V1dot / xp.pow_abs(t.V1, _1_2)
+
+
+def h1_inequality(t, c: float, xp=numpy_namespace):
+    """``V1dot + c V1^{1/2}``: H1 with rate ``c`` is ``<= 0`` on the sphere."""
+    return t.V1dot + c * xp.pow_abs(t.V1, _1_2)
+
+
+def h2_product(controller, t, xp=numpy_namespace):
+    """``d_r V1 u0`` in the controller's factored form: H2 is ``<= 0`` on the sphere (the paper's Theorem 1
+    (ii) has the sign reversed, docs/theory.md §9.2)."""
+    return controller.drV1_u0(t, xp)
+
+
+def h3_inequality(t, v1: float, xp=numpy_namespace):
+    """``|d_r V1| - v1``: H3 with bound ``v1`` is ``<= 0`` on the sphere."""
+    return xp.abs(t.drV1) - v1
+
+
+# -- Theorem 1: W = A V^{3/2} - z_r xi, on the sphere of R^{r+1} (paper (3), docs/theory.md §2) ------------
+
+
+def positivity_ratio(h, xp=numpy_namespace):
+    """``z_r xi / V^{3/2}``: ``W > 0`` on the sphere iff ``A`` exceeds its maximum ``A_pos``."""
+    return h.Q / h.P
+
+
+def decrease_ratio(h, xp=numpy_namespace):
+    """``b / (-a)`` where ``a < 0``: ``Wdot = A a + b < 0`` there iff ``A`` exceeds it; its maximum is ``A_dec``."""
+    return h.b / -h.a
+
+
+def W23(h, A: float, xp=numpy_namespace):
+    """``W^{2/3} = |cbrt(W)|^2``, the right-hand side's power in ``Wdot <= -d W^{2/3}``."""
+    return xp.pow_abs(xp.cbrt(h.W(A)), 2)
+
+
+def decay_ratio(h, A: float, xp=numpy_namespace):
+    """``-Wdot / W^{2/3}``: ``d(A)`` is its minimum over the sphere."""
+    return -h.Wdot(A) / W23(h, A, xp)
+
+
+def flow_margin(h, A: float, decay: float, xp=numpy_namespace):
+    """``(-Wdot - d' W^{2/3}) / W^{2/3}``: the slack of the decay ``d'`` in units of ``W^{2/3}``, which the
+    perturbation terms (also divided by ``W^{2/3}``) may use up (docs/theory.md §3-5)."""
+    w23 = W23(h, A, xp)
+    return (-h.Wdot(A) - decay * w23) / w23
+
+
+def xi_gain_ratio(h, A: float, xp=numpy_namespace):
+    """``|d_xi W| / W^{2/3}``: its maximum is ``c2`` (reset jumps, Theorem 3), and ``phi* = min flow_margin /
+    xi_gain_ratio`` (Theorem 2)."""
+    return xp.abs(h.dxi_W(A, xp)) / W23(h, A, xp)
+
+
+class Theorem(enum.StrEnum):
+    """Which flow condition: the nominal one of Theorem 1, or that of a perturbed plant."""
+
+    THEOREM1 = "theorem1"
+    THEOREM2 = "theorem2"
+    THEOREM3 = "theorem3"
+    PROP1 = "prop1"
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """The perturbation part of a flow condition ``Wdot + d' W^{2/3} + load <= 0`` (docs/theory.md §3-5).
+
+    ``rho``: the plant's relative spread ``(gamma_M - gamma_m)/(gamma_M + gamma_m)`` (Theorem 3, Proposition 1).
+    ``drift``: the coefficient of ``|d_xi W|``: Theorem 2 ``phibar / lambda`` (``phi*`` at ``lambda0``),
+    Theorem 3 :func:`theorem3_drift`, Proposition 1 ``Phi / lambda`` (:func:`prop1_Phi`).
+    """
+
+    theorem: Theorem = Theorem.THEOREM1
+    rho: float = 0.0
+    drift: float = 0.0
+
+    def load(self, h, A: float, gains: HostGains, xp=numpy_namespace):
+        """The perturbation terms at the points of ``h``, weighted by their coefficients."""
+        if self.theorem is Theorem.THEOREM1:
+            return None
+        if self.theorem is Theorem.THEOREM2:
+            return self.drift * xp.abs(h.dxi_W(A, xp))
+        if self.theorem is Theorem.THEOREM3:
+            t = h.theorem3_terms(A, xp)
+            return (self.rho * gains.kP) * t.gain + (self.rho * gains.kI) * t.integral + self.drift * t.drift
+        t = h.prop1_terms(A, xp)
+        return self.rho * t.gain + self.drift * t.drift
+
+
+def flow_inequality(h, A: float, decay: float, perturbation: Perturbation = Perturbation(), xp=numpy_namespace):
+    """``Wdot + d' W^{2/3} + load``: the flow condition holds where it is ``<= 0``."""
+    g = h.Wdot(A) + decay * W23(h, A, xp)
+    load = perturbation.load(h, A, h.gains, xp)
+    return g if load is None else g + load
+
+
+# -- plant-level numbers (docs/theory.md §3-5) ------------------------------------------------------------
+
+
+def theorem3_drift(plant: PlantBounds, kI: float, v1: float, reset_period: float, lam: float = 1.0) -> float:
+    """``(phibar + kI v1 h gammabar / gamma_d) / lambda``: the coefficient of ``|d_xi W|`` in (F) at scale
+    ``lambda`` (paper (9) with ``gammabar``, which the paper's ``lambda0`` omits, docs/theory.md §9.5)."""
+    return (plant.phibar + kI * v1 * reset_period * plant.gammabar / plant.gamma_d) / lam
+
+
+def prop1_Phi(plant: PlantBounds) -> float:
+    """``Phi = gamma_d (phibar gamma_M + phi_M gammabar) / gamma_m^2``; the coefficient of ``|d_xi W|`` in
+    Proposition 1's flow condition is ``Phi / lambda``."""
+    return plant.gamma_d * (plant.phibar * plant.gamma_M + plant.phi_M * plant.gammabar) / plant.gamma_m**2
+
+
+def reset_jump(plant: PlantBounds, kI: float, v1: float, reset_period: float = 1.0) -> float:
+    """``(gamma_M / gamma_d) kI v1 h``: the bound on ``|Delta xi|`` at a reset of Theorem 3."""
+    return plant.gamma_M / plant.gamma_d * kI * v1 * reset_period
+
+
+def reset_margin(decay: float, c2: float, plant: PlantBounds, kI: float, v1: float, share: float = 1.0) -> float:
+    """``m_R = share d' - c2 (gamma_M / gamma_d) kI v1``: condition (R) holds iff it is positive. ``share = 1``
+    is the net decrease of ``W^{1/3}`` over a reset period; the paper's margin (the jump at most half the fall)
+    is ``share = 1/2`` (docs/theory.md §4)."""
+    return share * decay - c2 * reset_jump(plant, kI, v1)
+
+
+def settling_time_bound(root0, decay: float, lam: float = 1.0):
+    """``T <= 3 W(x0)^{1/3} / (d' lambda)`` from ``root0 = W(x0)^{1/3}`` of the scaled initial extended state
+    (integrating ``Wdot <= -d' W^{2/3}`` in scaled time, docs/theory.md §2-3); elementwise on arrays."""
+    return 3 * root0 / (decay * lam)

@@ -1,0 +1,151 @@
+"""The sampled perturbed theorems: Theorem 2 (``gamma`` constant), Theorem 3 (``gamma`` in
+``[gamma_m, gamma_M]`` with resets) and Proposition 1 (bounded ``phi``, no resets)
+(paper Theorems 2-3, Proposition 1; docs/theory.md §3-5).
+
+Every flow condition is divided by ``W^{2/3}``: its slack ``beta`` (:func:`~certify.core.conditions.flow_margin`)
+must cover the perturbation terms, each also divided by ``W^{2/3}`` (``W`` from the pieces linear in ``A``
+of :mod:`.extrema`, as in Theorem 1). Each constant is then an extremum of
+a ratio over the samples; a sampled ``delta0`` is attained, so the true one is no larger, and a plant
+with ``rho >= delta0`` refutes the theorem already on samples.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from certify.core.conditions import (
+    W23,
+    flow_margin,
+    prop1_Phi,
+    reset_margin,
+    settling_time_bound,
+    theorem3_drift,
+)
+from certify.core.problem import Problem
+from certify.core.results import Prop1, Status, Theorem1, Theorem2, Theorem3
+from controllers.host import HostTerms
+
+from .box_program import SolverError, largest_box
+from .extrema import LyapunovPieces
+
+__all__ = ["sample_theorem2", "sample_theorem3", "sample_prop1", "initial_settling_bound"]
+
+CONVERGENCE = (
+    "W^(1/3) at reset instants decreases by at least h m_R / 3 per period; "
+    "exact convergence only where phi vanishes at reset instants (docs/theory.md §4)"
+)
+
+
+def _min_ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    """``num / den`` where ``den > 0``, ``inf`` elsewhere (a constraint with no term does not bind)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(den > 0, num / den, np.inf)
+
+
+def initial_settling_bound(problem: Problem, A: float, decay: float, z0, lam: float, xi0: float = 0.0) -> float:
+    """``T <= 3 W(D_lambda z0, xi0)^{1/3} / (d' lambda)`` from the initial state ``z0`` (docs/theory.md §3)."""
+    y = np.asarray(z0, dtype=float) * problem.controller.weights.time_scaling(lam)
+    W = problem.host_at(np.append(y, xi0)[None, :]).W(A)[0]
+    return float(settling_time_bound(np.cbrt(W), decay, lam))
+
+
+def sample_theorem2(
+    problem: Problem,
+    pts,
+    h: HostTerms,
+    pieces: LyapunovPieces,
+    th1: Theorem1,
+    decay_fraction: float,
+    initial_state=None,
+) -> Theorem2:
+    """``phi* = min beta / (|d_xi W| / W^{2/3})`` at ``d' = decay_fraction d``, ``c2``, ``lambda0 = phibar / phi*``."""
+    A, d = th1.A, th1.d
+    decay = decay_fraction * d
+    beta, tau = flow_margin(pieces, A, decay), np.abs(h.dxi_W(A)) / W23(pieces, A)
+    phi = _min_ratio(beta, tau)
+    i = int(np.argmin(phi))
+    phi_star, c2 = float(phi[i]), float(tau.max())
+    lambda0 = problem.plant.phibar / phi_star
+    bound, lam = None, None
+    if initial_state is not None:
+        lam = lambda0 if lambda0 > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
+        bound = initial_settling_bound(problem, A, decay, initial_state, lam)
+    return Theorem2(
+        Status.SAMPLED,
+        decay=decay,
+        phi_star=phi_star,
+        phi_star_paper=(d - decay) / c2,
+        c2=c2,
+        lambda0=lambda0,
+        settling_time_bound=bound,
+        settling_time_lambda=lam,
+        argmin=tuple(float(x) for x in pts[i]),
+    )
+
+
+def sample_theorem3(
+    problem: Problem,
+    h: HostTerms,
+    pieces: LyapunovPieces,
+    th1: Theorem1,
+    th2: Theorem2,
+    v1: float,
+    reset_period: float,
+) -> Theorem3:
+    """``delta0``, the box corner ``(delta0, phi*, gamma~)`` of the admissible set, the plant's ``lambda0`` and
+    the reset condition (R), with ``d'`` of Theorem 2."""
+    A, decay, plant, gains = th1.A, th2.decay, problem.plant, problem.gains
+    beta, w23 = flow_margin(pieces, A, decay), W23(pieces, A)
+    terms = h.theorem3_terms(A)
+    alpha = gains.kP * (terms.gain / w23) + gains.kI * (terms.integral / w23)
+    t_xi = terms.drift / w23
+    delta0 = float(np.min(_min_ratio(beta, alpha)))
+    try:
+        box, box_reason = largest_box(alpha, t_xi, beta, gains.kI * v1 * reset_period), ""
+    except SolverError as exc:  # delta0 and the plant's lambda0 are explicit; only the box corner is lost
+        box, box_reason = None, f"no box corner: {exc}"
+    margin = reset_margin(decay, th2.c2, plant, gains.kI, v1)
+    common = dict(
+        decay=decay,
+        delta0=delta0,
+        delta_gamma=2 * delta0 / (1 + delta0),
+        phi_star=box and box.phl,
+        gamma_tilde=box and box.g,
+        box_rho=box and box.rho,
+        reset_margin=margin,
+        reset_margin_paper=reset_margin(decay, th2.c2, plant, gains.kI, v1, share=0.5),
+        reset_period=reset_period,
+        lp_constraints=box.constraints if box else 0,
+        convergence=CONVERGENCE,
+    )
+    suffix = f"; {box_reason}" if box_reason else ""
+    rho = plant.rho
+    if rho >= delta0:
+        reason = f"the plant's rho = {rho:.4g} is not below delta0 = {delta0:.4g}{suffix}"
+        return Theorem3(Status.REFUTED, reason=reason, **common)
+    load = theorem3_drift(plant, gains.kI, v1, reset_period) * t_xi
+    lambda0 = float(1 / np.min(_min_ratio(beta - rho * alpha, load)))
+    lambda0_paper = None
+    if box is not None and rho <= box.rho:
+        lambda0_paper = max(plant.phibar / box.phl, plant.gammabar / (plant.gamma_d * box.g))
+    status, reason = Status.SAMPLED, box_reason
+    if margin <= 0:
+        status, reason = Status.REFUTED, f"reset condition (R) fails: m_R = {margin:.4g} <= 0{suffix}"
+    return Theorem3(status, lambda0=lambda0, lambda0_paper=lambda0_paper, reason=reason, **common)
+
+
+def sample_prop1(problem: Problem, h: HostTerms, pieces: LyapunovPieces, th1: Theorem1, th2: Theorem2) -> Prop1:
+    """``delta0'``, ``Phi* = min (beta - rho t_rho) / t_Phi`` and ``lambda0 = Phi / Phi*``, with ``d'`` of Theorem 2."""
+    A, decay, plant = th1.A, th2.decay, problem.plant
+    beta, w23 = flow_margin(pieces, A, decay), W23(pieces, A)
+    terms = h.prop1_terms(A)
+    t_rho, t_phi = terms.gain / w23, terms.drift / w23
+    delta0 = float(np.min(_min_ratio(beta, t_rho)))
+    if plant.phi_M is None:
+        return Prop1(Status.NOT_APPLICABLE, decay=decay, delta0=delta0, reason="the plant has no bound `phi_M`")
+    rho = plant.rho
+    if rho >= delta0:
+        reason = f"the plant's rho = {rho:.4g} is not below delta0' = {delta0:.4g}"
+        return Prop1(Status.REFUTED, decay=decay, delta0=delta0, reason=reason)
+    Phi_star = float(np.min(_min_ratio(beta - rho * t_rho, t_phi)))
+    return Prop1(Status.SAMPLED, decay=decay, delta0=delta0, Phi_star=Phi_star, lambda0=prop1_Phi(plant) / Phi_star)
