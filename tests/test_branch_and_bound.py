@@ -11,7 +11,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from certify.core.problem import Problem
-from certify.rigorous.branch_and_bound import Outcome, extended_charts, prove, sphere_charts
+from certify.rigorous.branch_and_bound import Outcome, prove
+from certify.rigorous.charts import extended_charts, sphere_charts
 from certify.rigorous.claims import FlowClaim, HypothesisClaim
 from certify.sampled.stage import CheckOptions, check_tuning
 from controllers import make_controller

@@ -34,74 +34,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from certify.core.sphere import polar_to_points
-from controllers import Weights
-from controllers.arith.interval import Interval, certainly_negative, certainly_nonpositive, certainly_positive
+from controllers.arith.interval import certainly_negative, certainly_nonpositive, certainly_positive
 
-__all__ = ["Chart", "sphere_charts", "extended_charts", "Outcome", "ProofResult", "prove"]
+from .charts import Chart, bisect, box_params, initial_boxes, point_params
 
-
-@dataclass(frozen=True)
-class Chart:
-    """A box of parameters covering part of a sphere.
-
-    ``axis``, ``side``: the face of ``zhat`` (sphere of ``R^r``). ``kind``: ``"z"`` (sphere of ``R^r``
-    alone), ``"zface"`` (``zhat`` and ``xi``) or ``"polar"`` (``zhat``, ``e``, ``xi = side_xi``).
-    """
-
-    r: int
-    axis: int
-    side: int
-    kind: str
-    side_xi: int = 0
-    switching: bool = False
-
-    @property
-    def lo(self) -> np.ndarray:
-        extra = {"z": [], "zface": [-1.0], "polar": [0.0]}[self.kind]
-        return np.array([-1.0] * (self.r - 1) + extra + ([-1.0] if self.switching else []))
-
-    @property
-    def hi(self) -> np.ndarray:
-        extra = {"z": [], "zface": [1.0], "polar": [1.0]}[self.kind]
-        return np.array([1.0] * (self.r - 1) + extra + ([1.0] if self.switching else []))
-
-    @property
-    def label(self) -> str:
-        face = f"zhat{self.axis + 1}={'+' if self.side > 0 else '-'}1"
-        if self.kind == "polar":
-            return f"xi={'+' if self.side_xi > 0 else '-'}1 (polar, {face})"
-        return face if self.kind == "z" else f"{face}, |xi|<=1"
-
-    def split(self, params):
-        """``(zhat components, extra, s)`` from parameter components (Intervals or floats)."""
-        free = list(params[: self.r - 1])
-        zhat = free[: self.axis] + [float(self.side)] + free[self.axis :]
-        k = self.r - 1
-        extra = params[k] if self.kind != "z" else None
-        s = params[-1] if self.switching else None
-        return zhat, extra, s
-
-    def point(self, params: np.ndarray) -> np.ndarray:
-        """The point of ``R^r`` or ``R^{r+1}`` at float parameters (one row)."""
-        zhat, extra, _ = self.split(list(params))
-        zhat = np.array(zhat, dtype=float)
-        if self.kind == "z":
-            return zhat
-        if self.kind == "zface":
-            return np.append(zhat, extra)
-        return polar_to_points(Weights(self.r), zhat, float(extra), float(self.side_xi))
-
-
-def sphere_charts(r: int, switching: bool) -> list[Chart]:
-    return [Chart(r, axis, side, "z", switching=switching) for axis in range(r) for side in (1, -1)]
-
-
-def extended_charts(r: int, switching: bool) -> list[Chart]:
-    faces = [(axis, side) for axis in range(r) for side in (1, -1)]
-    charts = [Chart(r, a, s, "zface", switching=switching) for a, s in faces]
-    charts += [Chart(r, a, s, "polar", side_xi=sx, switching=switching) for sx in (1, -1) for a, s in faces]
-    return charts
+__all__ = ["Outcome", "ProofResult", "prove"]
 
 
 class Outcome(enum.StrEnum):
@@ -145,10 +82,6 @@ def _refuting(values, strict):
 SPLITS = ("collapse", "widest")
 
 
-def _box_params(lo: np.ndarray, hi: np.ndarray) -> list:
-    return [Interval(lo[:, j], hi[:, j]) for j in range(lo.shape[1])]
-
-
 def _pop(stack: list, batch: int):
     """The next ``<= batch`` boxes from the top of the stack of ``(lo, hi)`` chunks (depth first)."""
     lo, hi = stack.pop()
@@ -168,29 +101,6 @@ def _pop(stack: list, batch: int):
 def _push(stack: list, lo: np.ndarray, hi: np.ndarray, batch: int):
     for k in range(0, len(lo), batch):
         stack.append((lo[k : k + batch], hi[k : k + batch]))
-
-
-def _bisect(lo: np.ndarray, hi: np.ndarray, axis: np.ndarray):
-    """Both halves of each box along its ``axis``; boxes whose side there has no float strictly inside
-    cannot be split and come back separately as ``stuck``."""
-    rows = np.arange(len(lo))
-    a, b = lo[rows, axis], hi[rows, axis]
-    mid = 0.5 * a + 0.5 * b
-    ok = (a < mid) & (mid < b)
-    lo, hi, mid, rows = lo[ok], hi[ok], mid[ok], np.arange(int(ok.sum()))
-    axis = axis[ok]
-    left_hi, right_lo = hi.copy(), lo.copy()
-    left_hi[rows, axis] = mid
-    right_lo[rows, axis] = mid
-    return np.concatenate([lo, right_lo]), np.concatenate([left_hi, hi]), ~ok
-
-
-def _initial_boxes(chart: Chart, count: int):
-    """The chart's box cut into ``count`` (a power of 2) equal boxes, halving the widest side each time."""
-    lo, hi = chart.lo[None, :], chart.hi[None, :]
-    while lo.shape[1] and len(lo) < count:
-        lo, hi, _ = _bisect(lo, hi, np.argmax(hi - lo, axis=1))
-    return lo, hi
 
 
 def _probe(claim, chart: Chart, lo, hi, values, split: str):
@@ -217,7 +127,7 @@ def _probe(claim, chart: Chart, lo, hi, values, split: str):
             clo[:, j] = chi[:, j] = mids[:, j]
             blocks_lo.append(clo)
             blocks_hi.append(chi)
-    out = claim.enclose(chart, _box_params(np.concatenate(blocks_lo), np.concatenate(blocks_hi)))
+    out = claim.enclose(chart, box_params(np.concatenate(blocks_lo), np.concatenate(blocks_hi)))
     refuting = _refuting([g[:n] for g in out], claim.strict)
     widest = np.argmax(hi - lo, axis=1) if dim else np.zeros(n, dtype=int)
     if len(blocks_lo) == 1:
@@ -235,7 +145,7 @@ def _prove_chart(
     claim, chart: Chart, max_boxes: int, batch: int, deadline: float, keep: bool, split: str, initial: int
 ):
     stack = []
-    _push(stack, *_initial_boxes(chart, initial), batch)
+    _push(stack, *initial_boxes(chart, initial), batch)
     processed, proved, stuck = 0, [], []
     while stack:
         if processed >= max_boxes or time.monotonic() > deadline:
@@ -243,7 +153,7 @@ def _prove_chart(
             return Outcome.UNCERTIFIED, processed, None, None, len(lo), _worst(claim, chart, lo, hi, batch), ()
         lo, hi = _pop(stack, batch)
         processed += len(lo)
-        values = claim.enclose(chart, _box_params(lo, hi))
+        values = claim.enclose(chart, box_params(lo, hi))
         done = _certain(values, claim.strict)
         if keep:
             proved.append((lo[done], hi[done]))
@@ -256,13 +166,13 @@ def _prove_chart(
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             mid = 0.5 * lo[i : i + 1] + 0.5 * hi[i : i + 1]
-            point_vals = claim.enclose(chart, _point_params(chart, mid))
+            point_vals = claim.enclose(chart, point_params(chart, mid))
             violation = max(float(g.lo[0]) for g in point_vals)
             return Outcome.REFUTED, processed, tuple(float(c) for c in chart.point(mid[0])), violation, 0, None, ()
         if lo.shape[1] == 0:
             stuck.append((lo, hi))
             continue
-        children_lo, children_hi, blocked = _bisect(lo, hi, axis)
+        children_lo, children_hi, blocked = bisect(lo, hi, axis)
         if blocked.any():
             stuck.append((lo[blocked], hi[blocked]))
         _push(stack, children_lo, children_hi, batch)
@@ -275,20 +185,11 @@ def _prove_chart(
     return Outcome.CERTIFIED, processed, None, None, 0, None, final
 
 
-def _point_params(chart: Chart, mids: np.ndarray) -> list:
-    """Degenerate boxes at ``mids``; the switching parameter stays ``[-1, 1]``, so a refutation holds
-    for every Filippov selection and never rests on a rounding-dependent side of the surface."""
-    params = [Interval.point(mids[:, j]) for j in range(mids.shape[1])]
-    if chart.switching:
-        params[-1] = Interval(-np.ones(len(mids)), np.ones(len(mids)))
-    return params
-
-
 def _worst(claim, chart, lo, hi, batch):
     """The largest upper bound of the inequalities over the boxes ``lo, hi`` (in batches)."""
     worst = -np.inf
     for k in range(0, len(lo), batch):
-        values = claim.enclose(chart, _box_params(lo[k : k + batch], hi[k : k + batch]))
+        values = claim.enclose(chart, box_params(lo[k : k + batch], hi[k : k + batch]))
         worst = max(worst, float(max(np.max(g.hi) for g in values)))
     return worst
 

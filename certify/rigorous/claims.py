@@ -24,7 +24,7 @@ from controllers.arith.interval import Interval
 from controllers.arith.interval import interval_namespace as xp
 from controllers.host import HostGains, host_terms
 
-from .branch_and_bound import Chart, extended_charts, sphere_charts
+from .charts import Chart, extended_charts, sphere_charts
 
 __all__ = ["HypothesisClaim", "FlowClaim", "XiGainClaim"]
 

@@ -1,0 +1,142 @@
+"""Charts: boxes of parameters that cover the homogeneous unit spheres (docs/theory.md §0, §6, §7).
+
+- The sphere of ``R^r`` is the surface of the cube: ``2r`` faces ``zhat_axis = side``, each a chart whose
+  parameters are the ``r - 1`` free coordinates.
+- The sphere of ``R^{r+1}``: the ``2r`` ``z`` faces (free coordinates of ``zhat`` and ``xi in [-1, 1]``), and
+  the two ``xi`` faces in homogeneous polar coordinates ``z = delta_eps(zhat)``, ``e = eps^{p_{r+1}} in [0, 1]``,
+  one chart per face of ``zhat``: this keeps the enclosures tight down to ``z = 0``.
+- For a switching controller a last parameter ``s in [-1, 1]`` stands for ``sign(z_r - v_{r-1})`` wherever a box
+  meets the switching surface: one shared Filippov parameter for all its occurrences.
+
+Boxes are ``(lo, hi)`` arrays of shape ``(N, dim)``; they are halved at midpoints only, so the leaves of any
+refinement tile the chart as the leaves of a midpoint-bisection tree (what a certificate's re-check verifies).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from certify.core.sphere import polar_to_points
+from controllers import Weights
+from controllers.arith.interval import Interval
+
+__all__ = [
+    "Chart",
+    "ChartKind",
+    "bisect",
+    "box_params",
+    "extended_charts",
+    "initial_boxes",
+    "point_params",
+    "sphere_charts",
+]
+
+
+class ChartKind(enum.StrEnum):
+    """``z``: a face of the sphere of ``R^r``; ``zface``: a ``z`` face of that of ``R^{r+1}`` (``zhat``, ``xi``);
+    ``polar``: an ``xi`` face in homogeneous polar coordinates (``zhat``, ``e``, ``xi = +-1``)."""
+
+    Z = "z"
+    ZFACE = "zface"
+    POLAR = "polar"
+
+
+@dataclass(frozen=True)
+class Chart:
+    """A box of parameters covering part of a sphere: the face ``zhat_axis = side`` of ``zhat`` and, for the
+    sphere of ``R^{r+1}``, ``xi`` (``zface``) or ``e`` with ``xi = side_xi`` (``polar``)."""
+
+    r: int
+    axis: int
+    side: int
+    kind: ChartKind
+    side_xi: int = 0
+    switching: bool = False
+
+    @property
+    def lo(self) -> np.ndarray:
+        extra = {ChartKind.Z: [], ChartKind.ZFACE: [-1.0], ChartKind.POLAR: [0.0]}[self.kind]
+        return np.array([-1.0] * (self.r - 1) + extra + ([-1.0] if self.switching else []))
+
+    @property
+    def hi(self) -> np.ndarray:
+        extra = {ChartKind.Z: [], ChartKind.ZFACE: [1.0], ChartKind.POLAR: [1.0]}[self.kind]
+        return np.array([1.0] * (self.r - 1) + extra + ([1.0] if self.switching else []))
+
+    @property
+    def label(self) -> str:
+        face = f"zhat{self.axis + 1}={'+' if self.side > 0 else '-'}1"
+        if self.kind is ChartKind.POLAR:
+            return f"xi={'+' if self.side_xi > 0 else '-'}1 (polar, {face})"
+        return face if self.kind is ChartKind.Z else f"{face}, |xi|<=1"
+
+    def split(self, params):
+        """``(zhat components, extra, s)`` from parameter components (Intervals or floats)."""
+        free = list(params[: self.r - 1])
+        zhat = free[: self.axis] + [float(self.side)] + free[self.axis :]
+        extra = params[self.r - 1] if self.kind is not ChartKind.Z else None
+        s = params[-1] if self.switching else None
+        return zhat, extra, s
+
+    def point(self, params: np.ndarray) -> np.ndarray:
+        """The point of ``R^r`` or ``R^{r+1}`` at float parameters (one row)."""
+        zhat, extra, _ = self.split(list(params))
+        zhat = np.array(zhat, dtype=float)
+        if self.kind is ChartKind.Z:
+            return zhat
+        if self.kind is ChartKind.ZFACE:
+            return np.append(zhat, extra)
+        return polar_to_points(Weights(self.r), zhat, float(extra), float(self.side_xi))
+
+
+def sphere_charts(r: int, switching: bool) -> list[Chart]:
+    """The ``2r`` charts of the sphere of ``R^r``."""
+    return [Chart(r, axis, side, ChartKind.Z, switching=switching) for axis in range(r) for side in (1, -1)]
+
+
+def extended_charts(r: int, switching: bool) -> list[Chart]:
+    """The ``2r`` ``z``-face charts and the ``4r`` polar charts of the sphere of ``R^{r+1}``."""
+    faces = [(axis, side) for axis in range(r) for side in (1, -1)]
+    charts = [Chart(r, a, s, ChartKind.ZFACE, switching=switching) for a, s in faces]
+    charts += [Chart(r, a, s, ChartKind.POLAR, side_xi=sx, switching=switching) for sx in (1, -1) for a, s in faces]
+    return charts
+
+
+def box_params(lo: np.ndarray, hi: np.ndarray) -> list[Interval]:
+    """The parameter components of the boxes ``[lo, hi]`` (``(N, dim)`` arrays) as Intervals."""
+    return [Interval(lo[:, j], hi[:, j]) for j in range(lo.shape[1])]
+
+
+def point_params(chart: Chart, points: np.ndarray) -> list[Interval]:
+    """Degenerate boxes at ``points``; the switching parameter stays ``[-1, 1]``, so a value there holds for
+    every Filippov selection and never rests on a rounding-dependent side of the surface."""
+    params = [Interval.point(points[:, j]) for j in range(points.shape[1])]
+    if chart.switching:
+        params[-1] = Interval(-np.ones(len(points)), np.ones(len(points)))
+    return params
+
+
+def bisect(lo: np.ndarray, hi: np.ndarray, axis: np.ndarray):
+    """Both halves of each box along its ``axis`` (left halves first); boxes whose side there has no float
+    strictly inside cannot be split and come back as the mask ``blocked``."""
+    rows = np.arange(len(lo))
+    a, b = lo[rows, axis], hi[rows, axis]
+    mid = 0.5 * a + 0.5 * b
+    ok = (a < mid) & (mid < b)
+    lo, hi, mid, rows = lo[ok], hi[ok], mid[ok], np.arange(int(ok.sum()))
+    axis = axis[ok]
+    left_hi, right_lo = hi.copy(), lo.copy()
+    left_hi[rows, axis] = mid
+    right_lo[rows, axis] = mid
+    return np.concatenate([lo, right_lo]), np.concatenate([left_hi, hi]), ~ok
+
+
+def initial_boxes(chart: Chart, count: int):
+    """The chart's box cut into ``count`` (rounded up to a power of 2) equal boxes, halving the widest side."""
+    lo, hi = chart.lo[None, :], chart.hi[None, :]
+    while lo.shape[1] and len(lo) < count:
+        lo, hi, _ = bisect(lo, hi, np.argmax(hi - lo, axis=1))
+    return lo, hi

@@ -1,0 +1,163 @@
+"""The paper's constants as extrema over the spheres, in the form :func:`certify.rigorous.optimise.minimise`
+takes: ``f = num / den`` to minimise on the charts (a maximum is the minimum of ``-f``), each built from the
+conditions of :mod:`certify.core.conditions` (docs/theory.md §2-5).
+
+====================  =====  ==============================================================  =========
+constant              sense  f                                                               sphere
+====================  =====  ==============================================================  =========
+``c`` (H1)            min    ``-V1dot / V1^{1/2}``                                           ``R^r``
+``V`` (positivity)    min    ``V`` (a synthesised ``V`` is positive only if proved)          ``R^r``
+``H2``                max    ``d_r V1 u0`` (factored, ``<= 0``)                              ``R^r``
+``v1`` (H3)           max    ``|d_r V1|``                                                    ``R^r``
+``A_pos``             max    ``z_r xi / V^{3/2}``                                            ``R^{r+1}``
+``A_dec``             max    ``b / (-a)``                                                    ``R^{r+1}``
+``d`` (Theorem 1)     min    ``-Wdot / W^{2/3}``                                             ``R^{r+1}``
+``phi*`` (Theorem 2)  min    ``(-Wdot - d' W^{2/3}) / |d_xi W|``                             ``R^{r+1}``
+``c2``                max    ``|d_xi W| / W^{2/3}``                                          ``R^{r+1}``
+``delta0`` (Thm 3)    min    ``(-Wdot - d' W^{2/3}) / (kP |d_r W u0| + kI |d_xi W d_r V1|)``  ``R^{r+1}``
+``1/lambda0`` (Th 3)  min    ``(-Wdot - d' W^{2/3} - rho (...)) / (unit |d_xi W|)``          ``R^{r+1}``
+``delta0'`` (Prop 1)  min    ``(-Wdot - d' W^{2/3}) / |d_r W (kP u0 + xi)|``                 ``R^{r+1}``
+``Phi*`` (Prop 1)     min    ``(-Wdot - d' W^{2/3} - rho |d_r W (kP u0 + xi)|) / |d_xi W|``  ``R^{r+1}``
+====================  =====  ==============================================================  =========
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+
+from certify.core.conditions import W23, Perturbation, Theorem, flow_inequality, h2_product
+from controllers.arith.interval import Interval
+from controllers.arith.interval import interval_namespace as xp
+from controllers.host import HostGains, HostTerms, host_terms
+
+from .charts import Chart, ChartKind, extended_charts, sphere_charts
+
+__all__ = ["Constant", "ConstantObjective", "Sense", "host_on", "terms_on"]
+
+
+class Sense(enum.StrEnum):
+    MIN = "min"
+    MAX = "max"
+
+
+class Constant(enum.StrEnum):
+    """The constants the rigorous stage certifies (the table of the module docstring)."""
+
+    C = "c"
+    POSITIVITY = "V"
+    H2 = "H2"
+    V1 = "v1"
+    A_POS = "A_pos"
+    A_DEC = "A_dec"
+    DECAY = "d"
+    PHI_STAR = "phi_star"
+    C2 = "c2"
+    DELTA0 = "delta0"
+    THEOREM3_SCALE = "inverse_lambda0"
+    PROP1_DELTA0 = "prop1_delta0"
+    PROP1_PHI_STAR = "Phi_star"
+
+
+_MAXIMA = {Constant.H2, Constant.V1, Constant.A_POS, Constant.A_DEC, Constant.C2}
+_ON_R_R = {Constant.C, Constant.POSITIVITY, Constant.H2, Constant.V1}
+
+
+def _switch(s):
+    """``sign(g)`` where certain, the shared parameter ``s`` where a box may meet ``g = 0`` (docs/theory.md §7)."""
+
+    def choose(g):
+        sgn = xp.sign(g)
+        if s is None:
+            return sgn
+        return Interval.where((g.lo <= 0) & (g.hi >= 0), s, sgn)
+
+    return choose
+
+
+def terms_on(controller, chart: Chart, params):
+    """The controller terms on boxes of a chart, and the chart's extra parameter (``xi`` or ``e``)."""
+    zhat, extra, s = chart.split(params)
+    shape = params[0].shape if params else (1,)  # a chart of r = 1 has no free parameter
+    zhat[chart.axis] = Interval(np.full(shape, float(chart.side)), np.full(shape, float(chart.side)))
+    return controller.terms(zhat, xp, _switch(s) if chart.switching else None), extra
+
+
+def host_on(controller, gains: HostGains, chart: Chart, params) -> HostTerms:
+    """The closed-loop pieces on boxes of a chart of the sphere of ``R^{r+1}`` (polar charts by homogeneity)."""
+    t, extra = terms_on(controller, chart, params)
+    chain = t.chain
+    if chart.kind is ChartKind.POLAR:
+        chain = chain.scaled(extra, xp)
+        xi = xp.const(chart.side_xi) * xp.pow_abs(extra, 0)
+    else:
+        xi = extra
+    return host_terms(chain, xi, gains, xp)
+
+
+@dataclass(frozen=True)
+class ConstantObjective:
+    """One constant of the table as an objective of :func:`~certify.rigorous.optimise.minimise`.
+
+    ``A`` (Theorem 1 and after), ``decay`` (``d'``, Theorems 2-3 and Proposition 1), ``rho`` (the plant's, for
+    ``1/lambda0`` and ``Phi*``) and ``unit`` (Theorem 3's drift coefficient at ``lambda = 1``) parametrise it.
+    The minimised ``f`` is the constant's function for a minimum and its negation for a maximum.
+    """
+
+    constant: Constant
+    controller: object
+    gains: HostGains | None = None
+    A: float | None = None
+    decay: float = 0.0
+    rho: float = 0.0
+    unit: float = 1.0
+
+    @property
+    def name(self) -> str:
+        return self.constant.value
+
+    @property
+    def sense(self) -> Sense:
+        return Sense.MAX if self.constant in _MAXIMA else Sense.MIN
+
+    def charts(self) -> list[Chart]:
+        r, switching = self.controller.r, self.controller.switching
+        return sphere_charts(r, switching) if self.constant in _ON_R_R else extended_charts(r, switching)
+
+    def ratio(self, chart: Chart, params) -> tuple[Interval, Interval | None]:
+        k = self.constant
+        if k in _ON_R_R:
+            t, _ = terms_on(self.controller, chart, params)
+            if k is Constant.C:
+                return -t.V1dot, xp.pow_abs(t.V1, Fraction(1, 2))
+            if k is Constant.POSITIVITY:
+                return t.V0, None
+            if k is Constant.H2:
+                return -h2_product(self.controller, t, xp), None
+            return -xp.abs(t.drV1), None
+        h = host_on(self.controller, self.gains, chart, params)
+        A = self.A
+        if k is Constant.A_POS:
+            return -h.Q, h.P
+        if k is Constant.A_DEC:
+            return -h.b, -h.a
+        if k is Constant.DECAY:
+            return -h.Wdot(A), W23(h, A, xp)
+        if k is Constant.C2:
+            return -xp.abs(h.dxi_W(A, xp)), W23(h, A, xp)
+        slack = -flow_inequality(h, A, self.decay, Perturbation(), xp)
+        if k is Constant.PHI_STAR:
+            return slack, xp.abs(h.dxi_W(A, xp))
+        if k is Constant.DELTA0:
+            t3 = h.theorem3_terms(A, xp)
+            return slack, self.gains.kP * t3.gain + self.gains.kI * t3.integral
+        if k is Constant.THEOREM3_SCALE:
+            loaded = -flow_inequality(h, A, self.decay, Perturbation(Theorem.THEOREM3, rho=self.rho), xp)
+            return loaded, self.unit * xp.abs(h.dxi_W(A, xp))
+        if k is Constant.PROP1_DELTA0:
+            return slack, h.prop1_terms(A, xp).gain
+        loaded = -flow_inequality(h, A, self.decay, Perturbation(Theorem.PROP1, rho=self.rho), xp)
+        return loaded, xp.abs(h.dxi_W(A, xp))

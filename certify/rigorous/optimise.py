@@ -1,0 +1,355 @@
+"""Certified extrema by interval global optimisation over the charts of a sphere (docs/theory.md §6).
+
+An :class:`Objective` is a function ``f = num / den`` (``den >= 0`` pointwise, or absent) on a sphere,
+homogeneous of degree 0, to be *minimised* (a maximum is the minimum of ``-f``). :func:`minimise`
+keeps the leaves of a bisection tree over every chart with a certified lower bound of ``f`` on each
+(an interval enclosure, outward rounded), and an upper bound ``U`` of the minimum from sound point
+evaluations (the enclosure of ``f`` at a point, its upper end). It refines the leaves with the smallest
+lower bounds first, across all charts, in vectorised batches, and closes a leaf once its lower bound
+reaches ``U - gap |U|``. The certified value is the smallest lower bound over all leaves: it is valid
+whenever the loop stops, can only improve with more budget, and has gap ``(U - L) / |U|``.
+
+A *sign claim* (``threshold``) is the statement ``min f > t`` (``strict``) or ``>= t``: certified once
+``L`` passes ``t``, refuted by a point whose enclosure lies at or below it (for every Filippov
+selection, the switching parameter staying ``[-1, 1]`` at points).
+
+The batch step (:func:`split_and_bound`) is a pure function of its arguments, so any executor with a
+``map`` (this process, a process pool, a Dask cluster) can run it; the driver keeps the leaves.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from controllers.arith.interval import Interval
+
+from .charts import Chart, bisect, box_params, initial_boxes, point_params
+
+__all__ = [
+    "Objective",
+    "Minimum",
+    "Outcome",
+    "SignClaim",
+    "lower_bound",
+    "minimise",
+    "point_upper_bound",
+    "split_and_bound",
+]
+
+SPLITS = ("collapse", "widest")
+
+
+class Objective(Protocol):
+    """A degree-0 function ``f = num / den`` on a sphere, to minimise."""
+
+    name: str
+
+    def charts(self) -> list[Chart]: ...
+
+    def ratio(self, chart: Chart, params: list) -> tuple[Interval, Interval | None]:
+        """Enclosures of ``num`` and ``den`` (``None`` for ``den = 1``) on boxes of ``chart``."""
+        ...
+
+
+@dataclass(frozen=True)
+class SignClaim:
+    """``min f > threshold`` (``strict``) or ``>= threshold``; ``stop``: stop as soon as the sign is certified
+    (the value of the minimum is not wanted, only its sign)."""
+
+    threshold: float = 0.0
+    strict: bool = True
+    stop: bool = False
+
+    def holds(self, lower: float) -> bool:
+        return lower > self.threshold if self.strict else lower >= self.threshold
+
+    def fails(self, upper: float) -> bool:
+        return upper <= self.threshold if self.strict else upper < self.threshold
+
+
+class Outcome(enum.StrEnum):
+    """How a minimisation ended: the gap was reached, the budget ran out first, or a point refuted the sign."""
+
+    CONVERGED = "converged"
+    BUDGET = "budget"
+    REFUTED = "refuted"
+
+
+@dataclass(frozen=True)
+class Minimum:
+    """A certified lower bound ``lower`` of ``min f`` over the sphere and the best point value ``upper``.
+
+    ``point``/``chart``: where ``upper`` was attained (chart parameters and the chart's label);
+    ``leaves``: per chart label, the ``(lo, hi)`` of every leaf (each with a lower bound ``>= lower``), kept
+    on request for a certificate.
+    """
+
+    name: str
+    outcome: Outcome
+    lower: float
+    upper: float
+    point: tuple
+    chart: str
+    boxes: int
+    seconds: float
+    open_leaves: int
+    leaves: dict = field(default_factory=dict)
+
+    @property
+    def gap(self) -> float:
+        """``(upper - lower) / |upper|`` (``inf`` when ``upper == 0 != lower``)."""
+        if self.upper == self.lower:
+            return 0.0
+        return (self.upper - self.lower) / abs(self.upper) if self.upper != 0 else np.inf
+
+
+# -- enclosures of f --------------------------------------------------------------------------------------
+
+
+def lower_bound(num: Interval, den: Interval | None) -> np.ndarray:
+    """A lower bound of ``num / den`` over each box, for ``den >= 0`` pointwise.
+
+    Where ``den`` may vanish on the box, ``num / den >= num.lo / den.hi >= 0`` if ``num.lo >= 0`` (``+inf`` if
+    ``den`` is identically 0 there: no constraint); otherwise nothing better than ``-inf`` is known.
+    """
+    if den is None:
+        return num.lo.copy()
+    touches = den.lo <= 0
+    with np.errstate(all="ignore"):
+        q = (num / den).lo
+        n_lo = np.where(num.lo >= 0, num.lo, 1.0)
+        d_hi = np.where((den.hi > 0) & (den.hi < np.inf), den.hi, 1.0)
+        touching = (Interval(n_lo, n_lo) / Interval(d_hi, d_hi)).lo
+    touching = np.where(den.hi > 0, np.where(den.hi < np.inf, np.maximum(touching, 0.0), 0.0), np.inf)
+    return np.where(touches, np.where(num.lo >= 0, touching, -np.inf), q)
+
+
+def point_upper_bound(num: Interval, den: Interval | None) -> np.ndarray:
+    """An upper bound of ``f`` at each point (degenerate box), hence of the minimum; ``inf`` where ``den`` may be 0."""
+    if den is None:
+        return num.hi.copy()
+    with np.errstate(all="ignore"):
+        return np.where(den.lo > 0, (num / den).hi, np.inf)
+
+
+def _bounds(objective: Objective, chart: Chart, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    return lower_bound(*objective.ratio(chart, box_params(lo, hi)))
+
+
+def _point_values(objective: Objective, chart: Chart, points: np.ndarray) -> np.ndarray:
+    return point_upper_bound(*objective.ratio(chart, point_params(chart, points)))
+
+
+# -- the batch step -----------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Children:
+    """What :func:`split_and_bound` returns for a batch of parents of one chart."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    lower: np.ndarray
+    stuck_lo: np.ndarray  # parents that cannot be halved any more (no float inside a side): final leaves
+    stuck_hi: np.ndarray
+    stuck_lower: np.ndarray
+    best: float  # the smallest point upper bound at the children's midpoints
+    best_point: np.ndarray
+    boxes: int  # enclosures evaluated
+
+
+def _axes(objective, chart, lo, hi, lower, split: str) -> np.ndarray:
+    """The side to halve per box: the widest, or (``collapse``) the one whose collapse to its midpoint raises
+    the lower bound most -- the side the enclosure is most sensitive to, in the units of ``f``."""
+    widest = np.argmax(hi - lo, axis=1)
+    dim = lo.shape[1]
+    if split == "widest" or dim < 2:
+        return widest
+    mids = 0.5 * lo + 0.5 * hi
+    blocks_lo, blocks_hi = [], []
+    for j in range(dim):
+        clo, chi = lo.copy(), hi.copy()
+        clo[:, j] = chi[:, j] = mids[:, j]
+        blocks_lo.append(clo)
+        blocks_hi.append(chi)
+    raised = _bounds(objective, chart, np.concatenate(blocks_lo), np.concatenate(blocks_hi)).reshape(dim, len(lo))
+    score = np.where(np.isnan(raised), -np.inf, raised)
+    tie = score.max(axis=0) == score.min(axis=0)
+    return np.where(tie, widest, np.argmax(score, axis=0))
+
+
+def split_and_bound(
+    objective: Objective, chart: Chart, lo: np.ndarray, hi: np.ndarray, lower: np.ndarray, split: str = "collapse"
+) -> Children:
+    """Halve each parent box (along :func:`_axes`), bound ``f`` on both children (never below the parent's
+    bound, which encloses them too) and at their midpoints."""
+    axis = _axes(objective, chart, lo, hi, lower, split)
+    clo, chi, blocked = bisect(lo, hi, axis)
+    parent = np.concatenate([lower[~blocked], lower[~blocked]])
+    bound = np.maximum(_bounds(objective, chart, clo, chi), parent) if len(clo) else parent
+    best, best_point = np.inf, np.full(lo.shape[1], np.nan)
+    if len(clo):
+        mids = 0.5 * clo + 0.5 * chi
+        values = _point_values(objective, chart, mids)
+        i = int(np.argmin(values))
+        best, best_point = float(values[i]), mids[i]
+    evaluated = len(clo) * 2 + (len(lo) * lo.shape[1] if split == "collapse" and lo.shape[1] > 1 else 0)
+    return Children(clo, chi, bound, lo[blocked], hi[blocked], lower[blocked], best, best_point, evaluated)
+
+
+# -- the driver ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Leaves:
+    """Open (to refine) and closed (final) leaves of one chart."""
+
+    chart: Chart
+    lo: np.ndarray
+    hi: np.ndarray
+    lower: np.ndarray
+    closed_lo: list = field(default_factory=list)
+    closed_hi: list = field(default_factory=list)
+
+    def close(self, mask: np.ndarray, keep: bool) -> float:
+        """Move the leaves ``mask`` selects to the closed set; return their smallest lower bound."""
+        if not mask.any():
+            return np.inf
+        if keep:
+            self.closed_lo.append(self.lo[mask])
+            self.closed_hi.append(self.hi[mask])
+        low = float(self.lower[mask].min())
+        self.lo, self.hi, self.lower = self.lo[~mask], self.hi[~mask], self.lower[~mask]
+        return low
+
+
+def _select(leaves: list[_Leaves], count: int) -> list[np.ndarray]:
+    """Per chart, the mask of its leaves among the ``count`` smallest lower bounds overall."""
+    sizes = [len(x.lower) for x in leaves]
+    all_lower = np.concatenate([x.lower for x in leaves])
+    if count < len(all_lower):
+        chosen = np.zeros(len(all_lower), dtype=bool)
+        chosen[np.argpartition(all_lower, count - 1)[:count]] = True
+    else:
+        chosen = np.ones(len(all_lower), dtype=bool)
+    return np.split(chosen, np.cumsum(sizes)[:-1])
+
+
+def _serial_map(fn: Callable, items: Iterable) -> Iterable:
+    return map(fn, items)
+
+
+def _task(args):
+    return split_and_bound(*args)
+
+
+def minimise(
+    objective: Objective,
+    *,
+    gap: float = 0.01,
+    claim: SignClaim | None = None,
+    upper: tuple[float, tuple, str] | None = None,
+    max_boxes: int = 2_000_000,
+    seconds: float = 120.0,
+    batch: int = 4096,
+    initial: int = 64,
+    split: str = "collapse",
+    keep: bool = False,
+    executor_map: Callable = _serial_map,
+    progress: Callable | None = None,
+) -> Minimum:
+    """Certified ``min f`` to a relative ``gap`` (module docstring).
+
+    **Arguments:**
+
+    - ``claim``: a :class:`SignClaim` decided on the way (refuted by a point, certified by the bound);
+    - ``upper``: a known point value ``(value, chart parameters, chart label)`` (e.g. a sampled minimiser,
+      evaluated soundly by the caller) to start ``U`` from;
+    - ``max_boxes``, ``seconds``: the budget (enclosures evaluated, wall time);
+    - ``batch``: leaves per task; each round refines at least ``batch`` and at most a quarter of the open leaves;
+    - ``initial``: each chart starts cut into this many equal boxes;
+    - ``split``: ``collapse`` or ``widest`` (:func:`_axes`);
+    - ``keep``: keep every leaf, for a certificate;
+    - ``executor_map``: ``map(fn, items)`` that runs the tasks (serially by default);
+    - ``progress``: called with ``(lower, upper, boxes, open leaves)`` after each round.
+    """
+    if split not in SPLITS:
+        raise ValueError(f"`split` must be one of {', '.join(SPLITS)}, got {split!r}.")
+    start = time.perf_counter()
+    charts = objective.charts()
+    leaves, boxes = [], 0
+    best = (np.inf, (), "") if upper is None else upper
+    for chart in charts:
+        lo, hi = initial_boxes(chart, initial)
+        leaves.append(_Leaves(chart, lo, hi, _bounds(objective, chart, lo, hi)))
+        boxes += len(lo)
+        mids = 0.5 * lo + 0.5 * hi
+        values = _point_values(objective, chart, mids)
+        i = int(np.argmin(values))
+        if values[i] < best[0]:
+            best = (float(values[i]), tuple(float(x) for x in mids[i]), chart.label)
+    closed_min, outcome = np.inf, Outcome.BUDGET
+    while True:
+        U = best[0]
+        if claim is not None and claim.fails(U):
+            outcome = Outcome.REFUTED
+            break
+        level = U - gap * abs(U) if np.isfinite(U) else np.inf
+        if claim is not None and claim.stop:
+            level = claim.threshold if not claim.strict else np.nextafter(claim.threshold, np.inf)
+        for x in leaves:
+            closed_min = min(closed_min, x.close(x.lower >= level, keep))
+        open_count = sum(len(x.lower) for x in leaves)
+        if open_count == 0:
+            outcome = Outcome.CONVERGED
+            break
+        if boxes >= max_boxes or time.perf_counter() - start > seconds:
+            break
+        masks = _select(leaves, max(batch, open_count // 4))
+        tasks, owners = [], []
+        for x, mask in zip(leaves, masks):
+            idx = np.flatnonzero(mask)
+            for k in range(0, len(idx), batch):
+                part = idx[k : k + batch]
+                tasks.append((objective, x.chart, x.lo[part], x.hi[part], x.lower[part], split))
+                owners.append(x)
+        for x, mask in zip(leaves, masks):
+            x.lo, x.hi, x.lower = x.lo[~mask], x.hi[~mask], x.lower[~mask]
+        for x, children in zip(owners, executor_map(_task, tasks)):
+            boxes += children.boxes
+            x.lo = np.concatenate([x.lo, children.lo])
+            x.hi = np.concatenate([x.hi, children.hi])
+            x.lower = np.concatenate([x.lower, children.lower])
+            if len(children.stuck_lo):  # final: no float inside a side
+                if keep:
+                    x.closed_lo.append(children.stuck_lo)
+                    x.closed_hi.append(children.stuck_hi)
+                closed_min = min(closed_min, float(children.stuck_lower.min()))
+            if children.best < best[0]:
+                best = (children.best, tuple(float(v) for v in children.best_point), x.chart.label)
+        if progress is not None:
+            lower_now = min([closed_min] + [float(x.lower.min()) for x in leaves if len(x.lower)])
+            progress(lower_now, best[0], boxes, sum(len(x.lower) for x in leaves))
+    lower = min([closed_min] + [float(x.lower.min()) for x in leaves if len(x.lower)])
+    kept = {}
+    if keep:
+        for x in leaves:
+            kept[x.chart.label] = (np.concatenate(x.closed_lo + [x.lo]), np.concatenate(x.closed_hi + [x.hi]))
+    return Minimum(
+        objective.name,
+        outcome,
+        lower,
+        best[0],
+        best[1],
+        best[2],
+        boxes,
+        time.perf_counter() - start,
+        sum(len(x.lower) for x in leaves),
+        kept,
+    )
