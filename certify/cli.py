@@ -88,13 +88,13 @@ def build_parser() -> argparse.ArgumentParser:
     rig = check.add_argument_group("rigorous stage (interval branch-and-bound over the whole sphere)")
     rig.add_argument("--no-rigorous", action="store_true", help="stop after sampling (every value stays 'sampled')")
     rig.add_argument(
-        "--margin",
+        "--gap",
         type=float,
-        default=0.05,
-        help="certified bounds are (1 -+ margin) times the sampled ones (default 0.05)",
+        default=0.01,
+        help="relative gap in (0, 1) between each certified bound and the best value at a point (default 0.01)",
     )
-    rig.add_argument("--time-budget", type=float, default=120.0, help="seconds per claim and chart (default 120)")
-    rig.add_argument("--max-boxes", type=int, default=2_000_000, help="boxes per claim and chart")
+    rig.add_argument("--time-budget", type=float, default=120.0, help="seconds per constant (default 120)")
+    rig.add_argument("--max-boxes", type=int, default=5_000_000, help="boxes per constant (default 5000000)")
     rig.add_argument(
         "--claim",
         action="append",
@@ -271,13 +271,13 @@ def _summary(result) -> str:
         for proof in group.proofs:
             if proof.outcome == "refuted":
                 lines.append(
-                    f"refuted: {proof.statement} fails at {tuple(round(c, 6) for c in proof.counterexample)}"
-                    f" ({proof.chart}; violation >= {proof.violation:.3g})"
+                    f"refuted: {proof.statement} fails at {tuple(round(c, 6) for c in proof.point)}"
+                    f" ({proof.chart}; value there at most {_num(proof.best)})"
                 )
-            elif proof.outcome == "uncertified":
+            elif proof.outcome == "budget":
                 lines.append(
-                    f"uncertified: {proof.statement} ({proof.undecided} boxes undecided, "
-                    f"worst enclosure {proof.worst_enclosure:.3g})"
+                    f"budget: {proof.statement}: bound {_num(proof.bound)}, best {_num(proof.best)} "
+                    f"(gap {_num(proof.gap)}, {proof.open_leaves} leaves open, worst at {proof.chart})"
                 )
     for group, label in ((t3, "Th3"), (p1, "Prop1"), (t1, "Th1")):
         if group.reason:
@@ -300,10 +300,10 @@ def _run_check(args) -> int:
     )
     rigor = None
     if not args.no_rigorous:
-        if not 0 <= args.margin < 1:
-            raise UsageError(f"`--margin` must lie in [0, 1), got {args.margin}")
+        if not 0 < args.gap < 1:
+            raise UsageError(f"`--gap` must lie in (0, 1), got {args.gap}")
         rigor = RigorOptions(
-            margin=args.margin,
+            gap=args.gap,
             seconds=args.time_budget,
             max_boxes=args.max_boxes,
             claims=tuple(args.claim),

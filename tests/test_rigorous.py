@@ -31,7 +31,7 @@ def test_order_two_hong_is_certified(order_two):
     result, _, _ = order_two
     h = result.hypotheses
     assert [g.status for g in (h.H1, h.H2, h.H3, result.theorem1)] == [Status.CERTIFIED] * 4
-    assert result.theorem1.d_certified / result.theorem1.d_sampled >= 0.95
+    assert result.theorem1.d_certified / result.theorem1.d_sampled >= 0.985  # the default gap is 1%
     assert result.holds
 
 
@@ -49,11 +49,7 @@ def test_certified_constants_lie_on_the_safe_side(order_two):
 def test_certificate_rechecks_and_tampering_is_rejected(order_two, tmp_path):
     _, certificate, path = order_two
     assert recheck(path).confirmed
-    flow = next(
-        i
-        for i, c in enumerate(certificate["claims"])
-        if c["claim"].get("perturbation", {}).get("theorem") == "theorem1"
-    )
+    flow = next(i for i, c in enumerate(certificate["claims"]) if c["objective"]["constant"] == "d")
 
     def tampered(edit):
         data = json.loads(json.dumps(certificate))
@@ -63,7 +59,10 @@ def test_certificate_rechecks_and_tampering_is_rejected(order_two, tmp_path):
         return recheck(out)
 
     def raise_decay(data):
-        data["claims"][flow]["claim"]["decay"] *= 1.5
+        data["claims"][flow]["bound"] *= 1.5
+
+    def change_A(data):
+        data["claims"][flow]["objective"]["A"] *= 0.5
 
     def drop_box(data):
         chart = data["claims"][flow]["charts"][0]
@@ -78,7 +77,7 @@ def test_certificate_rechecks_and_tampering_is_rejected(order_two, tmp_path):
         chart["lo"].append(chart["lo"][0])
         chart["hi"].append(chart["hi"][0])
 
-    for edit in (raise_decay, drop_box, shrink_box, duplicate_box):
+    for edit in (raise_decay, change_A, drop_box, shrink_box, duplicate_box):
         outcome = tampered(edit)
         assert not outcome.confirmed, edit.__name__
     assert main(["recheck", str(path)]) == 0
@@ -92,8 +91,9 @@ def test_claim_above_the_true_decay_is_refuted(tmp_path):
     assert code == 2
     data = json.loads(out.read_text())
     assert data["theorem1"]["status"] == "refuted"
-    proof = data["theorem1"]["proofs"][0]
-    assert proof["outcome"] == "refuted" and max(abs(c) for c in proof["counterexample"]) == pytest.approx(1.0)
+    proof = data["theorem1"]["proofs"][-1]
+    assert proof["outcome"] == "refuted" and max(abs(c) for c in proof["point"]) == pytest.approx(1.0)
+    assert proof["best"] < 1.2  # -Wdot / W^(2/3) is below the claim at the point, proved by intervals
     assert data["theorem2"]["status"] == "not_applicable" and data["theorem2"]["phi_star"] is None
 
 
@@ -119,9 +119,9 @@ def _inflated(result, c=None, d=None):
     return replace(result, hypotheses=hyp, theorem1=t1, rigorous=None)
 
 
-def test_a_too_large_sampled_constant_is_retried_below_the_counterexample_never_refuted():
-    """H1's sign holds everywhere for l = (1, 2): a proof of c = 2 (true c about 0.59) fails at a point
-    with V1dot < 0, which bounds the true c; the retries go below it and H1 ends certified, not refuted."""
+def test_certified_constants_do_not_depend_on_an_optimistic_sampled_estimate():
+    """A sampled c = 2 and d = 3 (the true ones are about 0.59 and 0.89 for l = (1, 2)) change nothing: the
+    rigorous stage computes each constant itself, certified within the gap below the best point value."""
     from certify.core.problem import Problem
     from certify.rigorous.stage import certify_result
     from certify.sampled.stage import check_tuning
@@ -131,10 +131,12 @@ def test_a_too_large_sampled_constant_is_retried_below_the_counterexample_never_
 
     sampled = check_tuning(2, "hong", [1.0, 2.0], options=CheckOptions(samples=20_000))
     problem = Problem(make_controller("hong", 2, [1.0, 2.0]), HostGains(1.0, 1.0), PAPER_PLANT)
-    out, _ = certify_result(_inflated(sampled, c=2.0, d=3.0), problem, RigorOptions(seconds=30, progress=False))
+    options = RigorOptions(seconds=30, progress=False)
+    honest, _ = certify_result(sampled, problem, options)
+    out, _ = certify_result(_inflated(sampled, c=2.0, d=3.0), problem, options)
     h1, t1 = out.hypotheses.H1, out.theorem1
-    assert h1.status is Status.CERTIFIED and len(h1.proofs) >= 2 and h1.proofs[0].outcome == "refuted"
-    assert h1.c_certified <= sampled.hypotheses.H1.c and h1.counterexample is None
-    assert t1.status in (Status.CERTIFIED, Status.UNCERTIFIED) and t1.proofs[0].outcome == "refuted"
-    if t1.status is Status.CERTIFIED:
-        assert t1.d_certified <= sampled.theorem1.d
+    assert h1.status is Status.CERTIFIED and h1.counterexample is None
+    assert h1.c_certified == honest.hypotheses.H1.c_certified <= sampled.hypotheses.H1.c
+    assert t1.status is Status.CERTIFIED and t1.d_certified == honest.theorem1.d_certified <= sampled.theorem1.d
+    for proof in (h1.proofs[-1], t1.proofs[-1]):
+        assert proof.bound <= proof.best and proof.gap <= options.gap + 1e-12

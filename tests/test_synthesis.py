@@ -15,9 +15,9 @@ from certify.api import certify_tuning
 from certify.core.problem import Problem
 from certify.core.results import Status
 from certify.core.sphere import subsphere_points
-from certify.rigorous.branch_and_bound import Outcome, prove
 from certify.rigorous.certificate import recheck
-from certify.rigorous.claims import HypothesisClaim
+from certify.rigorous.objectives import Constant, ConstantObjective
+from certify.rigorous.optimise import Outcome, SignClaim, minimise
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controller
 from certify.simulation.confirmation import certificate_root, check_envelope, converged
@@ -212,7 +212,9 @@ def test_a_non_positive_synthesised_V_is_refuted_on_samples_and_by_the_prover():
 
     hyp, _ = sample_hypotheses(problem, S.sample_sphere(base, 2_000, np.random.default_rng(0)).z, starts=6)
     assert hyp.H1.status is Status.REFUTED and hyp.H1.counterexample.claim == "V > 0"
-    assert prove(HypothesisClaim(ctrl, "H1", 0.0), max_boxes=20_000, seconds=30).outcome is Outcome.REFUTED
+    positivity = ConstantObjective(Constant.POSITIVITY, ctrl)
+    m = minimise(positivity, claim=SignClaim(0.0, strict=True, stop=True), max_boxes=20_000, seconds=30)
+    assert m.outcome is Outcome.REFUTED
 
 
 @pytest.fixture(scope="module")

@@ -52,18 +52,26 @@ class Counterexample:
 
 @dataclass(frozen=True)
 class Proof:
-    """The rigorous stage's record of one claim (``certify.rigorous.branch_and_bound.ProofResult`` in plain data)."""
+    """The rigorous stage's record of one certified extremum (:func:`certify.rigorous.optimise.minimise`).
 
-    claim: str
+    ``statement``: what was proved (or tried) on the whole sphere; ``outcome``: ``converged`` (the gap was
+    reached), ``budget`` (the budget ran out first: ``bound`` is still certified) or ``refuted`` (a point
+    violates the statement: ``point``, ``chart``, ``value``); ``bound``: the certified bound of the constant
+    (a lower bound for a minimum, an upper bound for a maximum; ``None`` when none is finite); ``best``: the
+    best value attained at a point (the other side); ``gap = |best - bound| / |best|``.
+    """
+
+    constant: str
     statement: str
     outcome: str
+    bound: float | None
+    best: float | None
+    gap: float | None
     boxes: int
     seconds: float
-    counterexample: tuple[float, ...] | None = None
+    point: tuple | None = None
     chart: str | None = None
-    violation: float | None = None
-    undecided: int = 0
-    worst_enclosure: float | None = None
+    open_leaves: int = 0
 
 
 @dataclass(frozen=True)

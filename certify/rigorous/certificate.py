@@ -1,12 +1,12 @@
-"""Re-checkable certificates: the proved claims with their final boxes, and an independent re-check.
+"""Re-checkable certificates: each certified statement with the leaves that prove it, and an independent re-check.
 
-The file holds, for each claim, the parameters of its formulas (controller,
-gains, ``A``, decay, perturbation) and, per chart, the leaves of the
-bisection tree (``lo``, ``hi``; JSON floats round-trip exactly). ``recheck``
-does not search: it checks that the leaves tile each chart exactly as the
-leaves of a midpoint-bisection tree (:func:`_tiles`, whatever rule chose the
-sides), and re-evaluates every leaf's enclosure. An overlapping, missing or
-foreign box, or an enclosure that is not certain, rejects the certificate.
+A certificate holds, for each statement ``f >= bound`` (``> bound`` if strict) of the rigorous stage, the
+objective that defines ``f`` (:class:`~certify.rigorous.objectives.ConstantObjective`: the constant, the
+controller and its Lyapunov function, gains, ``A``, ``d'``, ``rho``) and, per chart, the leaves of the
+refinement (``lo``, ``hi``; JSON floats round-trip exactly). :func:`recheck` does not search: it checks that the
+leaves tile each chart exactly as the leaves of a midpoint-bisection tree (:func:`_tiles`, whatever rule chose
+the sides), and re-evaluates on every leaf the same enclosure of ``f``. A missing, overlapping or foreign box,
+or a leaf whose lower bound does not prove the statement, rejects the certificate.
 """
 
 from __future__ import annotations
@@ -16,64 +16,59 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from certify.core.conditions import Perturbation, Theorem
 from controllers import make_controller
-from controllers.arith.interval import Interval
 from controllers.host import HostGains
 from controllers.synthesised import Synthesised
 
-from .branch_and_bound import _certain
-from .claims import FlowClaim, HypothesisClaim, XiGainClaim
+from .charts import box_params
+from .objectives import Constant, ConstantObjective
+from .optimise import lower_bound
 
-__all__ = ["CERTIFICATE_FORMAT", "certificate_data", "RecheckResult", "recheck"]
+__all__ = ["CERTIFICATE_FORMAT", "RecheckResult", "certificate_data", "recheck"]
 
-CERTIFICATE_FORMAT = 2  # 2: flow claims carry a named perturbation (theorem, rho, drift)
+CERTIFICATE_FORMAT = 3  # 3: statements f >= bound of certified extrema (objectives), leaves per chart
+_BATCH = 8192
 
 
-def _claim_data(claim) -> dict:
-    ctrl = claim.controller
-    data = dict(controller=ctrl.name, order=ctrl.r, gains=list(ctrl.gains))
+def _objective_data(obj: ConstantObjective) -> dict:
+    ctrl = obj.controller
+    data = dict(
+        constant=obj.constant.value,
+        controller=ctrl.name,
+        order=ctrl.r,
+        gains=list(ctrl.gains),
+        A=obj.A,
+        decay=obj.decay,
+        rho=obj.rho,
+        unit=obj.unit,
+    )
+    if obj.gains is not None:
+        data.update(kP=obj.gains.kP, kI=obj.gains.kI)
     if ctrl.lyapunov == "synthesised":
         data["lyapunov"] = ctrl.spec()
-    if isinstance(claim, HypothesisClaim):
-        return dict(data, type="hypothesis", hypothesis=claim.hypothesis, value=claim.value)
-    return dict(
-        data,
-        type="xi_gain" if isinstance(claim, XiGainClaim) else "flow",
-        kP=claim.gains.kP,
-        kI=claim.gains.kI,
-        A=claim.A,
-        decay=claim.decay,
-        perturbation=dict(
-            theorem=claim.perturbation.theorem.value, rho=claim.perturbation.rho, drift=claim.perturbation.drift
-        ),
-    )
+    return data
 
 
-def _claim_from(data: dict):
+def _objective_from(data: dict) -> ConstantObjective:
     ctrl = make_controller(data["controller"], data["order"], data["gains"])
     if "lyapunov" in data:
         ctrl = Synthesised.from_spec(ctrl, data["lyapunov"])
-    if data["type"] == "hypothesis":
-        return HypothesisClaim(ctrl, data["hypothesis"], data["value"])
-    gains = HostGains(data["kP"], data["kI"])
-    if data["type"] == "xi_gain":
-        return XiGainClaim(ctrl, gains, data["A"], data["decay"])
-    pert = data["perturbation"]
-    perturbation = Perturbation(Theorem(pert["theorem"]), rho=pert["rho"], drift=pert["drift"])
-    return FlowClaim(ctrl, gains, data["A"], data["decay"], perturbation)
+    gains = HostGains(data["kP"], data["kI"]) if "kP" in data else None
+    return ConstantObjective(
+        Constant(data["constant"]), ctrl, gains, A=data["A"], decay=data["decay"], rho=data["rho"], unit=data["unit"]
+    )
 
 
 def certificate_data(evidence) -> dict:
-    """The certificate of every *certified* claim among ``(claim, ProofResult)`` pairs (kept boxes)."""
+    """The certificate of the certified statements among the evidence (their minimisations kept every leaf)."""
     claims = []
-    for claim, proof in evidence:
-        if proof.outcome.value != "certified":
-            continue
-        if not proof.final_boxes:
+    for item in evidence:
+        if not item.minimum.leaves:
             raise ValueError("the proof kept no boxes: run it with `keep_boxes=True`.")
-        charts = [dict(chart=label, lo=lo.tolist(), hi=hi.tolist()) for label, lo, hi in proof.final_boxes]
-        claims.append(dict(claim=_claim_data(claim), charts=charts))
+        charts = [dict(chart=label, lo=lo.tolist(), hi=hi.tolist()) for label, (lo, hi) in item.minimum.leaves.items()]
+        claims.append(
+            dict(objective=_objective_data(item.objective), bound=item.bound, strict=item.strict, charts=charts)
+        )
     return dict(format=CERTIFICATE_FORMAT, claims=claims)
 
 
@@ -114,39 +109,46 @@ def _tiles(chart, lo: np.ndarray, hi: np.ndarray) -> str | None:
     return None
 
 
-def _replay(claim, chart, lo: np.ndarray, hi: np.ndarray) -> str | None:
-    """``None`` when the leaves tile ``chart`` and each proves the claim, else why not."""
+def _replay(
+    objective: ConstantObjective, chart, lo: np.ndarray, hi: np.ndarray, bound: float, strict: bool
+) -> str | None:
+    """``None`` when the leaves tile ``chart`` and each one's lower bound of ``f`` proves the statement."""
     why = _tiles(chart, lo, hi)
     if why is not None:
         return why
-    params = [Interval(lo[:, j], hi[:, j]) for j in range(lo.shape[1])]
-    ok = _certain(claim.enclose(chart, params), claim.strict)
-    if not ok.all():
-        return f"{int((~ok).sum())} boxes whose enclosure does not prove the claim"
-    return None
+    bad = 0
+    for k in range(0, len(lo), _BATCH):
+        low = lower_bound(*objective.ratio(chart, box_params(lo[k : k + _BATCH], hi[k : k + _BATCH])))
+        bad += int(np.sum(~(low > bound) if strict else ~(low >= bound)))
+    return f"{bad} boxes whose enclosure does not prove the statement" if bad else None
+
+
+def _check(data) -> RecheckResult:
+    if not isinstance(data, dict) or data.get("format") != CERTIFICATE_FORMAT:
+        found = data.get("format") if isinstance(data, dict) else type(data).__name__
+        return RecheckResult(False, 0, 0, f"unknown certificate format {found!r}")
+    total = 0
+    for item in data["claims"]:
+        objective = _objective_from(item["objective"])
+        charts = {c.label: c for c in objective.charts()}
+        stored = {c["chart"]: c for c in item["charts"]}
+        if set(stored) != set(charts):
+            return RecheckResult(False, len(data["claims"]), total, f"{objective.name}: charts missing or unknown")
+        for label, chart in charts.items():
+            n = len(stored[label]["lo"])
+            lo = np.asarray(stored[label]["lo"], dtype=float).reshape(n, len(chart.lo))
+            hi = np.asarray(stored[label]["hi"], dtype=float).reshape(n, len(chart.lo))
+            why = _replay(objective, chart, lo, hi, float(item["bound"]), bool(item["strict"]))
+            total += n
+            if why is not None:
+                return RecheckResult(False, len(data["claims"]), total, f"{objective.name} on {label}: {why}")
+    return RecheckResult(True, len(data["claims"]), total, "every stored box proves its statement")
 
 
 def recheck(path) -> RecheckResult:
     """Re-evaluate every stored box of the certificate at ``path``."""
     try:
         data = json.loads(open(path).read())
-        if data.get("format") != CERTIFICATE_FORMAT:
-            return RecheckResult(False, 0, 0, f"unknown certificate format {data.get('format')!r}")
-        total = 0
-        for item in data["claims"]:
-            claim = _claim_from(item["claim"])
-            charts = {c.label: c for c in claim.charts()}
-            stored = {c["chart"]: c for c in item["charts"]}
-            if set(stored) != set(charts):
-                return RecheckResult(False, len(data["claims"]), total, f"{claim.name}: charts missing or unknown")
-            for label, chart in charts.items():
-                n = len(stored[label]["lo"])
-                lo = np.asarray(stored[label]["lo"], dtype=float).reshape(n, len(chart.lo))
-                hi = np.asarray(stored[label]["hi"], dtype=float).reshape(n, len(chart.lo))
-                why = _replay(claim, chart, lo, hi)
-                total += len(lo)
-                if why is not None:
-                    return RecheckResult(False, len(data["claims"]), total, f"{claim.name} on {label}: {why}")
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+        return _check(data)
+    except (ValueError, KeyError, TypeError) as exc:
         return RecheckResult(False, 0, 0, f"unreadable certificate: {exc}")
-    return RecheckResult(True, len(data["claims"]), total, "every stored box proves its claim")

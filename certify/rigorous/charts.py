@@ -30,6 +30,7 @@ __all__ = [
     "box_params",
     "extended_charts",
     "initial_boxes",
+    "locate",
     "point_params",
     "sphere_charts",
 ]
@@ -103,6 +104,37 @@ def extended_charts(r: int, switching: bool) -> list[Chart]:
     charts = [Chart(r, a, s, ChartKind.ZFACE, switching=switching) for a, s in faces]
     charts += [Chart(r, a, s, ChartKind.POLAR, side_xi=sx, switching=switching) for sx in (1, -1) for a, s in faces]
     return charts
+
+
+def locate(charts: list[Chart], point) -> tuple[Chart, np.ndarray] | None:
+    """A chart of ``charts`` holding ``point`` (of ``R^r`` or ``R^{r+1}``, on the sphere) and its parameters there
+    (up to rounding: the parameters of a nearby point of the chart); ``None`` if none holds it."""
+    x = np.asarray(point, dtype=float)
+    r = charts[0].r
+    z = x[:r]
+    switching = charts[0].switching
+    on_face = np.flatnonzero(np.abs(z) == 1.0)
+    if len(on_face):
+        axis = int(on_face[0])
+        kind = ChartKind.Z if len(x) == r else ChartKind.ZFACE
+        free = list(np.delete(z, axis)) + ([] if kind is ChartKind.Z else [float(x[r])])
+        chart = Chart(r, axis, int(np.sign(z[axis])), kind, switching=switching)
+    elif len(x) == r + 1 and abs(x[r]) == 1.0:
+        w = Weights(r)
+        eps = float(w.norm(z)) if np.any(z) else 0.0
+        zhat = w.dilate(z, 1 / eps) if eps > 0 else np.eye(r)[0]
+        axis = int(np.argmax(np.abs(zhat)))
+        e = eps ** float(w.q)
+        free = list(np.clip(np.delete(zhat, axis), -1.0, 1.0)) + [min(e, 1.0)]
+        chart = Chart(
+            r, axis, int(np.sign(zhat[axis])), ChartKind.POLAR, side_xi=int(np.sign(x[r])), switching=switching
+        )
+    else:
+        return None
+    if chart not in charts:
+        return None
+    params = np.array(free + ([0.0] if switching else []), dtype=float)
+    return chart, params
 
 
 def box_params(lo: np.ndarray, hi: np.ndarray) -> list[Interval]:

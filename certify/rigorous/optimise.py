@@ -74,10 +74,12 @@ class SignClaim:
 
 
 class Outcome(enum.StrEnum):
-    """How a minimisation ended: the gap was reached, the budget ran out first, or a point refuted the sign."""
+    """How a minimisation ended: the gap (or the sign claim) was reached, the budget ran out first, leaves that
+    cannot be halved any more (no float inside a side) kept it from being reached, or a point refuted the sign."""
 
     CONVERGED = "converged"
     BUDGET = "budget"
+    STUCK = "stuck"
     REFUTED = "refuted"
 
 
@@ -189,6 +191,9 @@ def split_and_bound(
 ) -> Children:
     """Halve each parent box (along :func:`_axes`), bound ``f`` on both children (never below the parent's
     bound, which encloses them too) and at their midpoints."""
+    if lo.shape[1] == 0:  # a chart with no free parameter (r = 1): its one point is final
+        empty = np.empty((0, 0))
+        return Children(empty, empty, np.empty(0), lo, hi, lower, np.inf, np.empty(0), 0)
     axis = _axes(objective, chart, lo, hi, lower, split)
     clo, chi, blocked = bisect(lo, hi, axis)
     parent = np.concatenate([lower[~blocked], lower[~blocked]])
@@ -307,7 +312,7 @@ def minimise(
             closed_min = min(closed_min, x.close(x.lower >= level, keep))
         open_count = sum(len(x.lower) for x in leaves)
         if open_count == 0:
-            outcome = Outcome.CONVERGED
+            outcome = Outcome.CONVERGED if closed_min >= level else Outcome.STUCK
             break
         if boxes >= max_boxes or time.perf_counter() - start > seconds:
             break

@@ -1,339 +1,280 @@
-"""The rigorous stage: prove the sampled constants, moved to their safe side by a margin (THEORY 6).
+"""The rigorous stage: each constant certified on the whole sphere by interval global optimisation
+(docs/theory.md §6).
 
-Each proved constant keeps its field ``X`` (the value its status refers to)
-and gains ``X_sampled`` and ``X_certified``. A status becomes ``certified``
-only when every claim behind it was proved on every box of every chart;
-``refuted`` when a point violates it (proved in interval arithmetic at that
-point); ``uncertified`` when the budget ran out first.
+The constants are computed in dependency order: H1 (``c > 0``, and ``V > 0`` for a synthesised ``V``),
+H2, H3 (``v1``); then Theorem 1: ``W > 0`` at ``A`` (``A_pos < A``) and ``d(A) = min -Wdot / W^{2/3} > 0``,
+which also proves ``A_dec < A``; then Theorems 2, 3 and Proposition 1 (:mod:`.perturbed`).
 
-A sampled ``c`` or ``d`` is optimistic. When its proof is refuted at a point
-where the hypothesis itself holds (``V1dot < 0``; ``W > 0`` and ``Wdot < 0``),
-the value at that point (50 digits) bounds the true constant: the claim is
-retried at ``(1 - margin)`` times it, up to :data:`RETRIES` times, and ends
-``uncertified``, not ``refuted``, if every retry fails that way. A point where
-the hypothesis fails (``V1dot >= 0``, or ``V <= 0`` for a synthesised ``V``)
-refutes H1, whichever proof met it. User claims are never retried.
+Every value is a certified bound with its gap to the best value found at a point: ``certified`` means
+proved for every point of the sphere with sound rounding, whether or not the requested gap was reached
+(the gap is reported). A constant is ``refuted`` by a point where its inequality fails (an interval
+proof at the point, for every Filippov selection, confirmed in 50 digits where the report quotes it),
+``uncertified`` only when the budget ended without a bound of the right sign. ``--claim NAME=VALUE``
+proves a user's value instead: certified, refuted at a point, or uncertified.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-import mpmath
+import numpy as np
 
-from certify.core.conditions import (
-    Perturbation,
-    Theorem,
-    decay_ratio,
-    h1_ratio,
-    prop1_Phi,
-    reset_margin,
-    theorem3_drift,
-)
 from certify.core.problem import Problem
-from certify.core.results import CheckResult, Counterexample, Proof, Prop1, Status, Theorem2, Theorem3
-from controllers.arith.floats import mpmath_namespace
+from certify.core.results import CheckResult, Prop1, Status, Theorem1, Theorem2, Theorem3
+from certify.core.workers import LocalPool, serial_map
 
-from .branch_and_bound import Outcome, ProofResult, prove
-from .claims import FlowClaim, HypothesisClaim, XiGainClaim
+from .objectives import Constant, ConstantObjective
+from .optimise import Outcome, SignClaim
+from .perturbed import certify_prop1, certify_theorem2, certify_theorem3
+from .prover import Prover, counterexample_at
 
-__all__ = ["RigorOptions", "certify_result", "CLAIMABLE"]
+__all__ = ["CLAIMABLE", "RigorOptions", "certify_result"]
 
 CLAIMABLE = ("c", "v1", "A", "d", "phi_star")
+A_RETRIES = 3  # a sampled A that a point shows too small is raised past it, at most this many times
 
 
 @dataclass(frozen=True)
 class RigorOptions:
-    """``margin``: certified bounds are ``(1 -+ margin)`` times the sampled ones; ``seconds``,
-    ``max_boxes``: the budget per claim and chart; ``claims``: user values replacing the sampled-derived ones."""
+    """``gap``: the relative gap each certified constant is refined to; ``seconds``, ``max_boxes``: the budget
+    per constant; ``workers``: processes evaluating boxes (default: the cores); ``claims``: ``(name, value)`` pairs
+    to prove instead of computing those constants; ``keep_boxes``: keep every leaf, for a certificate."""
 
-    margin: float = 0.05
+    gap: float = 0.01
     seconds: float = 120.0
-    max_boxes: int = 2_000_000
+    max_boxes: int = 5_000_000
     workers: int | None = None
-    claims: tuple = ()  # pairs (name, value), name in CLAIMABLE
+    claims: tuple = ()
     progress: bool | None = None
-    keep_boxes: bool = False  # keep the proved boxes, for a re-checkable certificate
+    keep_boxes: bool = False
 
     def __post_init__(self):
-        if not (0 <= self.margin < 1):
-            raise ValueError(f"`margin` must lie in [0, 1), got {self.margin}.")
+        from controllers.validation import InvalidParameterError
+
+        if not (0 < self.gap < 1):
+            raise InvalidParameterError(f"`gap` must lie in (0, 1), got {self.gap}.")
         for name, _ in self.claims:
             if name not in CLAIMABLE:
-                raise ValueError(f"`claim` names one of {', '.join(CLAIMABLE)}, got {name!r}.")
+                raise InvalidParameterError(f"`claim` names one of {', '.join(CLAIMABLE)}, got {name!r}.")
 
 
-RETRIES = 6  # a refuted sampled-derived c or d is retried below the value at the counterexample
+def _status(holds: bool, outcome: Outcome) -> Status:
+    if holds:
+        return Status.CERTIFIED
+    return Status.REFUTED if outcome is Outcome.REFUTED else Status.UNCERTIFIED
 
 
-def _h1_at(problem: Problem, z):
-    """At ``z`` in 50 digits: ``(Counterexample, None)`` where H1's sign fails (``V1dot >= 0`` or, for a
-    synthesised ``V``, ``V <= 0``), else ``(None, -V1dot / V1^{1/2})``, a bound on the true ``c``."""
-    with mpmath.workdps(50):
-        t = problem.mp_terms(z)
-        if problem.controller.lyapunov == "synthesised" and t.V0 <= 0:
-            return Counterexample(tuple(float(c) for c in z), float(t.V0), mpmath.nstr(t.V0, 20), "V > 0"), None
-        ratio = h1_ratio(t, mpmath_namespace)
-        if ratio >= 0:
-            return Counterexample(
-                tuple(float(c) for c in z), float(ratio), mpmath.nstr(ratio, 20), "V1dot / V1^(1/2) < 0"
-            ), None
-        return None, float(-ratio)
-
-
-def _decay_at(problem: Problem, A: float, x):
-    """``-Wdot / W^{2/3}`` at ``x`` in 50 digits, or ``None`` where ``W <= 0`` or ``Wdot >= 0``."""
-    with mpmath.workdps(50):
-        h = problem.mp_host(x)
-        W, Wdot = h.W(A), h.Wdot(A)
-        return float(decay_ratio(h, A, mpmath_namespace)) if W > 0 and Wdot < 0 else None
-
-
-def _status(*proofs: ProofResult) -> Status:
-    outcomes = {p.outcome for p in proofs}
-    if Outcome.REFUTED in outcomes:
-        return Status.REFUTED
-    if Outcome.UNCERTIFIED in outcomes:
-        return Status.UNCERTIFIED
-    return Status.CERTIFIED
-
-
-def _record(p: ProofResult, statement: str) -> Proof:
-    return Proof(
-        claim=p.claim,
-        statement=statement,
-        outcome=p.outcome.value,
-        boxes=p.boxes,
-        seconds=p.seconds,
-        counterexample=p.counterexample,
-        chart=p.chart,
-        violation=p.violation,
-        undecided=p.undecided,
-        worst_enclosure=p.worst_enclosure,
+def _h1(h1, prover: Prover, problem: Problem, user: dict):
+    ctrl = problem.controller
+    proofs = []
+    if ctrl.lyapunov == "synthesised":
+        obj = ConstantObjective(Constant.POSITIVITY, ctrl)
+        m, rec = prover(obj, "V > 0 on the sphere of R^r", SignClaim(0.0, strict=True, stop=True))
+        proofs.append(rec)
+        if m.outcome is Outcome.REFUTED:
+            ce = counterexample_at(problem, prover.point_of(obj, m), "V", "V > 0")
+            return replace(h1, status=Status.REFUTED, c=None, counterexample=ce, proofs=tuple(proofs))
+        if not m.lower > 0:
+            reason = "the budget ended before V > 0 was proved"
+            return replace(h1, status=Status.UNCERTIFIED, proofs=tuple(proofs), reason=reason)
+    obj = ConstantObjective(Constant.C, ctrl)
+    if "c" in user:
+        c = user["c"]
+        m, rec = prover(
+            obj, f"V1dot <= -{c:.6g} V1^(1/2) on the sphere", SignClaim(c, strict=False, stop=True), h1.argmin
+        )
+        status, c_cert = _status(m.lower >= c, m.outcome), c
+    else:
+        m, rec = prover(
+            obj, "V1dot <= -c V1^(1/2) on the sphere, c = min(-V1dot / V1^(1/2))", SignClaim(0.0), h1.argmin
+        )
+        status, c_cert = _status(m.lower > 0, m.outcome), m.lower
+    proofs.append(rec)
+    counterexample = h1.counterexample
+    if status is Status.REFUTED and "c" not in user:  # V1dot >= 0 at the point, for every Filippov selection
+        counterexample = counterexample_at(problem, prover.point_of(obj, m), "H1", "V1dot / V1^(1/2) < 0")
+    ok = status is Status.CERTIFIED
+    return replace(
+        h1,
+        status=status,
+        c_sampled=h1.c,
+        c_certified=c_cert if ok else None,
+        c=c_cert if ok else (None if status is Status.REFUTED and "c" not in user else h1.c),
+        counterexample=counterexample,
+        proofs=tuple(proofs),
     )
 
 
-class _Prover:
-    def __init__(self, options: RigorOptions):
-        self.options = options
-        self.results = []
-
-    def __call__(self, claim, statement: str):
-        o = self.options
-        p = prove(
-            claim,
-            max_boxes=o.max_boxes,
-            seconds=o.seconds,
-            workers=o.workers,
-            progress=o.progress,
-            keep_boxes=o.keep_boxes,
-        )
-        self.results.append((claim, p))
-        return p, _record(p, statement)
+def _h2(h2, prover: Prover, problem: Problem):
+    if h2.status is not Status.SAMPLED:
+        return h2
+    obj = ConstantObjective(Constant.H2, problem.controller)
+    m, rec = prover(obj, "d_r V1 u0 <= 0 on the sphere", SignClaim(0.0, strict=False, stop=True), h2.argmax)
+    status = _status(m.lower >= 0, m.outcome)
+    counterexample = h2.counterexample
+    if status is Status.REFUTED:
+        counterexample = counterexample_at(problem, prover.point_of(obj, m), "H2", "d_r V1 u0 <= 0")
+    return replace(h2, status=status, counterexample=counterexample, proofs=(rec,))
 
 
-def certify_result(
-    result: CheckResult, problem: Problem, options: RigorOptions = RigorOptions()
-) -> tuple[CheckResult, list]:
-    """Run the rigorous stage on a sampled :class:`CheckResult`.
-
-    **Returns:** the updated result, and the evidence: a list of ``(claim, ProofResult)``.
-    """
-    m, user = options.margin, dict(options.claims)
-    ctrl, gains, plant = problem.controller, problem.gains, problem.plant
-    prover = _Prover(options)
-    hyp = result.hypotheses
-
-    h1 = hyp.H1
-    if h1.status is Status.SAMPLED or "c" in user:
-        c_cert, records = user.get("c", (1 - m) * (h1.c or 0.0)), []
-        for attempt in range(RETRIES + 1):
-            p, rec = prover(HypothesisClaim(ctrl, "H1", c_cert), f"V1dot <= -{c_cert:.6g} V1^(1/2) on the sphere")
-            records.append(rec)
-            if p.outcome is not Outcome.REFUTED or "c" in user:
-                break
-            found = _h1_at(problem, p.counterexample)
-            if found[0] is not None:  # V1dot >= 0 or V <= 0 there: H1 itself fails
-                h1 = replace(h1, counterexample=found[0])
-                break
-            if attempt < RETRIES:  # only c was too large: the point bounds the true c
-                c_cert = (1 - m) * found[1]
-        st = _status(p)
-        if st is Status.REFUTED and h1.counterexample is None and "c" not in user:
-            st = Status.UNCERTIFIED  # every refuted c was too large, but H1's sign holds at the points
-        h1 = replace(
-            h1,
-            status=st,
-            c_sampled=h1.c,
-            c_certified=c_cert if st is Status.CERTIFIED else None,
-            c=c_cert if st is Status.CERTIFIED else h1.c,
-            proofs=tuple(records),
-        )
-    h2 = hyp.H2
-    if h2.status is Status.SAMPLED:
-        p, rec = prover(HypothesisClaim(ctrl, "H2"), "d_r V1 u0 <= 0 on the sphere")
-        h2 = replace(h2, status=_status(p), proofs=(rec,))
-    h3 = hyp.H3
-    if h3.status is Status.SAMPLED or "v1" in user:
-        v1_cert = user.get("v1", (1 + m) * h3.v1)
-        p, rec = prover(HypothesisClaim(ctrl, "H3", v1_cert), f"|d_r V1| <= {v1_cert:.6g} on the sphere")
-        st = _status(p)
-        h3 = replace(
-            h3,
-            status=st,
-            v1_sampled=h3.v1,
-            v1_certified=v1_cert if st is Status.CERTIFIED else None,
-            v1=v1_cert if st is Status.CERTIFIED else h3.v1,
-            proofs=(rec,),
-        )
-    hyp = replace(hyp, H1=h1, H2=h2, H3=h3)
-    out = replace(result, hypotheses=hyp)
-    rig = dict(
-        margin=m,
-        seconds_per_chart=options.seconds,
-        max_boxes_per_chart=options.max_boxes,
-        switching=(
-            "shared Filippov parameter s in [-1, 1] per box for sign(z_r - v_{r-1}) (docs/theory.md §7)"
-            if ctrl.switching
-            else "none (continuous controller)"
-        ),
-        user_claims=dict(user),
+def _h3(h3, prover: Prover, problem: Problem, user: dict):
+    if h3.status is not Status.SAMPLED and "v1" not in user:
+        return h3
+    obj = ConstantObjective(Constant.V1, problem.controller)
+    if "v1" in user:
+        v1 = user["v1"]
+        m, rec = prover(obj, f"|d_r V1| <= {v1:.6g} on the sphere", SignClaim(-v1, strict=False, stop=True), h3.argmax)
+        status, v1_cert = _status(m.lower >= -v1, m.outcome), v1
+    else:
+        m, rec = prover(obj, "|d_r V1| <= v1 on the sphere, v1 = max |d_r V1|", None, h3.argmax)
+        status, v1_cert = _status(bool(np.isfinite(m.lower)), m.outcome), -m.lower
+    ok = status is Status.CERTIFIED
+    return replace(
+        h3,
+        status=status,
+        v1_sampled=h3.v1,
+        v1_certified=v1_cert if ok else None,
+        v1=v1_cert if ok else h3.v1,
+        proofs=(rec,),
     )
-    t1 = result.theorem1
-    if t1.status is not Status.SAMPLED and not ("d" in user and t1.A is not None):
-        return replace(out, rigorous=rig), prover.results
 
-    A = user.get("A", t1.A)
-    d_cert, records, too_large = user.get("d", (1 - m) * t1.d), [], False
-    for attempt in range(RETRIES + 1):
-        p, rec = prover(FlowClaim(ctrl, gains, A, d_cert), f"W > 0 and Wdot <= -{d_cert:.6g} W^(2/3) with A = {A:.6g}")
-        records.append(rec)
-        if p.outcome is not Outcome.REFUTED or "d" in user:
-            break
-        found = _h1_at(problem, p.counterexample[: ctrl.r])
-        if found[0] is not None:  # the Theorem 1 proof met a point where H1 fails
-            h1 = replace(h1, status=Status.REFUTED, counterexample=found[0], c_certified=None)
-            out = replace(out, hypotheses=replace(hyp, H1=h1))
-            break
-        ratio = _decay_at(problem, A, p.counterexample)
-        too_large = ratio is not None
-        if ratio is None or attempt == RETRIES:  # W <= 0 or Wdot >= 0 there: this A fails
-            break
-        d_cert = (1 - m) * ratio  # only d was too large: the point bounds d(A)
-    st1 = _status(p)
-    if st1 is Status.REFUTED and too_large:
-        st1 = Status.UNCERTIFIED  # W > 0 and Wdot < 0 at the last point: only the retried d was too large
-    t1 = replace(
+
+def _raised_A(problem: Problem, point, A: float) -> float:
+    """An ``A`` past the one a point showed too small: above ``z_r xi / V^{3/2}`` and ``b / (-a)`` there."""
+    from certify.core.conditions import decrease_ratio, positivity_ratio
+
+    h = problem.mp_host(point)
+    needed = [float(positivity_ratio(h))] + ([float(decrease_ratio(h))] if h.a < 0 else [])
+    return 1.25 * max([A] + needed)
+
+
+def _theorem1(t1: Theorem1, prover: Prover, problem: Problem, user: dict) -> Theorem1:
+    ctrl, gains = problem.controller, problem.gains
+    A, proofs = user.get("A", t1.A), []
+    for _ in range(A_RETRIES + 1):
+        pos = ConstantObjective(Constant.A_POS, ctrl, gains)
+        m, rec = prover(pos, f"W > 0: z_r xi < A V^(3/2) with A = {A:.6g}", SignClaim(-A, strict=True, stop=True))
+        proofs.append(rec)
+        if m.outcome is Outcome.REFUTED and "A" not in user:
+            A = _raised_A(problem, prover.point_of(pos, m), A)
+            continue
+        if not m.lower > -A:
+            why = "W > 0 is refuted at a point" if m.outcome is Outcome.REFUTED else "W > 0 was not proved"
+            return replace(t1, status=_status(False, m.outcome), A=A, proofs=tuple(proofs), reason=why)
+        obj = ConstantObjective(Constant.DECAY, ctrl, gains, A=A)
+        if "d" in user:
+            d = user["d"]
+            claim = SignClaim(d, strict=False, stop=True)
+            m, rec = prover(obj, f"Wdot <= -{d:.6g} W^(2/3) with A = {A:.6g}", claim, t1.argmin)
+            holds, d_cert = m.lower >= d, d
+        else:
+            statement = f"Wdot <= -d W^(2/3) with A = {A:.6g}, d = min(-Wdot / W^(2/3)) (so A > A_dec)"
+            m, rec = prover(obj, statement, SignClaim(0.0), t1.argmin)
+            holds, d_cert = m.lower > 0, m.lower
+        proofs.append(rec)
+        if m.outcome is Outcome.REFUTED and "A" not in user and "d" not in user:
+            A = _raised_A(problem, prover.point_of(obj, m), A)
+            continue
+        break
+    status = _status(holds, m.outcome)
+    ok = status is Status.CERTIFIED
+    reason = "" if ok else ("Wdot < 0 fails at a point" if status is Status.REFUTED else "d > 0 was not proved")
+    return replace(
         t1,
-        status=st1,
+        status=status,
         A=A,
         d_sampled=t1.d,
-        d_certified=d_cert if st1 is Status.CERTIFIED else None,
-        d=d_cert if st1 is Status.CERTIFIED else t1.d,
-        proofs=tuple(records),
+        d_certified=d_cert if ok else None,
+        d=d_cert if ok else t1.d,
+        proofs=tuple(proofs),
+        reason=reason,
     )
+
+
+def _executor(workers: int | None):
+    import os
+
+    n = workers or min(os.cpu_count() or 1, 8)
+    return LocalPool(n) if n > 1 else None
+
+
+def certify_result(result: CheckResult, problem: Problem, options: RigorOptions = RigorOptions()):
+    """Run the rigorous stage on a sampled :class:`CheckResult`.
+
+    **Returns:** the updated result, and the evidence: every certified statement with its minimisation
+    (:class:`~certify.rigorous.prover.Evidence`), for a certificate.
+    """
+    import sys
+
+    user = dict(options.claims)
+    progress = sys.stderr.isatty() if options.progress is None else options.progress
+    pool = _executor(options.workers)
+    try:
+        prover = Prover(
+            problem,
+            gap=options.gap,
+            seconds=options.seconds,
+            max_boxes=options.max_boxes,
+            keep=options.keep_boxes,
+            executor_map=pool.map if pool else serial_map,
+            progress=progress,
+        )
+        out = _certify(result, prover, problem, user)
+    finally:
+        if pool is not None:
+            pool.close()
+    switching = (
+        "shared Filippov parameter s in [-1, 1] per box for sign(z_r - v_{r-1}) (docs/theory.md §7)"
+        if problem.controller.switching
+        else "none (continuous controller)"
+    )
+    rig = dict(
+        gap=options.gap,
+        seconds_per_constant=options.seconds,
+        max_boxes_per_constant=options.max_boxes,
+        switching=switching,
+        user_claims=user,
+        workers=pool.workers if pool else 1,
+    )
+    return replace(out, rigorous=rig), prover.evidence
+
+
+def _certify(result: CheckResult, prover: Prover, problem: Problem, user: dict) -> CheckResult:
+    hyp = result.hypotheses
+    if hyp.H1.status is Status.SAMPLED or "c" in user:
+        hyp = replace(hyp, H1=_h1(hyp.H1, prover, problem, user))
+    hyp = replace(hyp, H2=_h2(hyp.H2, prover, problem), H3=_h3(hyp.H3, prover, problem, user))
+    out = replace(result, hypotheses=hyp)
+    t1 = result.theorem1
+    if not all(h.status is Status.CERTIFIED for h in (hyp.H1, hyp.H2, hyp.H3)):
+        if hyp.H1.status is Status.REFUTED or hyp.H2.status is Status.REFUTED:
+            na = "a hypothesis of Theorem 1 is refuted by the rigorous stage"
+            return replace(
+                out,
+                theorem1=Theorem1(Status.NOT_APPLICABLE, reason=na),
+                theorem2=Theorem2(Status.NOT_APPLICABLE, reason=na),
+                theorem3=Theorem3(Status.NOT_APPLICABLE, reason=na),
+                prop1=Prop1(Status.NOT_APPLICABLE, reason=na),
+            )
+        return out
+    if t1.status is not Status.SAMPLED and not ("A" in user and t1.A is not None):
+        return out
+    t1 = _theorem1(t1, prover, problem, user)
     out = replace(out, theorem1=t1)
-    if st1 is Status.REFUTED:
-        na = "Theorem 1 is refuted by the rigorous stage"
-        return replace(
-            out,
-            theorem2=Theorem2(Status.NOT_APPLICABLE, reason=na),
-            theorem3=Theorem3(Status.NOT_APPLICABLE, reason=na),
-            prop1=Prop1(Status.NOT_APPLICABLE, reason=na),
-            rigorous=rig,
-        ), prover.results
-    hyp_ok = all(h.status is Status.CERTIFIED for h in (h1, h2, h3))
-    if st1 is not Status.CERTIFIED or not hyp_ok or result.theorem2.status is not Status.SAMPLED:
-        return replace(out, rigorous=rig), prover.results
-
-    v1_cert = h3.v1_certified
-    t2 = result.theorem2
-    decay = t2.decay
-    phi_cert = user.get("phi_star", (1 - m) * t2.phi_star)
-    p, rec = prover(
-        FlowClaim(ctrl, gains, A, decay, Perturbation(Theorem.THEOREM2, drift=phi_cert)),
-        f"Wdot + {phi_cert:.6g} |d_xi W| <= -{decay:.6g} W^(2/3)",
-    )
-    st2 = _status(p)
-    lam_cert = plant.phibar / phi_cert
-    t2 = replace(
-        t2,
-        status=st2,
-        phi_star_sampled=t2.phi_star,
-        lambda0_sampled=t2.lambda0,
-        phi_star_certified=phi_cert if st2 is Status.CERTIFIED else None,
-        lambda0_certified=lam_cert if st2 is Status.CERTIFIED else None,
-        phi_star=phi_cert if st2 is Status.CERTIFIED else t2.phi_star,
-        lambda0=lam_cert if st2 is Status.CERTIFIED else t2.lambda0,
-        proofs=(rec,),
-    )
-    out = replace(
-        out,
-        theorem2=t2,
-        theorem3=_theorem3(result.theorem3, prover, problem, A, v1_cert, t2.c2, m),
-        prop1=_prop1(result.prop1, prover, problem, A, m),
-    )
-    return replace(out, rigorous=rig), prover.results
-
-
-def _theorem3(t3, prover, problem, A, v1_cert, c2, m):
-    """Theorem 3's flow condition at ``(1 - m) delta0`` and at the plant with ``lambda0 / (1 - m)``,
-    and the reset condition (R) with certified ``c2`` and ``v1``. A sampled failure of (R) or of
-    ``rho < delta0`` is already a refutation: sampled maxima are attained values, so the true ones
-    are no smaller."""
-    if t3.status is not Status.SAMPLED:
-        return t3
-    ctrl, gains, plant = problem.controller, problem.gains, problem.plant
-    delta_c = (1 - m) * t3.delta0
-    p1, r1 = prover(
-        FlowClaim(ctrl, gains, A, t3.decay, Perturbation(Theorem.THEOREM3, rho=delta_c)),
-        f"flow condition (F) at rho = {delta_c:.6g}, no phi or gamma drift",
-    )
-    lam_c = t3.lambda0 / (1 - m)
-    drift = theorem3_drift(plant, gains.kI, v1_cert, t3.reset_period, lam_c)
-    p2, r2 = prover(
-        FlowClaim(ctrl, gains, A, t3.decay, Perturbation(Theorem.THEOREM3, rho=plant.rho, drift=drift)),
-        f"flow condition (F) for the plant at lambda = {lam_c:.6g}",
-    )
-    c2_cert = (1 + m) * c2
-    p3, r3 = prover(XiGainClaim(ctrl, gains, A, c2_cert), f"|d_xi W| <= {c2_cert:.6g} W^(2/3)")
-    margin = reset_margin(t3.decay, c2_cert, plant, gains.kI, v1_cert)
-    st = _status(p1, p2, p3)
-    if st is Status.CERTIFIED and margin <= 0:
-        st = Status.UNCERTIFIED
-    ok = st is Status.CERTIFIED
-    return replace(
-        t3,
-        status=st,
-        delta0_sampled=t3.delta0,
-        lambda0_sampled=t3.lambda0,
-        delta0_certified=delta_c if ok else None,
-        lambda0_certified=lam_c if ok else None,
-        delta0=delta_c if ok else t3.delta0,
-        lambda0=lam_c if ok else t3.lambda0,
-        reset_margin=margin if ok else t3.reset_margin,
-        reason="" if ok else f"certified bounds give a reset margin of {margin:.4g}",
-        proofs=(r1, r2, r3),
-    )
-
-
-def _prop1(pr, prover, problem, A, m):
-    if pr.status is not Status.SAMPLED:
-        return pr
-    ctrl, gains, plant = problem.controller, problem.gains, problem.plant
-    lam_c = pr.lambda0 / (1 - m)
-    perturbation = Perturbation(Theorem.PROP1, rho=plant.rho, drift=prop1_Phi(plant) / lam_c)
-    p, rec = prover(
-        FlowClaim(ctrl, gains, A, pr.decay, perturbation),
-        f"Proposition 1's flow condition for the plant at lambda = {lam_c:.6g}",
-    )
-    st = _status(p)
-    ok = st is Status.CERTIFIED
-    return replace(
-        pr,
-        status=st,
-        lambda0_sampled=pr.lambda0,
-        lambda0_certified=lam_c if ok else None,
-        lambda0=lam_c if ok else pr.lambda0,
-        proofs=(rec,),
-    )
+    if t1.status is not Status.CERTIFIED:
+        if t1.status is Status.REFUTED:
+            na = "Theorem 1 is refuted by the rigorous stage"
+            return replace(
+                out,
+                theorem2=Theorem2(Status.NOT_APPLICABLE, reason=na),
+                theorem3=Theorem3(Status.NOT_APPLICABLE, reason=na),
+                prop1=Prop1(Status.NOT_APPLICABLE, reason=na),
+            )
+        return out
+    fraction = result.input["decay_fraction"]
+    t2, c2 = certify_theorem2(result.theorem2, prover, problem, t1, fraction, user, result.input["initial_state"])
+    v1_lo = hyp.H3.proofs[0].best if hyp.H3.proofs else None  # |d_r V1| at a point, soundly: max >= it
+    v1 = (hyp.H3.v1_certified, v1_lo)
+    t3 = certify_theorem3(result.theorem3, prover, problem, t1, t2, c2, v1, result.input["reset_period"])
+    pr1 = certify_prop1(result.prop1, prover, problem, t1, t2)
+    return replace(out, theorem2=t2, theorem3=t3, prop1=pr1)

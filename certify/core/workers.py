@@ -1,0 +1,98 @@
+"""Local worker processes that never outlive the run that started them.
+
+:class:`LocalPool` forks ``workers`` processes (fork: the work and what it closes over need not be
+picklable, only each task's arguments and results). Each worker
+
+- asks the kernel to send it ``SIGTERM`` when its parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``), and
+  also watches its parent itself, exiting within half a second once the parent is gone (other systems,
+  or a parent killed between fork and ``prctl``);
+- ignores ``SIGINT``: Ctrl-C reaches the whole process group, and it is the parent's to handle.
+
+The parent shuts the pool down on every way out of the ``with`` block, including exceptions and the
+``SystemExit`` that :func:`exit_on_signals` raises for ``SIGTERM`` and ``SIGHUP``, and terminates workers
+that are still busy, so nothing keeps computing after the run ends.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+
+__all__ = ["LocalPool", "exit_on_signals", "serial_map"]
+
+_PR_SET_PDEATHSIG = 1
+
+
+def serial_map(fn: Callable, items: Iterable) -> Iterator:
+    """``map`` in this process: the executor of a run with one worker."""
+    return map(fn, items)
+
+
+def _die_with(parent: int) -> None:
+    """Worker initialiser: exit when ``parent`` is gone (see the module docstring)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        except OSError:
+            pass
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    if os.getppid() != parent:
+        os._exit(1)
+    threading.Thread(target=watch, daemon=True).start()
+
+
+class LocalPool:
+    """``workers`` forked processes with an ordered ``map``; a context manager that always cleans up."""
+
+    def __init__(self, workers: int):
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"`workers` must be a positive integer, got {workers!r}.")
+        if "fork" not in multiprocessing.get_all_start_methods():
+            raise ValueError("`workers` > 1 needs the fork start method, unavailable on this platform.")
+        self.workers = workers
+        self._pool = ProcessPoolExecutor(
+            workers, mp_context=multiprocessing.get_context("fork"), initializer=_die_with, initargs=(os.getpid(),)
+        )
+
+    def map(self, fn: Callable, items: Iterable) -> Iterator:
+        return self._pool.map(fn, items)
+
+    def close(self) -> None:
+        """Stop the workers now: pending tasks are cancelled and busy workers terminated."""
+        processes = list(getattr(self._pool, "_processes", {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for p in processes:
+            if p.is_alive():
+                p.terminate()
+        for p in processes:
+            p.join(timeout=2)
+
+    def __enter__(self) -> LocalPool:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def exit_on_signals() -> None:
+    """Turn ``SIGTERM`` and ``SIGHUP`` into ``SystemExit`` in this (main) process, so that ``finally`` blocks and
+    context managers run: worker pools stop, checkpoints are written, partial outputs are removed."""
+
+    def handler(signum, frame):
+        raise SystemExit(128 + signum)
+
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, handler)

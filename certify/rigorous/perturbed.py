@@ -1,0 +1,175 @@
+"""The rigorous perturbed theorems: Theorem 2, Theorem 3 and Proposition 1 at the decay ``d' = fraction d``,
+with ``d`` Theorem 1's certified decay (paper Theorems 2-3, Proposition 1; docs/theory.md §3-5).
+
+Each constant is a certified extremum (:mod:`.objectives`); the plant's ``rho`` refutes Theorem 3 (or
+Proposition 1) at this ``d'`` when a point shows ``delta0 <= rho``; condition (R) is certified with the
+certified upper bounds of ``c2`` and ``v1`` and refuted with lower bounds from points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from certify.core.conditions import prop1_Phi, reset_margin, theorem3_drift
+from certify.core.problem import Problem
+from certify.core.results import Prop1, Status, Theorem1, Theorem2, Theorem3
+from certify.sampled.perturbed import initial_settling_bound
+
+from .objectives import Constant, ConstantObjective
+from .optimise import Outcome, SignClaim
+from .prover import Prover
+
+__all__ = ["certify_prop1", "certify_theorem2", "certify_theorem3"]
+
+
+def _objective(constant: Constant, problem: Problem, t1: Theorem1, decay: float = 0.0, **kw) -> ConstantObjective:
+    return ConstantObjective(constant, problem.controller, problem.gains, A=t1.A, decay=decay, **kw)
+
+
+def certify_theorem2(
+    t2: Theorem2, prover: Prover, problem: Problem, t1: Theorem1, fraction: float, user: dict, initial_state
+) -> tuple[Theorem2, tuple]:
+    """``phi*`` and ``c2`` at ``d' = fraction d_cert``; ``lambda0 = phibar / phi*``.
+
+    **Returns:** the theorem and ``(c2 certified upper bound, c2 lower bound at a point)`` for (R).
+    """
+    decay, plant = fraction * t1.d_certified, problem.plant
+    c2_obj = _objective(Constant.C2, problem, t1)
+    mc, rec_c2 = prover(c2_obj, f"|d_xi W| <= c2 W^(2/3) with A = {t1.A:.6g}, c2 = max |d_xi W| / W^(2/3)")
+    c2 = (-mc.lower if np.isfinite(mc.lower) else None, -mc.upper if np.isfinite(mc.upper) else None)
+    obj = _objective(Constant.PHI_STAR, problem, t1, decay)
+    if "phi_star" in user:
+        phi = user["phi_star"]
+        claim = SignClaim(phi, strict=False, stop=True)
+        m, rec = prover(obj, f"Wdot + {phi:.6g} |d_xi W| <= -{decay:.6g} W^(2/3)", claim, t2.argmin)
+        holds, phi_cert = m.lower >= phi, phi
+    else:
+        statement = f"Wdot + phi* |d_xi W| <= -{decay:.6g} W^(2/3), phi* = min (-Wdot - d' W^(2/3)) / |d_xi W|"
+        m, rec = prover(obj, statement, SignClaim(0.0), t2.argmin)
+        holds, phi_cert = m.lower > 0, m.lower
+    status = Status.CERTIFIED if holds else Status.REFUTED if m.outcome is Outcome.REFUTED else Status.UNCERTIFIED
+    ok = status is Status.CERTIFIED
+    lam = plant.phibar / phi_cert if ok else None
+    bound = None
+    if ok and initial_state is not None:
+        scale = lam if lam > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
+        bound = initial_settling_bound(problem, t1.A, decay, initial_state, scale)
+    out = replace(
+        t2,
+        status=status,
+        decay=decay,
+        phi_star_sampled=t2.phi_star,
+        lambda0_sampled=t2.lambda0,
+        phi_star_certified=phi_cert if ok else None,
+        lambda0_certified=lam,
+        phi_star=phi_cert if ok else t2.phi_star,
+        lambda0=lam if ok else t2.lambda0,
+        c2=c2[0] if c2[0] is not None else t2.c2,
+        phi_star_paper=(t1.d_certified - decay) / c2[0] if ok and c2[0] else t2.phi_star_paper,
+        settling_time_bound=bound if ok else t2.settling_time_bound,
+        settling_time_lambda=(lam if lam and lam > 0 else 1.0) if ok and bound is not None else t2.settling_time_lambda,
+        proofs=(rec, rec_c2),
+    )
+    return out, c2
+
+
+def certify_theorem3(
+    t3: Theorem3,
+    prover: Prover,
+    problem: Problem,
+    t1: Theorem1,
+    t2: Theorem2,
+    c2: tuple,
+    v1: tuple,
+    reset_period: float,
+) -> Theorem3:
+    """``delta0`` against the plant's ``rho``, the plant's ``lambda0`` and condition (R) at Theorem 2's ``d'``."""
+    if t3.status is Status.NOT_APPLICABLE or t2.status is not Status.CERTIFIED:
+        return t3
+    plant, gains, decay = problem.plant, problem.gains, t2.decay
+    rho = plant.rho
+    obj = _objective(Constant.DELTA0, problem, t1, decay)
+    m, rec = prover(
+        obj, f"flow condition (F) at rho = delta0 = min (...) with d' = {decay:.6g}", SignClaim(rho, strict=True)
+    )
+    proofs, delta0 = [rec], m.lower if np.isfinite(m.lower) else None
+    common = dict(decay=decay, delta0_sampled=t3.delta0, lambda0_sampled=t3.lambda0)
+    if m.outcome is Outcome.REFUTED:
+        reason = f"the plant's rho = {rho:.4g} is not below delta0: a point has delta0 <= {m.upper:.4g}"
+        return replace(t3, status=Status.REFUTED, reason=reason, proofs=tuple(proofs), **common)
+    if not m.lower > rho:
+        return replace(
+            t3, status=Status.UNCERTIFIED, reason="rho < delta0 was not proved", proofs=tuple(proofs), **common
+        )
+    v1_cert, v1_lo = v1
+    unit = theorem3_drift(plant, gains.kI, v1_cert, reset_period)
+    ml, rec_l = prover(
+        _objective(Constant.THEOREM3_SCALE, problem, t1, decay, rho=rho, unit=unit),
+        f"flow condition (F) for the plant: 1/lambda0 = min (...) with d' = {decay:.6g}",
+        SignClaim(0.0),
+    )
+    proofs.append(rec_l)
+    lam = 1 / ml.lower if ml.lower > 0 else None
+    margin = reset_margin(decay, c2[0], plant, gains.kI, v1_cert) if c2[0] is not None else None
+    best_margin = reset_margin(decay, c2[1], plant, gains.kI, v1_lo) if None not in (c2[1], v1_lo) else None
+    if margin is not None and margin > 0 and lam is not None:
+        status, reason = Status.CERTIFIED, ""
+    elif best_margin is not None and best_margin <= 0:
+        status = Status.REFUTED
+        reason = f"reset condition (R) fails: m_R <= {best_margin:.4g} with c2 and v1 attained at points"
+    else:
+        status, reason = Status.UNCERTIFIED, "the certified bounds do not decide (R) or lambda0"
+    ok = status is Status.CERTIFIED
+    return replace(
+        t3,
+        status=status,
+        delta0=delta0,
+        delta0_certified=delta0,
+        delta_gamma=2 * delta0 / (1 + delta0),
+        lambda0_certified=lam if ok else None,
+        lambda0=lam if lam is not None else t3.lambda0,
+        reset_margin=margin if margin is not None else t3.reset_margin,
+        reason=reason,
+        proofs=tuple(proofs),
+        **common,
+    )
+
+
+def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2: Theorem2) -> Prop1:
+    """``delta0'`` against the plant's ``rho`` and ``lambda0 = Phi / Phi*`` at Theorem 2's ``d'``."""
+    if pr.status is Status.NOT_APPLICABLE or t2.status is not Status.CERTIFIED:
+        return pr
+    plant, decay = problem.plant, t2.decay
+    rho = plant.rho
+    m, rec = prover(
+        _objective(Constant.PROP1_DELTA0, problem, t1, decay),
+        f"Proposition 1's flow condition at rho = delta0' with d' = {decay:.6g}",
+        SignClaim(rho),
+    )
+    common = dict(decay=decay, delta0_sampled=pr.delta0, lambda0_sampled=pr.lambda0)
+    if m.outcome is Outcome.REFUTED:
+        reason = f"the plant's rho = {rho:.4g} is not below delta0': a point has delta0' <= {m.upper:.4g}"
+        return replace(pr, status=Status.REFUTED, reason=reason, proofs=(rec,), **common)
+    if not m.lower > rho:
+        return replace(pr, status=Status.UNCERTIFIED, reason="rho < delta0' was not proved", proofs=(rec,), **common)
+    mp, rec_p = prover(
+        _objective(Constant.PROP1_PHI_STAR, problem, t1, decay, rho=rho),
+        f"Proposition 1's flow condition for the plant: Phi* = min (...) with d' = {decay:.6g}",
+        SignClaim(0.0),
+    )
+    ok = mp.lower > 0
+    lam = prop1_Phi(plant) / mp.lower if ok else None
+    return replace(
+        pr,
+        status=Status.CERTIFIED if ok else Status.UNCERTIFIED,
+        delta0=m.lower,
+        delta0_certified=m.lower,
+        Phi_star=mp.lower if ok else pr.Phi_star,
+        lambda0_certified=lam,
+        lambda0=lam if ok else pr.lambda0,
+        reason="" if ok else "Phi* > 0 was not proved",
+        proofs=(rec, rec_p),
+        **common,
+    )

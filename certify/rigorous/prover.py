@@ -1,0 +1,139 @@
+"""One certified extremum at a time: the budget, the executor and the evidence of the rigorous stage.
+
+:class:`Prover` runs :func:`certify.rigorous.optimise.minimise` on an objective of
+:mod:`certify.rigorous.objectives` and turns the result into a :class:`~certify.core.results.Proof` in the
+constant's own sense (an upper bound for a maximum), seeding the search with the sampled extremum,
+evaluated soundly on its chart. It keeps every result for certificates.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mpmath
+import numpy as np
+
+from certify.core.problem import Problem
+from certify.core.results import Counterexample, Proof
+
+from .charts import locate, point_params
+from .objectives import ConstantObjective, Sense
+from .optimise import Minimum, Outcome, SignClaim, minimise, point_upper_bound
+
+__all__ = ["Evidence", "Prover", "counterexample_at"]
+
+
+@dataclass(frozen=True)
+class Evidence:
+    """A certified statement ``f >= bound`` (``> bound`` if ``strict``) on the sphere and the minimisation behind it."""
+
+    objective: ConstantObjective
+    bound: float
+    strict: bool
+    minimum: Minimum
+
+
+def counterexample_at(problem: Problem, point, what: str, claim: str) -> Counterexample:
+    """The 50-digit value of ``what`` (``V``, ``H1`` ratio, ``d_r V1 u0``) at a point of the sphere of ``R^r``."""
+    from certify.core.conditions import h1_ratio, h2_product
+    from controllers.arith.floats import mpmath_namespace
+
+    with mpmath.workdps(50):
+        t = problem.mp_terms(point)
+        value = {
+            "V": lambda: t.V0,
+            "H1": lambda: h1_ratio(t, mpmath_namespace),
+            "H2": lambda: h2_product(problem.controller, t, mpmath_namespace),
+        }[what]()
+        return Counterexample(tuple(float(c) for c in point), float(value), mpmath.nstr(value, 20), claim)
+
+
+class Prover:
+    """Minimisations under one budget (``seconds``, ``max_boxes`` per constant) and relative ``gap``."""
+
+    def __init__(
+        self,
+        problem: Problem,
+        *,
+        gap: float,
+        seconds: float,
+        max_boxes: int,
+        keep: bool,
+        executor_map: Callable,
+        progress: bool,
+    ):
+        self.problem = problem
+        self.gap, self.seconds, self.max_boxes, self.keep = gap, seconds, max_boxes, keep
+        self.executor_map, self.progress = executor_map, progress
+        self.evidence: list[Evidence] = []
+
+    def _seed(self, objective: ConstantObjective, point) -> tuple | None:
+        """The sampled extremum ``point``, located on a chart and evaluated soundly: a start for ``U``."""
+        if point is None:
+            return None
+        found = locate(objective.charts(), point)
+        if found is None:
+            return None
+        chart, params = found
+        value = float(point_upper_bound(*objective.ratio(chart, point_params(chart, params[None, :])))[0])
+        return (value, tuple(params), chart.label) if np.isfinite(value) else None
+
+    def __call__(
+        self, objective: ConstantObjective, statement: str, claim: SignClaim | None = None, seed=None
+    ) -> tuple[Minimum, Proof]:
+        clock = time.perf_counter()
+        m = minimise(
+            objective,
+            gap=self.gap,
+            claim=claim,
+            upper=self._seed(objective, seed),
+            max_boxes=self.max_boxes,
+            seconds=self.seconds,
+            keep=self.keep,
+            executor_map=self.executor_map,
+        )
+        proof = self.record(objective, m, statement)
+        if self.progress:
+            bound = "-" if proof.bound is None else f"{proof.bound:.6g}"
+            print(
+                f"  {objective.name}: {m.outcome.value}, bound {bound}, gap {proof.gap or 0:.2%}, {m.boxes} boxes, "
+                f"{time.perf_counter() - clock:.1f} s",
+                file=sys.stderr,
+                flush=True,
+            )
+        if m.outcome is not Outcome.REFUTED and np.isfinite(m.lower):
+            stop = claim is not None and claim.stop
+            bound = claim.threshold if stop else m.lower
+            strict = claim.strict if stop else False
+            if not stop or claim.holds(m.lower):
+                self.evidence.append(Evidence(objective, bound, strict, m))
+        return m, proof
+
+    def point_of(self, objective: ConstantObjective, m: Minimum) -> tuple | None:
+        """The point of ``R^r`` or ``R^{r+1}`` where ``m``'s best value was attained."""
+        if not m.point:
+            return None
+        chart = next(c for c in objective.charts() if c.label == m.chart)
+        return tuple(float(x) for x in chart.point(np.asarray(m.point)))
+
+    def record(self, objective: ConstantObjective, m: Minimum, statement: str) -> Proof:
+        sign = -1.0 if objective.sense is Sense.MAX else 1.0
+        bound = sign * m.lower if np.isfinite(m.lower) else None
+        best = sign * m.upper if np.isfinite(m.upper) else None
+        gap = m.gap if bound is not None and best is not None else None
+        return Proof(
+            constant=objective.name,
+            statement=statement,
+            outcome=m.outcome.value,
+            bound=bound,
+            best=best,
+            gap=gap,
+            boxes=m.boxes,
+            seconds=m.seconds,
+            point=self.point_of(objective, m),
+            chart=m.chart or None,
+            open_leaves=m.open_leaves,
+        )
