@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from pathlib import Path
 
@@ -540,6 +541,9 @@ def _apply_config(parser, argv: list[str]) -> list[str]:
 
 
 def main(argv=None) -> int:
+    from certify.core.workers import exit_on_signals
+
+    exit_on_signals()  # SIGTERM, SIGHUP: stop the workers and clean up, like Ctrl-C
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -559,6 +563,9 @@ def main(argv=None) -> int:
     except (UsageError, InvalidParameterError) as exc:
         print(f"certify: error: {exc}", file=sys.stderr)
         return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("certify: interrupted", file=sys.stderr)
+        return 128 + signal.SIGINT
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 
-__all__ = ["LocalPool", "exit_on_signals", "serial_map"]
+__all__ = ["LocalPool", "exit_on_signals", "fork_map", "serial_map"]
 
 _PR_SET_PDEATHSIG = 1
 
@@ -85,6 +85,51 @@ class LocalPool:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _fork_worker(task: Callable, indices: range, send, parent: int) -> None:
+    _die_with(parent)
+    for i in indices:
+        try:
+            send.send((i, True, task(i)))
+        except BaseException as exc:  # reported to the parent, which re-raises it
+            send.send((i, False, exc))
+            break
+    send.close()
+
+
+def fork_map(task: Callable[[int], object], count: int, workers: int) -> list:
+    """``[task(i) for i in range(count)]`` over up to ``workers`` forked processes (indices dealt round-robin).
+
+    ``task`` is inherited through fork, so it may be a closure; only its results travel (pickled). The
+    workers die with this process (module docstring), and are terminated if anything goes wrong here.
+    """
+    if workers == 1 or count <= 1:
+        return [task(i) for i in range(count)]
+    context = multiprocessing.get_context("fork")
+    procs, results = [], [None] * count
+    try:
+        for w in range(min(workers, count)):
+            recv, send = context.Pipe(duplex=False)
+            p = context.Process(
+                target=_fork_worker, args=(task, range(w, count, workers), send, os.getpid()), daemon=True
+            )
+            p.start()
+            send.close()
+            procs.append((p, recv, len(range(w, count, workers))))
+        for _, recv, n in procs:
+            for _ in range(n):
+                i, ok, value = recv.recv()
+                if not ok:
+                    raise value
+                results[i] = value
+    finally:
+        for p, recv, _ in procs:
+            if p.is_alive():
+                p.terminate()
+            p.join(timeout=2)
+            recv.close()
+    return results
 
 
 def exit_on_signals() -> None:

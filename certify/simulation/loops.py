@@ -49,7 +49,6 @@ import multiprocessing
 import sys
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
@@ -57,6 +56,7 @@ from pathlib import Path
 import numpy as np
 
 from certify.core.sphere import face_points
+from certify.core.workers import fork_map
 from controllers import InvalidParameterError, Weights, components, make_controller
 from controllers.arith.floats import NumpyNamespace
 from controllers.host import HostGains
@@ -446,28 +446,6 @@ def _run(system, X, nodes, is_jump, record, method, jump, blowup, progress):
     return np.stack(records), before, dead_at
 
 
-_task = None  # in a worker process of _forked_map: the task, inherited through fork, never pickled
-
-
-def _install(task):
-    global _task
-    _task = task
-
-
-def _run_installed(i):
-    return _task(i)
-
-
-def _forked_map(task, count: int, workers: int) -> list:
-    """``[task(i) for i in range(count)]`` over up to ``workers`` processes forked from this one
-    (so ``task`` and what it closes over need not be picklable; only the results are)."""
-    if workers == 1 or count == 1:
-        return [task(i) for i in range(count)]
-    context = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(min(workers, count), mp_context=context, initializer=_install, initargs=(task,)) as pool:
-        return list(pool.map(_run_installed, range(count)))
-
-
 def _check_workers(workers) -> int:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InvalidParameterError(f"`workers` must be a positive integer, got {workers!r}.")
@@ -543,7 +521,7 @@ def integrate(
         )
 
     try:
-        parts = _forked_map(run, len(chunks), workers)
+        parts = fork_map(run, len(chunks), workers)
     finally:
         bar.close()
     fields = dict(
@@ -942,4 +920,4 @@ def write_paper_data(
         )
         return loop_report(sim, scenario="paper", tol=tol)
 
-    return _forked_map(task, len(runs), _check_workers(workers))
+    return fork_map(task, len(runs), _check_workers(workers))

@@ -1,0 +1,111 @@
+"""Worker processes never outlive the run: stopping the tool stops all of it."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from certify.core.workers import LocalPool, fork_map
+
+
+def _children(pid: int) -> set[int]:
+    """Live processes whose parent is ``pid`` (from /proc)."""
+    out = set()
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                fields = open(f"/proc/{entry}/stat").read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                out.add(int(entry))
+    return out
+
+
+def _alive(pids) -> set[int]:
+    alive = set()
+    for pid in pids:
+        try:
+            state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z":
+            alive.add(pid)
+    return alive
+
+
+def test_fork_map_runs_closures_in_order_and_leaves_no_process():
+    offset = 7  # a closure: inherited through fork, never pickled
+    assert fork_map(lambda i: i * i + offset, 9, 2) == [i * i + offset for i in range(9)]
+    assert not _children(os.getpid())
+
+
+def test_fork_map_reraises_a_task_error_and_stops_the_workers():
+    def task(i):
+        if i == 3:
+            raise ValueError("task 3 failed")
+        time.sleep(0.05)
+        return i
+
+    with pytest.raises(ValueError, match="task 3 failed"):
+        fork_map(task, 8, 2)
+    time.sleep(0.2)
+    assert not _children(os.getpid())
+
+
+def test_closing_a_pool_terminates_busy_workers():
+    pool = LocalPool(2)
+    futures = pool.map(time.sleep, [30, 30])
+    time.sleep(1.0)
+    workers = _children(os.getpid())
+    assert len(workers) >= 2
+    pool.close()
+    time.sleep(0.5)
+    assert not _alive(workers)
+    del futures
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGKILL])
+def test_killing_a_running_proof_leaves_no_worker(tmp_path, sig):
+    """A long r = 3 proof on two workers; the main process gets ``sig``; a second later no worker is left."""
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "certify.cli",
+            "check",
+            "--order",
+            "3",
+            "--gains",
+            "1,2,40",
+            "--samples",
+            "2000",
+            "--time-budget",
+            "120",
+            "--quiet",
+        ],
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        workers = set()
+        while time.monotonic() < deadline and len(workers) < 2:
+            workers = _children(proc.pid)
+            time.sleep(0.2)
+        assert len(workers) >= 2, "the proof never started its workers"
+        time.sleep(1.0)  # in the middle of the proof
+        proc.send_signal(sig)
+        proc.wait(timeout=30)
+        time.sleep(1.0)
+        assert not _alive(workers), f"workers left after {sig.name}"
+        err = proc.stderr.read()
+        assert "Traceback" not in err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
