@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 from pathlib import Path
@@ -105,6 +106,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="prove this value instead of the sampled one: c, v1, A, d or phi_star (repeatable)",
     )
     rig.add_argument("--certificate", type=Path, help="write the proof (claims and final boxes) to this file")
+    rig.add_argument(
+        "--checkpoint",
+        type=Path,
+        metavar="FILE",
+        help="save the rigorous stage's progress to FILE every few seconds and when interrupted",
+    )
+    rig.add_argument(
+        "--resume",
+        type=Path,
+        metavar="FILE",
+        help="continue the run a --checkpoint FILE was written for (same tuning and options)",
+    )
     recheck = sub.add_parser(
         "recheck", parents=[common], help="re-evaluate every box of a certificate file independently"
     )
@@ -309,12 +322,17 @@ def _run_check(args) -> int:
             max_boxes=args.max_boxes,
             claims=tuple(args.claim),
             keep_boxes=args.certificate is not None,
+            checkpoint=args.checkpoint,
+            resume=args.resume,
             progress=True if args.verbose else False if args.quiet else None,
         )
-    elif args.claim or args.certificate:
-        raise UsageError("`--claim` and `--certificate` need the rigorous stage (drop `--no-rigorous`)")
+    elif args.claim or args.certificate or args.checkpoint or args.resume:
+        raise UsageError(
+            "`--claim`, `--certificate`, `--checkpoint` and `--resume` need the rigorous stage (drop `--no-rigorous`)"
+        )
     check_file(args.json, "--json")
     check_file(args.certificate, "--certificate")
+    _check_checkpoint_options(args)
     result, certificate = certify_tuning(
         args.order,
         args.controller,
@@ -479,6 +497,22 @@ def _run_recheck(args) -> int:
         f"({outcome.claims} claims, {outcome.boxes} boxes re-evaluated)"
     )
     return EXIT_OK if outcome.confirmed else EXIT_REFUTED
+
+
+def _check_checkpoint_options(args) -> None:
+    """``--checkpoint`` may replace only a checkpoint of this tool; ``--resume`` must name one."""
+    from certify.rigorous.checkpoint import is_checkpoint
+    from reports.output import OutputError
+
+    if args.checkpoint is not None:
+        path = args.checkpoint
+        parent = path.resolve().parent
+        if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+            raise OutputError(f"`--checkpoint`: the folder `{parent}` does not exist or is not writable")
+        if path.is_dir() or (path.exists() and not is_checkpoint(path)):
+            raise OutputError(f"`--checkpoint`: `{path}` exists and is not a checkpoint written by hostcert")
+    if args.resume is not None and not is_checkpoint(args.resume):
+        raise OutputError(f"`--resume`: `{args.resume}` is not a checkpoint written by hostcert")
 
 
 def _paper_data(stage: Path, args) -> list[str]:

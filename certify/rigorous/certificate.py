@@ -16,47 +16,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers import make_controller
-from controllers.host import HostGains
-from controllers.synthesised import Synthesised
-
 from .charts import box_params
-from .objectives import Constant, ConstantObjective
+from .objectives import ConstantObjective
 from .optimise import lower_bound
 
 __all__ = ["CERTIFICATE_FORMAT", "RecheckResult", "certificate_data", "recheck"]
 
 CERTIFICATE_FORMAT = 3  # 3: statements f >= bound of certified extrema (objectives), leaves per chart
 _BATCH = 8192
-
-
-def _objective_data(obj: ConstantObjective) -> dict:
-    ctrl = obj.controller
-    data = dict(
-        constant=obj.constant.value,
-        controller=ctrl.name,
-        order=ctrl.r,
-        gains=list(ctrl.gains),
-        A=obj.A,
-        decay=obj.decay,
-        rho=obj.rho,
-        unit=obj.unit,
-    )
-    if obj.gains is not None:
-        data.update(kP=obj.gains.kP, kI=obj.gains.kI)
-    if ctrl.lyapunov == "synthesised":
-        data["lyapunov"] = ctrl.spec()
-    return data
-
-
-def _objective_from(data: dict) -> ConstantObjective:
-    ctrl = make_controller(data["controller"], data["order"], data["gains"])
-    if "lyapunov" in data:
-        ctrl = Synthesised.from_spec(ctrl, data["lyapunov"])
-    gains = HostGains(data["kP"], data["kI"]) if "kP" in data else None
-    return ConstantObjective(
-        Constant(data["constant"]), ctrl, gains, A=data["A"], decay=data["decay"], rho=data["rho"], unit=data["unit"]
-    )
 
 
 def certificate_data(evidence) -> dict:
@@ -66,9 +33,7 @@ def certificate_data(evidence) -> dict:
         if not item.minimum.leaves:
             raise ValueError("the proof kept no boxes: run it with `keep_boxes=True`.")
         charts = [dict(chart=label, lo=lo.tolist(), hi=hi.tolist()) for label, (lo, hi) in item.minimum.leaves.items()]
-        claims.append(
-            dict(objective=_objective_data(item.objective), bound=item.bound, strict=item.strict, charts=charts)
-        )
+        claims.append(dict(objective=item.objective.spec(), bound=item.bound, strict=item.strict, charts=charts))
     return dict(format=CERTIFICATE_FORMAT, claims=claims)
 
 
@@ -129,7 +94,7 @@ def _check(data) -> RecheckResult:
         return RecheckResult(False, 0, 0, f"unknown certificate format {found!r}")
     total = 0
     for item in data["claims"]:
-        objective = _objective_from(item["objective"])
+        objective = ConstantObjective.from_spec(item["objective"])
         charts = {c.label: c for c in objective.charts()}
         stored = {c["chart"]: c for c in item["charts"]}
         if set(stored) != set(charts):

@@ -119,6 +119,44 @@ class ConstantObjective:
     def name(self) -> str:
         return self.constant.value
 
+    def spec(self) -> dict:
+        """The objective as plain data (certificates, checkpoints): enough to rebuild it."""
+        ctrl = self.controller
+        data = dict(
+            constant=self.constant.value,
+            controller=ctrl.name,
+            order=ctrl.r,
+            gains=list(ctrl.gains),
+            A=self.A,
+            decay=self.decay,
+            rho=self.rho,
+            unit=self.unit,
+        )
+        if self.gains is not None:
+            data.update(kP=self.gains.kP, kI=self.gains.kI)
+        if ctrl.lyapunov == "synthesised":
+            data["lyapunov"] = ctrl.spec()
+        return data
+
+    @classmethod
+    def from_spec(cls, data: dict) -> ConstantObjective:
+        from controllers import make_controller
+        from controllers.synthesised import Synthesised
+
+        ctrl = make_controller(data["controller"], data["order"], data["gains"])
+        if "lyapunov" in data:
+            ctrl = Synthesised.from_spec(ctrl, data["lyapunov"])
+        gains = HostGains(data["kP"], data["kI"]) if "kP" in data else None
+        return cls(
+            Constant(data["constant"]),
+            ctrl,
+            gains,
+            A=data["A"],
+            decay=data["decay"],
+            rho=data["rho"],
+            unit=data["unit"],
+        )
+
     @property
     def sense(self) -> Sense:
         return Sense.MAX if self.constant in _MAXIMA else Sense.MIN

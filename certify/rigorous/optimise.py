@@ -19,7 +19,10 @@ The batch step (:func:`split_and_bound`) is a pure function of its arguments, so
 
 from __future__ import annotations
 
+import contextlib
 import enum
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -34,6 +37,7 @@ from .charts import Chart, bisect, box_params, initial_boxes, point_params
 __all__ = [
     "Objective",
     "Minimum",
+    "Search",
     "Outcome",
     "SignClaim",
     "lower_bound",
@@ -234,6 +238,61 @@ class _Leaves:
         return low
 
 
+@dataclass
+class Search:
+    """The state of a minimisation between two rounds: what a checkpoint holds and a resumed run continues."""
+
+    leaves: list[_Leaves]
+    closed_min: float = np.inf
+    best: tuple = (np.inf, (), "")
+    boxes: int = 0
+    elapsed: float = 0.0
+
+    @property
+    def open_count(self) -> int:
+        return sum(len(x.lower) for x in self.leaves)
+
+    @property
+    def lower(self) -> float:
+        return min([self.closed_min] + [float(x.lower.min()) for x in self.leaves if len(x.lower)])
+
+    def to_arrays(self) -> tuple[dict, dict]:
+        """``(arrays, meta)``: numpy arrays per chart and the scalars, for an ``.npz`` file."""
+        arrays = {}
+        for k, x in enumerate(self.leaves):
+            dim = x.lo.shape[1]
+            arrays.update(
+                {
+                    f"open_lo_{k}": x.lo,
+                    f"open_hi_{k}": x.hi,
+                    f"open_lower_{k}": x.lower,
+                    f"closed_lo_{k}": np.concatenate(x.closed_lo) if x.closed_lo else np.empty((0, dim)),
+                    f"closed_hi_{k}": np.concatenate(x.closed_hi) if x.closed_hi else np.empty((0, dim)),
+                }
+            )
+        meta = dict(
+            charts=[x.chart.label for x in self.leaves],
+            closed_min=self.closed_min,
+            best=[self.best[0], list(self.best[1]), self.best[2]],
+            boxes=self.boxes,
+            elapsed=self.elapsed,
+        )
+        return arrays, meta
+
+    @classmethod
+    def from_arrays(cls, charts: list[Chart], arrays, meta: dict) -> Search:
+        if meta["charts"] != [c.label for c in charts]:
+            raise ValueError("the saved search covers other charts.")
+        leaves = []
+        for k, chart in enumerate(charts):
+            x = _Leaves(chart, arrays[f"open_lo_{k}"], arrays[f"open_hi_{k}"], arrays[f"open_lower_{k}"])
+            if len(arrays[f"closed_lo_{k}"]):
+                x.closed_lo, x.closed_hi = [arrays[f"closed_lo_{k}"]], [arrays[f"closed_hi_{k}"]]
+            leaves.append(x)
+        best = (float(meta["best"][0]), tuple(meta["best"][1]), meta["best"][2])
+        return cls(leaves, float(meta["closed_min"]), best, int(meta["boxes"]), float(meta["elapsed"]))
+
+
 def _select(leaves: list[_Leaves], count: int) -> list[np.ndarray]:
     """Per chart, the mask of its leaves among the ``count`` smallest lower bounds overall."""
     sizes = [len(x.lower) for x in leaves]
@@ -254,6 +313,68 @@ def _task(args):
     return split_and_bound(*args)
 
 
+def _start(objective: Objective, initial: int, upper) -> Search:
+    search = Search([], best=(np.inf, (), "") if upper is None else upper)
+    for chart in objective.charts():
+        lo, hi = initial_boxes(chart, initial)
+        search.leaves.append(_Leaves(chart, lo, hi, _bounds(objective, chart, lo, hi)))
+        search.boxes += len(lo)
+        mids = 0.5 * lo + 0.5 * hi
+        values = _point_values(objective, chart, mids)
+        i = int(np.argmin(values))
+        if values[i] < search.best[0]:
+            search.best = (float(values[i]), tuple(float(x) for x in mids[i]), chart.label)
+    return search
+
+
+def _round(search: Search, objective: Objective, batch: int, split: str, keep: bool, executor_map) -> None:
+    """Refine the open leaves with the smallest lower bounds; the state changes only once every task is back,
+    so an interruption in between leaves the search as it was before the round."""
+    masks = _select(search.leaves, max(batch, search.open_count // 4))
+    tasks, owners = [], []
+    for k, (x, mask) in enumerate(zip(search.leaves, masks)):
+        idx = np.flatnonzero(mask)
+        for j in range(0, len(idx), batch):
+            part = idx[j : j + batch]
+            tasks.append((objective, x.chart, x.lo[part], x.hi[part], x.lower[part], split))
+            owners.append(k)
+    results = list(executor_map(_task, tasks))
+    with _signals_deferred():
+        _commit(search, masks, owners, results, keep)
+
+
+@contextlib.contextmanager
+def _signals_deferred():
+    """Hold back SIGINT, SIGTERM and SIGHUP (in the main thread) while the search is being updated, so that an
+    interruption finds it either before or after a round, never in between."""
+    main = threading.current_thread() is threading.main_thread()
+    blocked = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, blocked) if main else None
+    try:
+        yield
+    finally:
+        if previous is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _commit(search: Search, masks, owners, results, keep: bool) -> None:
+    for x, mask in zip(search.leaves, masks):
+        x.lo, x.hi, x.lower = x.lo[~mask], x.hi[~mask], x.lower[~mask]
+    for k, children in zip(owners, results):
+        x = search.leaves[k]
+        search.boxes += children.boxes
+        x.lo = np.concatenate([x.lo, children.lo])
+        x.hi = np.concatenate([x.hi, children.hi])
+        x.lower = np.concatenate([x.lower, children.lower])
+        if len(children.stuck_lo):  # final: no float inside a side
+            if keep:
+                x.closed_lo.append(children.stuck_lo)
+                x.closed_hi.append(children.stuck_hi)
+            search.closed_min = min(search.closed_min, float(children.stuck_lower.min()))
+        if children.best < search.best[0]:
+            search.best = (children.best, tuple(float(v) for v in children.best_point), x.chart.label)
+
+
 def minimise(
     objective: Objective,
     *,
@@ -268,6 +389,9 @@ def minimise(
     keep: bool = False,
     executor_map: Callable = _serial_map,
     progress: Callable | None = None,
+    resume: Search | None = None,
+    checkpoint: Callable[[Search], None] | None = None,
+    checkpoint_every: float = 5.0,
 ) -> Minimum:
     """Certified ``min f`` to a relative ``gap`` (module docstring).
 
@@ -276,85 +400,66 @@ def minimise(
     - ``claim``: a :class:`SignClaim` decided on the way (refuted by a point, certified by the bound);
     - ``upper``: a known point value ``(value, chart parameters, chart label)`` (e.g. a sampled minimiser,
       evaluated soundly by the caller) to start ``U`` from;
-    - ``max_boxes``, ``seconds``: the budget (enclosures evaluated, wall time);
+    - ``max_boxes``, ``seconds``: the budget (enclosures evaluated, wall time, both counted over resumed runs);
     - ``batch``: leaves per task; each round refines at least ``batch`` and at most a quarter of the open leaves;
     - ``initial``: each chart starts cut into this many equal boxes;
     - ``split``: ``collapse`` or ``widest`` (:func:`_axes`);
     - ``keep``: keep every leaf, for a certificate;
     - ``executor_map``: ``map(fn, items)`` that runs the tasks (serially by default);
-    - ``progress``: called with ``(lower, upper, boxes, open leaves)`` after each round.
+    - ``progress``: called with ``(lower, upper, boxes, open leaves)`` after each round;
+    - ``resume``: a saved :class:`Search` to continue; ``checkpoint``: called with the search between rounds
+      every ``checkpoint_every`` seconds, and once more if the run is interrupted (by an exception, such as
+      Ctrl-C or the ``SystemExit`` of a signal), with the state before the interrupted round.
     """
     if split not in SPLITS:
         raise ValueError(f"`split` must be one of {', '.join(SPLITS)}, got {split!r}.")
     start = time.perf_counter()
-    charts = objective.charts()
-    leaves, boxes = [], 0
-    best = (np.inf, (), "") if upper is None else upper
-    for chart in charts:
-        lo, hi = initial_boxes(chart, initial)
-        leaves.append(_Leaves(chart, lo, hi, _bounds(objective, chart, lo, hi)))
-        boxes += len(lo)
-        mids = 0.5 * lo + 0.5 * hi
-        values = _point_values(objective, chart, mids)
-        i = int(np.argmin(values))
-        if values[i] < best[0]:
-            best = (float(values[i]), tuple(float(x) for x in mids[i]), chart.label)
-    closed_min, outcome = np.inf, Outcome.BUDGET
-    while True:
-        U = best[0]
-        if claim is not None and claim.fails(U):
-            outcome = Outcome.REFUTED
-            break
-        level = U - gap * abs(U) if np.isfinite(U) else np.inf
-        if claim is not None and claim.stop:
-            level = claim.threshold if not claim.strict else np.nextafter(claim.threshold, np.inf)
-        for x in leaves:
-            closed_min = min(closed_min, x.close(x.lower >= level, keep))
-        open_count = sum(len(x.lower) for x in leaves)
-        if open_count == 0:
-            outcome = Outcome.CONVERGED if closed_min >= level else Outcome.STUCK
-            break
-        if boxes >= max_boxes or time.perf_counter() - start > seconds:
-            break
-        masks = _select(leaves, max(batch, open_count // 4))
-        tasks, owners = [], []
-        for x, mask in zip(leaves, masks):
-            idx = np.flatnonzero(mask)
-            for k in range(0, len(idx), batch):
-                part = idx[k : k + batch]
-                tasks.append((objective, x.chart, x.lo[part], x.hi[part], x.lower[part], split))
-                owners.append(x)
-        for x, mask in zip(leaves, masks):
-            x.lo, x.hi, x.lower = x.lo[~mask], x.hi[~mask], x.lower[~mask]
-        for x, children in zip(owners, executor_map(_task, tasks)):
-            boxes += children.boxes
-            x.lo = np.concatenate([x.lo, children.lo])
-            x.hi = np.concatenate([x.hi, children.hi])
-            x.lower = np.concatenate([x.lower, children.lower])
-            if len(children.stuck_lo):  # final: no float inside a side
-                if keep:
-                    x.closed_lo.append(children.stuck_lo)
-                    x.closed_hi.append(children.stuck_hi)
-                closed_min = min(closed_min, float(children.stuck_lower.min()))
-            if children.best < best[0]:
-                best = (children.best, tuple(float(v) for v in children.best_point), x.chart.label)
-        if progress is not None:
-            lower_now = min([closed_min] + [float(x.lower.min()) for x in leaves if len(x.lower)])
-            progress(lower_now, best[0], boxes, sum(len(x.lower) for x in leaves))
-    lower = min([closed_min] + [float(x.lower.min()) for x in leaves if len(x.lower)])
+    search = _start(objective, initial, upper) if resume is None else resume
+    spent = search.elapsed
+    saved = time.monotonic()
+    outcome = Outcome.BUDGET
+    try:
+        while True:
+            search.elapsed = spent + time.perf_counter() - start
+            U = search.best[0]
+            if claim is not None and claim.fails(U):
+                outcome = Outcome.REFUTED
+                break
+            level = U - gap * abs(U) if np.isfinite(U) else np.inf
+            if claim is not None and claim.stop:
+                level = claim.threshold if not claim.strict else np.nextafter(claim.threshold, np.inf)
+            for x in search.leaves:
+                search.closed_min = min(search.closed_min, x.close(x.lower >= level, keep))
+            if search.open_count == 0:
+                outcome = Outcome.CONVERGED if search.closed_min >= level else Outcome.STUCK
+                break
+            if search.boxes >= max_boxes or search.elapsed > seconds:
+                break
+            if checkpoint is not None and time.monotonic() - saved > checkpoint_every:
+                checkpoint(search)
+                saved = time.monotonic()
+            _round(search, objective, batch, split, keep, executor_map)
+            if progress is not None:
+                progress(search.lower, search.best[0], search.boxes, search.open_count)
+    except BaseException:
+        if checkpoint is not None:
+            search.elapsed = spent + time.perf_counter() - start
+            checkpoint(search)
+        raise
     kept = {}
     if keep:
-        for x in leaves:
+        for x in search.leaves:
             kept[x.chart.label] = (np.concatenate(x.closed_lo + [x.lo]), np.concatenate(x.closed_hi + [x.hi]))
+    best = search.best
     return Minimum(
         objective.name,
         outcome,
-        lower,
+        search.lower,
         best[0],
         best[1],
         best[2],
-        boxes,
-        time.perf_counter() - start,
-        sum(len(x.lower) for x in leaves),
+        search.boxes,
+        search.elapsed,
+        search.open_count,
         kept,
     )

@@ -8,6 +8,7 @@ evaluated soundly on its chart. It keeps every result for certificates.
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from collections.abc import Callable
@@ -20,6 +21,7 @@ from certify.core.problem import Problem
 from certify.core.results import Counterexample, Proof
 
 from .charts import locate, point_params
+from .checkpoint import Checkpoint
 from .objectives import ConstantObjective, Sense
 from .optimise import Minimum, Outcome, SignClaim, minimise, point_upper_bound
 
@@ -64,11 +66,13 @@ class Prover:
         keep: bool,
         executor_map: Callable,
         progress: bool,
+        checkpoint: Checkpoint | None = None,
     ):
         self.problem = problem
         self.gap, self.seconds, self.max_boxes, self.keep = gap, seconds, max_boxes, keep
-        self.executor_map, self.progress = executor_map, progress
+        self.executor_map, self.progress, self.checkpoint = executor_map, progress, checkpoint
         self.evidence: list[Evidence] = []
+        self.calls = 0
 
     def _seed(self, objective: ConstantObjective, point) -> tuple | None:
         """The sampled extremum ``point``, located on a chart and evaluated soundly: a start for ``U``."""
@@ -85,16 +89,7 @@ class Prover:
         self, objective: ConstantObjective, statement: str, claim: SignClaim | None = None, seed=None
     ) -> tuple[Minimum, Proof]:
         clock = time.perf_counter()
-        m = minimise(
-            objective,
-            gap=self.gap,
-            claim=claim,
-            upper=self._seed(objective, seed),
-            max_boxes=self.max_boxes,
-            seconds=self.seconds,
-            keep=self.keep,
-            executor_map=self.executor_map,
-        )
+        m = self._minimise(objective, claim, seed)
         proof = self.record(objective, m, statement)
         if self.progress:
             bound = "-" if proof.bound is None else f"{proof.bound:.6g}"
@@ -111,6 +106,35 @@ class Prover:
             if not stop or claim.holds(m.lower):
                 self.evidence.append(Evidence(objective, bound, strict, m))
         return m, proof
+
+    def _minimise(self, objective: ConstantObjective, claim: SignClaim | None, seed) -> Minimum:
+        """The minimisation, or what the checkpoint being resumed has of it (finished, or its search to continue)."""
+        index, cp = self.calls, self.checkpoint
+        self.calls += 1
+        claim_data = None if claim is None else [claim.threshold, claim.strict, claim.stop]
+        key = json.dumps(
+            dict(objective=objective.spec(), claim=claim_data, gap=self.gap, keep=self.keep), sort_keys=True
+        )
+        saved = cp.lookup(index, key, objective.charts()) if cp is not None else None
+        if isinstance(saved, Minimum):
+            m = saved
+        else:
+            m = minimise(
+                objective,
+                gap=self.gap,
+                claim=claim,
+                upper=self._seed(objective, seed),
+                max_boxes=self.max_boxes,
+                seconds=self.seconds,
+                keep=self.keep,
+                executor_map=self.executor_map,
+                resume=saved,
+                checkpoint=None if cp is None else (lambda search: cp.progress(index, key, search)),
+                checkpoint_every=5.0 if cp is None else cp.every,
+            )
+        if cp is not None:
+            cp.finished(index, key, m)
+        return m
 
     def point_of(self, objective: ConstantObjective, m: Minimum) -> tuple | None:
         """The point of ``R^r`` or ``R^{r+1}`` where ``m``'s best value was attained."""

@@ -16,6 +16,7 @@ proves a user's value instead: certified, refuted at a point, or uncertified.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -23,6 +24,7 @@ from certify.core.problem import Problem
 from certify.core.results import CheckResult, Prop1, Status, Theorem1, Theorem2, Theorem3
 from certify.core.workers import LocalPool, serial_map
 
+from .checkpoint import Checkpoint
 from .objectives import Constant, ConstantObjective
 from .optimise import Outcome, SignClaim
 from .perturbed import certify_prop1, certify_theorem2, certify_theorem3
@@ -47,6 +49,9 @@ class RigorOptions:
     claims: tuple = ()
     progress: bool | None = None
     keep_boxes: bool = False
+    checkpoint: Path | None = None  # write the stage's progress here (certify/rigorous/checkpoint.py)
+    resume: Path | None = None  # continue the run this checkpoint was written for
+    checkpoint_every: float = 5.0
 
     def __post_init__(self):
         from controllers.validation import InvalidParameterError
@@ -210,6 +215,10 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
     progress = sys.stderr.isatty() if options.progress is None else options.progress
     pool = _executor(options.workers)
     try:
+        run = dict(input=result.input, claims=sorted(user.items()), gap=options.gap, keep=options.keep_boxes)
+        checkpoint = None
+        if options.checkpoint is not None or options.resume is not None:
+            checkpoint = Checkpoint(options.checkpoint, options.resume, run, options.checkpoint_every)
         prover = Prover(
             problem,
             gap=options.gap,
@@ -218,6 +227,7 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
             keep=options.keep_boxes,
             executor_map=pool.map if pool else serial_map,
             progress=progress,
+            checkpoint=checkpoint,
         )
         out = _certify(result, prover, problem, user)
     finally:

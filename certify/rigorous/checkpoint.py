@@ -1,0 +1,149 @@
+"""Checkpoints of the rigorous stage: a long proof survives an interruption (docs/theory.md §6.5).
+
+A checkpoint (``--checkpoint FILE``, a NumPy ``.npz`` file) holds the run's input and, for each
+minimisation the stage has made, in order, its result (finished) or its search state (the one in
+progress: open and closed leaves with their bounds, the best point, boxes and seconds spent). It is
+written atomically (beside, then renamed) every few seconds between two rounds and once more when the
+run is interrupted (Ctrl-C, ``SIGTERM``, ``SIGHUP``, the budget), so at most the last interval is lost
+(with ``SIGKILL``, the interval since the last write).
+
+``--resume FILE`` runs the stage again: the sampled stage is deterministic for its seed, so the stage makes
+the same minimisations in the same order; those the file has finished are taken from it, the one in
+progress continues from its state, and the run ends with the result it would have had without the
+interruption (time budgets count the seconds already spent).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import uuid
+from pathlib import Path
+
+import numpy as np
+
+from reports.output import GENERATOR, OutputError
+
+from .optimise import Minimum, Outcome, Search
+
+__all__ = ["CHECKPOINT_FORMAT", "Checkpoint", "is_checkpoint"]
+
+CHECKPOINT_FORMAT = 1
+
+
+def _meta(path: Path) -> dict | None:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+    except (OSError, ValueError, KeyError, EOFError):
+        return None
+    return meta if isinstance(meta, dict) and str(meta.get("generator", "")).startswith(GENERATOR) else None
+
+
+def is_checkpoint(path: Path) -> bool:
+    """Whether ``path`` holds a checkpoint written by this tool (so that it may be replaced)."""
+    return _meta(Path(path)) is not None
+
+
+class Checkpoint:
+    """The checkpoint of one run: ``path`` to write (or ``None``), ``resume`` to read (or ``None``).
+
+    ``run`` identifies the run (the sampled result's input); a resumed file must have been written for it.
+    """
+
+    def __init__(self, path: Path | None, resume: Path | None, run: dict, every: float = 5.0):
+        self.path, self.every = (None if path is None else Path(path)), every
+        self.run = json.loads(json.dumps(run))
+        self.done: list[tuple[str, Minimum]] = []
+        self.current: tuple[int, str, Search | None] | None = None
+        self._saved: dict[int, tuple] = {}
+        self._arrays: dict = {}
+        if resume is not None:
+            self._load(Path(resume))
+
+    # -- reading ----------------------------------------------------------------------------------------
+
+    def _load(self, path: Path) -> None:
+        meta = _meta(path)
+        if meta is None:
+            raise OutputError(f"`--resume`: `{path}` is not a checkpoint written by {GENERATOR}")
+        if meta.get("run") != self.run:
+            raise OutputError(f"`--resume`: `{path}` was written for another run (other tuning or options)")
+        with np.load(path, allow_pickle=False) as data:
+            self._arrays = {k: data[k] for k in data.files if k != "meta"}
+        for i, call in enumerate(meta["calls"]):
+            self._saved[i] = (call["key"], call)
+
+    def lookup(self, index: int, key: str, charts) -> Minimum | Search | None:
+        """The finished result or the saved search of the ``index``-th minimisation, if its ``key`` matches."""
+        if index not in self._saved or self._saved[index][0] != key:
+            return None
+        call = self._saved[index][1]
+        prefix = f"c{index}_"
+        arrays = {k[len(prefix) :]: v for k, v in self._arrays.items() if k.startswith(prefix)}
+        if call["kind"] == "search":
+            return Search.from_arrays(charts, arrays, call["search"])
+        leaves = {label: (arrays[f"lo_{k}"], arrays[f"hi_{k}"]) for k, label in enumerate(call.get("leaves", []))}
+        m = call["minimum"]
+        return Minimum(
+            m["name"],
+            Outcome(m["outcome"]),
+            m["lower"],
+            m["upper"],
+            tuple(m["point"]),
+            m["chart"],
+            m["boxes"],
+            m["seconds"],
+            m["open_leaves"],
+            leaves,
+        )
+
+    # -- writing ----------------------------------------------------------------------------------------
+
+    def finished(self, index: int, key: str, m: Minimum) -> None:
+        """Record the ``index``-th minimisation as finished, and write the file."""
+        if len(self.done) == index:
+            self.done.append((key, m))
+        self.current = None
+        self.write()
+
+    def progress(self, index: int, key: str, search: Search) -> None:
+        """Record the state of the minimisation in progress, and write the file."""
+        self.current = (index, key, search)
+        self.write()
+
+    def write(self) -> None:
+        if self.path is None:
+            return
+        arrays, calls = {}, []
+        for i, (key, m) in enumerate(self.done):
+            labels = list(m.leaves)
+            for k, label in enumerate(labels):
+                arrays[f"c{i}_lo_{k}"], arrays[f"c{i}_hi_{k}"] = m.leaves[label]
+            minimum = dict(
+                name=m.name,
+                outcome=m.outcome.value,
+                lower=m.lower,
+                upper=m.upper,
+                point=list(m.point),
+                chart=m.chart,
+                boxes=m.boxes,
+                seconds=m.seconds,
+                open_leaves=m.open_leaves,
+            )
+            calls.append(dict(key=key, kind="done", minimum=minimum, leaves=labels))
+        if self.current is not None:
+            index, key, search = self.current
+            state, meta = search.to_arrays()
+            arrays.update({f"c{index}_{k}": v for k, v in state.items()})
+            calls.append(dict(key=key, kind="search", search=meta))
+        meta = dict(generator=GENERATOR, format=CHECKPOINT_FORMAT, run=self.run, calls=calls)
+        tmp = self.path.with_name(f".{self.path.name}.{uuid.uuid4().hex}.tmp")
+        try:
+            with open(tmp, "xb") as f:
+                np.savez(f, meta=np.array(json.dumps(meta)), **arrays)
+            os.replace(tmp, self.path)
+        except OSError as exc:
+            raise OutputError(f"`--checkpoint`: cannot write `{self.path}`: {exc.strerror}") from None
+        finally:
+            tmp.unlink(missing_ok=True)
