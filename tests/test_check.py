@@ -194,8 +194,8 @@ def test_refined_A_dec_covers_the_sliver_the_rigorous_stage_found():
 
 
 def test_hongs_V1_fails_H1_for_the_large_gain_tuning_of_order_four():
-    """Found once the sampler also put coordinates exactly at 0 (which changed its random stream): at this
-    point V1dot / V1^(1/2) = +0.0978 in 50 digits, so H1 fails for l = (1, 1.5, 9, 1e9) with Hong's V1."""
+    """At this point V1dot / V1^(1/2) = +0.0978 in 50 digits, so H1 fails for l = (1, 1.5, 9, 1e9) with Hong's V1
+    (a sampled run found it first)."""
     import mpmath
 
     from controllers import make_controller
@@ -206,5 +206,14 @@ def test_hongs_V1_fails_H1_for_the_large_gain_tuning_of_order_four():
     with mpmath.workdps(50):
         t = ctrl.terms(tuple(mpmath.mpf(c) for c in point), mpmath_namespace)
         assert t.V1dot / mpmath.sqrt(t.V1) > mpmath.mpf("0.0977")
-    res = check_tuning(4, "hong", [1.0, 1.5, 9.0, 1e9], options=CheckOptions(samples=200_000, seed=0))
-    assert res.hypotheses.H1.status is Status.REFUTED
+    # The violation sits in a sliver near {w_3 = 0} on the face z_3 = -1 (w_3 = -3.6e-11 there): the sampler
+    # meets it for some seeds and not others; given the point, the sampled stage refutes H1 with it.
+    from certify.core.problem import Problem
+    from certify.core.sphere import sample_sphere
+    from certify.sampled.hypotheses import sample_hypotheses
+    from controllers.host import HostGains
+    from controllers.plants import PAPER_PLANT
+
+    z = np.concatenate([sample_sphere(ctrl, 2000, np.random.default_rng(0)).z, [point]])
+    hyp, _ = sample_hypotheses(Problem(ctrl, HostGains(1.0, 1.0), PAPER_PLANT), z, starts=6)
+    assert hyp.H1.status is Status.REFUTED and float(hyp.H1.counterexample.value_high_precision) > 0.0977

@@ -1,10 +1,11 @@
 """Samples of the homogeneous unit spheres of ``R^r`` and ``R^{r+1}`` (THEORY 0, 6).
 
 The sphere of ``R^r`` is the surface of the cube ``[-1, 1]^r``. Besides
-uniform points on its faces, structured points sit near the sets where the
-error variables vanish (``z_i = v_{i-1}``, log-uniform offsets), near and
-on ``z_i = 0`` and near the faces' edges: violations of the hypotheses live in
-such thin regions.
+uniform points on its faces, points sit on the coordinate strata ``{z_i = 0}``
+and their intersections (sets of their own, sampled densely), and structured
+points near the sets where the error variables vanish (``z_i = v_{i-1}``,
+log-uniform offsets), near and on ``z_i = 0`` and near the faces' edges:
+violations of the hypotheses live in such thin regions.
 
 The sphere of ``R^{r+1}`` is covered as the branch-and-bound covers it: the
 ``z`` faces (``zhat`` on the sphere of ``R^r``, ``|xi| <= 1``) and the ``xi``
@@ -102,13 +103,50 @@ def _signed_log_uniform(rng, size, low=-9.0, high=0.0):
     return rng.choice([-1.0, 1.0], size=size) * 10.0 ** rng.uniform(low, high, size=size)
 
 
+def _near_error_zero_sets(controller, z: np.ndarray, pick: np.ndarray, rng) -> None:
+    """Move ``z_{i+1}`` to ``v_i(z_1..z_i) + offset`` (log-uniform, sometimes exactly 0) where ``pick[i]`` says so:
+    points near (and on) the zero set of the error ``w_{i+1}``, where the controller's terms are least smooth."""
+    m, r = z.shape
+    for i in range(1, r):
+        padded = z.copy()
+        padded[:, i:] = 0.0
+        with np.errstate(invalid="ignore", divide="ignore"):  # padded points may be 0: only v is used
+            v = controller.terms(components(padded)).v[i - 1]
+        offset = _signed_log_uniform(rng, m, -12.0, 0.0) * (1 + np.abs(v))
+        offset[rng.random(m) < 0.05] = 0.0
+        z[pick[i], i] = (v + offset)[pick[i]]
+
+
+def _strata(controller, m: int, rng) -> np.ndarray:
+    """``m`` points on the strata ``{z_i = 0 for i in S}`` of the faces, for every nonempty set ``S`` of free
+    coordinates (``|S|`` uniform in ``1..r-1``), half of them also near the error zero sets inside the stratum.
+    The strata are where ``|z_i|^a`` terms are least smooth: a violation can live on one and nowhere else."""
+    r = controller.r
+    if r == 1 or m == 0:
+        return np.empty((0, r))
+    rows = np.arange(m)
+    z = rng.uniform(-1, 1, size=(m, r))
+    axis, side = rng.integers(0, r, size=m), rng.choice([-1.0, 1.0], size=m)
+    size = rng.integers(1, r, size=m)
+    keys = rng.random((m, r))
+    keys[rows, axis] = 2.0  # the face coordinate is never zeroed
+    zero = np.argsort(np.argsort(keys, axis=1), axis=1) < size[:, None]
+    z[zero] = 0.0
+    z[rows, axis] = side
+    structured = rng.random(m) < 0.5
+    pick = [None] + [structured & ~zero[:, i] & (axis != i) & (rng.random(m) < 0.6) for i in range(1, r)]
+    _near_error_zero_sets(controller, z, pick, rng)
+    return Weights(r).project(z)  # a dilation keeps the zeros
+
+
 def sample_sphere(controller, n: int, rng: np.random.Generator) -> SphereSample:
-    """``n`` points of the sphere of ``R^r``: half uniform on the faces, half structured."""
+    """``n`` points of the sphere of ``R^r``: three eighths uniform on the faces, one eighth on the coordinate
+    strata (:func:`_strata`), half structured (near the error zero sets, near and on ``z_i = 0``, near edges)."""
     r = controller.r
     weights = Weights(r)
     n_uniform = n - n // 2
-    uniform = face_points(r, n_uniform, rng)
-    parts = [uniform]
+    n_strata = n // 8 if r > 1 else 0
+    parts = [face_points(r, n_uniform - n_strata, rng), _strata(controller, n_strata, rng)]
     m = n - n_uniform
     if m:
         near = rng.uniform(-1, 1, size=(m, r))
@@ -117,16 +155,7 @@ def sample_sphere(controller, n: int, rng: np.random.Generator) -> SphereSample:
         # Exactly 0 too: a C^1 term such as |z_i|^{5/4} has a derivative steep near z_i = 0 (|z_i|^{1/4}),
         # so a violation can live in a sliver |z_i| < 1e-9 that log-uniform offsets rarely reach.
         near[rng.random((m, r)) < 0.05] = 0.0
-        for i in range(1, r):
-            # z_{i+1} = v_i + offset: close to the zero set of w_{i+1} (exactly on it for offset 0).
-            pick = rng.random(m) < 0.6
-            padded = near.copy()
-            padded[:, i:] = 0.0
-            with np.errstate(invalid="ignore", divide="ignore"):  # padded points may be 0: only v is used
-                v = controller.terms(components(padded)).v[i - 1]
-            offset = _signed_log_uniform(rng, m, -12.0, 0.0) * (1 + np.abs(v))
-            offset[rng.random(m) < 0.05] = 0.0
-            near[pick, i] = (v + offset)[pick]
+        _near_error_zero_sets(controller, near, [None] + [rng.random(m) < 0.6 for _ in range(1, r)], rng)
         near[np.all(near == 0, axis=1), -1] = 1.0
         structured = weights.project(near)
         edge = rng.random((m, r)) < 0.1
