@@ -57,11 +57,13 @@ class PaperOptions:
     progress: bool | None = None
 
     def __post_init__(self):
-        CheckOptions(samples=self.samples, seed=self.seed)  # validates `samples`
+        CheckOptions(samples=self.samples, seed=self.seed)  # validates `samples` and `seed`
         for name in ("rigorous_seconds", "tuning_seconds", "horizon", "h"):
             check_positive(name, getattr(self, name))
-        if self.batch < 0:
-            raise InvalidParameterError(f"`batch` must be >= 0, got {self.batch}.")
+        for name, low in (("batch", 0), ("workers", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise InvalidParameterError(f"`{name}` must be an integer >= {low}, got {value!r}.")
 
 
 _T0 = time.perf_counter()

@@ -27,7 +27,7 @@ from certify.sampled.stage import CheckOptions
 from certify.synthesis.cutting_planes import SynthesisOptions, synthesise
 from controllers import make_controller
 from controllers.plants import PAPER_PLANT, PlantBounds
-from controllers.validation import InvalidParameterError, check_order
+from controllers.validation import InvalidParameterError, check_order, check_positive
 
 from .api import certify_tuning
 
@@ -58,6 +58,17 @@ class TuningOptions:
             raise InvalidParameterError(f"`lyapunov` must be hong or synthesised, got {self.lyapunov!r}.")
         if self.objective not in OBJECTIVES:
             raise InvalidParameterError(f"`objective` must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}.")
+        CheckOptions(samples=self.samples, seed=self.seed)  # validates `samples` and `seed`
+        check_positive("seconds", self.seconds)
+        check_positive("max_gain", self.max_gain)
+        if not 0 < self.margin_fraction <= 1:
+            raise InvalidParameterError(f"`margin_fraction` must lie in (0, 1], got {self.margin_fraction!r}.")
+        if self.start is not None:
+            start = [check_positive(f"start[{i}]", g) for i, g in enumerate(self.start)]
+            if max(start, default=1.0) > self.max_gain:  # each level searches from its start up to max_gain
+                raise InvalidParameterError(f"`max_gain` must be at least every gain of `start`, got {self.max_gain}.")
+        elif self.max_gain < 1:
+            raise InvalidParameterError(f"`max_gain` must be at least the default start 1, got {self.max_gain}.")
 
 
 @dataclass(frozen=True)

@@ -23,13 +23,15 @@ import mpmath
 
 from certify.core.results import CheckResult, Counterexample, Proof, Prop1, Status, Theorem2, Theorem3
 from certify.sampled.stage import Problem
+from controllers.validation import InvalidParameterError, check_nonnegative, check_positive
 
 from .branch_and_bound import Outcome, ProofResult, prove
 from .claims import FlowClaim, HypothesisClaim, XiGainClaim
 
-__all__ = ["RigorOptions", "certify_result", "CLAIMABLE"]
+__all__ = ["RigorOptions", "certify_result", "CLAIMABLE", "NONNEGATIVE_CLAIMS"]
 
 CLAIMABLE = ("c", "v1", "A", "d", "phi_star")
+NONNEGATIVE_CLAIMS = ("v1",)  # a bound on |d_r V1|; c, A, d and phi* must be positive for the theorems to say anything
 
 
 @dataclass(frozen=True)
@@ -47,10 +49,15 @@ class RigorOptions:
 
     def __post_init__(self):
         if not (0 <= self.margin < 1):
-            raise ValueError(f"`margin` must lie in [0, 1), got {self.margin}.")
-        for name, _ in self.claims:
+            raise InvalidParameterError(f"`margin` must lie in [0, 1), got {self.margin}.")
+        check_positive("seconds", self.seconds)
+        for name, value in (("max_boxes", self.max_boxes), ("workers", 1 if self.workers is None else self.workers)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InvalidParameterError(f"`{name}` must be a positive integer, got {value!r}.")
+        for name, value in self.claims:
             if name not in CLAIMABLE:
-                raise ValueError(f"`claim` names one of {', '.join(CLAIMABLE)}, got {name!r}.")
+                raise InvalidParameterError(f"`claim` names one of {', '.join(CLAIMABLE)}, got {name!r}.")
+            (check_nonnegative if name in NONNEGATIVE_CLAIMS else check_positive)(f"claim {name}", value)
 
 
 RETRIES = 6  # a refuted sampled-derived c or d is retried below the value at the counterexample

@@ -61,6 +61,10 @@ class CheckOptions:
     def __post_init__(self):
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 100:
             raise InvalidParameterError(f"`samples` must be an integer >= 100, got {self.samples!r}.")
+        for name, low in (("seed", 0), ("refine_starts", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise InvalidParameterError(f"`{name}` must be an integer >= {low}, got {value!r}.")
         if not (0 < self.decay_fraction < 1):
             raise InvalidParameterError(f"`decay_fraction` must lie in (0, 1), got {self.decay_fraction}.")
         check_positive("reset_period", self.reset_period)

@@ -40,6 +40,7 @@ from certify.sampled.box_program import SolverError
 from controllers import Weights, components
 from controllers.arith.floats import mpmath_namespace
 from controllers.synthesised import Synthesised, default_basis, flow_rows
+from controllers.validation import InvalidParameterError, check_positive
 
 __all__ = [
     "SynthesisOptions",
@@ -71,15 +72,14 @@ class SynthesisOptions:
     solver: str = "HIGHS"
 
     def __post_init__(self):
-        for name in ("samples", "positivity_samples", "batch", "fresh", "cuts", "rounds", "refine"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"`{name}` must be a positive integer, got {value!r}.")
+        for name in ("samples", "positivity_samples", "batch", "fresh", "cuts", "rounds", "refine", "seed"):
+            value, low = getattr(self, name), 0 if name == "seed" else 1
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise InvalidParameterError(f"`{name}` must be an integer >= {low}, got {value!r}.")
         if not 0 < self.keep <= 1:
-            raise ValueError(f"`keep` must lie in (0, 1], got {self.keep!r}.")
+            raise InvalidParameterError(f"`keep` must lie in (0, 1], got {self.keep!r}.")
         for name in ("bound", "eps", "eta_max"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"`{name}` must be positive, got {getattr(self, name)!r}.")
+            check_positive(name, getattr(self, name))
 
 
 @dataclass(frozen=True)
