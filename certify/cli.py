@@ -1,228 +1,22 @@
-"""The ``certify`` command line."""
+"""The ``certify`` command line: each command's run, its summary and its exit code.
+
+The parser, the domain of every option and the checks across options are in
+:mod:`certify.cli_parser`; bad input never gets past them to a computation.
+"""
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
-from controllers import CONTROLLERS
-from controllers.plants import PAPER_PLANT, PlantBounds
+from controllers.plants import PlantBounds
 from controllers.validation import InvalidParameterError
 from reports.output import check_file, check_folder, write_folder, write_json
 
-from . import __version__
+from .cli_parser import COMMANDS, UsageError, build_parser, check_arguments, prepare
 
 EXIT_OK, EXIT_ERROR, EXIT_REFUTED = 0, 1, 2
-COMMANDS = ("check", "recheck", "paper", "tune", "simulate")
-
-EPILOG = """exit codes:
-  0  every requested claim holds (certified, or holds on the samples for a sampled run)
-  2  a claim is refuted or could not be certified
-  1  bad input or internal error"""
-
-
-class UsageError(Exception):
-    """Bad command-line input: reported in one line, exit code 1."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise UsageError(message)
-
-
-def _gains(text: str) -> list[float]:
-    try:
-        return [float(g) for g in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"`--gains` must be comma-separated numbers, got {text!r}") from None
-
-
-def _add_tuning(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("tuning and plant (defaults: the paper's plant)")
-    g.add_argument("--order", type=int, required=True, help="order r of the chain of integrators")
-    g.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
-    g.add_argument("--gains", type=_gains, required=True, help="l1,...,lr")
-    g.add_argument("--kp", type=float, default=1.0, help="proportional gain kP >= 1")
-    g.add_argument("--ki", type=float, default=1.0, help="integral gain kI > 0")
-    _add_plant(g)
-
-
-def _add_plant(g) -> None:
-    g.add_argument("--gamma-min", type=float, default=PAPER_PLANT.gamma_m)
-    g.add_argument("--gamma-max", type=float, default=PAPER_PLANT.gamma_M)
-    g.add_argument("--gamma-dot-max", type=float, default=PAPER_PLANT.gammabar)
-    g.add_argument("--phi-dot-max", type=float, default=PAPER_PLANT.phibar)
-    g.add_argument("--phi-max", type=float, default=PAPER_PLANT.phi_M)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog="certify",
-        description="Prove or refute finite-time stability of a HOST controller on a perturbed chain of integrators.",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("--version", action="version", version=f"hostcert {__version__}")
-    parser.add_argument("--config", type=Path, help="TOML file of options (keys: option names; flags override it)")
-    common = argparse.ArgumentParser(add_help=False)
-    verbosity = common.add_mutually_exclusive_group()
-    verbosity.add_argument("--quiet", action="store_true", help="print only the summary")
-    verbosity.add_argument("--verbose", action="store_true", help="also print progress of every stage")
-    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
-    check = sub.add_parser(
-        "check",
-        parents=[common],
-        help="constants of Theorems 1-3 and Proposition 1 for one tuning",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    _add_tuning(check)
-    check.add_argument("--decay-fraction", type=float, default=0.5, help="d' = fraction * d (default 0.5)")
-    check.add_argument("--samples", type=int, default=200_000, help="points on the sphere of R^(r+1)")
-    check.add_argument("--seed", type=int, default=0)
-    check.add_argument("--reset-period", type=float, default=1.0, help="h of Theorem 3 (resets at n h / lambda)")
-    check.add_argument("--json", type=Path, help="write the result as JSON to this file")
-    _add_lyapunov(check)
-    rig = check.add_argument_group("rigorous stage (interval branch-and-bound over the whole sphere)")
-    rig.add_argument("--no-rigorous", action="store_true", help="stop after sampling (every value stays 'sampled')")
-    rig.add_argument(
-        "--margin",
-        type=float,
-        default=0.05,
-        help="certified bounds are (1 -+ margin) times the sampled ones (default 0.05)",
-    )
-    rig.add_argument("--time-budget", type=float, default=120.0, help="seconds per claim and chart (default 120)")
-    rig.add_argument("--max-boxes", type=int, default=2_000_000, help="boxes per claim and chart")
-    rig.add_argument(
-        "--claim",
-        action="append",
-        type=_claim,
-        default=[],
-        metavar="NAME=VALUE",
-        help="prove this value instead of the sampled one: c, v1, A, d or phi_star (repeatable)",
-    )
-    rig.add_argument("--certificate", type=Path, help="write the proof (claims and final boxes) to this file")
-    recheck = sub.add_parser(
-        "recheck", parents=[common], help="re-evaluate every box of a certificate file independently"
-    )
-    recheck.add_argument("certificate", type=Path)
-    paper = sub.add_parser(
-        "paper",
-        parents=[common],
-        help="the paper's example end to end (the default command)",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    _add_paper_options(paper)
-    tune = sub.add_parser(
-        "tune",
-        parents=[common],
-        help="an admissible tuning, level by level, with its certificate",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    tg = tune.add_argument_group("order, controller and plant (defaults: the paper's plant)")
-    tg.add_argument("--order", type=int, required=True)
-    tg.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
-    _add_plant(tg)
-    tune.add_argument(
-        "--objective",
-        choices=["lambda0", "decay"],
-        default="lambda0",
-        help="smallest Theorem 2 lambda0 (default) or largest d",
-    )
-    tune.add_argument("--time-budget", type=float, default=300.0, help="seconds for the whole search")
-    tune.add_argument("--start", type=_gains, help="starting gains l1,...,lr (lower bounds)")
-    tune.add_argument("--max-gain", type=float, default=1e9)
-    tune.add_argument("--samples", type=int, default=20_000)
-    tune.add_argument("--seed", type=int, default=0)
-    tune.add_argument("--no-rigorous", action="store_true", help="return the sampled certificate only")
-    tune.add_argument("--json", type=Path, help="write the tuning and its certificate to this file")
-    _add_lyapunov(tune)
-    simulate = sub.add_parser(
-        "simulate",
-        parents=[common],
-        help="closed-loop simulations of the paper's loops",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    simulate.add_argument(
-        "--scenario", choices=["pure", "host", "theorem2", "theorem3", "prop1", "paper"], default="paper"
-    )
-    sg = simulate.add_argument_group("tuning and plant (defaults: the paper's)")
-    sg.add_argument("--order", type=int, default=4)
-    sg.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
-    sg.add_argument("--gains", type=_gains, default=[1.0, 1.0, 4.0, 8.0])
-    sg.add_argument("--kp", type=float, default=1.0)
-    sg.add_argument("--ki", type=float, default=1.0)
-    _add_plant(sg)
-    simulate.add_argument("--lambda", dest="lam", type=float, default=1.0, help="time scale lambda (default 1)")
-    simulate.add_argument("--step", type=float, default=1e-4, help="Euler step h in original time")
-    simulate.add_argument("--horizon", type=float, default=20.0, help="simulated seconds (default 20)")
-    simulate.add_argument("--batch", type=int, default=0, help="Monte-Carlo initial conditions on spheres")
-    simulate.add_argument("--seed", type=int, default=0)
-    simulate.add_argument("--tolerance", type=float, default=1e-3, help="settling tolerance on max |z_i|")
-    simulate.add_argument("--z0", type=_gains, help="initial state z1,...,zr (default the paper's for r = 4)")
-    simulate.add_argument(
-        "--certificate",
-        action="store_true",
-        help="check the envelope and settling bound against a sampled certificate of the tuning",
-    )
-    simulate.add_argument("--json", type=Path, help="write the per-loop results to this file")
-    simulate.add_argument("--out", type=Path, help="folder for the paper's run data and figures (scenario paper)")
-    return parser
-
-
-def _add_lyapunov(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("Lyapunov function V1 (issue 6)")
-    g.add_argument(
-        "--lyapunov",
-        choices=["hong", "synthesised"],
-        default="hong",
-        help="Hong's V1, or V = F + W_r synthesised by linear programming (default hong)",
-    )
-    g.add_argument(
-        "--synthesis-fresh",
-        type=int,
-        default=1_000_000,
-        help="fresh samples that must show no violation of the synthesised V (default 10^6)",
-    )
-    g.add_argument("--synthesis-bound", type=float, default=1e3, help="bound on |theta_k| (default 1000)")
-
-
-def _synthesis_options(args):
-    from certify.synthesis.cutting_planes import SynthesisOptions
-
-    try:
-        return SynthesisOptions(fresh=args.synthesis_fresh, bound=args.synthesis_bound, seed=args.seed)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-
-
-def _add_paper_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--out", type=Path, default=Path("hostcert-report"), help="report folder (default ./hostcert-report)"
-    )
-    p.add_argument("--samples", type=int, default=200_000, help="sphere samples per check")
-    p.add_argument("--time-budget", type=float, default=20.0, help="rigorous seconds per claim and chart")
-    p.add_argument("--tuning-budget", type=float, default=120.0, help="seconds for the tuning search")
-    p.add_argument("--horizon", type=float, default=20.0, help="simulated seconds of the paper's runs")
-    p.add_argument("--step", type=float, default=1e-4, help="Euler step of the paper's runs")
-    p.add_argument("--batch", type=int, default=24, help="Monte-Carlo initial conditions for the confirmation")
-
-
-def _claim(text: str) -> tuple[str, float]:
-    from certify.rigorous.stage import CLAIMABLE
-
-    name, sep, value = text.partition("=")
-    if not sep or name not in CLAIMABLE:
-        raise argparse.ArgumentTypeError(f"`--claim` takes NAME=VALUE with NAME in {', '.join(CLAIMABLE)}")
-    try:
-        return name, float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"`--claim {name}` needs a number, got {value!r}") from None
 
 
 def _plant(args) -> PlantBounds:
@@ -300,8 +94,6 @@ def _run_check(args) -> int:
     )
     rigor = None
     if not args.no_rigorous:
-        if not 0 <= args.margin < 1:
-            raise UsageError(f"`--margin` must lie in [0, 1), got {args.margin}")
         rigor = RigorOptions(
             margin=args.margin,
             seconds=args.time_budget,
@@ -310,8 +102,6 @@ def _run_check(args) -> int:
             keep_boxes=args.certificate is not None,
             progress=True if args.verbose else False if args.quiet else None,
         )
-    elif args.claim or args.certificate:
-        raise UsageError("`--claim` and `--certificate` need the rigorous stage (drop `--no-rigorous`)")
     check_file(args.json, "--json")
     check_file(args.certificate, "--certificate")
     result, certificate = certify_tuning(
@@ -335,6 +125,12 @@ def _run_check(args) -> int:
     return EXIT_OK if result.holds else EXIT_REFUTED
 
 
+def _synthesis_options(args):
+    from certify.synthesis.cutting_planes import SynthesisOptions
+
+    return SynthesisOptions(fresh=args.synthesis_fresh, bound=args.synthesis_bound, seed=args.seed)
+
+
 def _run_paper(args) -> int:
     from .paper import PaperOptions, run_paper
 
@@ -351,7 +147,7 @@ def _run_paper(args) -> int:
     report = run_paper(args.out, options, quiet=args.quiet)
     if args.quiet:
         print(f"report written to {args.out}/ in {report.wall_time:.0f} s")
-        return _paper_exit(report)
+        return _paper_exit(report, args.strict)
     for check in report.checks:
         i = check["input"]
         print(f"\n{i['controller']}, r = {i['order']}, l = {tuple(i['gains'])}")
@@ -365,13 +161,14 @@ def _run_paper(args) -> int:
     for s in report.statements:
         print(f"[{s.verdict}] {s.text}")
     print(f"\nreport written to {args.out}/ in {report.wall_time:.0f} s")
-    return _paper_exit(report)
+    return _paper_exit(report, args.strict)
 
 
-def _paper_exit(report) -> int:
-    """0 when every statement the run tested was confirmed (or only corrected), 2 otherwise."""
-    verdicts = {s.verdict for s in report.statements}
-    return EXIT_OK if verdicts <= {"confirmed", "corrected"} else EXIT_REFUTED
+def _paper_exit(report, strict: bool) -> int:
+    """0 once the report is written: its verdicts are its content. With ``strict``, 2 when a statement
+    is refuted or uncertified (``confirmed``, ``corrected`` and ``not tested`` pass)."""
+    failed = {s.verdict for s in report.statements} & {"refuted", "uncertified"}
+    return EXIT_REFUTED if strict and failed else EXIT_OK
 
 
 def _run_tune(args) -> int:
@@ -413,21 +210,8 @@ def _run_simulate(args) -> int:
     from certify.simulation.loops import simulate_to_json
 
     plant = _plant(args)
-    if (args.gamma_min, args.gamma_max, args.gamma_dot_max, args.phi_dot_max, args.phi_max) != (
-        PAPER_PLANT.gamma_m,
-        PAPER_PLANT.gamma_M,
-        PAPER_PLANT.gammabar,
-        PAPER_PLANT.phibar,
-        PAPER_PLANT.phi_M,
-    ):
-        raise UsageError(
-            "`simulate` runs the paper's perturbations (phi = sin t, gamma = 3 + sin(t/2)/2); "
-            "plant options other than their bounds are not simulated"
-        )
     check_file(args.json, "--json")
     if args.out is not None:
-        if args.scenario != "paper":
-            raise UsageError("`--out` writes the paper's runs: it needs `--scenario paper`")
         check_folder(args.out, "summary.json", "--out")
     cert = {}
     if args.certificate:
@@ -469,9 +253,29 @@ def _run_simulate(args) -> int:
     return EXIT_OK if all(run["converged"] for run in runs) else EXIT_REFUTED
 
 
+def _check_certificate_file(path: Path) -> None:
+    """Refuse, naming the file, a certificate that is missing, a folder, unreadable, not JSON, or not
+    an object with ``format`` and ``claims`` (bad input); one that reads is re-checked, and may be rejected."""
+    what = f"certificate `{path}`"
+    if not path.exists():
+        raise UsageError(f"{what} does not exist")
+    if path.is_dir():
+        raise UsageError(f"{what} is a folder, not a file")
+    try:
+        data = json.loads(path.read_bytes())
+    except OSError as exc:
+        raise UsageError(f"{what} cannot be read: {exc.strerror}") from None
+    except ValueError as exc:  # not UTF-8, or not JSON
+        raise UsageError(f"{what} is not JSON: {exc}") from None
+    if not isinstance(data, dict) or not {"format", "claims"} <= set(data):
+        kind = "an object" if isinstance(data, dict) else f"a JSON {type(data).__name__}"
+        raise UsageError(f"{what} is not a certificate: {kind} without `format` and `claims`")
+
+
 def _run_recheck(args) -> int:
     from certify.rigorous.certificate import recheck
 
+    _check_certificate_file(args.certificate)
     outcome = recheck(args.certificate)
     print(
         f"{'confirmed' if outcome.confirmed else 'rejected'}: {outcome.message} "
@@ -492,73 +296,34 @@ def _paper_data(stage: Path, args) -> list[str]:
     return names
 
 
-def _subparser(parser, command: str):
-    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    return action.choices[command]
-
-
-def _apply_config(parser, argv: list[str]) -> list[str]:
-    """Read ``--config FILE`` (TOML) into the chosen command's defaults; flags on the line override it."""
-    pre = argparse.ArgumentParser(add_help=False)
-    pre.add_argument("--config", type=Path)
-    known, rest = pre.parse_known_args(argv)
-    if known.config is None:
-        return argv
-    import tomllib
-
-    try:
-        config = tomllib.loads(known.config.read_text())
-    except OSError as exc:
-        raise UsageError(f"`--config` cannot read `{known.config}`: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise UsageError(f"`--config` `{known.config}` is not valid TOML: {exc}") from None
-    commands = [a for a in rest if not a.startswith("-")]
-    command = commands[0] if commands and commands[0] in COMMANDS else "paper"
-    if not commands or commands[0] != command:
-        rest = [command, *rest]
-    sub = _subparser(parser, command)
-    dests = {a.dest: a for a in sub._actions if a.option_strings}
-    defaults = {}
-    for key, value in config.items():
-        dest = key.replace("-", "_")
-        if dest not in dests or dest == "help":
-            raise UsageError(f"`--config`: unknown key `{key}` for `certify {command}`")
-        action = dests[dest]
-        if isinstance(value, list):
-            value = ",".join(str(v) for v in value)
-        if action.type is not None and not isinstance(value, bool):
-            try:
-                value = action.type(str(value))
-            except (argparse.ArgumentTypeError, ValueError) as exc:
-                raise UsageError(f"`--config`: bad value for `{key}`: {exc}") from None
-        defaults[dest] = value
-    sub.set_defaults(**defaults)
-    for action in sub._actions:  # a required option given by the file is no longer required on the line
-        if action.dest in defaults:
-            action.required = False
-    return rest
+def _error(message: str) -> int:
+    print(f"certify: error: {' '.join(message.split())}", file=sys.stderr)
+    return EXIT_ERROR
 
 
 def main(argv=None) -> int:
+    """Run ``certify`` with ``argv`` (default ``sys.argv[1:]``) and return its exit code: 1 for bad input
+    (one line on stderr naming the option or file, nothing written) or an internal error, else the
+    command's own 0 or 2 (see each command's ``--help``). Never a traceback."""
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         if not set(COMMANDS) & set(argv) and not {"-h", "--help", "--version"} & set(argv):
             argv = ["paper", *argv]  # `certify [options]` is `certify paper [options]`
-        argv = _apply_config(parser, argv)
-        args = parser.parse_args(argv)
-        if args.command == "check":
-            return _run_check(args)
-        if args.command == "recheck":
-            return _run_recheck(args)
-        if args.command == "tune":
-            return _run_tune(args)
-        if args.command == "simulate":
-            return _run_simulate(args)
-        return _run_paper(args)
+        try:
+            args = parser.parse_args(prepare(parser, argv))
+        except SystemExit as exc:  # --help, --version
+            return exc.code if isinstance(exc.code, int) else EXIT_OK
+        check_arguments(args)
+        run = dict(check=_run_check, recheck=_run_recheck, tune=_run_tune, simulate=_run_simulate, paper=_run_paper)
+        return run[args.command](args)
     except (UsageError, InvalidParameterError) as exc:
-        print(f"certify: error: {exc}", file=sys.stderr)
-        return EXIT_ERROR
+        return _error(str(exc))
+    except KeyboardInterrupt:
+        _error("interrupted")
+        return 130
+    except Exception as exc:  # a defect of the tool: still one line
+        return _error(f"internal error: {type(exc).__name__}: {exc}")
 
 
 if __name__ == "__main__":

@@ -160,7 +160,7 @@ def test_json_round_trip_and_field_names(tmp_path):
 def test_cli_exit_codes(tmp_path, capsys):
     assert main(["check", "--order", "3", "--gains", "1,2,0.01", "--samples", "2000", "--no-rigorous"]) == 2
     assert main(["check", "--order", "2", "--gains", "1"]) == 1
-    assert "`gains`" in capsys.readouterr().err
+    assert "`--gains`" in capsys.readouterr().err
     assert main(["check", "--order", "2", "--gains", "1,2", "--gamma-min", "4", "--gamma-max", "3"]) == 1
     assert main(["check", "--order", "0", "--gains", "1"]) == 1
     assert main(["check", "--order", "2", "--gains", "1,x"]) == 1

@@ -41,8 +41,9 @@ def paper_report(tmp_path_factory):
 
 
 def test_main_job_writes_the_report_folder(paper_report):
+    """Exit 0 once the report is written, though the paper's statements are refuted (without --strict)."""
     code, out = paper_report
-    assert code in (0, 2)
+    assert code == 0
     data = json.loads((out / "report.json").read_text())
     assert isinstance(data["format"], int)
     assert {"checks", "simulations", "tuning", "statements", "figures"} <= set(data)
@@ -118,8 +119,8 @@ def _cli(*args, cwd):
     "args, option",
     [
         (["check", "--order", "2", "--gains", "1"], "gains"),
-        (["check", "--order", "2", "--gains", "1,-2", "--no-rigorous"], "gains[1]"),
-        (["check", "--order", "2", "--gains", "1,2", "--gamma-min", "4", "--gamma-max", "3"], "gamma_m"),
+        (["check", "--order", "2", "--gains", "1,-2", "--no-rigorous"], "`l_2` of `--gains`"),
+        (["check", "--order", "2", "--gains", "1,2", "--gamma-min", "4", "--gamma-max", "3"], "`--gamma-min`"),
         (["paper", "--out", "missing-parent/report"], "--out"),
         (["--config", "nope.toml", "check", "--order", "2", "--gains", "1,2"], "--config"),
     ],
@@ -148,7 +149,7 @@ def test_config_file_unknown_key_and_override(tmp_path):
 def test_bare_options_run_the_main_job(tmp_path):
     """`certify --quiet --out DIR ...` is `certify paper --quiet --out DIR ...`: a bad value reaches paper."""
     proc = _cli("--quiet", "--out", "report", "--samples", "5", cwd=tmp_path)
-    assert proc.returncode == 1 and "`samples`" in proc.stderr and "invalid choice" not in proc.stderr
+    assert proc.returncode == 1 and "`--samples`" in proc.stderr and "invalid choice" not in proc.stderr
     assert not list(tmp_path.iterdir())
 
 

@@ -126,6 +126,8 @@ def recheck(path) -> RecheckResult:
     """Re-evaluate every stored box of the certificate at ``path``."""
     try:
         data = json.loads(open(path).read())
+        if not isinstance(data, dict):
+            return RecheckResult(False, 0, 0, f"not a certificate: a JSON {type(data).__name__}, not an object")
         if data.get("format") != CERTIFICATE_FORMAT:
             return RecheckResult(False, 0, 0, f"unknown certificate format {data.get('format')!r}")
         total = 0

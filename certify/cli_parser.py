@@ -1,0 +1,411 @@
+"""The ``certify`` argument parser: commands, options and their domains, ``--config`` files, checks across options.
+
+Every bad input ends as a :class:`UsageError` whose one-line message names the option
+(or the file) at fault: argparse's own errors, the domain of each value
+(:mod:`certify.cli_arguments`), and the conditions that tie options together
+(:func:`check_arguments`), all before any computation starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+from controllers import CONTROLLERS
+from controllers.plants import PAPER_PLANT
+
+from . import __version__
+from .cli_arguments import (
+    BATCH,
+    COUNT,
+    MARGIN,
+    NONNEGATIVE,
+    OPEN_UNIT,
+    ORDER,
+    POSITIVE,
+    PROPORTIONAL_GAIN,
+    REAL,
+    SAMPLES,
+    SEED,
+    Domain,
+    claim,
+    join_negative_values,
+    number,
+    number_list,
+)
+
+__all__ = ["COMMANDS", "UsageError", "build_parser", "value_options", "apply_config", "check_arguments"]
+
+COMMANDS = ("check", "recheck", "paper", "tune", "simulate")
+SCENARIOS = ("pure", "host", "theorem2", "theorem3", "prop1", "paper")
+PAPER_GAINS = [1.0, 1.0, 4.0, 8.0]  # the paper's simulation tuning, r = 4 (Section III)
+
+EXIT_CODES = {
+    "check": "0  every requested claim holds (certified, or holds on the samples with --no-rigorous)\n"
+    "  2  a claim is refuted or could not be certified",
+    "tune": "0  a tuning was found and its certificate proved\n  2  none found, or its certificate is not proved",
+    "simulate": "0  every simulated loop converged\n  2  a loop did not converge",
+    "recheck": "0  every stored box proves its claim\n  2  the certificate does not check",
+    "paper": "0  the report was written (the verdicts are its content)\n"
+    "  2  with --strict: a statement of the paper is refuted or uncertified",
+}
+
+
+def _epilog(command: str) -> str:
+    error = "1  bad input (one line on stderr naming the option or file) or internal error; nothing written"
+    return f"exit codes:\n  {EXIT_CODES[command]}\n  {error}"
+
+
+class UsageError(Exception):
+    """Bad command-line input: reported in one line, exit code 1."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """Errors become :class:`UsageError` messages that start with the option they concern. Options are
+    never abbreviated: an abbreviation would escape ``--config`` and the negative-value rule."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message):
+        found = re.fullmatch(r"argument (\S+?)(?:/\S+)?: (.*)", message, re.DOTALL)
+        if found is None:
+            raise UsageError(message)
+        option, text = found.groups()
+        if text.startswith("`"):  # a domain message that already names the option
+            raise UsageError(text)
+        if text.startswith("expected one argument"):
+            text = f"expects a value (write `{option}=VALUE` for a value that starts with '-')"
+            raise UsageError(f"`{option}` {text}")
+        raise UsageError(f"`{option}`: {text}")
+
+
+def _fmt(default) -> str:
+    return f"{default:g}".replace("e+0", "e").replace("e+", "e") if isinstance(default, float) else str(default)
+
+
+def _number(g, option: str, domain: Domain, default, text: str, metavar: str = "X", **kw) -> None:
+    shown = "required" if kw.get("required") else f"default {_fmt(default)}"
+    g.add_argument(
+        option, type=number(option, domain), default=default, metavar=metavar, help=f"{text}: {domain} ({shown})", **kw
+    )
+
+
+def _gains(g, option: str, text: str, shown: str, **kw) -> None:
+    g.add_argument(
+        option,
+        type=number_list(option, "l", POSITIVE),
+        metavar="L1,...,LR",
+        help=f"{text}: r comma-separated numbers, each > 0 ({shown})",
+        **kw,
+    )
+
+
+def _add_plant(g) -> None:
+    p = PAPER_PLANT
+    _number(g, "--gamma-min", POSITIVE, p.gamma_m, "gamma_m <= gamma, at most --gamma-max")
+    _number(g, "--gamma-max", POSITIVE, p.gamma_M, "gamma <= gamma_M, at least --gamma-min")
+    _number(g, "--gamma-dot-max", NONNEGATIVE, p.gammabar, "gammabar >= |gamma'|")
+    _number(g, "--phi-dot-max", NONNEGATIVE, p.phibar, "phibar >= |phi'|")
+    _number(g, "--phi-max", NONNEGATIVE, p.phi_M, "phi_M >= |phi| (Proposition 1)")
+
+
+def _add_tuning(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("tuning and plant (defaults: the paper's plant)")
+    _number(g, "--order", ORDER, None, "order r of the chain of integrators", "R", required=True)
+    g.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
+    _gains(g, "--gains", "the gains l_1,...,l_r", "required", required=True)
+    _number(g, "--kp", PROPORTIONAL_GAIN, 1.0, "proportional gain kP")
+    _number(g, "--ki", POSITIVE, 1.0, "integral gain kI")
+    _add_plant(g)
+
+
+def _add_lyapunov(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("Lyapunov function V1 (Theorem 1 needs one with H1-H3)")
+    g.add_argument(
+        "--lyapunov",
+        choices=["hong", "synthesised"],
+        default="hong",
+        help="Hong's V1, or V = F + W_r synthesised by linear programming (default hong)",
+    )
+    _number(
+        g, "--synthesis-fresh", COUNT, 1_000_000, "fresh samples that must show no violation of the synthesised V", "N"
+    )
+    _number(g, "--synthesis-bound", POSITIVE, 1e3, "bound on |theta_k|")
+
+
+def _sub(sub, name: str, common, text: str) -> argparse.ArgumentParser:
+    return sub.add_parser(
+        name, parents=[common], help=text, epilog=_epilog(name), formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+
+
+def _add_check(sub, common) -> None:
+    check = _sub(sub, "check", common, "constants of Theorems 1-3 and Proposition 1 for one tuning")
+    _add_tuning(check)
+    _number(check, "--decay-fraction", OPEN_UNIT, 0.5, "d' = fraction * d (Theorem 2)")
+    _number(check, "--samples", SAMPLES, 200_000, "points on the sphere of R^(r+1)", "N")
+    _number(check, "--seed", SEED, 0, "seed of the sphere samples", "N")
+    _number(check, "--reset-period", POSITIVE, 1.0, "h of Theorem 3 (resets at n h / lambda)")
+    check.add_argument("--json", type=Path, metavar="FILE", help="write the result as JSON to this file")
+    _add_lyapunov(check)
+    rig = check.add_argument_group("rigorous stage (interval branch-and-bound over the whole sphere)")
+    rig.add_argument("--no-rigorous", action="store_true", help="stop after sampling (every value stays 'sampled')")
+    _number(rig, "--margin", MARGIN, 0.05, "certified bounds are (1 -+ margin) times the sampled ones")
+    _number(rig, "--time-budget", POSITIVE, 120.0, "seconds per claim and chart", "SECONDS")
+    _number(rig, "--max-boxes", COUNT, 2_000_000, "boxes per claim and chart", "N")
+    rig.add_argument(
+        "--claim",
+        action="append",
+        type=claim,
+        default=[],
+        metavar="NAME=VALUE",
+        help="prove this value instead of the sampled one (repeatable, each NAME once): "
+        "c, A, d or phi_star, each a number > 0, or v1, a number >= 0",
+    )
+    rig.add_argument(
+        "--certificate", type=Path, metavar="FILE", help="write the proof (claims and final boxes) to this file"
+    )
+
+
+def _add_paper(sub, common) -> None:
+    p = _sub(sub, "paper", common, "the paper's example end to end (the default command)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("hostcert-report"),
+        metavar="DIR",
+        help="report folder: new, empty, or an earlier report (default ./hostcert-report)",
+    )
+    _number(p, "--samples", SAMPLES, 200_000, "sphere samples per check", "N")
+    _number(p, "--time-budget", POSITIVE, 20.0, "rigorous seconds per claim and chart", "SECONDS")
+    _number(p, "--tuning-budget", POSITIVE, 120.0, "seconds for the tuning search", "SECONDS")
+    _number(p, "--horizon", POSITIVE, 20.0, "simulated seconds of the paper's runs", "SECONDS")
+    _number(p, "--step", POSITIVE, 1e-4, "Euler step of the paper's runs, in seconds", "SECONDS")
+    _number(p, "--batch", BATCH, 24, "Monte-Carlo initial conditions for the confirmation", "N")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 2 when a statement of the paper is refuted or uncertified (default: 0 once the report is written)",
+    )
+
+
+def _add_tune(sub, common) -> None:
+    tune = _sub(sub, "tune", common, "an admissible tuning, level by level, with its certificate")
+    tg = tune.add_argument_group("order, controller and plant (defaults: the paper's plant)")
+    _number(tg, "--order", ORDER, None, "order r of the chain of integrators", "R", required=True)
+    tg.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
+    _add_plant(tg)
+    tune.add_argument(
+        "--objective",
+        choices=["lambda0", "decay"],
+        default="lambda0",
+        help="smallest Theorem 2 lambda0 (default) or largest d",
+    )
+    _number(tune, "--time-budget", POSITIVE, 300.0, "seconds for the whole search", "SECONDS")
+    _gains(tune, "--start", "starting gains, lower bounds of the search", "default 1,...,1")
+    _number(tune, "--max-gain", POSITIVE, 1e9, "largest gain searched, at least every gain of --start")
+    _number(tune, "--samples", SAMPLES, 20_000, "sphere samples per level and check", "N")
+    _number(tune, "--seed", SEED, 0, "seed of the sphere samples", "N")
+    tune.add_argument("--no-rigorous", action="store_true", help="return the sampled certificate only")
+    tune.add_argument("--json", type=Path, metavar="FILE", help="write the tuning and its certificate to this file")
+    _add_lyapunov(tune)
+
+
+def _add_simulate(sub, common) -> None:
+    sim = _sub(sub, "simulate", common, "closed-loop simulations of the paper's loops")
+    sim.add_argument("--scenario", choices=list(SCENARIOS), default="paper")
+    sim.description = (
+        "The loops run the paper's perturbations phi = sin t and gamma = 3 + sin(t/2)/2,\n"
+        "so the plant options accept only the paper's bounds (their defaults)."
+    )
+    sg = sim.add_argument_group("tuning and plant (defaults: the paper's)")
+    _number(sg, "--order", ORDER, 4, "order r of the chain of integrators", "R")
+    sg.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
+    _gains(sg, "--gains", "the gains l_1,...,l_r", "default the paper's 1,1,4,8, for --order 4 only")
+    _number(sg, "--kp", PROPORTIONAL_GAIN, 1.0, "proportional gain kP")
+    _number(sg, "--ki", POSITIVE, 1.0, "integral gain kI")
+    _add_plant(sg)
+    _number(sim, "--lambda", POSITIVE, 1.0, "time scale lambda", dest="lam")
+    _number(sim, "--step", POSITIVE, 1e-4, "Euler step h in original time, in seconds", "SECONDS")
+    _number(sim, "--horizon", POSITIVE, 20.0, "simulated seconds", "SECONDS")
+    _number(sim, "--batch", BATCH, 0, "Monte-Carlo initial conditions on spheres", "N")
+    _number(sim, "--seed", SEED, 0, "seed of the Monte-Carlo initial conditions", "N")
+    _number(sim, "--tolerance", POSITIVE, 1e-3, "settling tolerance on max |z_i|")
+    sim.add_argument(
+        "--z0",
+        type=number_list("--z0", "z", REAL),
+        metavar="Z1,...,ZR",
+        help="initial state: r comma-separated finite numbers (default the paper's -5,2,4,4, for --order 4 only)",
+    )
+    sim.add_argument(
+        "--certificate",
+        action="store_true",
+        help="check the envelope and settling bound against a sampled certificate of the tuning",
+    )
+    sim.add_argument("--json", type=Path, metavar="FILE", help="write the per-loop results to this file")
+    sim.add_argument(
+        "--out", type=Path, metavar="DIR", help="folder for the paper's run data and figures (scenario paper)"
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="certify",
+        description="Prove or refute finite-time stability of a HOST controller on a perturbed chain of integrators.",
+        epilog="`certify` with no command runs `certify paper`, the main job.\n"
+        "exit codes: see `certify COMMAND --help`; 1 is always bad input (one line on\n"
+        "stderr naming the option or file) or an internal error.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"hostcert {__version__}")
+    parser.add_argument(
+        "--config", type=Path, metavar="FILE", help="TOML file of options (keys: option names; flags override it)"
+    )
+    common = argparse.ArgumentParser(add_help=False)
+    verbosity = common.add_mutually_exclusive_group()
+    verbosity.add_argument("--quiet", action="store_true", help="print only the summary")
+    verbosity.add_argument("--verbose", action="store_true", help="also print progress of every stage")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    _add_check(sub, common)
+    recheck = _sub(sub, "recheck", common, "re-evaluate every box of a certificate file independently")
+    recheck.add_argument("certificate", type=Path, help="a file written by `certify check --certificate`")
+    _add_paper(sub, common)
+    _add_tune(sub, common)
+    _add_simulate(sub, common)
+    return parser
+
+
+def _subparser(parser, command: str) -> argparse.ArgumentParser:
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices[command]
+
+
+def value_options(parser) -> set[str]:
+    """The option strings, of every command, that take a value."""
+    parsers = [parser, *(_subparser(parser, c) for c in COMMANDS)]
+    return {s for p in parsers for a in p._actions if a.option_strings and a.nargs != 0 for s in a.option_strings}
+
+
+def prepare(parser, argv: list[str]) -> list[str]:
+    """``argv`` with negative-looking values joined to their options, ``--config`` read into the defaults."""
+    return apply_config(parser, join_negative_values(argv, value_options(parser)))
+
+
+def _config_value(action: argparse.Action, key: str, value, where: str):
+    """A ``--config`` value as the option's own parsing would give it, or a :class:`UsageError`."""
+    if action.nargs == 0:  # a flag
+        if not isinstance(value, bool):
+            raise UsageError(f"{where}: `--{key}` is a flag: true or false, got {value!r}")
+        return value
+    if isinstance(action, argparse._AppendAction):
+        return [_config_item(action, key, item, where) for item in (value if isinstance(value, list) else [value])]
+    if isinstance(value, list):
+        value = ",".join(str(v) for v in value)
+    return _config_item(action, key, value, where)
+
+
+def _config_item(action: argparse.Action, key: str, value, where: str):
+    if isinstance(value, bool | dict | list):
+        raise UsageError(f"{where}: `--{key}` takes a value, not {value!r}")
+    if action.choices is not None and value not in action.choices:
+        raise UsageError(f"{where}: `--{key}` must be one of {', '.join(map(str, action.choices))}, got {value!r}")
+    if action.type is None:
+        return value
+    try:
+        return action.type(str(value))
+    except (argparse.ArgumentTypeError, ValueError) as exc:
+        raise UsageError(f"{where}: {exc}") from None
+
+
+def apply_config(parser, argv: list[str]) -> list[str]:
+    """Read ``--config FILE`` (TOML) into the chosen command's defaults; flags on the line override it."""
+    pre = _Parser(add_help=False)
+    pre.add_argument("--config", type=Path)
+    known, rest = pre.parse_known_args(argv)
+    if known.config is None:
+        return argv
+    import tomllib
+
+    where = f"`--config` `{known.config}`"
+    try:
+        config = tomllib.loads(known.config.read_bytes().decode())
+    except OSError as exc:
+        raise UsageError(f"`--config` cannot read `{known.config}`: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise UsageError(f"{where} is not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise UsageError(f"{where} is not valid TOML: {exc}") from None
+    commands = [a for a in rest if not a.startswith("-")]
+    command = commands[0] if commands and commands[0] in COMMANDS else "paper"
+    if not commands or commands[0] != command:
+        rest = [command, *rest]
+    sub = _subparser(parser, command)
+    options = {s[2:]: a for a in sub._actions if not isinstance(a, argparse._HelpAction) for s in a.option_strings}
+    defaults = {}
+    for key, value in config.items():
+        action = options.get(key.replace("_", "-"))
+        if action is None:
+            raise UsageError(f"{where}: unknown key `{key}` for `certify {command}`")
+        defaults[action.dest] = _config_value(action, key.replace("_", "-"), value, where)
+    sub.set_defaults(**defaults)
+    for action in sub._actions:  # a required option given by the file is no longer required on the line
+        if action.dest in defaults:
+            action.required = False
+    return rest
+
+
+def _count(option: str, values, r: int, symbol: str) -> None:
+    if values is not None and len(values) != r:
+        raise UsageError(f"`{option}` must have --order = {r} entries {symbol}_1,...,{symbol}_{r}, got {len(values)}")
+
+
+def _check_plant(args) -> None:
+    if args.gamma_min > args.gamma_max:
+        raise UsageError(f"`--gamma-min` must not exceed `--gamma-max`, got {args.gamma_min:g} > {args.gamma_max:g}")
+
+
+def _check_simulate(args) -> None:
+    p = PAPER_PLANT
+    paper = dict(gamma_min=p.gamma_m, gamma_max=p.gamma_M, gamma_dot_max=p.gammabar, phi_dot_max=p.phibar)
+    for dest, value in dict(paper, phi_max=p.phi_M).items():
+        if getattr(args, dest) != value:
+            raise UsageError(
+                f"`--{dest.replace('_', '-')}` must be the paper's {value:g} for `simulate`: it runs the paper's "
+                "perturbations phi = sin t, gamma = 3 + sin(t/2)/2"
+            )
+    if args.gains is None:
+        if args.order != 4:
+            raise UsageError("`--gains` is required when `--order` is not 4 (the default is the paper's r = 4 tuning)")
+        args.gains = list(PAPER_GAINS)
+    _count("--gains", args.gains, args.order, "l")
+    if args.z0 is None and args.order != 4:
+        raise UsageError("`--z0` is required when `--order` is not 4 (the paper's initial state is for r = 4)")
+    _count("--z0", args.z0, args.order, "z")
+    if args.out is not None and args.scenario != "paper":
+        raise UsageError("`--out` writes the paper's runs: it needs `--scenario paper`")
+
+
+def check_arguments(args) -> None:
+    """The conditions between options (counts of gains, bracketed bounds, exclusive options), in place:
+    fills ``simulate``'s default gains."""
+    if getattr(args, "quiet", False) and getattr(args, "verbose", False):
+        raise UsageError("`--quiet` and `--verbose` exclude each other")
+    if args.command in ("check", "tune"):
+        _check_plant(args)
+    if args.command == "check":
+        _count("--gains", args.gains, args.order, "l")
+        names = [name for name, _ in args.claim]
+        if len(set(names)) < len(names):
+            raise UsageError(f"`--claim` names each constant once, got {', '.join(names)}")
+        if args.no_rigorous and (args.claim or args.certificate):
+            raise UsageError("`--claim` and `--certificate` need the rigorous stage (drop `--no-rigorous`)")
+    elif args.command == "tune":
+        _count("--start", args.start, args.order, "l")
+        lowest = max(args.start or [1.0])
+        if args.max_gain < lowest:
+            raise UsageError(f"`--max-gain` must be at least every gain of `--start` ({lowest:g}), got {args.max_gain}")
+    elif args.command == "simulate":
+        _check_simulate(args)
