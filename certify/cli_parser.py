@@ -11,7 +11,9 @@ from __future__ import annotations
 import argparse
 import re
 from pathlib import Path
+from types import MappingProxyType
 
+from certify.simulation.loops import PAPER_GAINS
 from controllers import CONTROLLERS
 from controllers.plants import PAPER_PLANT
 
@@ -35,21 +37,22 @@ from .cli_arguments import (
     number_list,
 )
 
-__all__ = ["COMMANDS", "UsageError", "build_parser", "value_options", "apply_config", "check_arguments"]
+__all__ = ["COMMANDS", "UsageError", "build_parser", "value_options", "prepare", "apply_config", "check_arguments"]
 
 COMMANDS = ("check", "recheck", "paper", "tune", "simulate")
 SCENARIOS = ("pure", "host", "theorem2", "theorem3", "prop1", "paper")
-PAPER_GAINS = [1.0, 1.0, 4.0, 8.0]  # the paper's simulation tuning, r = 4 (Section III)
 
-EXIT_CODES = {
-    "check": "0  every requested claim holds (certified, or holds on the samples with --no-rigorous)\n"
-    "  2  a claim is refuted or could not be certified",
-    "tune": "0  a tuning was found and its certificate proved\n  2  none found, or its certificate is not proved",
-    "simulate": "0  every simulated loop converged\n  2  a loop did not converge",
-    "recheck": "0  every stored box proves its claim\n  2  the certificate does not check",
-    "paper": "0  the report was written (the verdicts are its content)\n"
-    "  2  with --strict: a statement of the paper is refuted or uncertified",
-}
+EXIT_CODES = MappingProxyType(
+    {
+        "check": "0  every requested claim holds (certified, or holds on the samples with --no-rigorous)\n"
+        "  2  a claim is refuted or could not be certified",
+        "tune": "0  a tuning was found and its certificate proved\n  2  none found, or its certificate is not proved",
+        "simulate": "0  every simulated loop converged\n  2  a loop did not converge",
+        "recheck": "0  every stored box proves its claim\n  2  the certificate does not check",
+        "paper": "0  the report was written (the verdicts are its content)\n"
+        "  2  with --strict: a statement of the paper is refuted or uncertified",
+    }
+)
 
 
 def _epilog(command: str) -> str:

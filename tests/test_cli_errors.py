@@ -231,7 +231,7 @@ def test_the_main_job_exits_zero_once_its_report_is_written_and_two_with_strict(
     assert _run(["paper", "--out", out, "--quiet", "--strict"], capfd, tmp_path)[0] == strict
 
 
-DOMAINS = [  # as the README and the issue state them
+DOMAINS = [  # as the README states them
     ("check", "--order", "an integer >= 1"),
     ("check", "--kp", "a number >= 1"),
     ("check", "--ki", "a number > 0"),
