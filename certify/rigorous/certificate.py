@@ -115,5 +115,5 @@ def recheck(path) -> RecheckResult:
     try:
         data = json.loads(open(path).read())
         return _check(data)
-    except (ValueError, KeyError, TypeError) as exc:
+    except (OSError, ValueError, KeyError, TypeError) as exc:
         return RecheckResult(False, 0, 0, f"unreadable certificate: {exc}")

@@ -23,6 +23,7 @@ import numpy as np
 from certify.core.problem import Problem
 from certify.core.results import CheckResult, Prop1, Status, Theorem1, Theorem2, Theorem3
 from certify.core.workers import LocalPool, serial_map
+from controllers.validation import InvalidParameterError, check_nonnegative, check_positive
 
 from .checkpoint import Checkpoint
 from .objectives import Constant, ConstantObjective
@@ -30,9 +31,10 @@ from .optimise import Outcome, SignClaim
 from .perturbed import certify_prop1, certify_theorem2, certify_theorem3
 from .prover import Prover, counterexample_at
 
-__all__ = ["CLAIMABLE", "RigorOptions", "certify_result"]
+__all__ = ["CLAIMABLE", "NONNEGATIVE_CLAIMS", "RigorOptions", "certify_result"]
 
 CLAIMABLE = ("c", "v1", "A", "d", "phi_star")
+NONNEGATIVE_CLAIMS = ("v1",)  # a bound on |d_r V1|; c, A, d and phi* must be positive for the theorems to say anything
 A_RETRIES = 3  # a sampled A that a point shows too small is raised past it, at most this many times
 
 
@@ -54,13 +56,17 @@ class RigorOptions:
     checkpoint_every: float = 5.0
 
     def __post_init__(self):
-        from controllers.validation import InvalidParameterError
-
         if not (0 < self.gap < 1):
             raise InvalidParameterError(f"`gap` must lie in (0, 1), got {self.gap}.")
-        for name, _ in self.claims:
+        check_positive("seconds", self.seconds)
+        check_positive("checkpoint_every", self.checkpoint_every)
+        for name, value in (("max_boxes", self.max_boxes), ("workers", 1 if self.workers is None else self.workers)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InvalidParameterError(f"`{name}` must be a positive integer, got {value!r}.")
+        for name, value in self.claims:
             if name not in CLAIMABLE:
                 raise InvalidParameterError(f"`claim` names one of {', '.join(CLAIMABLE)}, got {name!r}.")
+            (check_nonnegative if name in NONNEGATIVE_CLAIMS else check_positive)(f"claim {name}", value)
 
 
 def _status(holds: bool, outcome: Outcome) -> Status:
