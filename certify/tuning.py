@@ -23,7 +23,7 @@ import numpy as np
 
 from certify.core.results import CheckResult, Status
 from certify.rigorous.stage import RigorOptions
-from certify.sampled.stage import CheckOptions
+from certify.sampled.stage import CheckOptions, check_integral_gains
 from certify.synthesis.cutting_planes import SynthesisOptions, synthesise
 from controllers import make_controller
 from controllers.plants import PAPER_PLANT, PlantBounds
@@ -254,13 +254,13 @@ def _score(result: CheckResult, objective: str) -> float:
 def _integral_gains(r, controller, gains, plant, options, levels, start, synthesis=None) -> Tuning:
     check = CheckOptions(samples=options.samples, seed=options.seed)
     family = dict(lyapunov=options.lyapunov, synthesis=synthesis) if synthesis is not None else {}
+    grid = [(kP, kI) for kP in options.kP_grid for kI in options.kI_grid]
+    results = check_integral_gains(r, controller, gains, grid, plant, check, **family)  # H1-H3 sampled once
     best = None
-    for kP in options.kP_grid:
-        for kI in options.kI_grid:
-            res = certify_tuning(r, controller, gains, kP, kI, plant, check, rigor=None, **family)
-            score = _score(res, options.objective)
-            if best is None or score < best[0]:
-                best = (score, kP, kI, res)
+    for (kP, kI), res in zip(grid, results):
+        score = _score(res, options.objective)
+        if best is None or score < best[0]:
+            best = (score, kP, kI, res)
     score, kP, kI, res = best
     if not np.isfinite(score):
         return Tuning(

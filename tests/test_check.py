@@ -207,3 +207,17 @@ def test_hongs_V1_fails_H1_for_the_large_gain_tuning_of_order_four():
         assert t.V1dot / mpmath.sqrt(t.V1) > mpmath.mpf("0.0977")
     res = check_tuning(4, "hong", [1.0, 1.5, 9.0, 1e9], options=CheckOptions(samples=200_000, seed=0))
     assert res.hypotheses.H1.status is Status.REFUTED
+
+
+def test_a_grid_of_integral_gains_gives_the_results_of_separate_checks():
+    """H1-H3 are sampled once for the grid; every result is the one check_tuning gives for its (kP, kI)."""
+    from certify.sampled.stage import check_integral_gains
+
+    options, grid = CheckOptions(samples=3000), [(1.0, 0.5), (2.0, 1.0)]
+    together = check_integral_gains(2, "hong", [1, 2], grid, options=options)
+    for (kP, kI), result in zip(grid, together):
+        alone = check_tuning(2, "hong", [1, 2], kP, kI, options=options).to_dict()
+        grouped = result.to_dict()
+        alone.pop("timings"), grouped.pop("timings")
+        assert grouped == alone and grouped["input"]["kI"] == kI
+    assert together[0].theorem1.A != together[1].theorem1.A

@@ -206,9 +206,9 @@ def test_a_non_positive_synthesised_V_is_refuted_on_samples_and_by_the_prover():
     basis = default_basis(base)
     ctrl = Synthesised(base, basis, tuple(-1.0 if b.name == "W_1" else 0.0 for b in basis))  # F = -W_1 < 0
     problem = Problem(ctrl, HostGains(1.0, 1.0), PAPER_PLANT)
-    from certify.sampled.stage import _hypotheses
+    from certify.sampled.hypotheses import hypotheses
 
-    hyp, _ = _hypotheses(problem, S.sample_sphere(base, 2_000, np.random.default_rng(0)).z, CheckOptions())
+    hyp, _ = hypotheses(problem, S.sample_sphere(base, 2_000, np.random.default_rng(0)).z, CheckOptions())
     assert hyp.H1.status is Status.REFUTED and hyp.H1.counterexample.claim == "V > 0"
     assert prove(HypothesisClaim(ctrl, "H1", 0.0), max_boxes=20_000, seconds=30).outcome is Outcome.REFUTED
 

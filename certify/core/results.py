@@ -49,6 +49,10 @@ class Counterexample:
     value_high_precision: str
     claim: str
 
+    def __post_init__(self):  # plain floats, whatever numpy scalars the point was built from
+        object.__setattr__(self, "point", tuple(float(c) for c in self.point))
+        object.__setattr__(self, "value", float(self.value))
+
 
 @dataclass(frozen=True)
 class Proof:

@@ -21,7 +21,6 @@ from certify.core.results import (
     H2,
     H3,
     CheckResult,
-    Counterexample,
     Hypotheses,
     Prop1,
     Status,
@@ -37,10 +36,12 @@ from controllers.arith.floats import mpmath_namespace
 from controllers.host import HostGains, host_terms
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_positive
+from reports.text import point
 
-from .box_program import SolverError, largest_box
+from .hypotheses import best, finite, hypotheses
+from .perturbed import prop1, theorem2, theorem3
 
-__all__ = ["CheckOptions", "check_tuning", "Problem", "LYAPUNOV", "lyapunov_controller"]
+__all__ = ["CheckOptions", "check_tuning", "check_integral_gains", "Problem", "LYAPUNOV", "lyapunov_controller"]
 
 LYAPUNOV = ("hong", "synthesised")
 
@@ -100,105 +101,6 @@ class Problem:
             return host_terms(t.chain, mpmath.mpf(float(point[self.r])), self.gains, mpmath_namespace)
 
 
-def _finite(values: np.ndarray, fill: float) -> np.ndarray:
-    return np.where(np.isfinite(values), values, fill)
-
-
-def _best(values: np.ndarray, k: int) -> np.ndarray:
-    k = min(k, len(values))
-    return np.argpartition(values, k - 1)[:k]
-
-
-def _positivity(problem: Problem, z: np.ndarray, V: np.ndarray) -> H1 | None:
-    """A synthesised ``V`` is positive only on samples: ``H1`` is refuted where ``V <= 0`` (50 digits)."""
-    i = int(np.argmin(V))
-    if not V[i] <= 0:
-        return None
-    with mpmath.workdps(50):
-        value = problem.mp_terms(z[i]).V0
-    if value > 0:
-        return None
-    return H1(
-        Status.REFUTED,
-        c=None,
-        argmin=tuple(z[i]),
-        counterexample=Counterexample(tuple(z[i]), float(V[i]), mpmath.nstr(value, 20), "V > 0"),
-    )
-
-
-def _hypotheses(problem: Problem, z: np.ndarray, opts: CheckOptions) -> tuple[Hypotheses, np.ndarray]:
-    t = problem.chain_at(z)
-    n = len(z)
-
-    def h1_ratio(pts):
-        tt = problem.chain_at(pts)
-        return -tt.V1dot / np.sqrt(tt.V1)
-
-    ratio = _finite(-t.V1dot / np.sqrt(t.V1), -np.inf)
-    starts = z[_best(_finite(ratio, -1e300), opts.refine_starts)]
-    refined = refine_minimum(h1_ratio, starts)
-    all_z = np.concatenate([z, refined])
-    all_ratio = np.concatenate([ratio, _finite(h1_ratio(refined), -np.inf)])
-    history = tuple((m, float(ratio[:m].min())) for m in (n // 10, n // 3, n))
-    h1 = _h1(problem, all_z, all_ratio, history)
-    if problem.controller.lyapunov == "synthesised":
-        h1 = _positivity(problem, z, t.V0) or h1
-
-    prod = t.drV1 * t.u0
-    i2 = int(np.argmax(prod))
-    h2 = H2(status=Status.SAMPLED, max_drV1_u0=float(prod[i2]), argmax=tuple(z[i2]))
-    if prod[i2] > 0:
-        mp = problem.mp_terms(z[i2])
-        if mp.drV1 * mp.u0 > 0:
-            h2 = H2(
-                Status.REFUTED,
-                float(prod[i2]),
-                tuple(z[i2]),
-                Counterexample(tuple(z[i2]), float(prod[i2]), mpmath.nstr(mp.drV1 * mp.u0, 20), "d_r V1 u0 <= 0"),
-            )
-
-    absd = np.abs(t.drV1)
-    starts = z[_best(-absd, opts.refine_starts)]
-    refined = refine_minimum(lambda p: -np.abs(problem.chain_at(p).drV1), starts)
-    all_v = np.concatenate([absd, np.abs(problem.chain_at(refined).drV1)])
-    i3 = int(np.argmax(all_v))
-    arg3 = np.concatenate([z, refined])[i3]
-    v1 = float(all_v[i3])
-    h3 = H3(
-        status=Status.SAMPLED if np.isfinite(v1) else Status.REFUTED,
-        v1=v1,
-        argmax=tuple(arg3),
-        history=tuple((m, float(absd[:m].max())) for m in (n // 10, n // 3, n)),
-    )
-    return Hypotheses(H1=h1, H2=h2, H3=h3, samples=n), t
-
-
-def _h1(problem: Problem, z, ratio, history) -> H1:
-    """``c = min -V1dot / V1^{1/2}``; refuted when ``V1dot >= 0`` at a point, confirmed in 50 digits."""
-    order = np.argsort(ratio)
-    for i in order[:20]:
-        if ratio[i] > 0:
-            break
-        mp = problem.mp_terms(z[i])
-        if not mp.V1 > 0:
-            continue  # V = 0 on the sphere: no ratio here (a synthesised V is refuted by its positivity check)
-        with mpmath.workdps(50):
-            value = mp.V1dot / mpmath.sqrt(mp.V1)
-        if value >= 0:
-            return H1(
-                Status.REFUTED,
-                c=None,
-                argmin=tuple(z[i]),
-                history=history,
-                counterexample=Counterexample(
-                    tuple(z[i]), float(-ratio[i]), mpmath.nstr(value, 20), "V1dot / V1^(1/2) < 0"
-                ),
-            )
-    keep = ratio > 0
-    i = int(np.flatnonzero(keep)[np.argmin(ratio[keep])]) if keep.any() else int(order[0])
-    return H1(Status.SAMPLED, c=float(ratio[i]), argmin=tuple(z[i]), history=history)
-
-
 def _extended_points(problem, z, t, opts, rng):
     ext = sample_extended(len(z), opts.samples, rng)
     h = host_terms(ext.chain(t.chain), ext.xi, problem.gains)
@@ -229,10 +131,10 @@ def _no_A(pts, pieces, A_pos, blocked) -> Theorem1:
     i = int(blocked[0])
     a, b = pieces.a[i], pieces.b[i]
     if b >= 0:
-        why = f"no A makes Wdot < 0 at {tuple(pts[i])}: a = {a:.3g} >= 0 and b = {b:.3g} >= 0"
+        why = f"no A makes Wdot < 0 at {point(pts[i])}: a = {a:.3g} >= 0 and b = {b:.3g} >= 0"
     else:
         why = (
-            f"Wdot < 0 at {tuple(pts[i])} (a = {a:.3g} > 0: V1dot > 0 there) needs A < {-b / a:.4g}, "
+            f"Wdot < 0 at {point(pts[i])} (a = {a:.3g} > 0: V1dot > 0 there) needs A < {-b / a:.4g}, "
             f"below the A that W > 0 and Wdot < 0 need elsewhere"
         )
     return Theorem1(Status.REFUTED, A_pos=A_pos, reason=why)
@@ -257,7 +159,7 @@ def _theorem1(problem: Problem, pts, h, opts: CheckOptions):
         return -hh.Wdot(A) / np.cbrt(hh.W(A)) ** 2
 
     ratio = -pieces.Wdot(A) / np.cbrt(pieces.W(A)) ** 2
-    starts = pts[_best(_finite(ratio, 1e300), opts.refine_starts)]
+    starts = pts[best(finite(ratio, 1e300), opts.refine_starts)]
     starts = starts[np.max(np.abs(starts[:, : problem.r]), axis=1) > 0]  # z = 0 is kept as sampled
     if len(starts):
         refined = _off_surface(problem, refine_minimum(ratio_at, starts))
@@ -296,7 +198,7 @@ def _refine_A_bounds(problem: Problem, pts, pieces, opts: CheckOptions) -> np.nd
         dec_ratio = np.where(neg, pieces.b / np.where(neg, -pieces.a, 1.0), -np.inf)
         found = []
         for values, fun in ((pieces.Q / pieces.P, pos), (dec_ratio, dec)):
-            starts = pts[_best(-_finite(values, -1e300), opts.refine_starts)]
+            starts = pts[best(-finite(values, -1e300), opts.refine_starts)]
             starts = starts[np.max(np.abs(starts[:, : problem.r]), axis=1) > 0]
             if len(starts):
                 found.append(refine_minimum(fun, starts))
@@ -325,128 +227,6 @@ def _concat_host(h, hr):
     return _host_map(lambda x, y: np.concatenate([x, y]), h, hr)
 
 
-def _flow_margin(h, pieces, A, decay):
-    """``beta = (-Wdot_nom - d' W^{2/3}) / W^{2/3}`` and the normaliser ``W^{2/3}``."""
-    W23 = np.cbrt(pieces.W(A)) ** 2
-    return (-pieces.Wdot(A) - decay * W23) / W23, W23
-
-
-def _theorem2(problem: Problem, pts, h, pieces, th1: Theorem1, v1: float, opts: CheckOptions) -> Theorem2:
-    A, d = th1.A, th1.d
-    decay = opts.decay_fraction * d
-    beta, W23 = _flow_margin(h, pieces, A, decay)
-    tau = np.abs(h.dxi_W(A)) / W23
-    with np.errstate(divide="ignore"):
-        phi = np.where(tau > 0, beta / tau, np.inf)
-    i = int(np.argmin(phi))
-    phi_star = float(phi[i])
-    c2 = float(tau.max())
-    phibar = problem.plant.phibar
-    lambda0 = phibar / phi_star
-    bound, lam = None, None
-    if opts.initial_state is not None:
-        lam = lambda0 if lambda0 > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
-        bound = settling_time_bound(problem, A, decay, opts.initial_state, lam)
-    return Theorem2(
-        Status.SAMPLED,
-        decay=decay,
-        phi_star=phi_star,
-        phi_star_paper=(d - decay) / c2,
-        c2=c2,
-        lambda0=lambda0,
-        settling_time_bound=bound,
-        settling_time_lambda=lam,
-        argmin=tuple(pts[i]),
-    )
-
-
-def settling_time_bound(problem: Problem, A: float, decay: float, z0, lam: float, xi0: float = 0.0) -> float:
-    """``T <= 3 W(D_lambda z0, xi0)^{1/3} / (d' lambda)`` (THEORY 3)."""
-    y = np.asarray(z0, dtype=float) * problem.controller.weights.time_scaling(lam)
-    W = problem.host_at(np.append(y, xi0)[None, :]).W(A)[0]
-    return float(3 * np.cbrt(W) / (decay * lam))
-
-
-def _theorem3(problem: Problem, h, pieces, th1: Theorem1, th2: Theorem2, v1: float, opts: CheckOptions) -> Theorem3:
-    A, decay, plant, gains = th1.A, th2.decay, problem.plant, problem.gains
-    beta, W23 = _flow_margin(h, pieces, A, decay)
-    t_u, t_v, t_xi = (x / W23 for x in h.theorem3_terms(A))
-    alpha = gains.kP * t_u + gains.kI * t_v
-    with np.errstate(divide="ignore"):
-        delta0 = float(np.min(np.where(alpha > 0, beta / alpha, np.inf)))
-    c = gains.kI * v1 * opts.reset_period
-    try:
-        box = largest_box(alpha, t_xi, beta, c)
-        box_reason = ""
-    except SolverError as exc:  # delta0 and the plant's lambda0 are explicit; only the box corner is lost
-        box, box_reason = None, f"no box corner: {exc}"
-    ratio_jump = plant.gamma_M / plant.gamma_d * gains.kI * v1
-    margin = decay - th2.c2 * ratio_jump
-    margin_paper = decay / 2 - th2.c2 * ratio_jump
-    rho = plant.rho
-    common = dict(
-        decay=decay,
-        delta0=delta0,
-        delta_gamma=2 * delta0 / (1 + delta0),
-        phi_star=box and box.phl,
-        gamma_tilde=box and box.g,
-        box_rho=box and box.rho,
-        reset_margin=margin,
-        reset_margin_paper=margin_paper,
-        reset_period=opts.reset_period,
-        lp_constraints=box.constraints if box else 0,
-        convergence=(
-            "W^(1/3) at reset instants decreases by at least h m_R / 3 per period; "
-            "exact convergence only where phi vanishes at reset instants (THEORY 4)"
-        ),
-    )
-    if rho >= delta0:
-        return Theorem3(
-            Status.REFUTED,
-            reason=f"the plant's rho = {rho:.4g} is not below delta0 = {delta0:.4g}"
-            + (f"; {box_reason}" if box_reason else ""),
-            **common,
-        )
-    load = (plant.phibar + gains.kI * v1 * opts.reset_period * plant.gammabar / plant.gamma_d) * t_xi
-    with np.errstate(divide="ignore"):
-        inv = np.where(load > 0, (beta - rho * alpha) / load, np.inf)
-    lambda0 = float(1 / inv.min())
-    lambda0_paper = None
-    if box is not None and rho <= box.rho:
-        lambda0_paper = max(plant.phibar / box.phl, plant.gammabar / (plant.gamma_d * box.g))
-    if margin <= 0:
-        return Theorem3(
-            Status.REFUTED,
-            lambda0=lambda0,
-            lambda0_paper=lambda0_paper,
-            reason=f"reset condition (R) fails: m_R = {margin:.4g} <= 0" + (f"; {box_reason}" if box_reason else ""),
-            **common,
-        )
-    return Theorem3(Status.SAMPLED, lambda0=lambda0, lambda0_paper=lambda0_paper, reason=box_reason, **common)
-
-
-def _prop1(problem: Problem, h, pieces, th1: Theorem1, th2: Theorem2) -> Prop1:
-    A, decay, plant = th1.A, th2.decay, problem.plant
-    beta, W23 = _flow_margin(h, pieces, A, decay)
-    t_rho, t_phi = (x / W23 for x in h.prop1_terms(A))
-    with np.errstate(divide="ignore"):
-        delta0 = float(np.min(np.where(t_rho > 0, beta / t_rho, np.inf)))
-    if plant.phi_M is None:
-        return Prop1(Status.NOT_APPLICABLE, decay=decay, delta0=delta0, reason="the plant has no bound `phi_M`")
-    rho = plant.rho
-    if rho >= delta0:
-        return Prop1(
-            Status.REFUTED,
-            decay=decay,
-            delta0=delta0,
-            reason=f"the plant's rho = {rho:.4g} is not below delta0' = {delta0:.4g}",
-        )
-    with np.errstate(divide="ignore"):
-        Phi_star = float(np.min(np.where(t_phi > 0, (beta - rho * t_rho) / t_phi, np.inf)))
-    Phi = plant.gamma_d * (plant.phibar * plant.gamma_M + plant.phi_M * plant.gammabar) / plant.gamma_m**2
-    return Prop1(Status.SAMPLED, decay=decay, delta0=delta0, Phi_star=Phi_star, lambda0=Phi / Phi_star)
-
-
 def check_tuning(
     order: int,
     controller: str,
@@ -467,10 +247,27 @@ def check_tuning(
     **Returns:** a :class:`CheckResult`; hypotheses that fail are ``refuted`` with a counterexample
     confirmed in 50-digit arithmetic, and whatever depends on them is ``not_applicable``.
     """
+    return check_integral_gains(order, controller, gains, ((kP, kI),), plant, options, lyapunov, synthesis)[0]
+
+
+def check_integral_gains(
+    order: int,
+    controller: str,
+    gains,
+    integral_gains,
+    plant: PlantBounds = PAPER_PLANT,
+    options: CheckOptions = CheckOptions(),
+    lyapunov: str = "hong",
+    synthesis: SynthesisOptions | Synthesis = SynthesisOptions(),
+) -> list[CheckResult]:
+    """:func:`check_tuning` for each pair ``(kP, kI)`` of ``integral_gains``, in order; each result is the
+    one :func:`check_tuning` returns for it. ``V1`` and the hypotheses H1-H3 do not depend on ``kP, kI``
+    (docs/theory.md §2): they are sampled, refined and confirmed once for all pairs."""
     if lyapunov not in LYAPUNOV:
         raise InvalidParameterError(f"`lyapunov` must be one of {', '.join(LYAPUNOV)}, got {lyapunov!r}.")
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # singular sets are data here
-        return _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis)
+        base = _hypotheses_of(order, controller, gains, options, lyapunov, synthesis)
+        return [_check(base, float(kP), float(kI), plant) for kP, kI in integral_gains]
 
 
 def lyapunov_controller(result: CheckResult):
@@ -506,7 +303,24 @@ def _no_synthesis(inputs, syn) -> CheckResult:
     )
 
 
-def _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis_options) -> CheckResult:
+@dataclass(frozen=True)
+class _Sampled:
+    """What a check shares across integral gains: the controller (with its ``V1``), the sphere samples of
+    ``R^r``, the hypotheses there, and the random stream as it stood after drawing them."""
+
+    inputs: dict
+    controller: object
+    options: CheckOptions
+    z: np.ndarray | None
+    terms: object
+    hypotheses: Hypotheses | None
+    rng_state: dict | None
+    timings: dict
+    record: dict | None
+    no_synthesis: Synthesis | None = None
+
+
+def _hypotheses_of(order, controller, gains, options, lyapunov, synthesis_options) -> _Sampled:
     ctrl = make_controller(controller, order, gains)
     if options.initial_state is None and order == 4:
         options = CheckOptions(**{**options.__dict__, "initial_state": PAPER_INITIAL_STATE})
@@ -514,15 +328,6 @@ def _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis
         order=order,
         controller=controller,
         gains=list(ctrl.gains),
-        kP=kP,
-        kI=kI,
-        plant=dict(
-            gamma_m=plant.gamma_m,
-            gamma_M=plant.gamma_M,
-            gamma_dot_max=plant.gammabar,
-            phi_dot_max=plant.phibar,
-            phi_max=plant.phi_M,
-        ),
         samples=options.samples,
         seed=options.seed,
         decay_fraction=options.decay_fraction,
@@ -540,14 +345,38 @@ def _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis
             syn = synthesise(ctrl, synthesis_options)
         timings["synthesis"] = syn.seconds
         if syn.lyapunov is None:
-            return _no_synthesis(inputs, syn)
+            return _Sampled(inputs, ctrl, options, None, None, None, None, timings, None, no_synthesis=syn)
         ctrl, record = syn.lyapunov, syn.to_dict()
-    problem = Problem(ctrl, HostGains(kP, kI), plant)
     rng = np.random.default_rng(options.seed)
     clock = time.perf_counter()
     z = sample_sphere(ctrl, max(options.samples // 2, 50), rng).z
-    hyp, t = _hypotheses(problem, z, options)
+    hyp, t = hypotheses(Problem(ctrl, HostGains(), PAPER_PLANT), z, options)
     timings["hypotheses"] = time.perf_counter() - clock
+    return _Sampled(inputs, ctrl, options, z, t, hyp, rng.bit_generator.state, timings, record)
+
+
+def _inputs(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> dict:
+    i = dict(base.inputs)
+    head = {k: i.pop(k) for k in ("order", "controller", "gains")}
+    bounds = dict(
+        gamma_m=plant.gamma_m,
+        gamma_M=plant.gamma_M,
+        gamma_dot_max=plant.gammabar,
+        phi_dot_max=plant.phibar,
+        phi_max=plant.phi_M,
+    )
+    return dict(**head, kP=kP, kI=kI, plant=bounds, **i)
+
+
+def _check(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> CheckResult:
+    inputs, hyp, record, options = _inputs(base, kP, kI, plant), base.hypotheses, base.record, base.options
+    if base.no_synthesis is not None:
+        return _no_synthesis(inputs, base.no_synthesis)
+    timings = dict(base.timings)
+    problem = Problem(base.controller, HostGains(kP, kI), plant)
+    rng = np.random.default_rng(options.seed)
+    rng.bit_generator.state = base.rng_state
+    z, t = base.z, base.terms
     if not hyp.hold:
         na = "a hypothesis of Theorem 1 is refuted"
         return CheckResult(
@@ -578,8 +407,8 @@ def _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis
         )
     clock = time.perf_counter()
     v1 = hyp.H3.v1
-    th2 = _theorem2(problem, pts, h, pieces, th1, v1, options)
-    th3 = _theorem3(problem, h, pieces, th1, th2, v1, options)
-    pr1 = _prop1(problem, h, pieces, th1, th2)
+    th2 = theorem2(problem, pts, h, pieces, th1, v1, options)
+    th3 = theorem3(problem, h, pieces, th1, th2, v1, options)
+    pr1 = prop1(problem, h, pieces, th1, th2)
     timings["theorems2_3_prop1"] = time.perf_counter() - clock
     return CheckResult(inputs, hyp, th1, th2, th3, pr1, timings, synthesis=record)
