@@ -1,10 +1,10 @@
-"""Time of the synthesis LP (issue 6) with 10^5 constraints and 100 coefficients, r = 4.
+"""Time of the synthesis LP (certify.synthesis) with 10^5 constraints and 100 coefficients, r = 4.
 
 The rows (``Vdot_k(z_i)``, ``phi_k(y_j)`` of a basis of 100 functions), cvxpy's construction
 (canonicalisation) and HiGHS's solve are timed separately, against a same-run baseline: a dense
 least-squares solve of the same ``Vdot`` matrix (``numpy.linalg.lstsq``).
 
-Target (issue 6): ``problem.solve()`` (construction and solve) in at most 60 s on this machine.
+Target: ``problem.solve()`` (construction and solve) in at most 60 s on this machine.
 
     .venv/bin/python benchmarks/synthesis_lp.py [--constraints 100000] [--coefficients 100] [--gains 1,1,4,80]
 """
@@ -58,19 +58,18 @@ def main():
         )
 
     start = time.perf_counter()
-    problem()[1].get_problem_data(cp.HIGHS, canon_backend=cp.SCIPY_CANON_BACKEND)
+    problem()[1].get_problem_data(cp.SCIPY, canon_backend=cp.SCIPY_CANON_BACKEND)
     t_build = time.perf_counter() - start
     eta, lp = problem()
     start = time.perf_counter()
-    with S._solver_output_to_stderr():
-        lp.solve(solver=cp.HIGHS, canon_backend=cp.SCIPY_CANON_BACKEND)  # as certify.synthesis.cutting_planes does
+    S._solve(lp, opts, "benchmark LP")  # as certify.synthesis.cutting_planes does: SciPy's HiGHS
     t_total = time.perf_counter() - start
-    t_solver = lp.solver_stats.solve_time
+    t_solver = t_total - t_build  # SciPy's HiGHS reports no solve time of its own
 
     print(f"LP: {len(D) + len(Phi)} constraints x {len(basis)} coefficients, status {lp.status}, eta = {eta.value:.6g}")
     print(f"rows (basis evaluation): {t_rows:.2f} s")
     print(f"construction (cvxpy canonicalisation alone, SciPy backend): {t_build:.2f} s")
-    print(f"solve (HiGHS, as reported): {t_solver:.2f} s")
+    print(f"solve (HiGHS in SciPy: the wall below less the construction): {t_solver:.2f} s")
     print(f"problem.solve() wall, construction included: {t_total:.2f} s (target <= 60 s)")
     print(
         f"baseline lstsq of the same matrix: {t_base:.3f} s; ratios: HiGHS / baseline {t_solver / t_base:.1f}, "

@@ -259,13 +259,15 @@ def bisect_lambda(
     iterations: int = 8,
     method: str = "euler",
     workers: int = 1,
+    measured: dict | None = None,
 ) -> LambdaSearch:
     """Geometric bisection on ``lambda`` in ``[lam_min, lam0]`` for the smallest scale at which the batch ``z0``
     still converges (assumes convergence is monotone in ``lambda``).
 
     Each trial runs ``make_loop(lambda)`` with step ``tau_step / lambda`` up to
     ``tau_horizon / lambda``: the same step and horizon in scaled time, so that the
-    trials differ only in the perturbation the scaled loop sees.
+    trials differ only in the perturbation the scaled loop sees. ``measured`` maps a ``lambda``
+    to the fraction of the batch already found converging in that very trial (it is not run again).
     """
     lam0, lam_min = check_positive("lam0", lam0), check_positive("lam_min", lam_min)
     if lam_min >= lam0:
@@ -273,6 +275,9 @@ def bisect_lambda(
     trials = []
 
     def fraction(lam):
+        if measured and lam in measured:
+            trials.append((lam, float(measured[lam])))
+            return trials[-1][1]
         sim = simulate(
             make_loop(lam),
             z0,

@@ -47,15 +47,15 @@ from __future__ import annotations
 import math
 import multiprocessing
 import sys
-import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
+from certify.core.progress import Progress
 from controllers import InvalidParameterError, Weights, components, make_controller
 from controllers.arith.floats import NumpyNamespace
 from controllers.host import HostGains
@@ -68,6 +68,7 @@ __all__ = [
     "METHODS",
     "PAPER_GAINS",
     "PAPER_RUNS",
+    "run_outcome",
     "PAPER_Z0",
     "SCENARIOS",
     "ClosedLoop",
@@ -402,23 +403,6 @@ def _time_grid(horizon: float, h: float, jumps: np.ndarray):
     return nodes, is_jump
 
 
-class _Progress:
-    """A one-line progress indicator on stderr, shown only when stderr is a terminal."""
-
-    def __init__(self, enabled: bool, total: int):
-        self.enabled, self.total, self.last = enabled and sys.stderr.isatty(), total, time.monotonic()
-
-    def update(self, k: int):
-        if self.enabled and time.monotonic() - self.last > 0.5:
-            self.last = time.monotonic()
-            sys.stderr.write(f"\rsimulating: {100 * k / self.total:5.1f}% of {self.total} steps")
-            sys.stderr.flush()
-
-    def close(self):
-        if self.enabled:
-            sys.stderr.write("\r" + " " * 50 + "\r")
-
-
 def _run(system, X, nodes, is_jump, record, method, jump, blowup, progress):
     """Integrate one chunk of the batch over the grid; returns the recorded pieces."""
     N = X.shape[0]
@@ -440,7 +424,7 @@ def _run(system, X, nodes, is_jump, record, method, jump, blowup, progress):
             if record[k + 1]:
                 records.append(X.copy())
             if progress is not None:
-                progress.update(k)
+                progress.update(k + 1)
     before = np.stack(before) if before else np.empty((0,) + X.shape)
     return np.stack(records), before, dead_at
 
@@ -457,14 +441,27 @@ def _run_installed(i):
     return _task(i)
 
 
-def _forked_map(task, count: int, workers: int) -> list:
+def _forked_map(task, count: int, workers: int, done=None) -> list:
     """``[task(i) for i in range(count)]`` over up to ``workers`` processes forked from this one
-    (so ``task`` and what it closes over need not be picklable; only the results are)."""
+    (so ``task`` and what it closes over need not be picklable; only the results are).
+    ``done(i, result)``, if given, is called in this process as each task finishes."""
     if workers == 1 or count == 1:
-        return [task(i) for i in range(count)]
+        results = []
+        for i in range(count):
+            results.append(task(i))
+            if done is not None:
+                done(i, results[-1])
+        return results
     context = multiprocessing.get_context("fork")
     with ProcessPoolExecutor(min(workers, count), mp_context=context, initializer=_install, initargs=(task,)) as pool:
-        return list(pool.map(_run_installed, range(count)))
+        futures = {pool.submit(_run_installed, i): i for i in range(count)}
+        results = [None] * count
+        for future in as_completed(futures):
+            i = futures[future]
+            results[i] = future.result()
+            if done is not None:
+                done(i, results[i])
+        return results
 
 
 def _check_workers(workers) -> int:
@@ -534,7 +531,7 @@ def integrate(
         raise InvalidParameterError("`record_every` is too small: the record would exceed 4 GB.")
     scheme = METHODS[method]
     chunks = np.array_split(x0, min(workers, x0.shape[0]))
-    bar = _Progress(progress, steps)
+    bar = Progress("simulating", steps, enabled=progress and sys.stderr.isatty(), summary=False)  # terminal only
 
     def run(i):
         return _run(
@@ -827,6 +824,7 @@ def simulate_to_json(
     seed: int = 0,
     lam0: float | None = None,
     lam_min: float | None = None,
+    lambda_iterations: int = 8,
     workers: int = 1,
     progress: bool = True,
 ) -> list[dict]:
@@ -841,7 +839,8 @@ def simulate_to_json(
     ``monte_carlo`` summarises a seeded batch on the homogeneous spheres ``radii``
     (:func:`sphere_initial_conditions`); with ``lam0`` (perturbed loops),
     ``lambda_search`` is :func:`certify.simulation.confirmation.bisect_lambda` on that batch (or on
-    ``z0``) down to ``lam_min`` (default ``lam0 / 100``). Theorem 3 runs also report
+    ``z0``) down to ``lam_min`` (default ``lam0 / 100``), ``lambda_iterations`` bisection steps (the run
+    at ``lam`` is not repeated when ``lam0 = lam``). Theorem 3 runs also report
     ``resets`` when ``c2`` and ``v1`` are given.
     """
     from .confirmation import bisect_lambda  # confirmation imports this module
@@ -860,12 +859,11 @@ def simulate_to_json(
     reports = []
     for loop in loops:
         report = loop_report(simulate(loop, z0, **run), scenario=scenario, c2=c2, v1=v1, **cert)
+        measured = {lam: float(bool(report["converged"]))}  # the fraction converged at lam, on the search's batch
         if mc is not None:
-            report["monte_carlo"] = dict(
-                radii=list(radii),
-                seed=seed,
-                **_batch_summary(trajectory_checks(simulate(loop, mc, workers=workers, **run), **cert)),
-            )
+            checks = trajectory_checks(simulate(loop, mc, workers=workers, **run), **cert)
+            report["monte_carlo"] = dict(radii=list(radii), seed=seed, **_batch_summary(checks))
+            measured = {lam: float(np.mean(checks["converged"]))}
         if lam0 is not None and loop.scenario is not None:
             search = bisect_lambda(
                 lambda s, loop=loop: replace(loop, lam=s),
@@ -875,8 +873,10 @@ def simulate_to_json(
                 tau_horizon=horizon * lam,
                 tau_step=h * lam,
                 tol=tol,
+                iterations=lambda_iterations,
                 method=method,
                 workers=workers,
+                measured=measured,
             )
             report["lambda_search"] = plain(
                 dict(
@@ -912,7 +912,8 @@ def write_paper_data(
     """Simulate the paper's section ``Simulations`` (r = 4, ``l = (1, 1, 4, 8)``, ``kP = kI = 1``,
     ``z(0) = (-5, 2, 4, 4)``) for each controller and save, per run of :data:`PAPER_RUNS`,
     ``<controller>_<run>.npz`` (``t``, ``z``, ``u``, ``eta``, ``u_ref = -phi/gamma``) in the existing
-    folder ``directory``; returns the :func:`loop_report` dicts. ``workers`` processes share the runs.
+    folder ``directory``; returns the :func:`loop_report` dicts. ``workers`` processes share the runs;
+    with ``progress``, one line per finished run on stderr (a bar on a terminal).
     """
     directory = Path(directory)
     runs = [
@@ -925,9 +926,7 @@ def write_paper_data(
 
     def task(i):
         name, run, loop = runs[i]
-        sim = simulate(
-            loop, PAPER_Z0, horizon=horizon, h=h, method=method, record_every=record_every, progress=progress and i == 0
-        )
+        sim = simulate(loop, PAPER_Z0, horizon=horizon, h=h, method=method, record_every=record_every, progress=False)
         nan = np.full(sim.t.shape, np.nan)
         gamma, phi = loop.plant(sim.t)
         np.savez_compressed(
@@ -946,4 +945,19 @@ def write_paper_data(
         )
         return loop_report(sim, scenario="paper", tol=tol)
 
-    return _forked_map(task, len(runs), _check_workers(workers))
+    with Progress("simulating the paper's runs", len(runs), enabled=progress) as bar:
+
+        def done(i, report):
+            name, run, _ = runs[i]
+            bar.advance(note=f"{name}, {run}: {run_outcome(report)}")
+
+        return _forked_map(task, len(runs), _check_workers(workers), done)
+
+
+def run_outcome(report: dict) -> str:
+    """``converged at t = 13.4 s`` or ``not converged, max|z| = 470 at t = 16 s``: one run in words."""
+    if report.get("converged"):
+        return f"converged at t = {report['settling_time']:.3g} s"
+    final = np.asarray(report.get("final_abs_z", np.nan), dtype=float)
+    worst = float(np.nanmax(final)) if np.isfinite(final).any() else float("nan")
+    return f"not converged, max|z| = {worst:.3g} at t = {report['T']:.3g} s"

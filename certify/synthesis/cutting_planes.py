@@ -1,4 +1,4 @@
-"""Synthesis of ``V = F + W_r`` by linear programming with cutting planes (issue 6).
+"""Synthesis of ``V = F + W_r`` by linear programming with cutting planes (docs/theory.md §2: any ``V1`` with H1-H3).
 
 ``Vdot`` and ``F`` are linear in ``theta`` (``controllers.synthesised``). On
 points ``z_i`` of the sphere of ``R^r`` and ``y_j`` of that of ``R^{r-1}``::
@@ -6,7 +6,8 @@ points ``z_i`` of the sphere of ``R^r`` and ``y_j`` of that of ``R^{r-1}``::
     maximise eta  s.t.  sum_k theta_k Vdot_k(z_i) + Vdot_r(z_i) + eta <= 0,
                         sum_k theta_k phi_k(y_j) >= eps,   |theta_k| <= bound,   eta <= eta_max
 
-solved by cvxpy (HiGHS; only status OPTIMAL is accepted). Fresh samples that
+solved by cvxpy with HiGHS as SciPy ships it (only status OPTIMAL is accepted; the solver prints
+nothing). Fresh samples that
 violate the constraints at half margins (``Vdot > -eta/2`` or ``F < eps/2``)
 are added as cutting planes until ``fresh`` new samples show none, and neither does a local
 maximisation of the violation from the worst of them. Everything
@@ -23,9 +24,6 @@ family makes ``Vdot < 0`` at those points.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
 import time
 from dataclasses import dataclass
 from fractions import Fraction
@@ -34,6 +32,7 @@ import cvxpy as cp
 import mpmath
 import numpy as np
 
+from certify.core.progress import Progress
 from certify.core.refine import refine_minimum
 from certify.core.sphere import sample_sphere
 from certify.sampled.box_program import SolverError
@@ -54,7 +53,9 @@ __all__ = [
 
 @dataclass(frozen=True)
 class SynthesisOptions:
-    """Sizes and bounds of the cutting-plane loop (defaults: the issue's 10^6 fresh samples)."""
+    """Sizes and bounds of the cutting-plane loop (default: 10^6 fresh samples must show no violation).
+    ``solver``: a cvxpy solver name; ``SCIPY`` is HiGHS inside SciPy, with its output off. ``progress``:
+    one line per cutting-plane round on stderr (a bar on a terminal)."""
 
     samples: int = 20_000  # initial points on the sphere of R^r
     positivity_samples: int = 5_000  # initial points on the sphere of R^{r-1}
@@ -68,7 +69,8 @@ class SynthesisOptions:
     eta_max: float = 1.0
     keep: float = 0.5  # the margin kept when theta is made small: keep * the largest margin
     seed: int = 0
-    solver: str = "HIGHS"
+    solver: str = "SCIPY"
+    progress: bool = False
 
     def __post_init__(self):
         for name in ("samples", "positivity_samples", "batch", "fresh", "cuts", "rounds", "refine"):
@@ -147,25 +149,13 @@ class Synthesis:
         return out
 
 
-@contextlib.contextmanager
-def _solver_output_to_stderr():
-    """HiGHS prints its banner on the C-level stdout; keep stdout for the JSON a command may write."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        os.dup2(2, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 def _solve(problem, opts, what):
+    # cvxpy's HIGHS interface builds a highspy object, which prints a banner before any option reaches it;
+    # SciPy's HiGHS (cvxpy's SCIPY interface, method "highs") prints only when `disp` is set.
+    extra = {"scipy_options": {"method": "highs", "disp": False}} if opts.solver == "SCIPY" else {}
     try:
-        with _solver_output_to_stderr():
-            # The SciPy backend canonicalises a dense 10^5 x 100 matrix in about half the default's time.
-            problem.solve(solver=getattr(cp, opts.solver), canon_backend=cp.SCIPY_CANON_BACKEND)
+        # The SciPy backend canonicalises a dense 10^5 x 100 matrix in about half the default's time.
+        problem.solve(solver=getattr(cp, opts.solver), canon_backend=cp.SCIPY_CANON_BACKEND, **extra)
     except cp.error.SolverError as exc:
         raise SolverError(f"the {what} failed in {opts.solver}: {exc}") from None
     if problem.status != cp.OPTIMAL:
@@ -344,11 +334,15 @@ def synthesise(base, opts: SynthesisOptions = SynthesisOptions(), basis=None) ->
         finite = np.all(np.isfinite(Phi), axis=1)
         y, Phi = (y[finite], Phi[finite]) if r > 1 else (y, Phi)
         history, lp_seconds = [], 0.0
+        label = f"synthesising V1, at most {opts.rounds} rounds"
+        bar = Progress(label, opts.rounds, enabled=opts.progress, estimate=False)
         for rounds in range(1, opts.rounds + 1):
             theta, eta, dual_y, mu, sec = solve_margin_lp(D, d0, Phi, opts)
             lp_seconds += sec
             common = dict(rounds=rounds, constraints=len(D) + len(Phi), coefficients=len(basis))
             if eta <= 0:
+                bar.advance(note=f"round {rounds}: LP margin {eta:.3g} <= 0, checking its Farkas certificate")
+                bar.close()
                 return _infeasible(base, basis, z, y, D, d0, Phi, opts, clock, lp_seconds, history, common)
             lp_clock = time.perf_counter()
             eta = opts.keep * eta
@@ -356,7 +350,9 @@ def synthesise(base, opts: SynthesisOptions = SynthesisOptions(), basis=None) ->
             lp_seconds += time.perf_counter() - lp_clock
             checked, fz, fy, sz, sy = _search_violations(base, basis, theta, eta, opts, rng)
             bad = int((sz > 0).sum() + (sy > 0).sum())
+            bar.advance(note=f"round {rounds}: {common['constraints']} LP rows, {bad} violations in {checked} samples")
             if not bad:
+                bar.close()
                 history.append((common["constraints"], eta, 0))
                 return Synthesis(
                     "found",
@@ -376,6 +372,7 @@ def synthesise(base, opts: SynthesisOptions = SynthesisOptions(), basis=None) ->
             D, d0, z = np.concatenate([D, Dz[keep]]), np.concatenate([d0, dz[keep]]), np.concatenate([z, fz[iz][keep]])
             if len(iy):
                 Phi, y = np.concatenate([Phi, _values(base, basis, fy[iy])]), np.concatenate([y, fy[iy]])
+    bar.close()
     return Synthesis(
         "not_converged",
         None,
