@@ -25,8 +25,8 @@ def test_off_a_terminal_each_finished_step_is_one_line_with_elapsed_time_and_eta
     lines = out.getvalue().splitlines()
     assert lines[0] == "simulating: 1/4 (run 0), 10 s, about 30 s left"
     assert lines[2] == "simulating: 3/4 (run 2), 30 s, about 10 s left"
-    assert lines[3] == "simulating: 4/4 (run 3), 40 s" and lines[4] == "simulating: done in 40 s"
-    assert len(lines) == 5 and "\r" not in out.getvalue()
+    assert lines[3] == "simulating: 4/4 (run 3), 40 s"  # the last step's line ends the task
+    assert len(lines) == 4 and "\r" not in out.getvalue()
 
 
 def test_on_a_terminal_the_bar_is_redrawn_in_place_with_its_eta():

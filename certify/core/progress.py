@@ -8,7 +8,8 @@ loop). Its owner reports work with two calls:
 - :meth:`Progress.advance` ``(units, note)``: a step of the task finished; on a terminal
   it redraws the bar, elsewhere it prints one line (what finished, elapsed time, ETA).
 
-:meth:`Progress.close` ends the task with one line saying how long it took. A disabled
+:meth:`Progress.close` ends the task with one line saying how long it took (unless the line of its
+last step, off a terminal, already did). A disabled
 ``Progress`` (``enabled=False``, the ``--quiet`` of the command line) prints nothing, so
 callers never test a flag themselves. The ETA extrapolates the mean rate so far:
 ``elapsed * (total - done) / done``.
@@ -79,6 +80,7 @@ class Progress:
         self.interactive, self.refresh, self.summary, self.clock = interactive, refresh, summary, clock
         self.estimate = estimate
         self.done, self._finished, self.start, self._drawn, self._closed = 0.0, 0.0, clock(), None, False
+        self._ended = False
 
     def __enter__(self) -> Progress:
         return self
@@ -116,6 +118,7 @@ class Progress:
         eta = self.eta()
         left = f", about {duration(eta)} left" if eta is not None and self.done < self.total else ""
         self._write(f"{self.label}: {self._count()}{f' ({note})' if note else ''}, {duration(self.elapsed)}{left}\n")
+        self._ended = self.done >= self.total  # that line said all there is to say
 
     def close(self, note: str = "") -> None:
         """End the task: one line with its duration (and ``note``). A second call does nothing."""
@@ -125,7 +128,7 @@ class Progress:
         if not self.enabled:
             return
         clear = "\r\033[K" if self.interactive and self._drawn is not None else ""
-        if self.summary:
+        if self.summary and not (self._ended and not note):
             self._write(f"{clear}{self.label}: done in {duration(self.elapsed)}{f' ({note})' if note else ''}\n")
         elif clear:
             self._write(clear)
