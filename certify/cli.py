@@ -207,8 +207,8 @@ def _add_paper_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--samples", type=int, default=200_000, help="sphere samples per check")
     p.add_argument("--time-budget", type=float, default=20.0, help="rigorous seconds per claim and chart")
-    p.add_argument("--tuning-budget", type=float, default=120.0, help="seconds for the tuning search")
-    p.add_argument("--horizon", type=float, default=20.0, help="simulated seconds of the paper's runs")
+    p.add_argument("--tuning-budget", type=float, default=240.0, help="seconds for the tuning search")
+    p.add_argument("--horizon", type=float, default=16.0, help="simulated seconds of the paper's runs")
     p.add_argument("--step", type=float, default=1e-4, help="Euler step of the paper's runs")
     p.add_argument("--batch", type=int, default=24, help="Monte-Carlo initial conditions for the confirmation")
 
@@ -352,6 +352,8 @@ def _run_paper(args) -> int:
     if args.quiet:
         print(f"report written to {args.out}/ in {report.wall_time:.0f} s")
         return _paper_exit(report)
+    for finding in report.verdict:
+        print(f"[{finding.status}] {finding.subject}. {finding.text}")
     for check in report.checks:
         i = check["input"]
         print(f"\n{i['controller']}, r = {i['order']}, l = {tuple(i['gains'])}")

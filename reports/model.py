@@ -7,6 +7,9 @@ Changelog of ``format``:
   1. first version: checks, simulations, tuning, statements, figures.
   2. ``generator`` (the tool and its version) and ``files`` (every file of the report folder,
      the files a later run may replace).
+  3. ``paper`` (authors and title of the paper checked), ``verdict`` (the findings the report
+     opens with, each with its status), ``options`` (the budgets of the run); a statement's
+     ``source`` gives the paper's printed numbering and its new ``correction`` the corrected text.
 """
 
 from __future__ import annotations
@@ -16,21 +19,43 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-FORMAT = 2
+FORMAT = 3
 
-__all__ = ["FORMAT", "Statement", "FigureData", "Report", "plain"]
+__all__ = ["FORMAT", "PAPER", "Finding", "Statement", "FigureData", "Report", "plain"]
+
+PAPER = {
+    "authors": "Yacine Chitour, Mohamed Harmouche, Salah Laghrouche",
+    "title": "Higher order super-twisting algorithm for perturbed chains of integrators of arbitrary order",
+}
 
 VERDICTS = ("confirmed", "refuted", "corrected", "uncertified", "not tested")
+
+FINDINGS = ("certified", "refuted", "sampled", "uncertified", "simulated", "recommended")
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One sentence of the verdict: ``status`` (one of :data:`FINDINGS`) says how it was obtained."""
+
+    status: str
+    subject: str
+    text: str
+
+    def __post_init__(self):
+        if self.status not in FINDINGS:
+            raise ValueError(f"`status` must be one of {', '.join(FINDINGS)}, got {self.status!r}.")
 
 
 @dataclass(frozen=True)
 class Statement:
-    """A statement of the paper, what the run found, and the evidence for it."""
+    """A statement of the paper (``text``, where ``source`` says), the run's ``verdict`` on it, the
+    ``correction`` this tool applies instead (verdict ``corrected``), and the ``evidence``."""
 
-    source: str  # where the paper says it
+    source: str  # the paper's printed numbering: section, theorem, equation
     text: str
     verdict: str
     evidence: str
+    correction: str = ""
 
     def __post_init__(self):
         if self.verdict not in VERDICTS:
@@ -57,12 +82,15 @@ class Report:
     title: str
     generated: str
     wall_time: float
+    paper: dict = field(default_factory=lambda: dict(PAPER))
+    verdict: tuple = ()  # Finding, first thing a reader sees
+    options: dict = field(default_factory=dict)  # the budgets the run used
     checks: tuple = ()  # CheckResult.to_dict() of each tuning checked
     simulations: tuple = ()  # one dict per simulated loop (certify.simulation.loops.simulate_to_json)
     tuning: dict | None = None
     statements: tuple = ()
     figures: tuple = ()
-    notes: tuple = field(default_factory=tuple)
+    notes: tuple = ()
 
     def to_dict(self) -> dict:
         out = {"format": FORMAT}

@@ -1,11 +1,12 @@
-"""The paper's figures (section ``Simulations``) as PNG files, from saved simulation data.
+"""The paper's figures (Section III) from saved simulation data, as :class:`~reports.model.FigureData`.
 
 Plotting only: the data are the ``<controller>_<run>.npz`` files written by
 :func:`certify.simulation.loops.write_paper_data` (``run`` in ``pure``, ``host``,
-``perturbed``). One figure per file, as in the paper: (a) the control ``u``
-(with ``-phi/gamma`` for the perturbed run, Figures ``up``/``up_qq``), (b) the
-states ``z_1..z_4``, (c) the integral action, and (d) ``max_i |z_i|`` on a log
-scale, which shows convergence down to the discretisation floor (or its absence).
+``perturbed``). One figure per file, one quantity per panel, time in seconds: (a) the
+states ``z_1..z_4``, (b) the control ``u`` (with ``-phi/gamma`` for the perturbed run,
+which ``u`` must approach), (c) the integral action ``eta`` where there is one, and
+(d) ``max_i |z_i|`` on a log scale, which shows convergence down to the discretisation
+floor (or its absence). The main job's report and ``certify simulate --out`` draw the same figures.
 
 Usage::
 
@@ -18,55 +19,95 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from .figures import draw
+from .model import FigureData
+from .text import gains as fmt_gains
+from .text import number, point
 
-__all__ = ["CAPTIONS", "plot_run", "plot_directory", "main"]
+__all__ = ["CAPTIONS", "PAPER_FIGURES", "run_figure", "plot_run", "plot_directory", "main"]
 
 CAPTIONS = {
-    "pure": "Pure integrator chain without integration action (paper: Figures s0_u0, s0_qq_u0)",
-    "host": "Pure integrator chain with integral action (paper: Figures su0 and its modified-Hong twin)",
-    "perturbed": "Perturbed integrator chain with integral action (paper: Figures s_u, s_u_qq)",
+    "pure": "pure chain of integrators, u = u0 (no integral action)",
+    "host": "pure chain with the HOST integral action",
+    "perturbed": "perturbed chain (phi = sin t, gamma = 3 + sin(t/2)/2) with the HOST integral action",
 }
+
+# The paper's Figures 1-6 (Section III) show Hong's and the modified Hong's controller in these runs.
+PAPER_FIGURES = {
+    ("hong", "pure"): 1,
+    ("modified-hong", "pure"): 2,
+    ("hong", "host"): 3,
+    ("modified-hong", "host"): 4,
+    ("hong", "perturbed"): 5,
+    ("modified-hong", "perturbed"): 6,
+}
+
+NAMES = {"hong": "Hong", "modified-hong": "modified Hong as printed", "modified-hong-v": "modified Hong, v-reading"}
+CLIP = 1e6
+
+
+def paper_figure(controller: str, run: str) -> int:
+    """The number of the paper's figure that shows this run (both readings of modified Hong share one)."""
+    return PAPER_FIGURES[(controller.removesuffix("-v"), run)]
+
+
+def _thin(values: np.ndarray, step: int) -> list:
+    v = np.clip(np.asarray(values, dtype=float)[::step], -CLIP, CLIP)
+    return np.where(np.isfinite(v), v, np.nan).tolist()
+
+
+def run_figure(data_file, outcome: str = "") -> FigureData:
+    """The figure of one saved run; ``outcome`` (e.g. ``converged at t = 13.4 s``) ends its caption."""
+    d = np.load(data_file)
+    controller, run = str(d["controller"]), str(d["run"])
+    t, z, u, eta, u_ref = d["t"], d["z"], d["u"], d["eta"], d["u_ref"]
+    step = max(1, len(t) // 2000)
+    time = t[::step].tolist()
+    states = [dict(x=time, y=_thin(z[:, i], step), label=f"z{i + 1}") for i in range(z.shape[1])]
+    control = [dict(x=time, y=_thin(u, step), label="u", lw=0.8)]
+    if np.isfinite(u_ref).any():
+        control.append(dict(x=time, y=_thin(u_ref, step), label="-phi/gamma", style="k--", lw=0.8))
+    panels = [
+        dict(series=states, y_label="states z_i", title="(a) states", legend="upper right", legend_columns=4),
+        dict(series=control, y_label="control u", title="(b) control", legend="upper right"),
+    ]
+    if np.isfinite(eta).any():
+        integral = [dict(x=time, y=_thin(eta, step), label="eta")]
+        panels.append(dict(series=integral, y_label="eta", title="(c) integral action"))
+    size = np.max(np.abs(z), axis=1)
+    size = np.where(size > 0, size, np.nan)
+    panels.append(
+        dict(
+            series=[dict(x=time, y=_thin(size, step), label="max_i |z_i|")],
+            y_label="max_i |z_i|",
+            title=f"({'abcd'[len(panels)]}) distance to the origin",
+            log_y=True,
+        )
+    )
+    figure = paper_figure(controller, run)
+    caption = (
+        f"{NAMES.get(controller, controller)}, {CAPTIONS[run]} (the paper's Figure {figure}): r = 4, "
+        f"l = {fmt_gains(d['gains'])}, kP = kI = 1, z(0) = {point(d['z0'])}, lambda = {number(float(d['lam']))}, "
+        f"{str(d['method'])} h = {number(float(d['h']))}, {number(float(t[-1]))} s; values clipped at 1e6."
+        + (f" Outcome: {outcome}." if outcome else "")
+    )
+    return FigureData(
+        f"paper_{controller}_{run}",
+        "panels",
+        f"Paper run: {NAMES.get(controller, controller)}, {run} (Figure {figure})",
+        caption,
+        dict(panels=panels, x_label="time t (s)"),
+    )
 
 
 def plot_run(data_file, out_file) -> Path:
     """Plot one saved run to ``out_file`` (PNG)."""
-    d = np.load(data_file)
-    t, z, u, eta, u_ref = d["t"], d["z"], d["u"], d["eta"], d["u_ref"]
-    run, loop, controller = str(d["run"]), str(d["loop"]), str(d["controller"])
-    fig, ax = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True, constrained_layout=True)
-    ax[0, 0].plot(t, u, lw=0.8, label="$u$")
-    if np.any(np.isfinite(u_ref)):
-        ax[0, 0].plot(t, u_ref, "k--", lw=0.8, label=r"$-\varphi/\gamma$")
-    ax[0, 0].set_title("(a) control law $u$")
-    ax[0, 0].legend(loc="upper right")
-    for i in range(z.shape[1]):
-        ax[0, 1].plot(t, z[:, i], lw=0.9, label=f"$z_{i + 1}$")
-    ax[0, 1].set_title("(b) states")
-    ax[0, 1].legend(loc="upper right", ncol=2)
-    if np.any(np.isfinite(eta)):
-        ax[1, 0].plot(t, eta, lw=0.9)
-        ax[1, 0].set_title(r"(c) integral action $\eta = -k_I\lambda\int\partial_4 V_1(D_\lambda z)\,dt$")
-    else:
-        ax[1, 0].set_title("(c) no integral action ($u = u_0$)")
-    ax[1, 1].semilogy(t, np.max(np.abs(z), axis=1), lw=0.9)
-    ax[1, 1].set_title(r"(d) $\max_i |z_i|$")
-    for a in ax[1]:
-        a.set_xlabel("time (s)")
-    for a in ax.flat:
-        a.grid(alpha=0.3)
-    fig.suptitle(
-        f"{CAPTIONS[run]}\n{controller}, loop {loop}, $\\lambda$ = {float(d['lam']):g}, "
-        f"{str(d['method'])} h = {float(d['h']):g}"
-    )
     out_file = Path(out_file)
-    fig.savefig(out_file, dpi=120)
-    plt.close(fig)
-    return out_file
+    figure = run_figure(data_file)
+    path = draw(figure, out_file.parent)
+    return path.replace(out_file) if path != out_file else path
 
 
 def plot_directory(data_dir, out_dir=None) -> list[Path]:

@@ -7,7 +7,7 @@ import stat
 import pytest
 
 from certify.cli import main
-from reports.model import FigureData, Report
+from reports.model import FORMAT, FigureData, Report
 from reports.output import OutputError, check_file, check_folder, write_json
 from reports.render import write_report
 
@@ -37,7 +37,7 @@ def test_new_folder_is_written_with_umask_permissions(tmp_path):
     finally:
         os.umask(old)
     data = json.loads((out / "report.json").read_text())
-    assert data["generator"].startswith("hostcert ") and data["format"] == 2
+    assert data["generator"].startswith("hostcert ") and data["format"] == FORMAT
     assert sorted(data["files"]) == sorted(p.name for p in out.iterdir())
     assert stat.S_IMODE(out.stat().st_mode) == 0o755
     assert all(stat.S_IMODE(p.stat().st_mode) == 0o644 for p in out.iterdir())

@@ -16,29 +16,6 @@ from certify.tuning import TuningOptions, admissible_tuning
 from reports.figures import draw
 from reports.model import FigureData
 
-SMALL = [
-    "--samples",
-    "4000",
-    "--time-budget",
-    "3",
-    "--tuning-budget",
-    "20",
-    "--horizon",
-    "1.0",
-    "--step",
-    "1e-3",
-    "--batch",
-    "2",
-    "--quiet",
-]
-
-
-@pytest.fixture(scope="module")
-def paper_report(tmp_path_factory):
-    out = tmp_path_factory.mktemp("paper") / "report"
-    code = main(["paper", "--out", str(out), *SMALL])
-    return code, out
-
 
 def test_main_job_writes_the_report_folder(paper_report):
     code, out = paper_report
@@ -199,7 +176,7 @@ def test_simulate_command_writes_the_fields(tmp_path):
 
 
 def test_papers_tuning_has_no_synthesised_V1_and_the_report_says_why(paper_report):
-    """Issue 6's verdict for l = (1, 1, 4, 8): no V of the family, backed by an exactly checked Farkas certificate."""
+    """The synthesised family for l = (1, 1, 4, 8): no member, backed by an exactly checked Farkas certificate."""
     _, out = paper_report
     data = json.loads((out / "report.json").read_text())
     check = next(c for c in data["checks"] if c["input"]["lyapunov"] == "synthesised")

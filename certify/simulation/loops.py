@@ -827,6 +827,7 @@ def simulate_to_json(
     lambda_iterations: int = 8,
     workers: int = 1,
     progress: bool = True,
+    trajectories: list | None = None,
 ) -> list[dict]:
     """Simulate the loops of ``scenario`` (:func:`scenario_loops`) and report each as a JSON-ready dict.
 
@@ -840,7 +841,8 @@ def simulate_to_json(
     (:func:`sphere_initial_conditions`); with ``lam0`` (perturbed loops),
     ``lambda_search`` is :func:`certify.simulation.confirmation.bisect_lambda` on that batch (or on
     ``z0``) down to ``lam_min`` (default ``lam0 / 100``), ``lambda_iterations`` bisection steps (the run
-    at ``lam`` is not repeated when ``lam0 = lam``). Theorem 3 runs also report
+    at ``lam`` is not repeated when ``lam0 = lam``). ``trajectories``, a list, receives the
+    :class:`Simulation` from ``z0`` of each loop (for a figure, without simulating it again). Theorem 3 runs also report
     ``resets`` when ``c2`` and ``v1`` are given.
     """
     from .confirmation import bisect_lambda  # confirmation imports this module
@@ -858,7 +860,10 @@ def simulate_to_json(
     mc = sphere_initial_conditions(r, radii, math.ceil(batch / len(radii)), seed)[:batch] if batch > 0 else None
     reports = []
     for loop in loops:
-        report = loop_report(simulate(loop, z0, **run), scenario=scenario, c2=c2, v1=v1, **cert)
+        sim = simulate(loop, z0, **run)
+        if trajectories is not None:
+            trajectories.append(sim)
+        report = loop_report(sim, scenario=scenario, c2=c2, v1=v1, **cert)
         measured = {lam: float(bool(report["converged"]))}  # the fraction converged at lam, on the search's batch
         if mc is not None:
             checks = trajectory_checks(simulate(loop, mc, workers=workers, **run), **cert)
@@ -939,6 +944,8 @@ def write_paper_data(
             run=run,
             loop=loop.kind,
             controller=name,
+            gains=PAPER_GAINS,
+            z0=PAPER_Z0,
             lam=lam,
             h=h,
             method=method,

@@ -1,0 +1,197 @@
+"""The paper's statements the main job checks, each with the verdict of this run (docs/theory.md §9).
+
+A statement quotes the paper where its printed numbering puts it (Section II-D1, Theorem 1,
+eq. (11), ...), says what this run found (``confirmed``, ``refuted``, ``uncertified``,
+``not tested``) or, for a typo or gap the tool repairs, ``corrected`` with the corrected text.
+Verdicts on claims come from statuses and simulations; a ``refuted`` is backed by a
+counterexample, a Farkas certificate or a simulated run, named in the evidence.
+"""
+
+from __future__ import annotations
+
+from certify.core.results import CheckResult, Status
+from reports.model import Statement
+from reports.text import gains as fmt_gains
+from reports.text import number, point
+from reports.verdict import controller_name
+
+__all__ = ["statements", "corrections"]
+
+
+def corrections(reference: CheckResult) -> list[Statement]:
+    """The paper's typos and gaps, each with the corrected statement the tool uses."""
+    h2, t3 = reference.hypotheses.H2, reference.theorem3
+    return [
+        Statement(
+            "Section II-D1 (Hong's controller)",
+            "V1 = V0^lambda / lambda with lambda = 2/(2r-1)",
+            "corrected",
+            "the paper's own identity 1 - lambda = beta_{r-1}/(1 + beta_{r-1}) and the degree of V1 require it "
+            "(docs/theory.md §9.1)",
+            "lambda = 2/(2r+1) = 1/(1 + beta_{r-1})",
+        ),
+        Statement(
+            "Theorem 1, condition (ii)",
+            "z -> d_r V1(z) u0(z) is non negative",
+            "corrected",
+            f"the proof needs (kP - 1) d_r V1 u0 <= 0; H2 for the reference tuning: {h2.status.value} "
+            "(docs/theory.md §9.2)",
+            "d_r V1 u0 <= 0 (non-positive)",
+        ),
+        Statement(
+            "Section II-D2 (Modified Hong's controller)",
+            "the power alpha_r/beta_{r-1} inside w_r",
+            "corrected",
+            "with it W_r and d_r V1 lack the degrees Theorem 1 needs; the commented form of the paper's source "
+            "is consistent (docs/theory.md §9.3)",
+            "the power belongs to u0 = -l_r sig(w_r)^(alpha_r/beta_{r-1}) only",
+        ),
+        Statement(
+            "Proof of Theorem 2 (Section II-B, after eq. (7))",
+            "Wdot <= -(d/2) W^(1/2)",
+            "corrected",
+            "|d_xi W| and W^(2/3) have the same degree, as eq. (7) uses (docs/theory.md §9.4)",
+            "Wdot <= -(d/2) W^(2/3)",
+        ),
+        Statement(
+            "Theorem 3 and its proof (Section II-C)",
+            "lambda0 = max(phibar/phi*, 1/(gamma_d gamma~)); the reset jump is bounded by D0 gamma~",
+            "corrected",
+            "the reset jump does not shrink with lambda or gamma~, so the gain condition (R) is tested: reference "
+            f"tuning m_R = {number(t3.reset_margin, 4)} ({t3.status.value}) (docs/theory.md §9.5)",
+            "lambda0 = max(phibar/phi*, gammabar/(gamma_d gamma~)); the reset condition (R) "
+            "d' - c2 (gamma_M/gamma_d) kI v1 > 0 on the gains",
+        ),
+        Statement(
+            "Proposition 1, eq. (11)",
+            "u_st = k_P u0(D_lambda z) - k_I int_0^(lambda t) d_r V1 ds) / gamma_d (a parenthesis missing)",
+            "corrected",
+            "the whole bracket is divided by gamma_d, as the proof uses (docs/theory.md §9.6)",
+            "u_st = (k_P u0(D_lambda z) - k_I int_0^(lambda t) d_r V1(D_lambda z(s)) ds) / gamma_d",
+        ),
+        Statement(
+            "Theorem 3 (the integral over [[lambda t], lambda t])",
+            "[x], not defined",
+            "corrected",
+            "the integral restarts at the instants n / lambda (docs/theory.md §9.7)",
+            "[x] is the floor: the largest integer not greater than x",
+        ),
+        Statement(
+            "Theorem 1 (Section II-A), used in Section II-D2",
+            "V1 is C^1 away from 0, here for the modified Hong controller",
+            "refuted",
+            "u0 and d_r V1 jump across the switching surface z_r = v_{r-1}; the rigorous stage carries one shared "
+            "Filippov parameter there instead (docs/theory.md §7, §9.8)",
+        ),
+    ]
+
+
+def _h1_verdict(c: CheckResult) -> tuple[str, str]:
+    h1 = c.hypotheses.H1
+    if h1.status is Status.REFUTED and h1.counterexample is not None:
+        ce = h1.counterexample
+        return "refuted", (
+            f"H1 fails at z = {point(ce.point, 5)}: V1dot / V1^(1/2) = {ce.value_high_precision} >= 0 (50 digits)"
+        )
+    verdict = "confirmed" if h1.status is Status.CERTIFIED else "uncertified"
+    return verdict, f"H1 {h1.status.value}, c = {number(h1.c, 4)}"
+
+
+def _family_verdict(c: CheckResult) -> tuple[str, str]:
+    """Refuted only by an exactly checked Farkas certificate; confirmed only when H1-H3 are certified."""
+    h, syn = c.hypotheses, c.synthesis
+    if syn["status"] != "found":
+        verdict = "refuted" if h.H1.status is Status.REFUTED else "uncertified"
+        return verdict, f"synthesis {syn['status']}: {syn['message']}"
+    if h.H1.status is Status.REFUTED:
+        return "refuted", f"the synthesised V fails H1 at z = {point(h.H1.counterexample.point, 5)}"
+    proved = all(g.status is Status.CERTIFIED for g in (h.H1, h.H2, h.H3))
+    return ("confirmed" if proved else "uncertified"), (
+        f"V found with margin eta = {number(syn['eta'], 3)}; H1 {h.H1.status.value} (c = {number(h.H1.c, 4)})"
+    )
+
+
+def _runs(paper_runs: list) -> list[Statement]:
+    out = []
+    for controller in dict.fromkeys(s["controller"] for s in paper_runs):
+        runs = [s for s in paper_runs if s["controller"] == controller]
+        ok = all(s.get("converged") for s in runs)
+        evidence = "; ".join(
+            f"{s['loop']}: {'converged' if s.get('converged') else 'not converged'}, final max |z_i| = "
+            f"{number(max(s['final_abs_z']), 3)}"
+            for s in runs
+        )
+        h, T = number(runs[0]["h"]), number(runs[0]["T"])
+        out.append(
+            Statement(
+                "Section III (Simulations), Figures 1-6",
+                f"the paper's runs converge with {controller_name(controller)}",
+                "confirmed" if ok else "refuted",
+                f"explicit Euler, h = {h}, {T} s: {evidence}",
+            )
+        )
+    return out
+
+
+def _claims(checks, synthesised, reference, confirmation, tuning) -> list[Statement]:
+    hong, mh, mhv = checks["hong"], checks["modified-hong"], checks["modified-hong-v"]
+    t1 = reference.theorem1
+    out = [
+        Statement(
+            "Section II-D2 (Modified Hong's controller)",
+            "modified Hong (as printed) satisfies the hypotheses of Theorem 1",
+            *_h1_verdict(mh),
+        ),
+        Statement(
+            "Section III (Simulations)",
+            "the simulation tuning l = (1, 1, 4, 8) satisfies the hypotheses of Theorem 1 with Hong's V1",
+            *_h1_verdict(hong),
+        ),
+        Statement("Section III (Simulations)", "... with the v-reading of modified Hong", *_h1_verdict(mhv)),
+        Statement(
+            "Section III (Simulations)",
+            "... with some V1 = (F + W_r)^lam / lam of the synthesised family (Hong's u0; this tool's own search)",
+            *_family_verdict(synthesised),
+        ),
+        Statement(
+            "Theorem 1",
+            "HOST stabilises the chain (reference tuning r = 2, Hong, l = (1, 2))",
+            "confirmed" if t1.status is Status.CERTIFIED else "uncertified",
+            f"Theorem 1 {t1.status.value}: A = {number(t1.A, 6)}, d = {number(t1.d, 6)}",
+        ),
+    ]
+    if confirmation:
+        env = all(s.get("envelope_ok") for s in confirmation)
+        out.append(
+            Statement(
+                "Theorem 2",
+                "trajectories respect the certified decay envelope (reference tuning)",
+                "confirmed" if env else "refuted",
+                "; ".join(
+                    f"within the envelope: {'yes' if s.get('envelope_ok') else 'no'}, settling "
+                    f"{number(s.get('settling_time'), 4)} s <= bound {number(s.get('settling_time_bound'), 4)} s"
+                    for s in confirmation
+                ),
+            )
+        )
+    h1 = None if tuning.certificate is None else tuning.certificate.hypotheses.H1
+    found = h1 is not None and h1.status is Status.CERTIFIED
+    verdict = "confirmed" if found else "uncertified" if tuning.found else "not tested"
+    gains = "-" if tuning.gains is None else fmt_gains(tuning.gains)
+    out.append(
+        Statement(
+            "Section II-D1 (Hong's controller)",
+            "gains exist that make Hong's V1 satisfy H1 for r = 4",
+            verdict,
+            f"level-by-level search: {tuning.message}, l = {gains}; H1 "
+            f"{'-' if h1 is None else h1.status.value} (c = {number(None if h1 is None else h1.c, 4)})",
+        )
+    )
+    return out
+
+
+def statements(checks, synthesised, reference, paper_runs, confirmation, tuning) -> list[Statement]:
+    """Every statement the main job reports: the corrections, the hypotheses for the paper's tuning and the
+    reference, the paper's runs, then the confirmation and the tuning search."""
+    claims = _claims(checks, synthesised, reference, confirmation, tuning)
+    return corrections(reference) + claims[:5] + _runs(paper_runs) + claims[5:]

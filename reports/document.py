@@ -1,0 +1,277 @@
+"""The report as one list of blocks (:mod:`reports.blocks`), built once from the data model.
+
+Order: the title and the paper checked; the verdict (:mod:`reports.verdict`, stored in the
+model); what the statuses mean; the paper's statements, checked; the recommended tuning;
+each check; the simulations; the figures; the notes and the budgets of the run. Both
+renderers draw this list, so the Markdown and the HTML hold the same items.
+"""
+
+from __future__ import annotations
+
+from .blocks import Block, Bullets, Heading, Image, Paragraph, Table
+from .model import Report
+from .text import gains as fmt_gains
+from .text import number, point, yes_no
+from .verdict import controller_name, lyapunov_name
+
+__all__ = ["document", "summary_rows", "lyapunov_lines", "CONSTANTS", "LOOP_NAMES", "STATUS_LEGEND"]
+
+CONSTANTS = (
+    ("H1 c", "hypotheses", "H1", "c"),
+    ("H2 max d_rV1 u0", "hypotheses", "H2", "max_drV1_u0"),
+    ("H3 v1", "hypotheses", "H3", "v1"),
+    ("Theorem 1 A", "theorem1", None, "A"),
+    ("Theorem 1 d", "theorem1", None, "d"),
+    ("Theorem 2 phi*", "theorem2", None, "phi_star"),
+    ("Theorem 2 lambda0", "theorem2", None, "lambda0"),
+    ("Theorem 3 delta0", "theorem3", None, "delta0"),
+    ("Theorem 3 reset margin m_R", "theorem3", None, "reset_margin"),
+    ("Theorem 3 lambda0", "theorem3", None, "lambda0"),
+    ("Proposition 1 delta0'", "prop1", None, "delta0"),
+    ("Proposition 1 lambda0", "prop1", None, "lambda0"),
+)
+
+GROUP_NAMES = {
+    "H1": "H1",
+    "theorem1": "Theorem 1",
+    "theorem2": "Theorem 2",
+    "theorem3": "Theorem 3",
+    "prop1": "Proposition 1",
+}
+
+LOOP_NAMES = {
+    "pure": "pure chain, u = u0",
+    "host": "HOST, pure chain",
+    "prop1": "HOST, perturbed chain (Proposition 1's loop)",
+    "theorem2": "Theorem 2's loop (gamma = gamma_m)",
+    "theorem3": "Theorem 3's loop (resets)",
+}
+
+STATUS_LEGEND = (
+    ("certified", "proved for every point of the sphere by interval branch-and-bound with outward rounding"),
+    ("sampled", "an extremum over finitely many sphere points: an optimistic estimate, not a proof"),
+    ("refuted", "a point where the claim fails, proved in interval arithmetic or confirmed in 50 digits"),
+    ("uncertified", "the proof ran out of its budget; neither proved nor refuted"),
+    ("not_applicable", "a hypothesis it needs failed"),
+    ("simulated", "what closed-loop simulations show: evidence, not proof"),
+)
+
+
+def summary_rows(check: dict) -> list[tuple[str, str, str, str, str]]:
+    """``(constant, status, value, sampled, certified)`` for one check."""
+    rows = []
+    for label, group, sub, key in CONSTANTS:
+        g = check[group][sub] if sub else check[group]
+        rows.append(
+            (label, g["status"], number(g.get(key)), number(g.get(f"{key}_sampled")), number(g.get(f"{key}_certified")))
+        )
+    return rows
+
+
+def lyapunov_lines(check: dict) -> list[str]:
+    """Which ``V1`` a check used; for a synthesised one its LP record and its nonzero ``theta``."""
+    syn = check.get("synthesis")
+    if check["input"].get("lyapunov", "hong") == "hong" or syn is None:
+        return ["Lyapunov function: Hong's V1 (docs/theory.md §1.1)."]
+    lines = [
+        f"Lyapunov function: synthesised V = F + W_r, V1 = V^lam / lam (docs/theory.md §2); synthesis "
+        f"{syn['status']} (sampled): margin eta = {number(syn['eta'])}, {syn['constraints']} LP constraints x "
+        f"{syn['coefficients']} coefficients, {syn['rounds']} cutting-plane rounds, {syn['validated']} fresh "
+        f"samples checked with {syn['violations']} violations, {syn['seconds']:.1f} s "
+        f"({syn['lp_seconds']:.1f} s in the LP)."
+    ]
+    if syn.get("theta") is not None:
+        terms = [f"{t:+.6g} {n}" for n, t in zip(syn["names"], syn["theta"]) if t != 0]
+        lines.append("F = " + " ".join(terms) if terms else "F = 0")
+    if syn.get("message"):
+        lines.append(syn["message"] + ".")
+    return lines
+
+
+def check_title(check: dict) -> str:
+    i = check["input"]
+    role = f"{check['role'][0].upper()}{check['role'][1:]}: " if check.get("role") else ""
+    return (
+        f"{role}{controller_name(i['controller'])}, r = {i['order']}, l = {fmt_gains(i['gains'])}, "
+        f"kP = {number(i['kP'])}, kI = {number(i['kI'])}, {lyapunov_name(check)}"
+    )
+
+
+def _check(check: dict) -> list[Block]:
+    i = check["input"]
+    stage = "and the rigorous stage" if check.get("rigorous") else "only (no rigorous stage)"
+    out: list[Block] = [
+        Heading(3, check_title(check)),
+        Paragraph(f"{i['samples']} sphere samples {stage}. " + " ".join(lyapunov_lines(check))),
+    ]
+    rows = summary_rows(check)
+    shown = [r for r in rows if r[1] != "not_applicable"]
+    if shown:
+        out.append(Table(("constant", "status", "value", "sampled", "certified"), tuple(shown), status=(1,)))
+    skipped: dict[str, list[str]] = {}
+    for (label, group, sub, _), row in zip(CONSTANTS, rows):
+        if row[1] == "not_applicable":
+            g = check[group][sub] if sub else check[group]
+            skipped.setdefault(g.get("reason") or "a hypothesis it needs failed", []).append(label)
+    for reason, labels in skipped.items():
+        out.append(Paragraph(f"not_applicable ({reason}): {', '.join(labels)}."))
+    ce = check["hypotheses"]["H1"].get("counterexample")
+    if ce:
+        out.append(
+            Paragraph(
+                f"H1 counterexample at z = {point(ce['point'])}: V1dot / V1^(1/2) = {ce['value_high_precision']} "
+                "(50 digits)."
+            )
+        )
+    reasons = [("H1", check["hypotheses"]["H1"].get("reason"))]
+    reasons += [(g, check[g].get("reason")) for g in ("theorem1", "theorem2", "theorem3", "prop1")]
+    reasons = [(GROUP_NAMES[g], r) for g, r in reasons if r and r not in skipped]
+    if reasons:
+        out.append(Bullets(tuple(reasons)))
+    out += _proofs(check)
+    return out
+
+
+def _proofs(check: dict) -> list[Block]:
+    rig = check.get("rigorous")
+    if not rig:
+        return []
+    proofs = [check["hypotheses"][h] for h in ("H1", "H2", "H3")] + [check[g] for g in ("theorem1", "theorem2")]
+    proofs += [check["theorem3"], check["prop1"]]
+    rows = tuple(
+        (p["claim"], p["statement"], p["outcome"], str(p["boxes"]), f"{p['seconds']:.1f}")
+        for g in proofs
+        for p in g.get("proofs") or ()
+    )
+    text = (
+        f"Rigorous stage: margin {number(100 * rig['margin'], 3)}%, {number(rig['seconds_per_chart'])} s and "
+        f"{rig['max_boxes_per_chart']} boxes per claim and chart; switching surface: {rig['switching']}."
+    )
+    blocks: list[Block] = [Paragraph(text)]
+    if rows:
+        blocks.append(Table(("claim", "statement", "outcome", "boxes", "seconds"), rows, status=(2,)))
+    return blocks
+
+
+def _tuning(t: dict | None) -> list[Block]:
+    if t is None:
+        return []
+    out: list[Block] = [Heading(2, "Recommended tuning", "tuning")]
+    if not t.get("found"):
+        return out + [Paragraph(f"No admissible tuning found: {t['message']} ({t['seconds']:.0f} s of search).")]
+    out.append(
+        Paragraph(
+            f"{t['message']}: l = {fmt_gains(t['gains'], 6)}, kP = {number(t['kP'])}, kI = {number(t['kI'])}, "
+            f"lambda = {number(t['lambda'])}; found level by level in {t['seconds']:.0f} s."
+        )
+    )
+    levels = tuple((str(k), number(g), number(m, 4)) for k, g, m in t["levels"])
+    if levels:
+        out.append(Table(("level k", "l_k", "truncated margin (sampled)"), levels))
+    if t.get("certificate"):
+        out += [Paragraph("The certificate the tuning carries:")] + _check(dict(t["certificate"], role=""))[1:]
+    return out
+
+
+def _simulations(runs) -> list[Block]:
+    if not runs:
+        return []
+    header = ("run", "controller", "loop", "lambda", "h", "T (s)", "converged", "settling time (s)")
+    header += ("bound (s)", "within envelope", "final max |z_i|", "paper")
+    rows = []
+    for s in runs:
+        final = s.get("final_abs_z")
+        rows.append(
+            (
+                "the paper's" if s["scenario"] == "paper" else "reference",
+                controller_name(s["controller"]),
+                LOOP_NAMES.get(s["loop"], s["loop"]),
+                number(s.get("lambda"), 4),
+                number(s.get("h"), 3),
+                number(s.get("T"), 4),
+                yes_no(s.get("converged")),
+                number(s.get("settling_time"), 4),
+                number(s.get("settling_time_bound"), 4),
+                yes_no(s.get("envelope_ok")),
+                number(max(final) if isinstance(final, list) and final else final, 3),
+                s.get("paper_figure") or "-",
+            )
+        )
+    out: list[Block] = [Heading(2, "Simulations", "simulations"), Table(header, tuple(rows))]
+    for s in runs:
+        out += _batch(s)
+    return out
+
+
+def _batch(s: dict) -> list[Block]:
+    """The Monte-Carlo batch and the lambda bisection of a confirmation run."""
+    out: list[Block] = []
+    mc, search = s.get("monte_carlo"), s.get("lambda_search")
+    if mc:
+        out.append(
+            Paragraph(
+                f"Monte Carlo ({controller_name(s['controller'])}, {LOOP_NAMES.get(s['loop'], s['loop'])}): "
+                f"{mc['count']} starts on the spheres of radii {', '.join(number(r) for r in mc['radii'])} "
+                f"(seed {mc['seed']}): {mc['converged']} converged, {mc['diverged']} diverged, "
+                f"{mc.get('envelope_ok')} within the certified envelope, {mc.get('settling_ok')} within the settling "
+                f"bound; settling time median {number(mc.get('settling_time_median'), 3)} s, "
+                f"max {number(mc.get('settling_time_max'), 3)} s."
+            )
+        )
+    if search:
+        trials = ", ".join(f"{number(lam, 4)}: {number(f, 3)}" for lam, f in search["trials"])
+        out.append(
+            Paragraph(
+                f"Bisection on lambda from lambda0 = {number(search['lam0'], 4)}: every start converges down to "
+                f"lambda_emp = {number(search['lam_emp'], 4)}, not at {number(search['lam_fail'], 4)}; "
+                f"lambda0 / lambda_emp = {number(search['ratio'], 3)} (lambda: fraction converged, {trials})."
+            )
+        )
+    return out
+
+
+def _statements(statements) -> list[Block]:
+    if not statements:
+        return []
+    rows = tuple((s.source, s.text, s.verdict, s.correction or "-", s.evidence) for s in statements)
+    return [
+        Heading(2, "The paper's statements, checked", "statements"),
+        Paragraph(
+            "Each row quotes the paper (where: its printed section, theorem or equation), the verdict of this run, "
+            "the corrected statement the tool uses instead (for the verdict 'corrected'), and the evidence."
+        ),
+        Table(("where in the paper", "the paper says", "verdict", "corrected to", "evidence"), rows, status=(2,)),
+    ]
+
+
+def document(report: Report) -> list[Block]:
+    """Every block of the report, in reading order."""
+    paper = report.paper
+    out: list[Block] = [
+        Heading(1, report.title),
+        Paragraph(
+            f'Checks the paper "{paper["title"]}" by {paper["authors"]}. Generated {report.generated} '
+            f"in {report.wall_time:.0f} s."
+        ),
+        Heading(2, "Verdict", "verdict"),
+        Bullets(tuple((f.status, f"{f.subject}. {f.text}") for f in report.verdict)),
+        Paragraph("Every sentence above is built from the statuses in the tables below."),
+        Heading(2, "What the statuses mean", "statuses"),
+        Bullets(STATUS_LEGEND),
+    ]
+    out += _statements(report.statements)
+    out += _tuning(report.tuning)
+    if report.checks:
+        out.append(Heading(2, "Checks", "checks"))
+        for check in report.checks:
+            out += _check(check)
+    out += _simulations(report.simulations)
+    if report.figures:
+        out.append(Heading(2, "Figures", "figures"))
+        out += [Image(f.title, f.file, f.caption) for f in report.figures]
+    notes = list(report.notes)
+    if report.options:
+        notes.append("Budgets of this run: " + ", ".join(f"{k} = {number(v)}" for k, v in report.options.items()))
+    if notes:
+        out += [Heading(2, "Notes", "notes"), Bullets(tuple(("", n) for n in notes))]
+    return out
