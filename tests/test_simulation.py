@@ -408,3 +408,19 @@ def test_paper_figures_from_saved_data(tmp_path):
     pngs = plot_directory(tmp_path)
     assert [p.name for p in pngs] == ["hong_host.png", "hong_perturbed.png", "hong_pure.png"]
     assert all(p.stat().st_size > 10_000 for p in pngs)
+
+
+@pytest.mark.parametrize("name", ["hong", "modified-hong"])
+def test_a_bundle_of_loops_gives_each_loop_its_own_trajectory_bit_for_bit(name):
+    """The paper's three runs of a controller in one batch (certify.simulation.bundle) are the runs alone."""
+    from certify.simulation.bundle import simulate_bundle
+    from certify.simulation.loops import PAPER_GAINS, PAPER_Z0, scenario_loops
+
+    loops = scenario_loops("paper", make_controller(name, 4, PAPER_GAINS))
+    run = dict(horizon=0.05, h=1e-4, record_every=7)
+    for alone, together in zip(
+        (simulate(loop, PAPER_Z0, progress=False, **run) for loop in loops), simulate_bundle(loops, PAPER_Z0, **run)
+    ):
+        assert together.loop is alone.loop and together.solution.X.shape == alone.solution.X.shape
+        assert np.array_equal(together.solution.X, alone.solution.X)
+        assert np.array_equal(together.control(), alone.control())

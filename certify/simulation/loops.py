@@ -917,48 +917,60 @@ def write_paper_data(
     """Simulate the paper's section ``Simulations`` (r = 4, ``l = (1, 1, 4, 8)``, ``kP = kI = 1``,
     ``z(0) = (-5, 2, 4, 4)``) for each controller and save, per run of :data:`PAPER_RUNS`,
     ``<controller>_<run>.npz`` (``t``, ``z``, ``u``, ``eta``, ``u_ref = -phi/gamma``) in the existing
-    folder ``directory``; returns the :func:`loop_report` dicts. ``workers`` processes share the runs;
-    with ``progress``, one line per finished run on stderr (a bar on a terminal).
+    folder ``directory``; returns the :func:`loop_report` dicts. A controller's three runs are one batch
+    (:mod:`certify.simulation.bundle`, bit for bit the runs alone); ``workers`` processes share the
+    controllers; with ``progress``, one line per finished controller on stderr (a bar on a terminal).
     """
+    from .bundle import simulate_bundle  # bundle imports this module
+
     directory = Path(directory)
-    runs = [
-        (name, run, loop)
+    controllers, loop_options = tuple(controllers), dict(lam=lam, perturbed=perturbed)
+    runs = {
+        name: list(zip(PAPER_RUNS, scenario_loops("paper", make_controller(name, 4, PAPER_GAINS), **loop_options)))
         for name in controllers
-        for run, loop in zip(
-            PAPER_RUNS, scenario_loops("paper", make_controller(name, 4, PAPER_GAINS), lam=lam, perturbed=perturbed)
-        )
-    ]
+    }
+    options = dict(horizon=horizon, h=h, method=method, record_every=record_every)
 
-    def task(i):
-        name, run, loop = runs[i]
-        sim = simulate(loop, PAPER_Z0, horizon=horizon, h=h, method=method, record_every=record_every, progress=False)
-        nan = np.full(sim.t.shape, np.nan)
-        gamma, phi = loop.plant(sim.t)
-        np.savez_compressed(
-            directory / f"{name}_{run}.npz",
-            t=sim.t,
-            z=sim.z[:, 0],
-            u=sim.control()[:, 0],
-            eta=nan if sim.eta is None else sim.eta[:, 0],
-            u_ref=nan if loop.scenario is None else -phi / gamma,
-            run=run,
-            loop=loop.kind,
-            controller=name,
-            gains=PAPER_GAINS,
-            z0=PAPER_Z0,
-            lam=lam,
-            h=h,
-            method=method,
-        )
-        return loop_report(sim, scenario="paper", tol=tol)
+    def task(i):  # the three runs of one controller, in one batch for an explicit method
+        name = controllers[i]
+        loops = [loop for _, loop in runs[name]]
+        if METHODS[method].implicit:
+            sims = [simulate(loop, PAPER_Z0, progress=False, **options) for loop in loops]
+        else:
+            sims = simulate_bundle(loops, PAPER_Z0, **options)
+        return [_save_run(directory, name, run, sim, lam, h, method, tol) for (run, _), sim in zip(runs[name], sims)]
 
-    with Progress("simulating the paper's runs", len(runs), enabled=progress) as bar:
+    with Progress("simulating the paper's runs", sum(len(r) for r in runs.values()), enabled=progress) as bar:
 
-        def done(i, report):
-            name, run, _ = runs[i]
-            bar.advance(note=f"{name}, {run}: {run_outcome(report)}")
+        def done(i, reports):
+            outcomes = ", ".join(f"{run}: {run_outcome(rep)}" for (run, _), rep in zip(runs[controllers[i]], reports))
+            bar.advance(len(reports), note=f"{controllers[i]}: {outcomes}")
 
-        return _forked_map(task, len(runs), _check_workers(workers), done)
+        return [rep for reps in _forked_map(task, len(controllers), _check_workers(workers), done) for rep in reps]
+
+
+def _save_run(directory: Path, name: str, run: str, sim: Simulation, lam: float, h: float, method: str, tol: float):
+    """Write one paper run to ``<name>_<run>.npz`` and return its :func:`loop_report`."""
+    loop = sim.loop
+    nan = np.full(sim.t.shape, np.nan)
+    gamma, phi = loop.plant(sim.t)
+    np.savez_compressed(
+        directory / f"{name}_{run}.npz",
+        t=sim.t,
+        z=sim.z[:, 0],
+        u=sim.control()[:, 0],
+        eta=nan if sim.eta is None else sim.eta[:, 0],
+        u_ref=nan if loop.scenario is None else -phi / gamma,
+        run=run,
+        loop=loop.kind,
+        controller=name,
+        gains=PAPER_GAINS,
+        z0=PAPER_Z0,
+        lam=lam,
+        h=h,
+        method=method,
+    )
+    return loop_report(sim, scenario="paper", tol=tol)
 
 
 def run_outcome(report: dict) -> str:
