@@ -80,7 +80,9 @@ def _tuning_search(options: PaperOptions):
         4,
         "hong",
         PAPER_PLANT,
-        TuningOptions(seconds=options.tuning_seconds, start=PAPER_GAINS, samples=20_000, seed=options.seed),
+        TuningOptions(
+            seconds=options.tuning_seconds, start=PAPER_GAINS, samples=20_000, seed=options.seed, rigorous_seconds=5.0
+        ),
     )
 
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from certify.core.results import CheckResult, Status
 from certify.rigorous.stage import RigorOptions
-from certify.sampled.stage import CheckOptions, check_integral_gains
+from certify.sampled.stage import CheckOptions, check_h1, check_integral_gains
 from certify.synthesis.cutting_planes import SynthesisOptions, synthesise
 from controllers import make_controller
 from controllers.plants import PAPER_PLANT, PlantBounds
@@ -50,6 +50,7 @@ class TuningOptions:
     kP_grid: tuple = (1.0, 1.5, 2.0)
     kI_grid: tuple = (0.25, 0.5, 1.0, 2.0)
     rigorous: bool = True
+    rigorous_seconds: float | None = None  # per claim and chart of the final check (None: a tenth of what is left)
     lyapunov: str = "hong"  # or "synthesised": only l_r is searched, the other gains are `start`'s
     synthesis: SynthesisOptions = SynthesisOptions()
 
@@ -174,9 +175,7 @@ def admissible_tuning(
         gains[k - 1] = float(found[0])
         levels.append((k, float(found[0]), float(found[1])))
     check = CheckOptions(samples=options.samples, seed=options.seed)
-    while (
-        certify_tuning(r, controller, gains, 1.0, 1.0, plant, check, rigor=None).hypotheses.H1.status is Status.REFUTED
-    ):  # the thorough sampler found what the level samples missed
+    while check_h1(r, controller, gains, check).status is Status.REFUTED:  # the thorough sampler found more
         gains[-1] *= 2
         if gains[-1] > options.max_gain or time.perf_counter() - start > options.seconds:
             return Tuning(
@@ -276,7 +275,8 @@ def _integral_gains(r, controller, gains, plant, options, levels, start, synthes
         )
     if options.rigorous:
         left = max(options.seconds - (time.perf_counter() - start), 10.0)
-        rigor = RigorOptions(seconds=left / 10, progress=False)
+        seconds = left / 10 if options.rigorous_seconds is None else options.rigorous_seconds
+        rigor = RigorOptions(seconds=seconds, progress=False)
         res = certify_tuning(r, controller, gains, kP, kI, plant, check, rigor, **family)
         if res.hypotheses.H1.status is Status.REFUTED or res.theorem1.status is Status.REFUTED:
             return Tuning(

@@ -18,7 +18,7 @@ from certify.core.results import H1, H2, H3, Counterexample, Hypotheses, Status
 if TYPE_CHECKING:
     from .stage import CheckOptions, Problem
 
-__all__ = ["hypotheses", "finite", "best"]
+__all__ = ["hypotheses", "hypothesis_h1", "finite", "best"]
 
 
 def finite(values: np.ndarray, fill: float) -> np.ndarray:
@@ -49,9 +49,9 @@ def _positivity(problem: Problem, z: np.ndarray, V: np.ndarray) -> H1 | None:
     )
 
 
-def hypotheses(problem: Problem, z: np.ndarray, opts: CheckOptions) -> tuple[Hypotheses, object]:
-    """H1-H3 at the samples ``z`` of the sphere of ``R^r``, and the controller terms there."""
-    t = problem.chain_at(z)
+def hypothesis_h1(problem: Problem, z: np.ndarray, opts: CheckOptions, t=None) -> H1:
+    """H1 alone at the samples ``z`` (``t``: the controller terms there, if already computed)."""
+    t = problem.chain_at(z) if t is None else t
     n = len(z)
 
     def h1_ratio(pts):
@@ -67,6 +67,14 @@ def hypotheses(problem: Problem, z: np.ndarray, opts: CheckOptions) -> tuple[Hyp
     h1 = _h1(problem, all_z, all_ratio, history)
     if problem.controller.lyapunov == "synthesised":
         h1 = _positivity(problem, z, t.V0) or h1
+    return h1
+
+
+def hypotheses(problem: Problem, z: np.ndarray, opts: CheckOptions) -> tuple[Hypotheses, object]:
+    """H1-H3 at the samples ``z`` of the sphere of ``R^r``, and the controller terms there."""
+    t = problem.chain_at(z)
+    n = len(z)
+    h1 = hypothesis_h1(problem, z, opts, t)
 
     prod = t.drV1 * t.u0
     i2 = int(np.argmax(prod))

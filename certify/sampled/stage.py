@@ -38,10 +38,18 @@ from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_positive
 from reports.text import point
 
-from .hypotheses import best, finite, hypotheses
+from .hypotheses import best, finite, hypotheses, hypothesis_h1
 from .perturbed import prop1, theorem2, theorem3
 
-__all__ = ["CheckOptions", "check_tuning", "check_integral_gains", "Problem", "LYAPUNOV", "lyapunov_controller"]
+__all__ = [
+    "CheckOptions",
+    "check_tuning",
+    "check_h1",
+    "check_integral_gains",
+    "Problem",
+    "LYAPUNOV",
+    "lyapunov_controller",
+]
 
 LYAPUNOV = ("hong", "synthesised")
 
@@ -248,6 +256,15 @@ def check_tuning(
     confirmed in 50-digit arithmetic, and whatever depends on them is ``not_applicable``.
     """
     return check_integral_gains(order, controller, gains, ((kP, kI),), plant, options, lyapunov, synthesis)[0]
+
+
+def check_h1(order: int, controller: str, gains, options: CheckOptions = CheckOptions()) -> H1:
+    """H1 of Hong's ``V1`` on samples alone: the ``hypotheses.H1`` that :func:`check_tuning` gives for these
+    gains (the same samples and refinement), without H2, H3 and the theorems."""
+    ctrl = make_controller(controller, order, gains)
+    z = sample_sphere(ctrl, max(options.samples // 2, 50), np.random.default_rng(options.seed)).z
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        return hypothesis_h1(Problem(ctrl, HostGains(), PAPER_PLANT), z, options)
 
 
 def check_integral_gains(
