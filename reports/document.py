@@ -72,7 +72,9 @@ def lyapunov_lines(check: dict) -> list[str]:
     """Which ``V1`` a check used; for a synthesised one its LP record and its nonzero ``theta``."""
     syn = check.get("synthesis")
     if check["input"].get("lyapunov", "hong") == "hong" or syn is None:
-        return ["Lyapunov function: Hong's V1 (docs/theory.md §1.1)."]
+        if check["input"]["controller"] == "hong":
+            return ["Lyapunov function: Hong's V1 (docs/theory.md §1.1)."]
+        return [f"Lyapunov function: the V1 of {controller_name(check['input']['controller'])} (docs/theory.md §1.2)."]
     lines = [
         f"Lyapunov function: synthesised V = F + W_r, V1 = V^lam / lam (docs/theory.md §2); synthesis "
         f"{syn['status']} (sampled): margin eta = {number(syn['eta'])}, {syn['constraints']} LP constraints x "

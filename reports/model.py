@@ -9,7 +9,9 @@ Changelog of ``format``:
      the files a later run may replace).
   3. ``paper`` (authors and title of the paper checked), ``verdict`` (the findings the report
      opens with, each with its status), ``options`` (the budgets of the run); a statement's
-     ``source`` gives the paper's printed numbering and its new ``correction`` the corrected text.
+     ``source`` gives the paper's printed numbering and its new ``correction`` the corrected text;
+     each check has a ``role`` (the paper's example, the reference tuning), each paper run the
+     ``paper_figure`` it reproduces.
 """
 
 from __future__ import annotations

@@ -82,7 +82,7 @@ def run_figure(data_file, outcome: str = "") -> FigureData:
         dict(
             series=[dict(x=time, y=_thin(size, step), label="max_i |z_i|")],
             y_label="max_i |z_i|",
-            title=f"({'abcd'[len(panels)]}) distance to the origin",
+            title=f"({'abcd'[len(panels)]}) max_i |z_i|, log scale",
             log_y=True,
         )
     )
