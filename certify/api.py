@@ -10,7 +10,7 @@ from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT, PlantBounds
 
-__all__ = ["certify_tuning"]
+__all__ = ["certify_tuning", "prove_sampled"]
 
 
 def certify_tuning(
@@ -35,9 +35,18 @@ def certify_tuning(
     """
     result: CheckResult = check_tuning(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis)
     certificate = None
-    if rigor is not None and (lyapunov == "hong" or result.synthesis.get("status") == "found"):
-        problem = Problem(lyapunov_controller(result), HostGains(kP, kI), plant)
-        result, evidence = certify_result(result, problem, rigor)
-        if with_certificate and rigor.keep_boxes:
+    if rigor is not None:
+        result, evidence = prove_sampled(result, plant, rigor)
+        if with_certificate and rigor.keep_boxes and evidence is not None:
             certificate = certificate_data(evidence)
     return (result, certificate) if with_certificate else result
+
+
+def prove_sampled(result: CheckResult, plant: PlantBounds, rigor: RigorOptions) -> tuple[CheckResult, list | None]:
+    """The rigorous stage on a sampled ``result`` of :func:`check_tuning` for ``plant``. **Returns:** the
+    result and the proofs' evidence (``None``, and the result unchanged, without a ``V1`` to prove: a
+    synthesis that found none)."""
+    if result.input.get("lyapunov", "hong") != "hong" and result.synthesis.get("status") != "found":
+        return result, None
+    problem = Problem(lyapunov_controller(result), HostGains(result.input["kP"], result.input["kI"]), plant)
+    return certify_result(result, problem, rigor)

@@ -81,7 +81,7 @@ def _tuning_search(options: PaperOptions):
         "hong",
         PAPER_PLANT,
         TuningOptions(
-            seconds=options.tuning_seconds, start=PAPER_GAINS, samples=20_000, seed=options.seed, rigorous_seconds=5.0
+            seconds=options.tuning_seconds, start=PAPER_GAINS, samples=20_000, seed=options.seed, rigorous_seconds=2.0
         ),
     )
 

@@ -29,7 +29,7 @@ from controllers import make_controller
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_order
 
-from .api import certify_tuning
+from .api import prove_sampled
 
 __all__ = ["TuningOptions", "Tuning", "admissible_tuning", "truncated_ratio", "truncated_margin"]
 
@@ -277,7 +277,7 @@ def _integral_gains(r, controller, gains, plant, options, levels, start, synthes
         left = max(options.seconds - (time.perf_counter() - start), 10.0)
         seconds = left / 10 if options.rigorous_seconds is None else options.rigorous_seconds
         rigor = RigorOptions(seconds=seconds, progress=False)
-        res = certify_tuning(r, controller, gains, kP, kI, plant, check, rigor, **family)
+        res = prove_sampled(res, plant, rigor)[0]  # the grid's sampled result, not sampled again
         if res.hypotheses.H1.status is Status.REFUTED or res.theorem1.status is Status.REFUTED:
             return Tuning(
                 False,
