@@ -152,6 +152,8 @@ def _run_paper(args) -> int:
     if args.quiet:
         print(f"report written to {args.out}/ in {report.wall_time:.0f} s")
         return _paper_exit(report, args.strict)
+    for finding in report.verdict:
+        print(f"[{finding.status}] {finding.subject}. {finding.text}")
     for check in report.checks:
         i = check["input"]
         print(f"\n{i['controller']}, r = {i['order']}, l = {tuple(i['gains'])}")

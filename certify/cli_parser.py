@@ -195,8 +195,8 @@ def _add_paper(sub, common) -> None:
     )
     _number(p, "--samples", SAMPLES, 200_000, "sphere samples per check", "N")
     _number(p, "--time-budget", POSITIVE, 20.0, "rigorous seconds per constant", "SECONDS")
-    _number(p, "--tuning-budget", POSITIVE, 120.0, "seconds for the tuning search", "SECONDS")
-    _number(p, "--horizon", POSITIVE, 20.0, "simulated seconds of the paper's runs", "SECONDS")
+    _number(p, "--tuning-budget", POSITIVE, 240.0, "seconds for the tuning search", "SECONDS")
+    _number(p, "--horizon", POSITIVE, 16.0, "simulated seconds of the paper's runs", "SECONDS")
     _number(p, "--step", POSITIVE, 1e-4, "Euler step of the paper's runs, in seconds", "SECONDS")
     _number(p, "--batch", BATCH, 24, "Monte-Carlo initial conditions for the confirmation", "N")
     p.add_argument(

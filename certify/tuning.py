@@ -25,13 +25,13 @@ from certify.core.conditions import h1_ratio
 from certify.core.results import CheckResult, Status
 from certify.core.sphere import subsphere_points
 from certify.rigorous.stage import RigorOptions
-from certify.sampled.stage import CheckOptions
+from certify.sampled.stage import CheckOptions, check_h1, check_integral_gains
 from certify.synthesis.cutting_planes import SynthesisOptions, synthesise
 from controllers import Weights, make_controller
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_order, check_positive
 
-from .api import certify_tuning
+from .api import prove_sampled
 
 __all__ = ["TuningOptions", "Tuning", "admissible_tuning", "truncated_ratio", "truncated_margin"]
 
@@ -52,6 +52,7 @@ class TuningOptions:
     kP_grid: tuple = (1.0, 1.5, 2.0)
     kI_grid: tuple = (0.25, 0.5, 1.0, 2.0)
     rigorous: bool = True
+    rigorous_seconds: float | None = None  # per claim and chart of the final check (None: a tenth of what is left)
     lyapunov: str = "hong"  # or "synthesised": only l_r is searched, the other gains are `start`'s
     synthesis: SynthesisOptions = SynthesisOptions()
 
@@ -176,9 +177,7 @@ def admissible_tuning(
         gains[k - 1] = float(found[0])
         levels.append((k, float(found[0]), float(found[1])))
     check = CheckOptions(samples=options.samples, seed=options.seed)
-    while (
-        certify_tuning(r, controller, gains, 1.0, 1.0, plant, check, rigor=None).hypotheses.H1.status is Status.REFUTED
-    ):  # the thorough sampler found what the level samples missed
+    while check_h1(r, controller, gains, check).status is Status.REFUTED:  # the thorough sampler found more
         gains[-1] *= 2
         if gains[-1] > options.max_gain or time.perf_counter() - start > options.seconds:
             return Tuning(
@@ -256,13 +255,13 @@ def _score(result: CheckResult, objective: str) -> float:
 def _integral_gains(r, controller, gains, plant, options, levels, start, synthesis=None) -> Tuning:
     check = CheckOptions(samples=options.samples, seed=options.seed)
     family = dict(lyapunov=options.lyapunov, synthesis=synthesis) if synthesis is not None else {}
+    grid = [(kP, kI) for kP in options.kP_grid for kI in options.kI_grid]
+    results = check_integral_gains(r, controller, gains, grid, plant, check, **family)  # H1-H3 sampled once
     best = None
-    for kP in options.kP_grid:
-        for kI in options.kI_grid:
-            res = certify_tuning(r, controller, gains, kP, kI, plant, check, rigor=None, **family)
-            score = _score(res, options.objective)
-            if best is None or score < best[0]:
-                best = (score, kP, kI, res)
+    for (kP, kI), res in zip(grid, results):
+        score = _score(res, options.objective)
+        if best is None or score < best[0]:
+            best = (score, kP, kI, res)
     score, kP, kI, res = best
     if not np.isfinite(score):
         return Tuning(
@@ -278,8 +277,9 @@ def _integral_gains(r, controller, gains, plant, options, levels, start, synthes
         )
     if options.rigorous:
         left = max(options.seconds - (time.perf_counter() - start), 10.0)
-        rigor = RigorOptions(seconds=left / 10, progress=False)
-        res = certify_tuning(r, controller, gains, kP, kI, plant, check, rigor, **family)
+        seconds = left / 10 if options.rigorous_seconds is None else options.rigorous_seconds
+        rigor = RigorOptions(seconds=seconds, progress=False)
+        res = prove_sampled(res, plant, rigor)[0]  # the grid's sampled result, not sampled again
         if res.hypotheses.H1.status is Status.REFUTED or res.theorem1.status is Status.REFUTED:
             return Tuning(
                 False,

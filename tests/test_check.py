@@ -217,3 +217,17 @@ def test_hongs_V1_fails_H1_for_the_large_gain_tuning_of_order_four():
     z = np.concatenate([sample_sphere(ctrl, 2000, np.random.default_rng(0)).z, [point]])
     hyp, _ = sample_hypotheses(Problem(ctrl, HostGains(1.0, 1.0), PAPER_PLANT), z, starts=6)
     assert hyp.H1.status is Status.REFUTED and float(hyp.H1.counterexample.value_high_precision) > 0.0977
+
+
+def test_a_grid_of_integral_gains_gives_the_results_of_separate_checks():
+    """H1-H3 are sampled once for the grid; every result is the one check_tuning gives for its (kP, kI)."""
+    from certify.sampled.stage import check_integral_gains
+
+    options, grid = CheckOptions(samples=3000), [(1.0, 0.5), (2.0, 1.0)]
+    together = check_integral_gains(2, "hong", [1, 2], grid, options=options)
+    for (kP, kI), result in zip(grid, together):
+        alone = check_tuning(2, "hong", [1, 2], kP, kI, options=options).to_dict()
+        grouped = result.to_dict()
+        alone.pop("timings"), grouped.pop("timings")
+        assert grouped == alone and grouped["input"]["kI"] == kI
+    assert together[0].theorem1.A != together[1].theorem1.A

@@ -38,9 +38,12 @@ def _alive(pids) -> set[int]:
 
 
 def test_fork_map_runs_closures_in_order_and_leaves_no_process():
+    before = _children(os.getpid())  # other tests' helpers (a browser driver) may be running
     offset = 7  # a closure: inherited through fork, never pickled
-    assert fork_map(lambda i: i * i + offset, 9, 2) == [i * i + offset for i in range(9)]
-    assert not _children(os.getpid())
+    done = []
+    assert fork_map(lambda i: i * i + offset, 9, 2, lambda i, v: done.append(i)) == [i * i + offset for i in range(9)]
+    assert sorted(done) == list(range(9))
+    assert not _children(os.getpid()) - before
 
 
 def test_fork_map_reraises_a_task_error_and_stops_the_workers():
@@ -50,17 +53,19 @@ def test_fork_map_reraises_a_task_error_and_stops_the_workers():
         time.sleep(0.05)
         return i
 
+    before = _children(os.getpid())
     with pytest.raises(ValueError, match="task 3 failed"):
         fork_map(task, 8, 2)
     time.sleep(0.2)
-    assert not _children(os.getpid())
+    assert not _children(os.getpid()) - before
 
 
 def test_closing_a_pool_terminates_busy_workers():
+    before = _children(os.getpid())
     pool = LocalPool(2)
     futures = pool.map(time.sleep, [30, 30])
     time.sleep(1.0)
-    workers = _children(os.getpid())
+    workers = _children(os.getpid()) - before
     assert len(workers) >= 2
     pool.close()
     time.sleep(0.5)

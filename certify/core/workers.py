@@ -24,6 +24,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import connection
 
 __all__ = ["LocalPool", "exit_on_signals", "fork_map", "serial_map"]
 
@@ -71,14 +72,15 @@ class LocalPool:
         return self._pool.map(fn, items)
 
     def close(self) -> None:
-        """Stop the workers now: pending tasks are cancelled and busy workers terminated."""
+        """Stop the workers now: pending tasks are cancelled and the workers terminated first (a worker that
+        saw its queue closed under it would report the broken pipe)."""
         processes = list(getattr(self._pool, "_processes", {}).values())
-        self._pool.shutdown(wait=False, cancel_futures=True)
         for p in processes:
             if p.is_alive():
                 p.terminate()
         for p in processes:
             p.join(timeout=2)
+        self._pool.shutdown(wait=False, cancel_futures=True)
 
     def __enter__(self) -> LocalPool:
         return self
@@ -98,16 +100,22 @@ def _fork_worker(task: Callable, indices: range, send, parent: int) -> None:
     send.close()
 
 
-def fork_map(task: Callable[[int], object], count: int, workers: int) -> list:
+def fork_map(task: Callable[[int], object], count: int, workers: int, done: Callable | None = None) -> list:
     """``[task(i) for i in range(count)]`` over up to ``workers`` forked processes (indices dealt round-robin).
 
-    ``task`` is inherited through fork, so it may be a closure; only its results travel (pickled). The
-    workers die with this process (module docstring), and are terminated if anything goes wrong here.
+    ``task`` is inherited through fork, so it may be a closure; only its results travel (pickled).
+    ``done(i, result)``, if given, is called in this process as each result arrives. The workers die with
+    this process (module docstring), and are terminated if anything goes wrong here.
     """
     if workers == 1 or count <= 1:
-        return [task(i) for i in range(count)]
+        results = []
+        for i in range(count):
+            results.append(task(i))
+            if done is not None:
+                done(i, results[-1])
+        return results
     context = multiprocessing.get_context("fork")
-    procs, results = [], [None] * count
+    procs, results, pending = [], [None] * count, {}
     try:
         for w in range(min(workers, count)):
             recv, send = context.Pipe(duplex=False)
@@ -116,15 +124,21 @@ def fork_map(task: Callable[[int], object], count: int, workers: int) -> list:
             )
             p.start()
             send.close()
-            procs.append((p, recv, len(range(w, count, workers))))
-        for _, recv, n in procs:
-            for _ in range(n):
+            procs.append((p, recv))
+            pending[recv] = len(range(w, count, workers))
+        while pending:
+            for recv in connection.wait(list(pending)):
                 i, ok, value = recv.recv()
                 if not ok:
                     raise value
                 results[i] = value
+                if done is not None:
+                    done(i, value)
+                pending[recv] -= 1
+                if not pending[recv]:
+                    del pending[recv]
     finally:
-        for p, recv, _ in procs:
+        for p, recv in procs:
             if p.is_alive():
                 p.terminate()
             p.join(timeout=2)

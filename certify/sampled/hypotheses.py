@@ -16,7 +16,7 @@ from certify.core.results import H1, H2, H3, Counterexample, Hypotheses, Status
 from controllers.arith.floats import mpmath_namespace
 from controllers.hong import ControllerTerms
 
-__all__ = ["sample_hypotheses", "finite", "best"]
+__all__ = ["sample_h1", "sample_hypotheses", "finite", "best"]
 
 
 def finite(values: np.ndarray, fill: float) -> np.ndarray:
@@ -42,8 +42,8 @@ def _positivity(problem: Problem, z: np.ndarray, V: np.ndarray) -> H1 | None:
     return H1(
         Status.REFUTED,
         c=None,
-        argmin=tuple(z[i]),
-        counterexample=Counterexample(tuple(z[i]), float(V[i]), mpmath.nstr(value, 20), "V > 0"),
+        argmin=tuple(float(x) for x in z[i]),
+        counterexample=Counterexample(tuple(float(x) for x in z[i]), float(V[i]), mpmath.nstr(value, 20), "V > 0"),
     )
 
 
@@ -101,12 +101,9 @@ def _h3(problem: Problem, z: np.ndarray, t: ControllerTerms, starts: int) -> H3:
     )
 
 
-def sample_hypotheses(problem: Problem, z: np.ndarray, starts: int) -> tuple[Hypotheses, ControllerTerms]:
-    """H1-H3 on the samples ``z`` (shape ``(N, r)``), each extremum refined from its ``starts`` best samples.
-
-    **Returns:** the hypotheses and the controller terms at ``z`` (the extended sphere reuses them).
-    """
-    t = problem.terms_at(z)
+def sample_h1(problem: Problem, z: np.ndarray, starts: int, t: ControllerTerms | None = None) -> H1:
+    """H1 alone on the samples ``z``, its extremum refined from the ``starts`` best (``t``: the terms at ``z``)."""
+    t = problem.terms_at(z) if t is None else t
     n = len(z)
 
     def c_at(points):
@@ -120,4 +117,14 @@ def sample_hypotheses(problem: Problem, z: np.ndarray, starts: int) -> tuple[Hyp
     h1 = _h1(problem, all_z, all_ratio, history)
     if problem.controller.lyapunov == "synthesised":
         h1 = _positivity(problem, z, t.V0) or h1
-    return Hypotheses(H1=h1, H2=_h2(problem, z, t), H3=_h3(problem, z, t, starts), samples=n), t
+    return h1
+
+
+def sample_hypotheses(problem: Problem, z: np.ndarray, starts: int) -> tuple[Hypotheses, ControllerTerms]:
+    """H1-H3 on the samples ``z`` (shape ``(N, r)``), each extremum refined from its ``starts`` best samples.
+
+    **Returns:** the hypotheses and the controller terms at ``z`` (the extended sphere reuses them).
+    """
+    t = problem.terms_at(z)
+    h1 = sample_h1(problem, z, starts, t)
+    return Hypotheses(H1=h1, H2=_h2(problem, z, t), H3=_h3(problem, z, t, starts), samples=len(z)), t

@@ -23,11 +23,11 @@ from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_positive
 
-from .hypotheses import sample_hypotheses
+from .hypotheses import sample_h1, sample_hypotheses
 from .perturbed import sample_prop1, sample_theorem2, sample_theorem3
 from .theorem1 import extended_samples, sample_theorem1
 
-__all__ = ["CheckOptions", "check_tuning", "LYAPUNOV", "lyapunov_controller"]
+__all__ = ["CheckOptions", "LYAPUNOV", "check_h1", "check_integral_gains", "check_tuning", "lyapunov_controller"]
 
 LYAPUNOV = ("hong", "synthesised")
 
@@ -77,10 +77,36 @@ def check_tuning(
     **Returns:** a :class:`CheckResult`; hypotheses that fail are ``refuted`` with a counterexample
     confirmed in 50-digit arithmetic, and whatever depends on them is ``not_applicable``.
     """
+    return check_integral_gains(order, controller, gains, ((kP, kI),), plant, options, lyapunov, synthesis)[0]
+
+
+def check_h1(order: int, controller: str, gains, options: CheckOptions = CheckOptions()) -> H1:
+    """H1 of Hong's ``V1`` on samples alone: the ``hypotheses.H1`` that :func:`check_tuning` gives for these
+    gains (the same samples and refinement), without H2, H3 and the theorems."""
+    ctrl = make_controller(controller, order, gains)
+    z = sample_sphere(ctrl, max(options.samples // 2, 50), np.random.default_rng(options.seed)).z
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        return sample_h1(Problem(ctrl, HostGains(), PAPER_PLANT), z, options.refine_starts)
+
+
+def check_integral_gains(
+    order: int,
+    controller: str,
+    gains,
+    integral_gains,
+    plant: PlantBounds = PAPER_PLANT,
+    options: CheckOptions = CheckOptions(),
+    lyapunov: str = "hong",
+    synthesis: SynthesisOptions | Synthesis = SynthesisOptions(),
+) -> list[CheckResult]:
+    """:func:`check_tuning` for each pair ``(kP, kI)`` of ``integral_gains``, in order; each result is the
+    one :func:`check_tuning` returns for it. ``V1`` and the hypotheses H1-H3 do not depend on ``kP, kI``
+    (docs/theory.md §2): they are sampled, refined and confirmed once for all pairs."""
     if lyapunov not in LYAPUNOV:
         raise InvalidParameterError(f"`lyapunov` must be one of {', '.join(LYAPUNOV)}, got {lyapunov!r}.")
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # singular sets are data here
-        return _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis)
+        base = _sample_hypotheses(order, controller, gains, options, lyapunov, synthesis)
+        return [_check(base, float(kP), float(kI), plant) for kP, kI in integral_gains]
 
 
 def lyapunov_controller(result: CheckResult):
@@ -116,7 +142,24 @@ def _no_synthesis(inputs, syn) -> CheckResult:
     )
 
 
-def _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis_options) -> CheckResult:
+@dataclass(frozen=True)
+class _Sampled:
+    """What a check shares across integral gains: the controller (with its ``V1``), the sphere samples of
+    ``R^r``, the hypotheses there, and the random stream as it stood after drawing them."""
+
+    inputs: dict
+    controller: object
+    options: CheckOptions
+    z: np.ndarray | None
+    terms: object
+    hypotheses: Hypotheses | None
+    rng_state: dict | None
+    timings: dict
+    record: dict | None
+    no_synthesis: Synthesis | None = None
+
+
+def _sample_hypotheses(order, controller, gains, options, lyapunov, synthesis_options) -> _Sampled:
     ctrl = make_controller(controller, order, gains)
     if options.initial_state is None and order == 4:
         options = CheckOptions(**{**options.__dict__, "initial_state": PAPER_INITIAL_STATE})
@@ -124,15 +167,6 @@ def _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis
         order=order,
         controller=controller,
         gains=list(ctrl.gains),
-        kP=kP,
-        kI=kI,
-        plant=dict(
-            gamma_m=plant.gamma_m,
-            gamma_M=plant.gamma_M,
-            gamma_dot_max=plant.gammabar,
-            phi_dot_max=plant.phibar,
-            phi_max=plant.phi_M,
-        ),
         samples=options.samples,
         seed=options.seed,
         decay_fraction=options.decay_fraction,
@@ -150,42 +184,52 @@ def _check(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis
             syn = synthesise(ctrl, synthesis_options)
         timings["synthesis"] = syn.seconds
         if syn.lyapunov is None:
-            return _no_synthesis(inputs, syn)
+            return _Sampled(inputs, ctrl, options, None, None, None, None, timings, None, no_synthesis=syn)
         ctrl, record = syn.lyapunov, syn.to_dict()
-    problem = Problem(ctrl, HostGains(kP, kI), plant)
     rng = np.random.default_rng(options.seed)
     clock = time.perf_counter()
     z = sample_sphere(ctrl, max(options.samples // 2, 50), rng).z
-    hyp, t = sample_hypotheses(problem, z, options.refine_starts)
+    hyp, t = sample_hypotheses(Problem(ctrl, HostGains(), PAPER_PLANT), z, options.refine_starts)
     timings["hypotheses"] = time.perf_counter() - clock
+    return _Sampled(inputs, ctrl, options, z, t, hyp, rng.bit_generator.state, timings, record)
+
+
+def _inputs(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> dict:
+    i = dict(base.inputs)
+    head = {k: i.pop(k) for k in ("order", "controller", "gains")}
+    bounds = dict(
+        gamma_m=plant.gamma_m,
+        gamma_M=plant.gamma_M,
+        gamma_dot_max=plant.gammabar,
+        phi_dot_max=plant.phibar,
+        phi_max=plant.phi_M,
+    )
+    return dict(**head, kP=kP, kI=kI, plant=bounds, **i)
+
+
+def _not_applicable(inputs, hyp, th1, why, timings, record) -> CheckResult:
+    na = dict(status=Status.NOT_APPLICABLE, reason=why)
+    return CheckResult(
+        inputs, hyp, th1 or Theorem1(**na), Theorem2(**na), Theorem3(**na), Prop1(**na), timings, synthesis=record
+    )
+
+
+def _check(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> CheckResult:
+    inputs, hyp, record, options = _inputs(base, kP, kI, plant), base.hypotheses, base.record, base.options
+    if base.no_synthesis is not None:
+        return _no_synthesis(inputs, base.no_synthesis)
+    timings = dict(base.timings)
     if not hyp.hold:
-        na = "a hypothesis of Theorem 1 is refuted"
-        return CheckResult(
-            inputs,
-            hyp,
-            Theorem1(Status.NOT_APPLICABLE, reason=na),
-            Theorem2(Status.NOT_APPLICABLE, reason=na),
-            Theorem3(Status.NOT_APPLICABLE, reason=na),
-            Prop1(Status.NOT_APPLICABLE, reason=na),
-            timings,
-            synthesis=record,
-        )
+        return _not_applicable(inputs, hyp, None, "a hypothesis of Theorem 1 is refuted", timings, record)
+    problem = Problem(base.controller, HostGains(kP, kI), plant)
+    rng = np.random.default_rng(options.seed)
+    rng.bit_generator.state = base.rng_state
     clock = time.perf_counter()
-    pts, h = extended_samples(problem, z, t, options.samples, rng)
+    pts, h = extended_samples(problem, base.z, base.terms, options.samples, rng)
     th1, pts, h, pieces = sample_theorem1(problem, pts, h, options.samples, options.refine_starts)
     timings["theorem1"] = time.perf_counter() - clock
     if th1.status is Status.REFUTED:
-        na = "Theorem 1 is refuted"
-        return CheckResult(
-            inputs,
-            hyp,
-            th1,
-            Theorem2(Status.NOT_APPLICABLE, reason=na),
-            Theorem3(Status.NOT_APPLICABLE, reason=na),
-            Prop1(Status.NOT_APPLICABLE, reason=na),
-            timings,
-            synthesis=record,
-        )
+        return _not_applicable(inputs, hyp, th1, "Theorem 1 is refuted", timings, record)
     clock = time.perf_counter()
     v1 = hyp.H3.v1
     th2 = sample_theorem2(problem, pts, h, pieces, th1, options.decay_fraction, options.initial_state)

@@ -47,7 +47,6 @@ from __future__ import annotations
 import math
 import multiprocessing
 import sys
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import cached_property
@@ -55,6 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
+from certify.core.progress import Progress
 from certify.core.sphere import face_points
 from certify.core.workers import fork_map
 from controllers import InvalidParameterError, Weights, components, make_controller
@@ -69,6 +69,7 @@ __all__ = [
     "METHODS",
     "PAPER_GAINS",
     "PAPER_RUNS",
+    "run_outcome",
     "PAPER_Z0",
     "SCENARIOS",
     "ClosedLoop",
@@ -403,23 +404,6 @@ def _time_grid(horizon: float, h: float, jumps: np.ndarray):
     return nodes, is_jump
 
 
-class _Progress:
-    """A one-line progress indicator on stderr, shown only when stderr is a terminal."""
-
-    def __init__(self, enabled: bool, total: int):
-        self.enabled, self.total, self.last = enabled and sys.stderr.isatty(), total, time.monotonic()
-
-    def update(self, k: int):
-        if self.enabled and time.monotonic() - self.last > 0.5:
-            self.last = time.monotonic()
-            sys.stderr.write(f"\rsimulating: {100 * k / self.total:5.1f}% of {self.total} steps")
-            sys.stderr.flush()
-
-    def close(self):
-        if self.enabled:
-            sys.stderr.write("\r" + " " * 50 + "\r")
-
-
 def _run(system, X, nodes, is_jump, record, method, jump, blowup, progress):
     """Integrate one chunk of the batch over the grid; returns the recorded pieces."""
     N = X.shape[0]
@@ -441,7 +425,7 @@ def _run(system, X, nodes, is_jump, record, method, jump, blowup, progress):
             if record[k + 1]:
                 records.append(X.copy())
             if progress is not None:
-                progress.update(k)
+                progress.update(k + 1)
     before = np.stack(before) if before else np.empty((0,) + X.shape)
     return np.stack(records), before, dead_at
 
@@ -513,7 +497,7 @@ def integrate(
         raise InvalidParameterError("`record_every` is too small: the record would exceed 4 GB.")
     scheme = METHODS[method]
     chunks = np.array_split(x0, min(workers, x0.shape[0]))
-    bar = _Progress(progress, steps)
+    bar = Progress("simulating", steps, enabled=progress and sys.stderr.isatty(), summary=False)  # terminal only
 
     def run(i):
         return _run(
@@ -801,8 +785,10 @@ def simulate_to_json(
     seed: int = 0,
     lam0: float | None = None,
     lam_min: float | None = None,
+    lambda_iterations: int = 8,
     workers: int = 1,
     progress: bool = True,
+    trajectories: list | None = None,
 ) -> list[dict]:
     """Simulate the loops of ``scenario`` (:func:`scenario_loops`) and report each as a JSON-ready dict.
 
@@ -815,7 +801,9 @@ def simulate_to_json(
     ``monte_carlo`` summarises a seeded batch on the homogeneous spheres ``radii``
     (:func:`sphere_initial_conditions`); with ``lam0`` (perturbed loops),
     ``lambda_search`` is :func:`certify.simulation.confirmation.bisect_lambda` on that batch (or on
-    ``z0``) down to ``lam_min`` (default ``lam0 / 100``). Theorem 3 runs also report
+    ``z0``) down to ``lam_min`` (default ``lam0 / 100``), ``lambda_iterations`` bisection steps (the run
+    at ``lam`` is not repeated when ``lam0 = lam``). ``trajectories``, a list, receives the
+    :class:`Simulation` from ``z0`` of each loop (for a figure, without simulating it again). Theorem 3 runs also report
     ``resets`` when ``c2`` and ``v1`` are given.
     """
     from .confirmation import bisect_lambda  # confirmation imports this module
@@ -833,13 +821,15 @@ def simulate_to_json(
     mc = sphere_initial_conditions(r, radii, math.ceil(batch / len(radii)), seed)[:batch] if batch > 0 else None
     reports = []
     for loop in loops:
-        report = loop_report(simulate(loop, z0, **run), scenario=scenario, c2=c2, v1=v1, **cert)
+        sim = simulate(loop, z0, **run)
+        if trajectories is not None:
+            trajectories.append(sim)
+        report = loop_report(sim, scenario=scenario, c2=c2, v1=v1, **cert)
+        measured = {lam: float(bool(report["converged"]))}  # the fraction converged at lam, on the search's batch
         if mc is not None:
-            report["monte_carlo"] = dict(
-                radii=list(radii),
-                seed=seed,
-                **_batch_summary(trajectory_checks(simulate(loop, mc, workers=workers, **run), **cert)),
-            )
+            checks = trajectory_checks(simulate(loop, mc, workers=workers, **run), **cert)
+            report["monte_carlo"] = dict(radii=list(radii), seed=seed, **_batch_summary(checks))
+            measured = {lam: float(np.mean(checks["converged"]))}
         if lam0 is not None and loop.scenario is not None:
             search = bisect_lambda(
                 lambda s, loop=loop: replace(loop, lam=s),
@@ -849,8 +839,10 @@ def simulate_to_json(
                 tau_horizon=horizon * lam,
                 tau_step=h * lam,
                 tol=tol,
+                iterations=lambda_iterations,
                 method=method,
                 workers=workers,
+                measured=measured,
             )
             report["lambda_search"] = plain(
                 dict(
@@ -886,38 +878,66 @@ def write_paper_data(
     """Simulate the paper's section ``Simulations`` (r = 4, ``l = (1, 1, 4, 8)``, ``kP = kI = 1``,
     ``z(0) = (-5, 2, 4, 4)``) for each controller and save, per run of :data:`PAPER_RUNS`,
     ``<controller>_<run>.npz`` (``t``, ``z``, ``u``, ``eta``, ``u_ref = -phi/gamma``) in the existing
-    folder ``directory``; returns the :func:`loop_report` dicts. ``workers`` processes share the runs.
+    folder ``directory``; returns the :func:`loop_report` dicts. A controller's three runs are one batch
+    (:mod:`certify.simulation.bundle`, bit for bit the runs alone); ``workers`` processes share the
+    controllers; with ``progress``, one line per finished controller on stderr (a bar on a terminal).
     """
+    from .bundle import simulate_bundle  # bundle imports this module
+
     directory = Path(directory)
-    runs = [
-        (name, run, loop)
+    controllers, loop_options = tuple(controllers), dict(lam=lam, perturbed=perturbed)
+    runs = {
+        name: list(zip(PAPER_RUNS, scenario_loops("paper", make_controller(name, 4, PAPER_GAINS), **loop_options)))
         for name in controllers
-        for run, loop in zip(
-            PAPER_RUNS, scenario_loops("paper", make_controller(name, 4, PAPER_GAINS), lam=lam, perturbed=perturbed)
-        )
-    ]
+    }
+    options = dict(horizon=horizon, h=h, method=method, record_every=record_every)
 
-    def task(i):
-        name, run, loop = runs[i]
-        sim = simulate(
-            loop, PAPER_Z0, horizon=horizon, h=h, method=method, record_every=record_every, progress=progress and i == 0
-        )
-        nan = np.full(sim.t.shape, np.nan)
-        gamma, phi = loop.plant(sim.t)
-        np.savez_compressed(
-            directory / f"{name}_{run}.npz",
-            t=sim.t,
-            z=sim.z[:, 0],
-            u=sim.control()[:, 0],
-            eta=nan if sim.eta is None else sim.eta[:, 0],
-            u_ref=nan if loop.scenario is None else -phi / gamma,
-            run=run,
-            loop=loop.kind,
-            controller=name,
-            lam=lam,
-            h=h,
-            method=method,
-        )
-        return loop_report(sim, scenario="paper", tol=tol)
+    def task(i):  # the three runs of one controller, in one batch for an explicit method
+        name = controllers[i]
+        loops = [loop for _, loop in runs[name]]
+        if METHODS[method].implicit:
+            sims = [simulate(loop, PAPER_Z0, progress=False, **options) for loop in loops]
+        else:
+            sims = simulate_bundle(loops, PAPER_Z0, **options)
+        return [_save_run(directory, name, run, sim, lam, h, method, tol) for (run, _), sim in zip(runs[name], sims)]
 
-    return fork_map(task, len(runs), _check_workers(workers))
+    with Progress("simulating the paper's runs", sum(len(r) for r in runs.values()), enabled=progress) as bar:
+
+        def done(i, reports):
+            outcomes = ", ".join(f"{run}: {run_outcome(rep)}" for (run, _), rep in zip(runs[controllers[i]], reports))
+            bar.advance(len(reports), note=f"{controllers[i]}: {outcomes}")
+
+        return [rep for reps in fork_map(task, len(controllers), _check_workers(workers), done) for rep in reps]
+
+
+def _save_run(directory: Path, name: str, run: str, sim: Simulation, lam: float, h: float, method: str, tol: float):
+    """Write one paper run to ``<name>_<run>.npz`` and return its :func:`loop_report`."""
+    loop = sim.loop
+    nan = np.full(sim.t.shape, np.nan)
+    gamma, phi = loop.plant(sim.t)
+    np.savez_compressed(
+        directory / f"{name}_{run}.npz",
+        t=sim.t,
+        z=sim.z[:, 0],
+        u=sim.control()[:, 0],
+        eta=nan if sim.eta is None else sim.eta[:, 0],
+        u_ref=nan if loop.scenario is None else -phi / gamma,
+        run=run,
+        loop=loop.kind,
+        controller=name,
+        gains=PAPER_GAINS,
+        z0=PAPER_Z0,
+        lam=lam,
+        h=h,
+        method=method,
+    )
+    return loop_report(sim, scenario="paper", tol=tol)
+
+
+def run_outcome(report: dict) -> str:
+    """``converged at t = 13.4 s`` or ``not converged, max|z| = 470 at t = 16 s``: one run in words."""
+    if report.get("converged"):
+        return f"converged at t = {report['settling_time']:.3g} s"
+    final = np.asarray(report.get("final_abs_z", np.nan), dtype=float)
+    worst = float(np.nanmax(final)) if np.isfinite(final).any() else float("nan")
+    return f"not converged, max|z| = {worst:.3g} at t = {report['T']:.3g} s"
