@@ -2,7 +2,10 @@
 
 Every claim is a list of homogeneous inequalities ``g_k <= 0`` (``< 0`` where
 ``strict``) on a sphere; :func:`certify.rigorous.branch_and_bound.prove` covers the
-sphere with charts and calls :meth:`enclose` on batches of boxes.
+sphere with charts and calls :meth:`enclose` on batches of boxes. ``enclose`` takes the
+array namespace too (intervals by default; first-order forms pass
+:class:`controllers.arith.forward.ForwardNamespace`), which must provide
+``possibly_zero`` and ``where`` for the switching parameter.
 """
 
 from __future__ import annotations
@@ -12,8 +15,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from controllers.arith.interval import Interval
-from controllers.arith.interval import interval_namespace as xp
+from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import HostGains, host_terms
 
 from .branch_and_bound import Chart, extended_charts, sphere_charts
@@ -21,15 +23,14 @@ from .branch_and_bound import Chart, extended_charts, sphere_charts
 __all__ = ["HypothesisClaim", "FlowClaim", "XiGainClaim"]
 
 
-def _switch(s):
+def _switch(s, xp):
     """``sign(g)`` where certain, the shared parameter ``s`` where a box may meet ``g = 0`` (THEORY 7)."""
 
     def choose(g):
         sgn = xp.sign(g)
         if s is None:
             return sgn
-        ambiguous = (g.lo <= 0) & (g.hi >= 0)
-        return Interval.where(ambiguous, s, sgn)
+        return xp.where(xp.possibly_zero(g), s, sgn)
 
     return choose
 
@@ -38,11 +39,13 @@ def _switching(controller) -> bool:
     return controller.name != "hong"
 
 
-def _terms(controller, chart: Chart, params):
+def _terms(controller, chart: Chart, params, xp):
     zhat, extra, s = chart.split(params)
-    shape = params[0].shape if params else (1,)  # a chart of r = 1 has no free parameter
-    zhat[chart.axis] = Interval(np.full(shape, float(chart.side)), np.full(shape, float(chart.side)))
-    return controller.terms(zhat, xp, _switch(s) if chart.switching else None), extra
+    if params:  # the face's coordinate, of the parameters' shape
+        zhat[chart.axis] = xp.const(chart.side) * xp.pow_abs(params[0], 0)
+    else:  # a chart of r = 1 has no free parameter
+        zhat[chart.axis] = Interval(np.full(1, float(chart.side)), np.full(1, float(chart.side)))
+    return controller.terms(zhat, xp, _switch(s, xp) if chart.switching else None), extra
 
 
 @dataclass(frozen=True)
@@ -69,8 +72,8 @@ class HypothesisClaim:
     def charts(self):
         return sphere_charts(self.controller.r, _switching(self.controller))
 
-    def enclose(self, chart, params):
-        t, _ = _terms(self.controller, chart, params)
+    def enclose(self, chart, params, xp=interval_namespace):
+        t, _ = _terms(self.controller, chart, params, xp)
         if self.hypothesis == "H1":
             h1 = t.V1dot + self.value * xp.pow_abs(t.V1, Fraction(1, 2))
             return [h1, -t.V0] if self._positivity else [h1]
@@ -110,9 +113,9 @@ class FlowClaim:
     def charts(self):
         return extended_charts(self.controller.r, _switching(self.controller))
 
-    def host(self, chart, params):
+    def host(self, chart, params, xp=interval_namespace):
         """The closed-loop pieces on the boxes of a chart of the sphere of ``R^{r+1}``."""
-        t, extra = _terms(self.controller, chart, params)
+        t, extra = _terms(self.controller, chart, params, xp)
         chain = t.chain
         if chart.kind == "polar":
             chain = chain.scaled(extra, xp)
@@ -121,8 +124,8 @@ class FlowClaim:
             xi = extra
         return host_terms(chain, xi, self.gains, xp)
 
-    def enclose(self, chart, params):
-        h = self.host(chart, params)
+    def enclose(self, chart, params, xp=interval_namespace):
+        h = self.host(chart, params, xp)
         W = h.W(self.A)
         g = h.Wdot(self.A) + self.decay * xp.pow_abs(W, Fraction(2, 3))
         terms = {
@@ -142,7 +145,7 @@ class XiGainClaim(FlowClaim):
 
     label: str = "c2"
 
-    def enclose(self, chart, params):
-        h = self.host(chart, params)
+    def enclose(self, chart, params, xp=interval_namespace):
+        h = self.host(chart, params, xp)
         W = h.W(self.A)
         return [-W, xp.abs(h.dxi_W(self.A, xp)) - self.decay * xp.pow_abs(W, Fraction(2, 3))]

@@ -558,5 +558,15 @@ class IntervalNamespace:
     def maximum(x, y) -> Interval:
         return _as_interval(x).maximum(y)
 
+    # Box-level branching, for the claims' shared switching parameter (not part of the formulas' contract).
+
+    @staticmethod
+    def possibly_zero(x) -> np.ndarray:
+        """Per element, whether ``0`` lies in ``x``."""
+        x = _as_interval(x)
+        return (x.lo <= 0) & (x.hi >= 0)
+
+    where = staticmethod(Interval.where)
+
 
 interval_namespace = IntervalNamespace()

@@ -1,0 +1,319 @@
+"""First-order interval enclosures: forward-mode differentiation over :class:`~controllers.arith.interval.Interval`.
+
+A :class:`Forward` is a function of ``k`` parameters on a batch of ``N`` boxes ``X`` (each the product
+of the parameters' intervals) with centres ``c`` (the midpoints). It carries three enclosures:
+
+- ``value``: of ``u(x)`` for every ``x in X``, the natural interval extension;
+- ``centre``: of ``u(c)``, the same operations at the degenerate box ``[c, c]``;
+- ``grad``: shape ``(k,) + value.shape``. In ``"derivative"`` mode, for all ``x, y in X`` there is a
+  ``g`` in ``grad`` with ``u(y) - u(x) = g . (y - x)`` (so ``grad`` encloses the gradient and Clarke's
+  generalised gradient, and ``u`` is monotone in ``x_i`` where ``grad_i`` has one sign). In ``"slope"``
+  mode the same holds for ``x = c`` only (interval slopes, Krawczyk-Neumaier), which stays bounded
+  where a derivative does not, if ``u(c)`` keeps away from the singular point.
+
+Either way ``u(X) ⊆ centre + sum_i grad_i (X_i - c_i)``, the centred (mean-value) form.
+
+**Rules.** With the slope property ``u(y) - u(x) = g . (y - x)``:
+``(u v)(y) - (u v)(x) = (u(y) - u(x)) v(y) + u(x) (v(y) - v(x))``, so ``grad(u v) = grad u V + U grad v``
+(``U`` replaced by the centre ``U_c`` in slope mode, where ``x = c``); for ``q = u / v``,
+``q(y) - q(x) = (u(y) - u(x) - q(x) (v(y) - v(x))) / v(y)``, so ``grad q = (grad u - Q grad v) / V``;
+for ``phi(u)``, ``phi(u(y)) - phi(u(x)) = s_phi(u(x), u(y)) (u(y) - u(x))`` with ``s_phi`` enclosed by
+:mod:`controllers.arith.slopes`; ``max(u, v)`` differs from ``max`` at ``x`` by a convex combination of
+the two differences, so its grad is in the hull of the two grads. Every product of reals is enclosed by
+the set-based interval product (``0 * inf = 0``: an unbounded enclosure never holds ``inf`` itself).
+
+**Box-level branches.** The claims choose per box between the shared Filippov parameter ``s`` and
+``sign(g)`` (:meth:`ForwardNamespace.possibly_zero` then :meth:`ForwardNamespace.where`). The function
+enclosed on a box is the one with the box's choices; ``centre`` and ``grad`` follow the same choices.
+The namespace records each choice, and can replay them on sub-boxes (the faces of the monotonicity
+test), so that a face is evaluated with its parent box's branches.
+
+The namespace satisfies the contract of :mod:`controllers.arith.floats`; a plain :class:`Interval`
+or number mixed in is a constant (zero gradient).
+"""
+
+from __future__ import annotations
+
+import numbers
+from fractions import Fraction
+
+import numpy as np
+
+from . import slopes
+from .interval import AmbiguousComparisonError, Interval, const, interval_namespace
+
+__all__ = ["MODES", "Forward", "ForwardNamespace"]
+
+MODES = ("derivative", "slope")
+
+
+def _ambiguous(*_):
+    raise AmbiguousComparisonError("Comparing first-order enclosures is ambiguous; compare their `value`.")
+
+
+def _constant(x) -> Interval | None:
+    """``x`` as a constant Interval, or ``None`` if it is not a constant of the contract."""
+    if isinstance(x, Interval):
+        return x
+    if isinstance(x, (numbers.Rational, float, np.floating)):
+        return const(x)
+    if isinstance(x, np.ndarray) and x.dtype.kind == "f":
+        return Interval.point(x)
+    return None
+
+
+class Forward:
+    """``(value, centre, grad)`` of a function of the box parameters (module docstring).
+
+    Built by :meth:`ForwardNamespace.variables`; arithmetic with another :class:`Forward` of the same
+    mode, a constant :class:`Interval`, or an ``int``/``float``/``Fraction``. Order comparisons and
+    ``bool()`` raise :class:`AmbiguousComparisonError`.
+    """
+
+    __slots__ = ("value", "centre", "grad", "mode")
+    __array_ufunc__ = None  # numpy scalars defer to the reflected operators
+    __hash__ = None
+
+    def __init__(self, value: Interval, centre: Interval, grad: Interval, mode: str):
+        self.value, self.centre, self.grad, self.mode = value, centre, grad, mode
+
+    # -- inspection ------------------------------------------------------------------------------
+
+    @property
+    def lo(self) -> np.ndarray:
+        return self.value.lo
+
+    @property
+    def hi(self) -> np.ndarray:
+        return self.value.hi
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.value.shape
+
+    @property
+    def ndim(self) -> int:
+        return self.value.ndim
+
+    def __len__(self) -> int:
+        return len(self.value)
+
+    def __getitem__(self, key) -> Forward:
+        key = key if isinstance(key, tuple) else (key,)
+        return Forward(self.value[key], self.centre[key], self.grad[(slice(None),) + key], self.mode)
+
+    def __repr__(self) -> str:
+        return f"Forward(mode={self.mode!r}, value={self.value!r}, centre={self.centre!r}, grad={self.grad!r})"
+
+    def centred(self, radius: Interval) -> Interval:
+        """``value ∩ (centre + sum_i grad_i radius_i)`` for ``radius = X - c`` (shape ``(k, N)``)."""
+        spread = self.grad * radius
+        total = self.centre
+        for i in range(len(spread)):
+            total = total + spread[i]
+        return slopes.intersect(self.value, total)
+
+    # -- arithmetic ------------------------------------------------------------------------------
+
+    def _parts(self, other):
+        """``other`` as ``(value, centre, grad or None)``, or ``None`` if unsupported."""
+        if isinstance(other, Forward):
+            if other.mode != self.mode:
+                raise TypeError(f"Cannot combine {self.mode} and {other.mode} first-order enclosures.")
+            return other.value, other.centre, other.grad
+        c = _constant(other)
+        return None if c is None else (c, c, None)
+
+    def _new(self, value, centre, grad) -> Forward:
+        return Forward(value, centre, grad, self.mode)
+
+    def __neg__(self) -> Forward:
+        return self._new(-self.value, -self.centre, -self.grad)
+
+    def __pos__(self) -> Forward:
+        return self
+
+    def __add__(self, other) -> Forward:
+        p = self._parts(other)
+        if p is None:
+            return NotImplemented
+        grad = self.grad if p[2] is None else self.grad + p[2]
+        return self._new(self.value + p[0], self.centre + p[1], grad)
+
+    __radd__ = __add__
+
+    def __sub__(self, other) -> Forward:
+        p = self._parts(other)
+        if p is None:
+            return NotImplemented
+        grad = self.grad if p[2] is None else self.grad - p[2]
+        return self._new(self.value - p[0], self.centre - p[1], grad)
+
+    def __rsub__(self, other) -> Forward:
+        p = self._parts(other)
+        if p is None:
+            return NotImplemented
+        return self._new(p[0] - self.value, p[1] - self.centre, -self.grad)
+
+    def __mul__(self, other) -> Forward:
+        p = self._parts(other)
+        if p is None:
+            return NotImplemented
+        v, vc, gv = p
+        if gv is None:
+            return self._new(self.value * v, self.centre * v, self.grad * v)
+        # grad(u v) = grad u V + U grad v, with U at the centre in slope mode.
+        u = self.centre if self.mode == "slope" else self.value
+        return self._new(self.value * v, self.centre * vc, self.grad * v + u * gv)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, other) -> Forward:
+        p = self._parts(other)
+        if p is None:
+            return NotImplemented
+        v, vc, gv = p
+        value, centre = self.value / v, self.centre / vc
+        if gv is None:
+            return self._new(value, centre, self.grad / v)
+        q = centre if self.mode == "slope" else value
+        return self._new(value, centre, (self.grad - q * gv) / v)
+
+    def __rtruediv__(self, other) -> Forward:
+        p = self._parts(other)
+        if p is None:
+            return NotImplemented
+        u, uc, _ = p
+        value, centre = u / self.value, uc / self.centre
+        q = centre if self.mode == "slope" else value
+        return self._new(value, centre, -(q * self.grad) / self.value)
+
+    __lt__ = __le__ = __gt__ = __ge__ = __eq__ = __ne__ = __bool__ = _ambiguous
+
+
+def _unit_gradients(k: int, n: int) -> list[Interval]:
+    """``e_i`` for ``i < k`` on ``n`` boxes: the gradients of the parameters."""
+    out = []
+    for i in range(k):
+        g = np.zeros((k, n))
+        g[i] = 1.0
+        out.append(Interval._new(g, g.copy()))
+    return out
+
+
+class ForwardNamespace:
+    """The :mod:`controllers.arith.floats` contract on :class:`Forward` values (and constants).
+
+    **Arguments:**
+
+    - `mode`: ``"derivative"`` (gradient enclosures valid between any two points of a box, as the
+      monotonicity test needs) or ``"slope"`` (slopes from the centre, for the centred form);
+    - `replay`: the box-level choices of an earlier evaluation (:attr:`choices`) and, for each row of
+      this batch, the row of that batch it belongs to: ``(choices, rows)``. ``None`` records choices.
+
+    One instance serves one evaluation (it records the choices made on its boxes).
+    """
+
+    name = "forward"
+
+    def __init__(self, mode: str = "derivative", replay: tuple | None = None):
+        if mode not in MODES:
+            raise ValueError(f"`mode` must be one of {', '.join(MODES)}, got {mode!r}.")
+        self.mode = mode
+        self._replay = replay
+        self.choices: list[np.ndarray] = []
+
+    def variables(self, lo: np.ndarray, hi: np.ndarray) -> list[Forward]:
+        """The ``k`` parameters of the boxes ``[lo, hi]`` (arrays of shape ``(N, k)``), centred at the
+        midpoints :func:`midpoints`."""
+        lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        n, k = lo.shape
+        mid = midpoints(lo, hi)
+        units = _unit_gradients(k, n)
+        return [Forward(Interval(lo[:, i], hi[:, i]), Interval.point(mid[:, i]), units[i], self.mode) for i in range(k)]
+
+    const = staticmethod(const)
+
+    def _unary(self, x, natural, derivative, slope):
+        if not isinstance(x, Forward):
+            return natural(x)
+        factor = derivative(x.value) if self.mode == "derivative" else slope(x.centre, x.value)
+        return Forward(natural(x.value), natural(x.centre), factor * x.grad, self.mode)
+
+    def abs(self, x):
+        return self._unary(x, interval_namespace.abs, slopes.abs_derivative, slopes.abs_slope)
+
+    def sign(self, x):
+        return self._unary(x, interval_namespace.sign, slopes.sign_derivative, slopes.sign_slope)
+
+    def pow_abs(self, x, a: int | Fraction):
+        a = Fraction(a)
+        if a == 0:  # the constant 1, of the shape of x
+            return interval_namespace.pow_abs(x.value if isinstance(x, Forward) else x, 0)
+        return self._unary(
+            x,
+            lambda u: interval_namespace.pow_abs(u, a),
+            lambda u: slopes.pow_abs_derivative(u, a),
+            lambda c, u: slopes.pow_abs_slope(c, u, a),
+        )
+
+    def sig(self, x, a: int | Fraction):
+        a = Fraction(a)
+        if a == 0:
+            return self.sign(x)
+        return self._unary(
+            x,
+            lambda u: interval_namespace.sig(u, a),
+            lambda u: slopes.sig_derivative(u, a),
+            lambda c, u: slopes.sig_slope(c, u, a),
+        )
+
+    def maximum(self, x, y):
+        if not isinstance(x, Forward) and not isinstance(y, Forward):
+            return interval_namespace.maximum(x, y)
+        fx, fy = (v if isinstance(v, Forward) else None for v in (x, y))
+        ux, uy = (v.value if isinstance(v, Forward) else _constant(v) for v in (x, y))
+        cx, cy = (v.centre if isinstance(v, Forward) else _constant(v) for v in (x, y))
+        zero = _zero_grad(fx if fx is not None else fy)
+        gx, gy = (zero if f is None else f.grad for f in (fx, fy))
+        # max = x where x >= y on the whole box, y where y >= x, else a convex combination of both.
+        hull = Interval.hull(gx, gy)
+        grad = Interval.where(ux.lo >= uy.hi, gx, Interval.where(uy.lo >= ux.hi, gy, hull))
+        return Forward(ux.maximum(uy), cx.maximum(cy), grad, self.mode)
+
+    # -- box-level branches (the claims' switching parameter) --------------------------------------
+
+    def possibly_zero(self, g) -> np.ndarray:
+        """Per box, whether ``g`` may vanish on it: recorded, or replayed from the parent boxes."""
+        if self._replay is not None:
+            choices, rows = self._replay
+            k = len(self.choices)
+            if k >= len(choices):
+                raise RuntimeError("The replayed evaluation makes more box-level choices than the recorded one.")
+            mask = choices[k][rows]
+        else:
+            value = g.value if isinstance(g, Forward) else _constant(g)
+            mask = (value.lo <= 0) & (value.hi >= 0)
+        self.choices.append(mask)
+        return mask
+
+    def where(self, mask, a, b):
+        """``a`` where ``mask`` (per box), else ``b``; both branches' gradients are selected alike."""
+        if not isinstance(a, Forward) and not isinstance(b, Forward):
+            return Interval.where(mask, a, b)
+        ref = a if isinstance(a, Forward) else b
+        parts = [(v.value, v.centre, v.grad) if isinstance(v, Forward) else (v, v, _zero_grad(ref)) for v in (a, b)]
+        (av, ac, ag), (bv, bc, bg) = parts
+        return Forward(
+            Interval.where(mask, av, bv), Interval.where(mask, ac, bc), Interval.where(mask, ag, bg), ref.mode
+        )
+
+
+def _zero_grad(f: Forward) -> Interval:
+    z = np.zeros(f.grad.shape)
+    return Interval._new(z, z.copy())
+
+
+def midpoints(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The centre of each box: ``lo/2 + hi/2`` (a float inside ``[lo, hi]``; ``lo`` for a point)."""
+    return np.clip(0.5 * lo + 0.5 * hi, lo, hi)
