@@ -68,50 +68,50 @@ def _first_order(f, lo, hi, mode: str, replay=None):
     return enclosures, outputs, xp.choices
 
 
-def _faces(lo, hi, grad: Interval):
-    """The faces of the monotonicity test for one output: ``(rows, lower_lo, lower_hi, upper_lo, upper_hi)``
-    for the boxes with at least one monotone side (``grad_i`` of one sign, side of positive width)."""
-    wide = (hi > lo).T
-    up = (grad.lo >= 0) & wide
-    down = (grad.hi <= 0) & wide & ~up  # a side the output does not depend on counts as increasing
-    rows = np.flatnonzero((up | down).any(axis=0))
-    up, down = up[:, rows].T, down[:, rows].T
-    blo, bhi = lo[rows], hi[rows]
-    # Smallest value: x_i = lo_i where increasing, hi_i where decreasing; largest: the reverse.
-    low = (np.where(down, bhi, blo), np.where(up, blo, bhi))
-    high = (np.where(up, bhi, blo), np.where(down, blo, bhi))
-    return rows, low, high
+def _faces(lo, hi, glo, ghi, upper):
+    """One step of the monotonicity test on boxes ``[lo, hi]`` (rows) with gradient enclosures
+    ``[glo, hi]`` (rows, per side): ``(moved, face_lo, face_hi)``. Where ``grad_i`` has one sign on a side
+    of positive width, the smallest value lies where ``x_i = lo_i`` if increasing, ``hi_i`` if decreasing,
+    the largest (rows with ``upper``) the reverse; ``moved``: the rows with at least one such side."""
+    wide = hi > lo
+    up = (glo >= 0) & wide
+    down = (ghi <= 0) & wide & ~up  # a side the output does not depend on counts as increasing
+    to_hi, to_lo = np.where(upper[:, None], up, down), np.where(upper[:, None], down, up)
+    return (up | down).any(axis=1), np.where(to_hi, hi, lo), np.where(to_lo, lo, hi)
 
 
-def _monotone(f, lo, hi) -> list[Interval]:
+def _monotone(f, lo, hi, sign_only: bool) -> list[Interval]:
+    """The centred form, then one step of the monotonicity test. Each face is evaluated with its box's
+    branch choices; a face's lower (upper) bound bounds the box's minimum (maximum). (Repeating the test
+    on the faces with their own gradients changed the r = 3 proofs by under 1%: not done.)"""
     enclosures, outputs, choices = _first_order(f, lo, hi, "derivative")
-    parts, plan = [], []
+    tasks = []  # (output, upper?, rows, box lo, box hi, gradient lo, gradient hi), one row per face
     for j, g in enumerate(outputs):
-        if not isinstance(g, Forward):
-            continue
-        rows, low, high = _faces(lo, hi, g.grad)
-        if len(rows):
-            plan.append((j, rows, len(parts)))
-            parts.extend([low, high])
-    if not plan:
+        if isinstance(g, Forward):
+            e = enclosures[j]
+            rows = np.flatnonzero((e.lo <= 0) & (e.hi >= 0)) if sign_only else np.arange(len(lo))
+            glo, ghi = g.grad.lo[:, rows].T, g.grad.hi[:, rows].T
+            for upper in (False, True):
+                tasks.append((np.full(len(rows), j), np.full(len(rows), upper), rows, lo[rows], hi[rows], glo, ghi))
+    if not tasks:
         return enclosures
-    face_lo = np.concatenate([p[0] for p in parts])
-    face_hi = np.concatenate([p[1] for p in parts])
-    parents = np.concatenate([rows for _, rows, _ in plan for _ in (0, 1)])
-    faces, _, _ = _first_order(f, face_lo, face_hi, "derivative", replay=(choices, parents))
-    starts = np.cumsum([0] + [len(p[0]) for p in parts])
-    out = list(enclosures)
-    for j, rows, k in plan:
-        low = faces[j][starts[k] : starts[k + 1]]
-        high = faces[j][starts[k + 1] : starts[k + 2]]
-        lo_j, hi_j = out[j].lo.copy(), out[j].hi.copy()
-        lo_j[rows] = np.maximum(lo_j[rows], low.lo)
-        hi_j[rows] = np.minimum(hi_j[rows], high.hi)
-        out[j] = intersect(out[j], Interval(lo_j, hi_j))
-    return out
+    out, upper, rows, blo, bhi, glo, ghi = (np.concatenate(x) for x in zip(*tasks))
+    moved, flo, fhi = _faces(blo, bhi, glo, ghi, upper)
+    out, upper, rows, flo, fhi = out[moved], upper[moved], rows[moved], flo[moved], fhi[moved]
+    if not len(rows):
+        return enclosures
+    faces = _first_order(f, flo, fhi, "derivative", replay=(choices, rows))[0]
+    result = []
+    for j, e in enumerate(enclosures):
+        low, high = (out == j) & ~upper, (out == j) & upper
+        b_lo, b_hi = e.lo.copy(), e.hi.copy()
+        b_lo[rows[low]] = np.maximum(b_lo[rows[low]], faces[j].lo[low])
+        b_hi[rows[high]] = np.minimum(b_hi[rows[high]], faces[j].hi[high])
+        result.append(intersect(e, Interval(b_lo, b_hi)))
+    return result
 
 
-def enclose(f, lo, hi, *, form: str = "centred") -> list[Interval]:
+def enclose(f, lo, hi, *, form: str = "centred", sign_only: bool = False) -> list[Interval]:
     """Enclosures of the outputs of ``f`` on the boxes ``[lo, hi]`` (shape ``(N, k)``) by ``form``.
 
     **Arguments:**
@@ -120,7 +120,9 @@ def enclose(f, lo, hi, *, form: str = "centred") -> list[Interval]:
       ``enclose(chart, params, xp)`` with its chart bound); it must make box-level choices only through
       ``xp.possibly_zero`` and ``xp.where``;
     - `lo`, `hi`: finite float arrays of shape ``(N, k)``, ``lo <= hi``;
-    - `form`: one of :data:`FORMS` (module docstring).
+    - `form`: one of :data:`FORMS` (module docstring);
+    - `sign_only`: only the sign of each output is wanted, so the monotonicity test refines only the
+      enclosures that contain 0 (the others are returned as the centred form gives them).
 
     **Returns:** one :class:`Interval` of shape ``(N,)`` per output of ``f``.
     """
@@ -128,14 +130,15 @@ def enclose(f, lo, hi, *, form: str = "centred") -> list[Interval]:
     if form == "natural":
         return _natural(f, lo, hi)
     if form == "monotone":
-        return _monotone(f, lo, hi)
+        return _monotone(f, lo, hi, sign_only)
     return _first_order(f, lo, hi, "derivative" if form == "centred" else form)[0]
 
 
 @dataclass(frozen=True)
 class FormClaim:
     """A claim of :mod:`certify.rigorous.claims` whose :meth:`enclose` uses ``form``: what
-    :func:`certify.rigorous.branch_and_bound.prove` needs (``name``, ``strict``, ``charts``, ``enclose``)."""
+    :func:`certify.rigorous.branch_and_bound.prove` needs (``name``, ``strict``, ``charts``, ``enclose``).
+    A claim is a list of sign conditions, so the monotonicity test refines only undecided enclosures."""
 
     claim: object
     form: str = "centred"
@@ -160,4 +163,4 @@ class FormClaim:
             return self.claim.enclose(chart, params)
         lo = np.stack([p.lo for p in params], axis=1)
         hi = np.stack([p.hi for p in params], axis=1)
-        return enclose(functools.partial(self.claim.enclose, chart), lo, hi, form=self.form)
+        return enclose(functools.partial(self.claim.enclose, chart), lo, hi, form=self.form, sign_only=True)

@@ -65,42 +65,58 @@ def _constant(x) -> Interval | None:
 class Forward:
     """``(value, centre, grad)`` of a function of the box parameters (module docstring).
 
-    Built by :meth:`ForwardNamespace.variables`; arithmetic with another :class:`Forward` of the same
-    mode, a constant :class:`Interval`, or an ``int``/``float``/``Fraction``. Order comparisons and
-    ``bool()`` raise :class:`AmbiguousComparisonError`.
+    ``value`` and ``centre`` always undergo the same interval operation, so they are stored stacked as
+    one interval ``pair`` of shape ``(2,) + shape`` (one numpy pass for both). Built by
+    :meth:`ForwardNamespace.variables`; arithmetic with another :class:`Forward` of the same mode, a
+    constant :class:`Interval`, or an ``int``/``float``/``Fraction``. Order comparisons and ``bool()``
+    raise :class:`AmbiguousComparisonError`.
     """
 
-    __slots__ = ("value", "centre", "grad", "mode")
+    __slots__ = ("pair", "grad", "mode")
     __array_ufunc__ = None  # numpy scalars defer to the reflected operators
     __hash__ = None
 
-    def __init__(self, value: Interval, centre: Interval, grad: Interval, mode: str):
-        self.value, self.centre, self.grad, self.mode = value, centre, grad, mode
+    def __init__(self, pair: Interval, grad: Interval, mode: str):
+        self.pair, self.grad, self.mode = pair, grad, mode
+
+    @classmethod
+    def of(cls, value: Interval, centre: Interval, grad: Interval, mode: str) -> Forward:
+        return cls(Interval._new(np.stack((value.lo, centre.lo)), np.stack((value.hi, centre.hi))), grad, mode)
 
     # -- inspection ------------------------------------------------------------------------------
 
     @property
+    def value(self) -> Interval:
+        """The enclosure of ``u`` on the boxes."""
+        return Interval._new(self.pair.lo[0], self.pair.hi[0])
+
+    @property
+    def centre(self) -> Interval:
+        """The enclosure of ``u`` at the centres."""
+        return Interval._new(self.pair.lo[1], self.pair.hi[1])
+
+    @property
     def lo(self) -> np.ndarray:
-        return self.value.lo
+        return self.pair.lo[0]
 
     @property
     def hi(self) -> np.ndarray:
-        return self.value.hi
+        return self.pair.hi[0]
 
     @property
     def shape(self) -> tuple[int, ...]:
-        return self.value.shape
+        return self.pair.shape[1:]
 
     @property
     def ndim(self) -> int:
-        return self.value.ndim
+        return self.pair.ndim - 1
 
     def __len__(self) -> int:
-        return len(self.value)
+        return self.pair.shape[1]
 
     def __getitem__(self, key) -> Forward:
-        key = key if isinstance(key, tuple) else (key,)
-        return Forward(self.value[key], self.centre[key], self.grad[(slice(None),) + key], self.mode)
+        key = (slice(None),) + (key if isinstance(key, tuple) else (key,))
+        return Forward(self.pair[key], self.grad[key], self.mode)
 
     def __repr__(self) -> str:
         return f"Forward(mode={self.mode!r}, value={self.value!r}, centre={self.centre!r}, grad={self.grad!r})"
@@ -116,19 +132,19 @@ class Forward:
     # -- arithmetic ------------------------------------------------------------------------------
 
     def _parts(self, other):
-        """``other`` as ``(value, centre, grad or None)``, or ``None`` if unsupported."""
+        """``other`` as ``(pair, grad or None)``, or ``None`` if unsupported (a constant's pair is itself)."""
         if isinstance(other, Forward):
             if other.mode != self.mode:
                 raise TypeError(f"Cannot combine {self.mode} and {other.mode} first-order enclosures.")
-            return other.value, other.centre, other.grad
+            return other.pair, other.grad
         c = _constant(other)
-        return None if c is None else (c, c, None)
+        return None if c is None else (c, None)
 
-    def _new(self, value, centre, grad) -> Forward:
-        return Forward(value, centre, grad, self.mode)
+    def _new(self, pair, grad) -> Forward:
+        return Forward(pair, grad, self.mode)
 
     def __neg__(self) -> Forward:
-        return self._new(-self.value, -self.centre, -self.grad)
+        return self._new(-self.pair, -self.grad)
 
     def __pos__(self) -> Forward:
         return self
@@ -137,8 +153,7 @@ class Forward:
         p = self._parts(other)
         if p is None:
             return NotImplemented
-        grad = self.grad if p[2] is None else self.grad + p[2]
-        return self._new(self.value + p[0], self.centre + p[1], grad)
+        return self._new(self.pair + p[0], self.grad if p[1] is None else self.grad + p[1])
 
     __radd__ = __add__
 
@@ -146,25 +161,27 @@ class Forward:
         p = self._parts(other)
         if p is None:
             return NotImplemented
-        grad = self.grad if p[2] is None else self.grad - p[2]
-        return self._new(self.value - p[0], self.centre - p[1], grad)
+        return self._new(self.pair - p[0], self.grad if p[1] is None else self.grad - p[1])
 
     def __rsub__(self, other) -> Forward:
         p = self._parts(other)
         if p is None:
             return NotImplemented
-        return self._new(p[0] - self.value, p[1] - self.centre, -self.grad)
+        return self._new(p[0] - self.pair, -self.grad)
+
+    def _factor(self) -> Interval:
+        """``U`` in ``grad u V + U grad v``: the box's values, the centre's in slope mode."""
+        return self.centre if self.mode == "slope" else self.value
 
     def __mul__(self, other) -> Forward:
         p = self._parts(other)
         if p is None:
             return NotImplemented
-        v, vc, gv = p
+        v, gv = p
         if gv is None:
-            return self._new(self.value * v, self.centre * v, self.grad * v)
-        # grad(u v) = grad u V + U grad v, with U at the centre in slope mode.
-        u = self.centre if self.mode == "slope" else self.value
-        return self._new(self.value * v, self.centre * vc, self.grad * v + u * gv)
+            return self._new(self.pair * v, self.grad * v)
+        # grad(u v) = grad u V + U grad v (module docstring).
+        return self._new(self.pair * v, self.grad * other.value + self._factor() * gv)
 
     __rmul__ = __mul__
 
@@ -172,21 +189,18 @@ class Forward:
         p = self._parts(other)
         if p is None:
             return NotImplemented
-        v, vc, gv = p
-        value, centre = self.value / v, self.centre / vc
+        v, gv = p
+        q = self._new(self.pair / v, None)
         if gv is None:
-            return self._new(value, centre, self.grad / v)
-        q = centre if self.mode == "slope" else value
-        return self._new(value, centre, (self.grad - q * gv) / v)
+            return self._new(q.pair, self.grad / v)
+        return self._new(q.pair, (self.grad - q._factor() * gv) / other.value)
 
     def __rtruediv__(self, other) -> Forward:
         p = self._parts(other)
         if p is None:
             return NotImplemented
-        u, uc, _ = p
-        value, centre = u / self.value, uc / self.centre
-        q = centre if self.mode == "slope" else value
-        return self._new(value, centre, -(q * self.grad) / self.value)
+        q = self._new(p[0] / self.pair, None)
+        return self._new(q.pair, -(q._factor() * self.grad) / self.value)
 
     __lt__ = __le__ = __gt__ = __ge__ = __eq__ = __ne__ = __bool__ = _ambiguous
 
@@ -230,7 +244,9 @@ class ForwardNamespace:
         n, k = lo.shape
         mid = midpoints(lo, hi)
         units = _unit_gradients(k, n)
-        return [Forward(Interval(lo[:, i], hi[:, i]), Interval.point(mid[:, i]), units[i], self.mode) for i in range(k)]
+        return [
+            Forward.of(Interval(lo[:, i], hi[:, i]), Interval.point(mid[:, i]), units[i], self.mode) for i in range(k)
+        ]
 
     const = staticmethod(const)
 
@@ -238,7 +254,7 @@ class ForwardNamespace:
         if not isinstance(x, Forward):
             return natural(x)
         factor = derivative(x.value) if self.mode == "derivative" else slope(x.centre, x.value)
-        return Forward(natural(x.value), natural(x.centre), factor * x.grad, self.mode)
+        return Forward(natural(x.pair), factor * x.grad, self.mode)
 
     def abs(self, x):
         return self._unary(x, interval_namespace.abs, slopes.abs_derivative, slopes.abs_slope)
@@ -279,7 +295,7 @@ class ForwardNamespace:
         # max = x where x >= y on the whole box, y where y >= x, else a convex combination of both.
         hull = Interval.hull(gx, gy)
         grad = Interval.where(ux.lo >= uy.hi, gx, Interval.where(uy.lo >= ux.hi, gy, hull))
-        return Forward(ux.maximum(uy), cx.maximum(cy), grad, self.mode)
+        return Forward.of(ux.maximum(uy), cx.maximum(cy), grad, self.mode)
 
     # -- box-level branches (the claims' switching parameter) --------------------------------------
 
@@ -302,11 +318,8 @@ class ForwardNamespace:
         if not isinstance(a, Forward) and not isinstance(b, Forward):
             return Interval.where(mask, a, b)
         ref = a if isinstance(a, Forward) else b
-        parts = [(v.value, v.centre, v.grad) if isinstance(v, Forward) else (v, v, _zero_grad(ref)) for v in (a, b)]
-        (av, ac, ag), (bv, bc, bg) = parts
-        return Forward(
-            Interval.where(mask, av, bv), Interval.where(mask, ac, bc), Interval.where(mask, ag, bg), ref.mode
-        )
+        (ap, ag), (bp, bg) = ((v.pair, v.grad) if isinstance(v, Forward) else (v, _zero_grad(ref)) for v in (a, b))
+        return Forward(Interval.where(mask, ap, bp), Interval.where(mask, ag, bg), ref.mode)
 
 
 def _zero_grad(f: Forward) -> Interval:
