@@ -125,6 +125,8 @@ class ControllerTerms:
 class Top:
     """The last level of a controller: what differs between Hong and modified Hong.
 
+    ``flow``: ``w_r u0`` in fused form (``-l_r |w_r|^{1 + a}`` for Hong): a product of ``w_r`` with the
+    steep ``u0`` would give interval gradients ``0 * inf`` on ``{w_r = 0}``, where the product is C^1.
     ``G``, ``R``: the adjoint of ``v_{r-1}`` is ``|v_{r-1}|^{beta_{r-1}-1} G + R``.
     ``grad_extra``: further contributions to ``dV0/dz_k`` (``k = 1..r-1``), or ``None``.
     """
@@ -132,6 +134,7 @@ class Top:
     w: object
     W: object
     u0: object
+    flow: object
     G: object
     R: object
     grad_extra: tuple | None = None
@@ -181,10 +184,11 @@ class Levels:
         r, ex = self.r, self.exponents
         wr, Wr = self._error(z, v, r, xp)
         u0 = -self.gains[r - 1] * xp.sig(wr, ex.a(r))
+        flow = -self.gains[r - 1] * xp.pow_abs(wr, 1 + ex.a(r))
         if r == 1:
-            return Top(w=wr, W=Wr, u0=u0, G=None, R=None)
+            return Top(w=wr, W=Wr, u0=u0, flow=flow, G=None, R=None)
         G = -xp.const(ex.beta[r - 1]) * (z[r - 1] - v[r - 2])
-        return Top(w=wr, W=Wr, u0=u0, G=G, R=None)
+        return Top(w=wr, W=Wr, u0=u0, flow=flow, G=G, R=None)
 
     def terms(self, z, xp=numpy_namespace, switch=None) -> ControllerTerms:
         """All of THEORY 1 at ``z = (z_1, ..., z_r)`` (components of one shape).
@@ -211,7 +215,7 @@ class Levels:
 
         grad0 = self._descend(z, v, w, r - 1, top.G, top.R, xp, own=True, extra=top.grad_extra) + [top.w]
         grad = tuple(P * g for g in grad0)
-        flow = top.w * top.u0
+        flow = top.flow
         for j in range(r - 1):
             flow = grad0[j] * z[j + 1] + flow
         V1dot = P * flow

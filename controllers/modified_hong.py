@@ -39,6 +39,7 @@ class _Switching(Levels):
                 w=K * s,
                 W=xp.pow_abs(zr, b + 1) / xp.const(b + 1),
                 u0=-self.gains[0] * xp.pow_abs(K, ex.a(1)) * s,
+                flow=self._flow(K, s, xp),
                 G=None,
                 R=None,
             )
@@ -48,7 +49,11 @@ class _Switching(Levels):
         K = xp.pow_abs(zr, b) + M
         Wr = xp.abs(xp.sig(zr, b + 1) - xp.sig(vp, b + 1)) / xp.const(b + 1) + M * xp.abs(zr - vp)
         u0 = -self.gains[r - 1] * xp.pow_abs(K, ex.a(r)) * s
-        return Top(w=K * s, W=Wr, u0=u0, G=G, R=R, grad_extra=extra)
+        return Top(w=K * s, W=Wr, u0=u0, flow=self._flow(K, s, xp), G=G, R=R, grad_extra=extra)
+
+    def _flow(self, K, s, xp):
+        """``w_r u0 = -l_r K^{1 + a} s^2`` (one factor ``s^2`` for the two occurrences of the switch)."""
+        return -self.gains[self.r - 1] * xp.pow_abs(K, 1 + self.exponents.a(self.r)) * xp.pow_abs(s, 2)
 
     def _v_reading(self, z, v, s, xp):
         """``M = |v_{r-1}|^b``; the adjoint of ``v_{r-1}`` is

@@ -160,7 +160,7 @@ def flow_rows(base: Levels, basis, z, xp=numpy_namespace, switch=None):
     ``sum_{j<r} d_j W_r z_{j+1} + w_r u0``. Returns ``(values, flows, W_r, flow_r)``."""
     r = base.r
     _, _, top, grad_r = base.last_level(z, xp, switch)
-    flow_r = top.w * top.u0
+    flow_r = top.flow
     for j in range(r - 1):
         flow_r = grad_r[j] * z[j + 1] + flow_r
     values, flows = [], []
@@ -227,7 +227,7 @@ class Synthesised:
         grad0 = [a + b for a, b in zip(grad_F, grad_r[:-1])] + [top.w]
         lam = self.exponents.lam
         P = xp.pow_abs(V, lam - 1)
-        flow = top.w * top.u0
+        flow = top.flow
         for j in range(self.r - 1):
             flow = grad0[j] * z[j + 1] + flow
         return ControllerTerms(

@@ -548,3 +548,39 @@ def test_bad_arguments_are_rejected_with_the_argument_named():
         ForwardNamespace("reverse")
     with pytest.raises(ValueError, match="`form` must be one of"):
         FormClaim(None, "taylor")
+
+
+# -- the fused w_r u0 -------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["hong", "modified-hong-v", "modified-hong"])
+def test_fused_flow_term_is_w_r_times_u0(name):
+    """``Top.flow`` is ``w_r u0`` (50 digits) at random points, on the switching surface too."""
+    rng = np.random.default_rng(4)
+    for r in (1, 2, 3, 4):
+        ctrl = make_controller(name, r, rng.uniform(0.5, 8.0, r))
+        with mpmath.workdps(DPS):
+            for _ in range(20):
+                z = rng.uniform(-1, 1, r)
+                if r > 1 and rng.random() < 0.3:
+                    z[r - 1] = ctrl._lower(tuple(np.array([c]) for c in z), numpy_namespace)[0][r - 2][0]
+                _, _, top, _ = ctrl.last_level(tuple(mpmath.mpf(float(c)) for c in z), mpmath_namespace)
+                product = top.w * top.u0
+                assert abs(top.flow - product) <= mpmath.mpf(10) ** -40 * (1 + abs(product)), (r, z)
+
+
+def test_gradient_of_v1dot_stays_bounded_across_the_last_switching_surface():
+    """On boxes straddling ``w_r = 0`` (away from the other singular sets) ``V1dot`` is C^1 in the fused
+    form ``-l_r |w_r|^(1 + a)``; the product ``w_r u0`` would give ``0 * inf`` gradients there."""
+    ctrl = make_controller("hong", 3, [1.0, 2.0, 40.0])
+    claim = HypothesisClaim(ctrl, "H1", 0.0)
+    chart = next(c for c in claim.charts() if c.axis == 0 and c.side == 1)  # zhat_1 = 1
+    zhat2 = np.linspace(-0.9, 0.9, 7)
+    v2 = ctrl._lower((np.ones(7), zhat2, np.zeros(7)), numpy_namespace)[0][1]
+    centre = np.stack([zhat2, v2], axis=1)[np.abs(v2) < 0.99]
+    lo, hi = centre - 1e-3, centre + 1e-3
+    xp = ForwardNamespace()
+    w3 = ctrl.terms((1.0, *xp.variables(lo, hi)), xp).w[2]
+    assert ((w3.lo < 0) & (w3.hi > 0)).all()  # every box meets the surface
+    (h1,) = claim.enclose(chart, xp.variables(lo, hi), xp)
+    assert np.isfinite(h1.grad.lo).all() and np.isfinite(h1.grad.hi).all()
