@@ -70,7 +70,7 @@ def _first_order(f, lo, hi, mode: str, replay=None):
 
 def _faces(lo, hi, glo, ghi, upper):
     """One step of the monotonicity test on boxes ``[lo, hi]`` (rows) with gradient enclosures
-    ``[glo, hi]`` (rows, per side): ``(moved, face_lo, face_hi)``. Where ``grad_i`` has one sign on a side
+    ``[glo, ghi]`` (rows, per side): ``(moved, face_lo, face_hi)``. Where ``grad_i`` has one sign on a side
     of positive width, the smallest value lies where ``x_i = lo_i`` if increasing, ``hi_i`` if decreasing,
     the largest (rows with ``upper``) the reverse; ``moved``: the rows with at least one such side."""
     wide = hi > lo
