@@ -16,15 +16,17 @@ Either way ``u(X) ⊆ centre + sum_i grad_i (X_i - c_i)``, the centred (mean-val
 **Rules.** With the slope property ``u(y) - u(x) = g . (y - x)``:
 ``(u v)(y) - (u v)(x) = (u(y) - u(x)) v(y) + u(x) (v(y) - v(x))``, so ``grad(u v) = grad u V + U grad v``
 (``U`` replaced by the centre ``U_c`` in slope mode, where ``x = c``); for ``q = u / v``,
-``q(y) - q(x) = (u(y) - u(x) - q(x) (v(y) - v(x))) / v(y)``, so ``grad q = (grad u - Q grad v) / V``;
+``q(y) - q(x) = (u(y) - u(x) - q(x) (v(y) - v(x))) / v(y)``, so ``grad q = (grad u - Q grad v) / V``
+(``Q`` at the centre in slope mode);
 for ``phi(u)``, ``phi(u(y)) - phi(u(x)) = s_phi(u(x), u(y)) (u(y) - u(x))`` with ``s_phi`` enclosed by
 :mod:`controllers.arith.slopes`; ``max(u, v)`` differs from ``max`` at ``x`` by a convex combination of
 the two differences, so its grad is in the hull of the two grads. Every product of reals is enclosed by
 the set-based interval product (``0 * inf = 0``: an unbounded enclosure never holds ``inf`` itself).
 
 **Box-level branches.** The claims choose per box between the shared Filippov parameter ``s`` and
-``sign(g)`` (:meth:`ForwardNamespace.possibly_zero` then :meth:`ForwardNamespace.where`). The function
-enclosed on a box is the one with the box's choices; ``centre`` and ``grad`` follow the same choices.
+``sign(g)`` (docs/theory.md §7) with :meth:`ForwardNamespace.possibly_zero` and
+:meth:`ForwardNamespace.where`. The function enclosed on a box is the one with the box's choices;
+``centre`` and ``grad`` follow the same choices.
 The namespace records each choice, and can replay them on sub-boxes (the faces of the monotonicity
 test), so that a face is evaluated with its parent box's branches.
 
@@ -42,7 +44,7 @@ import numpy as np
 from . import slopes
 from .interval import AmbiguousComparisonError, Interval, const, interval_namespace
 
-__all__ = ["MODES", "Forward", "ForwardNamespace"]
+__all__ = ["MODES", "Forward", "ForwardNamespace", "midpoints"]
 
 MODES = ("derivative", "slope")
 
