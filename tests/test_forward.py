@@ -26,6 +26,7 @@ pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")  # interval cod
 
 EXPONENTS = [
     F(3, 4),
+    F(1, 3),
     F(4, 15),
     F(1, 12),
     F(3, 5),
@@ -137,6 +138,13 @@ def test_slope_rules_contain_every_slope_from_the_centre_enclosure(kind):
                 pa = _points(rng, A)
                 bad += _slope_outside(kind, e, pa, _points(rng, B, special=(-0.17 * pa, -pa, 0.0)), s)
     assert not bad, bad[:5]
+
+
+def test_cube_root_is_sig_one_third():
+    xp = ForwardNamespace()
+    (x,) = xp.variables(np.array([[-0.5], [0.2]]), np.array([[0.3], [0.9]]))
+    a, b = xp.cbrt(x), xp.sig(x, F(1, 3))
+    assert (a.pair.lo == b.pair.lo).all() and (a.grad.hi == b.grad.hi).all() and np.isinf(a.grad.hi[0, 0])
 
 
 def test_slopes_stay_bounded_where_derivatives_do_not():

@@ -286,6 +286,10 @@ class ForwardNamespace:
             lambda c, u: slopes.sig_slope(c, u, a),
         )
 
+    def cbrt(self, x):
+        """The real cube root ``sig(x)^{1/3}``."""
+        return self.sig(x, Fraction(1, 3))
+
     def maximum(self, x, y):
         if not isinstance(x, Forward) and not isinstance(y, Forward):
             return interval_namespace.maximum(x, y)
