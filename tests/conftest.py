@@ -1,8 +1,11 @@
-"""Fixtures shared by the test modules: the main job run once per session with small budgets."""
+"""Fixtures shared by the test modules: the main job run once per session with small budgets, and a synthesised
+Lyapunov function of order 3."""
 
 import pytest
 
 from certify.cli import main
+from certify.synthesis.cutting_planes import SynthesisOptions, synthesise
+from controllers import make_controller
 
 SMALL = [
     "--samples",
@@ -27,3 +30,13 @@ def paper_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper") / "report"
     code = main(["paper", "--out", str(out), *SMALL])
     return code, out
+
+
+@pytest.fixture(scope="session")
+def synthesised_r3():
+    """A synthesised V for Hong r = 3, l = (1, 2, 8) (a smaller cutting-plane loop than the default)."""
+    syn = synthesise(
+        make_controller("hong", 3, [1.0, 2.0, 8.0]), SynthesisOptions(samples=5000, fresh=100_000, batch=50_000)
+    )
+    assert syn.status == "found"
+    return syn.lyapunov

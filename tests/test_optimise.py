@@ -15,7 +15,7 @@ from certify.core.conditions import decay_ratio, h1_ratio
 from certify.core.problem import Problem
 from certify.rigorous.charts import box_params, extended_charts, point_params, sphere_charts
 from certify.rigorous.objectives import Constant, ConstantObjective, Sense
-from certify.rigorous.optimise import Outcome, SignClaim, lower_bound, minimise, point_upper_bound
+from certify.rigorous.optimise import Outcome, SignClaim, bounds, lower_bound, minimise, point_upper_bound
 from certify.sampled.stage import CheckOptions, check_tuning
 from controllers import make_controller
 from controllers.arith.floats import mpmath_namespace
@@ -384,7 +384,7 @@ def test_kept_leaves_tile_every_chart_and_each_bounds_the_minimum(hong2):
         chart = charts[label]
         assert np.all(lo >= chart.lo) and np.all(hi <= chart.hi) and np.all(lo < hi)
         assert np.prod(hi - lo, axis=1).sum() == pytest.approx(np.prod(chart.hi - chart.lo), rel=1e-12)
-        assert np.all(lower_bound(*obj.ratio(chart, box_params(lo, hi))) >= m.lower)
+        assert np.all(bounds(obj, chart, lo, hi, "monotone") >= m.lower)  # the form the search used
 
 
 def test_charts_cover_the_faces():

@@ -42,8 +42,10 @@ def test_certified_constants_lie_on_the_safe_side(order_two):
     assert h.H3.v1_certified >= h.H3.v1_sampled
     assert 0 < t1.d_certified <= t1.d_sampled
     assert t1.A > max(t1.A_pos, t1.A_dec)
-    if result.theorem2.status is Status.CERTIFIED:
-        assert result.theorem2.phi_star_certified <= result.theorem2.phi_star_sampled
+    t2 = result.theorem2
+    if t2.status is Status.CERTIFIED:  # at d' = fraction x certified d: below the value attained at a point
+        proof = t2.proofs[0]
+        assert t2.phi_star_certified == proof.bound <= proof.best and t2.decay < 0.5 * t1.d_sampled
 
 
 def test_certificate_rechecks_and_tampering_is_rejected(order_two, tmp_path):

@@ -16,13 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .charts import box_params
+from .forms import FORMS
 from .objectives import ConstantObjective
-from .optimise import lower_bound
+from .optimise import bounds
 
 __all__ = ["CERTIFICATE_FORMAT", "RecheckResult", "certificate_data", "recheck"]
 
-CERTIFICATE_FORMAT = 3  # 3: statements f >= bound of certified extrema (objectives), leaves per chart
+CERTIFICATE_FORMAT = 3  # 3: statements f >= bound of certified extrema (objectives), their form, leaves per chart
 _BATCH = 8192
 
 
@@ -33,7 +33,9 @@ def certificate_data(evidence) -> dict:
         if not item.minimum.leaves:
             raise ValueError("the proof kept no boxes: run it with `keep_boxes=True`.")
         charts = [dict(chart=label, lo=lo.tolist(), hi=hi.tolist()) for label, (lo, hi) in item.minimum.leaves.items()]
-        claims.append(dict(objective=item.objective.spec(), bound=item.bound, strict=item.strict, charts=charts))
+        claims.append(
+            dict(objective=item.objective.spec(), form=item.form, bound=item.bound, strict=item.strict, charts=charts)
+        )
     return dict(format=CERTIFICATE_FORMAT, claims=claims)
 
 
@@ -74,16 +76,18 @@ def _tiles(chart, lo: np.ndarray, hi: np.ndarray) -> str | None:
     return None
 
 
-def _replay(
-    objective: ConstantObjective, chart, lo: np.ndarray, hi: np.ndarray, bound: float, strict: bool
-) -> str | None:
-    """``None`` when the leaves tile ``chart`` and each one's lower bound of ``f`` proves the statement."""
+def _replay(objective: ConstantObjective, chart, lo: np.ndarray, hi: np.ndarray, statement: dict) -> str | None:
+    """``None`` when the leaves tile ``chart`` and each one's lower bound of ``f``, by the statement's enclosure
+    form, proves the statement."""
     why = _tiles(chart, lo, hi)
     if why is not None:
         return why
+    bound, strict, form = float(statement["bound"]), bool(statement["strict"]), statement.get("form", "natural")
+    if form not in FORMS:
+        return f"unknown enclosure form {form!r}"
     bad = 0
     for k in range(0, len(lo), _BATCH):
-        low = lower_bound(*objective.ratio(chart, box_params(lo[k : k + _BATCH], hi[k : k + _BATCH])))
+        low = bounds(objective, chart, lo[k : k + _BATCH], hi[k : k + _BATCH], form)
         bad += int(np.sum(~(low > bound) if strict else ~(low >= bound)))
     return f"{bad} boxes whose enclosure does not prove the statement" if bad else None
 
@@ -103,7 +107,7 @@ def _check(data) -> RecheckResult:
             n = len(stored[label]["lo"])
             lo = np.asarray(stored[label]["lo"], dtype=float).reshape(n, len(chart.lo))
             hi = np.asarray(stored[label]["hi"], dtype=float).reshape(n, len(chart.lo))
-            why = _replay(objective, chart, lo, hi, float(item["bound"]), bool(item["strict"]))
+            why = _replay(objective, chart, lo, hi, item)
             total += n
             if why is not None:
                 return RecheckResult(False, len(data["claims"]), total, f"{objective.name} on {label}: {why}")

@@ -30,8 +30,7 @@ from fractions import Fraction
 import numpy as np
 
 from certify.core.conditions import W23, Perturbation, Theorem, flow_inequality, h2_product
-from controllers.arith.interval import Interval
-from controllers.arith.interval import interval_namespace as xp
+from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import HostGains, HostTerms, host_terms
 
 from .charts import Chart, ChartKind, extended_charts, sphere_charts
@@ -66,29 +65,34 @@ _MAXIMA = {Constant.H2, Constant.V1, Constant.A_POS, Constant.A_DEC, Constant.C2
 _ON_R_R = {Constant.C, Constant.POSITIVITY, Constant.H2, Constant.V1}
 
 
-def _switch(s):
+def _switch(s, xp):
     """``sign(g)`` where certain, the shared parameter ``s`` where a box may meet ``g = 0`` (docs/theory.md §7)."""
 
     def choose(g):
         sgn = xp.sign(g)
         if s is None:
             return sgn
-        return Interval.where((g.lo <= 0) & (g.hi >= 0), s, sgn)
+        return xp.where(xp.possibly_zero(g), s, sgn)
 
     return choose
 
 
-def terms_on(controller, chart: Chart, params):
-    """The controller terms on boxes of a chart, and the chart's extra parameter (``xi`` or ``e``)."""
+def terms_on(controller, chart: Chart, params, xp=interval_namespace):
+    """The controller terms on boxes of a chart, and the chart's extra parameter (``xi`` or ``e``).
+
+    ``xp``: intervals, or the first-order namespace of :mod:`certify.rigorous.forms` (which needs
+    ``possibly_zero`` and ``where`` for the switching parameter)."""
     zhat, extra, s = chart.split(params)
-    shape = params[0].shape if params else (1,)  # a chart of r = 1 has no free parameter
-    zhat[chart.axis] = Interval(np.full(shape, float(chart.side)), np.full(shape, float(chart.side)))
-    return controller.terms(zhat, xp, _switch(s) if chart.switching else None), extra
+    if params:  # the face's coordinate, of the parameters' shape
+        zhat[chart.axis] = xp.const(chart.side) * xp.pow_abs(params[0], 0)
+    else:  # a chart of r = 1 has no free parameter
+        zhat[chart.axis] = Interval(np.full(1, float(chart.side)), np.full(1, float(chart.side)))
+    return controller.terms(zhat, xp, _switch(s, xp) if chart.switching else None), extra
 
 
-def host_on(controller, gains: HostGains, chart: Chart, params) -> HostTerms:
+def host_on(controller, gains: HostGains, chart: Chart, params, xp=interval_namespace) -> HostTerms:
     """The closed-loop pieces on boxes of a chart of the sphere of ``R^{r+1}`` (polar charts by homogeneity)."""
-    t, extra = terms_on(controller, chart, params)
+    t, extra = terms_on(controller, chart, params, xp)
     chain = t.chain
     if chart.kind is ChartKind.POLAR:
         chain = chain.scaled(extra, xp)
@@ -165,10 +169,11 @@ class ConstantObjective:
         r, switching = self.controller.r, self.controller.switching
         return sphere_charts(r, switching) if self.constant in _ON_R_R else extended_charts(r, switching)
 
-    def ratio(self, chart: Chart, params) -> tuple[Interval, Interval | None]:
+    def ratio(self, chart: Chart, params, xp=interval_namespace) -> tuple:
+        """``(num, den)`` on boxes of ``chart`` over the namespace ``xp`` (``den`` is ``None`` for 1)."""
         k = self.constant
         if k in _ON_R_R:
-            t, _ = terms_on(self.controller, chart, params)
+            t, _ = terms_on(self.controller, chart, params, xp)
             if k is Constant.C:
                 return -t.V1dot, xp.pow_abs(t.V1, Fraction(1, 2))
             if k is Constant.POSITIVITY:
@@ -176,7 +181,7 @@ class ConstantObjective:
             if k is Constant.H2:
                 return -h2_product(self.controller, t, xp), None
             return -xp.abs(t.drV1), None
-        h = host_on(self.controller, self.gains, chart, params)
+        h = host_on(self.controller, self.gains, chart, params, xp)
         A = self.A
         if k is Constant.A_POS:
             return -h.Q, h.P

@@ -33,6 +33,7 @@ import numpy as np
 from controllers.arith.interval import Interval
 
 from .charts import Chart, bisect, box_params, initial_boxes, point_params
+from .forms import FORMS, enclose
 
 __all__ = [
     "Objective",
@@ -40,6 +41,7 @@ __all__ = [
     "Search",
     "Outcome",
     "SignClaim",
+    "bounds",
     "lower_bound",
     "minimise",
     "point_upper_bound",
@@ -144,8 +146,22 @@ def point_upper_bound(num: Interval, den: Interval | None) -> np.ndarray:
         return np.where(den.lo > 0, (num / den).hi, np.inf)
 
 
-def _bounds(objective: Objective, chart: Chart, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    return lower_bound(*objective.ratio(chart, box_params(lo, hi)))
+def bounds(objective: Objective, chart: Chart, lo: np.ndarray, hi: np.ndarray, form: str = "natural") -> np.ndarray:
+    """Lower bounds of ``f`` on the boxes ``[lo, hi]`` of ``chart`` by an enclosure ``form`` of
+    :mod:`certify.rigorous.forms`: ``num`` and ``den`` enclosed separately (:func:`lower_bound`) and, where
+    ``den`` is certainly positive, the quotient's own enclosure, which keeps their correlation."""
+    if form == "natural" or lo.shape[1] == 0:  # no parameter (r = 1): one point, the natural form is exact
+        return lower_bound(*objective.ratio(chart, box_params(lo, hi)))
+
+    def f(params, xp):
+        num, den = objective.ratio(chart, params, xp)
+        return [num] if den is None else [num, den, num / den]
+
+    out = enclose(f, lo, hi, form=form)
+    if len(out) == 1:
+        return out[0].lo.copy()
+    low = lower_bound(out[0], out[1])
+    return np.where(out[1].lo > 0, np.maximum(low, out[2].lo), low)
 
 
 def _point_values(objective: Objective, chart: Chart, points: np.ndarray) -> np.ndarray:
@@ -184,14 +200,20 @@ def _axes(objective, chart, lo, hi, lower, split: str) -> np.ndarray:
         clo[:, j] = chi[:, j] = mids[:, j]
         blocks_lo.append(clo)
         blocks_hi.append(chi)
-    raised = _bounds(objective, chart, np.concatenate(blocks_lo), np.concatenate(blocks_hi)).reshape(dim, len(lo))
+    raised = bounds(objective, chart, np.concatenate(blocks_lo), np.concatenate(blocks_hi)).reshape(dim, len(lo))
     score = np.where(np.isnan(raised), -np.inf, raised)
     tie = score.max(axis=0) == score.min(axis=0)
     return np.where(tie, widest, np.argmax(score, axis=0))
 
 
 def split_and_bound(
-    objective: Objective, chart: Chart, lo: np.ndarray, hi: np.ndarray, lower: np.ndarray, split: str = "collapse"
+    objective: Objective,
+    chart: Chart,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    lower: np.ndarray,
+    split: str = "collapse",
+    form: str = "natural",
 ) -> Children:
     """Halve each parent box (along :func:`_axes`), bound ``f`` on both children (never below the parent's
     bound, which encloses them too) and at their midpoints."""
@@ -201,7 +223,7 @@ def split_and_bound(
     axis = _axes(objective, chart, lo, hi, lower, split)
     clo, chi, blocked = bisect(lo, hi, axis)
     parent = np.concatenate([lower[~blocked], lower[~blocked]])
-    bound = np.maximum(_bounds(objective, chart, clo, chi), parent) if len(clo) else parent
+    bound = np.maximum(bounds(objective, chart, clo, chi, form), parent) if len(clo) else parent
     best, best_point = np.inf, np.full(lo.shape[1], np.nan)
     if len(clo):
         mids = 0.5 * clo + 0.5 * chi
@@ -313,11 +335,11 @@ def _task(args):
     return split_and_bound(*args)
 
 
-def _start(objective: Objective, initial: int, upper) -> Search:
+def _start(objective: Objective, initial: int, upper, form: str) -> Search:
     search = Search([], best=(np.inf, (), "") if upper is None else upper)
     for chart in objective.charts():
         lo, hi = initial_boxes(chart, initial)
-        search.leaves.append(_Leaves(chart, lo, hi, _bounds(objective, chart, lo, hi)))
+        search.leaves.append(_Leaves(chart, lo, hi, bounds(objective, chart, lo, hi, form)))
         search.boxes += len(lo)
         mids = 0.5 * lo + 0.5 * hi
         values = _point_values(objective, chart, mids)
@@ -327,7 +349,7 @@ def _start(objective: Objective, initial: int, upper) -> Search:
     return search
 
 
-def _round(search: Search, objective: Objective, batch: int, split: str, keep: bool, executor_map) -> None:
+def _round(search: Search, objective: Objective, batch: int, split: str, form: str, keep: bool, executor_map) -> None:
     """Refine the open leaves with the smallest lower bounds; the state changes only once every task is back,
     so an interruption in between leaves the search as it was before the round."""
     masks = _select(search.leaves, max(batch, search.open_count // 4))
@@ -336,7 +358,7 @@ def _round(search: Search, objective: Objective, batch: int, split: str, keep: b
         idx = np.flatnonzero(mask)
         for j in range(0, len(idx), batch):
             part = idx[j : j + batch]
-            tasks.append((objective, x.chart, x.lo[part], x.hi[part], x.lower[part], split))
+            tasks.append((objective, x.chart, x.lo[part], x.hi[part], x.lower[part], split, form))
             owners.append(k)
     results = list(executor_map(_task, tasks))
     with _signals_deferred():
@@ -386,6 +408,7 @@ def minimise(
     batch: int = 4096,
     initial: int = 64,
     split: str = "collapse",
+    form: str = "monotone",
     keep: bool = False,
     executor_map: Callable = _serial_map,
     progress: Callable | None = None,
@@ -404,6 +427,7 @@ def minimise(
     - ``batch``: leaves per task; each round refines at least ``batch`` and at most a quarter of the open leaves;
     - ``initial``: each chart starts cut into this many equal boxes;
     - ``split``: ``collapse`` or ``widest`` (:func:`_axes`);
+    - ``form``: the enclosure of :mod:`certify.rigorous.forms` that bounds ``f`` on each box (:func:`bounds`);
     - ``keep``: keep every leaf, for a certificate;
     - ``executor_map``: ``map(fn, items)`` that runs the tasks (serially by default);
     - ``progress``: called with ``(lower, upper, boxes, open leaves)`` after each round;
@@ -413,8 +437,10 @@ def minimise(
     """
     if split not in SPLITS:
         raise ValueError(f"`split` must be one of {', '.join(SPLITS)}, got {split!r}.")
+    if form not in FORMS:
+        raise ValueError(f"`form` must be one of {', '.join(FORMS)}, got {form!r}.")
     start = time.perf_counter()
-    search = _start(objective, initial, upper) if resume is None else resume
+    search = _start(objective, initial, upper, form) if resume is None else resume
     spent = search.elapsed
     saved = time.monotonic()
     outcome = Outcome.BUDGET
@@ -438,7 +464,7 @@ def minimise(
             if checkpoint is not None and time.monotonic() - saved > checkpoint_every:
                 checkpoint(search)
                 saved = time.monotonic()
-            _round(search, objective, batch, split, keep, executor_map)
+            _round(search, objective, batch, split, form, keep, executor_map)
             if progress is not None:
                 progress(search.lower, search.best[0], search.boxes, search.open_count)
     except BaseException:

@@ -36,6 +36,7 @@ class Evidence:
     bound: float
     strict: bool
     minimum: Minimum
+    form: str
 
 
 def counterexample_at(problem: Problem, point, what: str, claim: str) -> Counterexample:
@@ -67,12 +68,14 @@ class Prover:
         executor_map: Callable,
         progress: bool,
         checkpoint: Checkpoint | None = None,
+        form: str = "monotone",
     ):
         self.problem = problem
         self.gap, self.seconds, self.max_boxes, self.keep = gap, seconds, max_boxes, keep
         self.executor_map, self.progress, self.checkpoint = executor_map, progress, checkpoint
         self.evidence: list[Evidence] = []
         self.calls = 0
+        self.form = form
 
     def _seed(self, objective: ConstantObjective, point) -> tuple | None:
         """The sampled extremum ``point``, located on a chart and evaluated soundly: a start for ``U``."""
@@ -104,7 +107,7 @@ class Prover:
             bound = claim.threshold if stop else m.lower
             strict = claim.strict if stop else False
             if not stop or claim.holds(m.lower):
-                self.evidence.append(Evidence(objective, bound, strict, m))
+                self.evidence.append(Evidence(objective, bound, strict, m, self.form))
         return m, proof
 
     def _minimise(self, objective: ConstantObjective, claim: SignClaim | None, seed) -> Minimum:
@@ -127,6 +130,7 @@ class Prover:
                 max_boxes=self.max_boxes,
                 seconds=self.seconds,
                 keep=self.keep,
+                form=self.form,
                 executor_map=self.executor_map,
                 resume=saved,
                 checkpoint=None if cp is None else (lambda search: cp.progress(index, key, search)),

@@ -54,12 +54,17 @@ class RigorOptions:
     checkpoint: Path | None = None  # write the stage's progress here (certify/rigorous/checkpoint.py)
     resume: Path | None = None  # continue the run this checkpoint was written for
     checkpoint_every: float = 5.0
+    form: str = "monotone"  # the interval enclosure of each box (certify/rigorous/forms.py)
 
     def __post_init__(self):
         if not (0 < self.gap < 1):
             raise InvalidParameterError(f"`gap` must lie in (0, 1), got {self.gap}.")
         check_positive("seconds", self.seconds)
         check_positive("checkpoint_every", self.checkpoint_every)
+        from .forms import FORMS
+
+        if self.form not in FORMS:
+            raise InvalidParameterError(f"`form` must be one of {', '.join(FORMS)}, got {self.form!r}.")
         for name, value in (("max_boxes", self.max_boxes), ("workers", 1 if self.workers is None else self.workers)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise InvalidParameterError(f"`{name}` must be a positive integer, got {value!r}.")
@@ -221,7 +226,9 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
     progress = sys.stderr.isatty() if options.progress is None else options.progress
     pool = _executor(options.workers)
     try:
-        run = dict(input=result.input, claims=sorted(user.items()), gap=options.gap, keep=options.keep_boxes)
+        run = dict(
+            input=result.input, claims=sorted(user.items()), gap=options.gap, keep=options.keep_boxes, form=options.form
+        )
         checkpoint = None
         if options.checkpoint is not None or options.resume is not None:
             checkpoint = Checkpoint(options.checkpoint, options.resume, run, options.checkpoint_every)
@@ -234,6 +241,7 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
             executor_map=pool.map if pool else serial_map,
             progress=progress,
             checkpoint=checkpoint,
+            form=options.form,
         )
         out = _certify(result, prover, problem, user)
     finally:
@@ -245,6 +253,7 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
         else "none (continuous controller)"
     )
     rig = dict(
+        form=options.form,
         gap=options.gap,
         seconds_per_constant=options.seconds,
         max_boxes_per_constant=options.max_boxes,

@@ -562,5 +562,15 @@ class IntervalNamespace:
     def cbrt(x) -> Interval:
         return _as_interval(x).sig(Fraction(1, 3))
 
+    # Box-level branching, for the claims' shared switching parameter (not part of the formulas' contract).
+
+    @staticmethod
+    def possibly_zero(x) -> np.ndarray:
+        """Per element, whether ``0`` lies in ``x``."""
+        x = _as_interval(x)
+        return (x.lo <= 0) & (x.hi >= 0)
+
+    where = staticmethod(Interval.where)
+
 
 interval_namespace = IntervalNamespace()
