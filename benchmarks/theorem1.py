@@ -1,7 +1,7 @@
 """Time of the Theorem 1 constants (c, v1, A_pos, A_dec, A, d) on 10^6 sphere points, r = 4,
 against the time of evaluating u0 alone on the same points, measured in the same run.
 
-Target (sampled-certificate issue): at most 5 s and at most 15 times the u0 time.
+Target (the sampled certificate): at most 5 s and at most 15 times the u0 time.
 The constants are computed whatever H1's verdict for the tuning, so the timing does not depend on it.
 
     .venv/bin/python benchmarks/theorem1.py [--points 1000000] [--gains 1,1,4,8]

@@ -1,4 +1,4 @@
-"""Weights, dilations and the homogeneous unit sphere (THEORY section 0).
+"""Weights, dilations and the homogeneous unit sphere (docs/theory.md §0).
 
 With ``p = 1`` and ``kappa = -1/(r+1)`` the weights are
 ``p_i = 1 + (i-1) kappa`` for ``i = 1..r+1``. They are kept as exact

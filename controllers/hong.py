@@ -1,11 +1,11 @@
-"""Hong's controller and its Lyapunov function (paper section ``Hong0``, THEORY 1.1).
+"""Hong's controller and its Lyapunov function (paper section ``Hong0``, docs/theory.md §1.1).
 
 Levels ``1..r-1`` (virtual controls ``v_i``, errors ``w_i``, terms ``W_i``)
 are shared with the modified Hong's controller, which only replaces the last
 level (``controllers.modified_hong``). All exponents are exact ``Fraction``s.
 
 The gradient is computed by reverse accumulation through the virtual
-controls, in the fused form of THEORY 1.1: the adjoint of ``v_j`` is written
+controls, in the fused form of docs/theory.md §1.1: the adjoint of ``v_j`` is written
 ``|v_j|^{beta_j - 1} G_j + R_j`` and the singular factor
 ``|w_{j+1}|^{alpha_{j+1}/beta_j - 1}`` is merged with ``|v_{j+1}|^{beta_{j+1}-1}``
 into ``|w_{j+1}|^{e_{j+1}}``, ``e_{j+1} = alpha_{j+1} beta_{j+1}/beta_j - 1 > 0``.
@@ -59,7 +59,7 @@ class Exponents:
 
     @cached_property
     def lam(self) -> Fraction:
-        """``lam = p_r / B = 2/(2r+1)`` (paper: ``2/(2r-1)``, a typo; THEORY 9.1)."""
+        """``lam = p_r / B = 2/(2r+1)`` (paper: ``2/(2r-1)``, a typo; docs/theory.md §9.1)."""
         return self.weights.p[self.weights.r - 1] / self.degree
 
     @cached_property
@@ -81,7 +81,7 @@ class ChainData:
 
     ``V1`` (degree ``2q``), ``V1dot`` (``q``), ``u0`` (``q``), ``drV1`` (``0``)
     and ``zr`` (``2q``) with ``q = p_{r+1}``. :meth:`scaled` is the homogeneity
-    ``f(delta_eps z) = eps^m f(z)`` written with ``e = eps^q`` (THEORY 6).
+    ``f(delta_eps z) = eps^m f(z)`` written with ``e = eps^q`` (docs/theory.md §6).
     """
 
     V1: object
@@ -97,7 +97,7 @@ class ChainData:
 
 @dataclass(frozen=True)
 class ControllerTerms:
-    """Every quantity of section 1 of THEORY at a batch of points ``z``."""
+    """Every quantity of docs/theory.md §1 at a batch of points ``z``."""
 
     z: tuple
     v: tuple  # v_1..v_r; v_r = u0
@@ -157,7 +157,7 @@ class Levels:
         return f"{type(self).__name__}(r={self.r}, gains={self.gains})"
 
     def lower_levels(self, z, xp, depth=None):
-        """``v_k, w_k, W_k`` for ``k = 1..depth`` (default ``r - 1``; THEORY 1.1)."""
+        """``v_k, w_k, W_k`` for ``k = 1..depth`` (default ``r - 1``; docs/theory.md §1.1)."""
         ex, l = self.exponents, self.gains
         v, w, W = [], [], []
         for k in range(1, self.r if depth is None else depth + 1):
@@ -192,11 +192,11 @@ class Levels:
         return Top(w=wr, W=Wr, u0=u0, flow=flow, G=G, R=None)
 
     def terms(self, z, xp=numpy_namespace, switch=None) -> ControllerTerms:
-        """All of THEORY 1 at ``z = (z_1, ..., z_r)`` (components of one shape).
+        """All of docs/theory.md §1 at ``z = (z_1, ..., z_r)`` (components of one shape).
 
         ``switch``, a function of the switching variable ``g = z_r - v_{r-1}``,
         replaces ``sign(g)`` in the modified controller (the branch-and-bound
-        passes the shared Filippov parameter ``s`` of THEORY 7 this way); Hong's
+        passes the shared Filippov parameter ``s`` of docs/theory.md §7 this way); Hong's
         continuous controller ignores it.
         """
         if len(z) != self.r:
@@ -223,7 +223,7 @@ class Levels:
         return ControllerTerms(z=tuple(z), v=tuple(v), w=tuple(w), W=tuple(W), V0=V0, V1=V1, grad_V1=grad, V1dot=V1dot)
 
     def _descend(self, z, v, w, k0, G, R, xp, own=True, extra=None):
-        """``d/dz_k`` for ``k = 1..k0`` of a sum of level terms, by reverse accumulation (THEORY 1.1).
+        """``d/dz_k`` for ``k = 1..k0`` of a sum of level terms, by reverse accumulation (docs/theory.md §1.1).
 
         The adjoint of ``v_{k0}`` is ``|v_{k0}|^{beta_{k0}-1} G + R``; ``own`` adds each
         ``W_k`` (``k <= k0``) to the sum, ``extra`` adds further ``dV0/dz_k``.
@@ -231,7 +231,7 @@ class Levels:
         ex, l = self.exponents, self.gains
         grad0 = [None] * k0
         for k in range(k0, 0, -1):
-            # d/dz_k = w_k + adj(v_k) dv_k/dz_k, in the fused form of THEORY 1.1.
+            # d/dz_k = w_k + adj(v_k) dv_k/dz_k, in the fused form of docs/theory.md §1.1.
             alpha, lk_beta = xp.const(ex.alpha[k - 1]), xp.pow_abs(xp.const(l[k - 1]), ex.beta[k])
             dz = ex.beta[k - 1] - 1
             fused = (

@@ -1,4 +1,4 @@
-"""The HOST extended closed loop on ``R^{r+1}`` and its Lyapunov function (THEORY 2-5).
+"""The HOST extended closed loop on ``R^{r+1}`` and its Lyapunov function (docs/theory.md §2-5).
 
 Closed loop ``pure-1``: ``z' = J_r z + (kP u0 + xi) e_r``, ``xi' = -kI d_r V1``.
 Certificate ``ST-LF``: ``V = V1 + xi^2/(2 kI)``, ``W = A V^{3/2} - z_r xi``
@@ -8,7 +8,7 @@ Certificate ``ST-LF``: ``V = V1 + xi^2/(2 kI)``, ``W = A V^{3/2} - z_r xi``
     b = -(kP u0 + xi) xi + kI z_r d_r V1
 
 Every function takes a :class:`~controllers.hong.ChainData` (possibly scaled
-by homogeneity, THEORY 6) and ``xi`` over any array namespace.
+by homogeneity, docs/theory.md §6) and ``xi`` over any array namespace.
 """
 
 from __future__ import annotations
@@ -114,7 +114,7 @@ class HostTerms:
 
 
 def host_terms(chain: ChainData, xi, gains: HostGains, xp=numpy_namespace) -> HostTerms:
-    """The closed-loop pieces of THEORY 2 at ``(z, xi)`` from the controller data at ``z``."""
+    """The closed-loop pieces of docs/theory.md §2 at ``(z, xi)`` from the controller data at ``z``."""
     kP, kI = gains.kP, gains.kI
     V = chain.V1 + xp.pow_abs(xi, 2) / (2 * kI)
     sqrtV = xp.pow_abs(V, Fraction(1, 2))

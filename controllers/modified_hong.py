@@ -1,4 +1,4 @@
-"""The modified Hong's controller (paper section ``Hong1`` with its commented LaTeX; THEORY 1.2).
+"""The modified Hong's controller (paper section ``Hong1`` with its commented LaTeX; docs/theory.md §1.2).
 
 Levels ``1..r-1`` are Hong's. The last level switches on
 ``s = sign(z_r - v_{r-1})``::

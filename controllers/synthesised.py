@@ -1,7 +1,7 @@
-"""Synthesised Lyapunov functions ``V = F(z_1..z_{r-1}) + W_r`` for a base controller (issue 6).
+"""Synthesised Lyapunov functions ``V = F(z_1..z_{r-1}) + W_r`` for a base controller (docs/theory.md §1.3).
 
 ``F = sum_k theta_k phi_k`` is a combination of homogeneous functions of
-``z_1..z_{r-1}`` of Hong's degree ``m = B = beta_0 + 1`` (THEORY 1.1):
+``z_1..z_{r-1}`` of Hong's degree ``m = B = beta_0 + 1`` (docs/theory.md §1.1):
 
 - :class:`LevelTerm`: Hong's ``W_k`` (``k <= r-1``), with the controller's
   gains or with other *virtual* gains ``l'_1..l'_{k-1}``; its gradient is the
@@ -114,8 +114,8 @@ def _from_spec(r: int, spec: dict):
 def default_basis(
     base: Levels, scales=(Fraction(1, 4), Fraction(1, 2), 1, 2, 4), grid=(Fraction(0), Fraction(1, 2), Fraction(1))
 ) -> tuple:
-    """The family of issue 6 for ``base``: Hong's ``W_k`` with the controller's gains and with virtual
-    gains ``s l_{k-1}`` (``s`` in ``scales``), and every C^1 monomial of degree ``m`` in one or two of
+    """The default family for ``base`` (docs/theory.md §1.3): Hong's ``W_k`` with the controller's gains and
+    with virtual gains ``s l_{k-1}`` (``s`` in ``scales``), and every C^1 monomial of degree ``m`` in one or two of
     ``z_1..z_{r-1}`` whose exponents sit on ``grid`` (fractions of their admissible range)."""
     r, p, m = base.r, base.weights.p, base.exponents.degree
     n = r - 1
@@ -218,7 +218,7 @@ class Synthesised:
         return F, grad
 
     def terms(self, z, xp=numpy_namespace, switch=None) -> ControllerTerms:
-        """THEORY 1's quantities with the synthesised ``V`` in place of ``V0`` (``W = (F, W_r)``)."""
+        """docs/theory.md §1's quantities with the synthesised ``V`` in place of ``V0`` (``W = (F, W_r)``)."""
         if len(z) != self.r:
             raise ValueError(f"`z` must have r = {self.r} components, got {len(z)}.")
         v, w, top, grad_r = self.base.last_level(z, xp, switch)

@@ -1,4 +1,4 @@
-"""The sampled certificate (THEORY 2-6): hand-computable constants, monotonicity, refutation, LP, JSON, CLI."""
+"""The sampled certificate (docs/theory.md §2-6): hand-computable constants, monotonicity, refutation, LP, JSON, CLI."""
 
 import json
 
@@ -30,7 +30,7 @@ def test_order_one_hypotheses_by_hand(super_twisting):
 
 
 def _order_one_closed_form(z, xi, l, kP, kI):
-    """An independent implementation of THEORY 2 for r = 1."""
+    """An independent implementation of docs/theory.md §2 for r = 1."""
     V1 = 1.5 * (2 / 3) ** (2 / 3) * np.abs(z)
     drV1 = 1.5 ** (1 / 3) * np.sign(z)
     u0 = -l * np.sqrt(np.abs(z)) * np.sign(z)
@@ -84,7 +84,7 @@ def test_tiny_last_gain_is_refuted_with_confirmed_counterexample():
 
 
 def test_papers_tuning_fails_H1_for_hongs_V1():
-    """THEORY 9.10: the paper's simulation tuning is not covered by Theorem 1 with Hong's V1."""
+    """docs/theory.md §9.10: the paper's simulation tuning is not covered by Theorem 1 with Hong's V1."""
     res = check_tuning(4, "hong", [1, 1, 4, 8], options=CheckOptions(samples=4_000, seed=0))
     assert res.hypotheses.H1.status is Status.REFUTED
     assert float(res.hypotheses.H1.counterexample.value_high_precision) > 0

@@ -1,4 +1,4 @@
-"""Controllers of THEORY 1 and the HOST closed loop of THEORY 2: homogeneity, gradients, singular sets."""
+"""Controllers (docs/theory.md §1) and the HOST closed loop (§2): homogeneity, gradients, singular sets."""
 
 from fractions import Fraction
 
@@ -32,7 +32,7 @@ def sphere_points(r, n, rng):
 
 
 def degrees(r):
-    """Degrees of the quantities, THEORY 1-2 (q = p_{r+1})."""
+    """Degrees of the quantities, docs/theory.md §1-2 (q = p_{r+1})."""
     q = Weights(r).q
     B = 1 + Weights(r).p[1]
     return dict(u0=q, V0=B, V1=2 * q, drV1=0, V1dot=q, W=3 * q, Wdot=2 * q)
@@ -157,7 +157,7 @@ def test_finite_on_singular_sets(name, r):
 
 @pytest.mark.parametrize("r", range(3, 6))
 def test_printed_modified_hong_gradient_is_unbounded(r):
-    """THEORY 1.2: as printed, grad V1 blows up near w_{r-1} = 0 for r >= 3 (the reason H1 fails)."""
+    """docs/theory.md §1.2: as printed, grad V1 blows up near w_{r-1} = 0 for r >= 3 (the reason H1 fails)."""
     ctrl = make_controller("modified-hong", r, [1.0] * r)
     z = np.full(r, 0.5)
     z[-1] = 1.0

@@ -1,4 +1,4 @@
-"""Closed-loop simulation and its confirmation of the certificate (THEORY 2-5, 8)."""
+"""Closed-loop simulation and its confirmation of the certificate (docs/theory.md §2-5, §8)."""
 
 import json
 
@@ -41,10 +41,10 @@ def make_loop(kind, controller, lam=1.0, reset_period=None):
 
 # ------------------------------------------------------------------ a sampled certificate, for these tests only
 # TODO(certificate): replace by the library's sampled/certified constants (certify.sampled.extrema) once merged.
-# A small self-contained estimate of THEORY 2: dense midpoint grids on the 2n faces of the unit sphere of
+# A small self-contained estimate of docs/theory.md §2: dense midpoint grids on the 2n faces of the unit sphere of
 # R^{r+1} (no point has z = 0, where d_r V1 is undefined), A above A_pos and A_dec, d = min(-Wdot/W^{2/3}),
 # d' = d/2. At z = 0 on the xi faces the ratio is 2 kI / A^{2/3} exactly (a = 0, b = -xi^2, W = A V^{3/2});
-# it is included because for r >= 2 the minimum sits there (THEORY 6).
+# it is included because for r >= 2 the minimum sits there (docs/theory.md §6).
 
 
 def sampled_certificate(ctrl, gains, per_axis):
@@ -118,7 +118,7 @@ def test_implicit_step_solves_the_implicit_equation(kind, name, r):
 
 
 def test_implicit_euler_goes_below_the_explicit_floor():
-    """THEORY 8: explicit Euler stalls at |z_i| ~ h^{r+2-i}; implicit Euler takes z far lower (its eta still
+    """docs/theory.md §8: explicit Euler stalls at |z_i| ~ h^{r+2-i}; implicit Euler takes z far lower (its eta still
     moves by ~ kI v1 h per step, d_r V1 being discontinuous at z = 0, and re-excites z now and then)."""
     loop = make_loop("host", make_controller("hong", 2, (1.0, 2.0)))
     floor = {}

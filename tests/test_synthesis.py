@@ -1,4 +1,4 @@
-"""Synthesised Lyapunov functions (issue 6): the family, the LP with cutting planes, the Farkas
+"""Synthesised Lyapunov functions (docs/theory.md §1.3): the family, the LP with cutting planes, the Farkas
 certificate, and the synthesised V1 through the sampled and rigorous stages."""
 
 import json
@@ -308,7 +308,7 @@ def test_rigorous_stage_reports_where_a_synthesised_V_is_not_positive():
 
 
 def test_printed_modified_hong_has_no_synthesised_V_either():
-    """W_r's gradient is unbounded near {w_{r-1} = 0} for the printed reading (THEORY 1.2), whatever F:
+    """W_r's gradient is unbounded near {w_{r-1} = 0} for the printed reading (docs/theory.md §1.2), whatever F:
     non-finite rows constrain nothing, and the finite ones near the set already refute the family."""
     syn = S.synthesise(make_controller("modified-hong", 3, (1.0, 2.0, 8.0)), FAST)
     assert syn.status == "infeasible" and syn.certificate_check <= 0

@@ -1,4 +1,4 @@
-"""Bad inputs raise InvalidParameterError naming the argument (issue: foundation, item 5)."""
+"""Bad inputs raise InvalidParameterError naming the argument (the library names its own arguments)."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Local refinement of sampled extrema on the faces of the homogeneous unit sphere (THEORY 0)."""
+"""Local refinement of sampled extrema on the faces of the homogeneous unit sphere (docs/theory.md §0)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Samples of the homogeneous unit spheres of ``R^r`` and ``R^{r+1}`` (THEORY 0, 6).
+"""Samples of the homogeneous unit spheres of ``R^r`` and ``R^{r+1}`` (docs/theory.md §0, §6).
 
 The sphere of ``R^r`` is the surface of the cube ``[-1, 1]^r``. Besides
 uniform points on its faces, points sit on the coordinate strata ``{z_i = 0}``

@@ -1,4 +1,4 @@
-"""Convex programs over the admissible set of Theorem 3 (THEORY 4), solved with cvxpy + Clarabel.
+"""Convex programs over the admissible set of Theorem 3 (docs/theory.md §4), solved with cvxpy + Clarabel.
 
 Each sample gives a linear constraint ``rho alpha_i + (phl + c g) tau_i <= beta_i`` on
 ``(rho, phl, g) >= 0`` (normalised by ``W^{2/3}``). Only the constraints on the

@@ -1,4 +1,4 @@
-"""Confirmation of a certificate by simulation (THEORY 8).
+"""Confirmation of a certificate by simulation (docs/theory.md §8).
 
 The certificate's constants enter as plain numbers: ``A`` (of ``W``),
 ``d_prime`` (the decay ``Wdot <= -d' W^{2/3}`` of the perturbed loop; ``d``
@@ -84,7 +84,7 @@ def converged(sim: Simulation, *, tol: float) -> np.ndarray:
     """Per trajectory: the loop reached ``max_i |z_i| < tol`` and stays there.
 
     Settled before the last ``HOLD`` fraction of the horizon; for Theorem 3, whose
-    resets leave the origin again when ``phi`` does not vanish at them (THEORY 4),
+    resets leave the origin again when ``phi`` does not vanish at them (docs/theory.md §4),
     below ``tol`` just before every reset of that last fraction and at the horizon.
     """
     sol = sim.solution
@@ -116,10 +116,10 @@ class EnvelopeCheck:
 
 
 def check_envelope(t: np.ndarray, root: np.ndarray, *, d_prime: float, lam: float, floor: float) -> EnvelopeCheck:
-    """The decay envelope (THEORY 8 (i)) for ``root = W^{1/3}`` at times ``t`` (``(m,)``, ``(m, N)``).
+    """The decay envelope (docs/theory.md §8 (i)) for ``root = W^{1/3}`` at times ``t`` (``(m,)``, ``(m, N)``).
 
     ``floor`` is the discretisation floor (``W^{1/3}`` of order ``lambda h`` for Euler,
-    THEORY 8): records from the first one at or below it are not checked.
+    docs/theory.md §8): records from the first one at or below it are not checked.
     """
     rate = check_positive("d_prime", d_prime) * check_positive("lam", lam) / 3
     envelope = root[0] - rate * t[:, None]
@@ -134,7 +134,8 @@ def check_envelope(t: np.ndarray, root: np.ndarray, *, d_prime: float, lam: floa
 
 @dataclass(frozen=True)
 class SettlingCheck:
-    """Observed settling time (tolerance ``tol``) against ``3 W^{1/3}(x0) / (d' lambda)`` (THEORY 3, 8 (ii))."""
+    """Observed settling time (tolerance ``tol``) against ``3 W^{1/3}(x0) / (d' lambda)``
+    (docs/theory.md §3, §8 (ii))."""
 
     tol: float
     observed: np.ndarray
@@ -153,7 +154,8 @@ def check_settling(
 
 @dataclass(frozen=True)
 class CompensationCheck:
-    """``u + phi/gamma`` (THEORY 8 (iii)): its largest modulus over the records from ``after`` on, and at the end."""
+    """``u + phi/gamma`` (docs/theory.md §8 (iii)): its largest modulus over the records from ``after`` on,
+    and at the end."""
 
     after: np.ndarray
     max_residual: np.ndarray
@@ -176,7 +178,7 @@ def check_compensation(sim: Simulation, *, after: np.ndarray) -> CompensationChe
 
 @dataclass(frozen=True)
 class ResetCheck:
-    """The resets of Theorem 3 against THEORY 4.
+    """The resets of Theorem 3 against docs/theory.md §4.
 
     At a reset ``xi`` jumps by ``|Dxi| <= (gamma_M/gamma_d) kI v1 h`` (``xi_jump_bound``)
     and ``W^{1/3}`` by at most ``(c2/3)`` times that (``root_jump_bound``); as ``W^{1/3}``
@@ -231,7 +233,7 @@ def check_resets(sim: Simulation, *, A: float, d_prime: float, c2: float, v1: fl
 
 @dataclass(frozen=True)
 class LambdaSearch:
-    """The empirical time scale (THEORY 8 (iv)).
+    """The empirical time scale (docs/theory.md §8 (iv)).
 
     ``converged_at_lam0``: every trajectory converged at the certified ``lam0``.
     ``lam_emp``: the smallest ``lambda`` tried at which every trajectory converged,

@@ -1,8 +1,8 @@
-"""Closed loops of the paper and fixed-step batch integrators (THEORY 2-5 and 8).
+"""Closed loops of the paper and fixed-step batch integrators (docs/theory.md §2-5 and 8).
 
 **Loops.** The state in original time ``t`` is ``X = (z_1, ..., z_r, eta)``,
 ``eta`` the integral term of the control (the pure loop has no ``eta``). With
-``y = D_lambda z`` (THEORY 0) and ``(u0, d_r V1) = controller.feedback(y)``:
+``y = D_lambda z`` (docs/theory.md §0) and ``(u0, d_r V1) = controller.feedback(y)``:
 
 ==========  =========================================================  ==========================
 kind        control ``u`` and integral                                 plant ``z_r'``
@@ -16,10 +16,10 @@ prop1       ``u = (kP u0(y) + eta)/gamma_d``, no reset                  ``gamma 
 ==========  =========================================================  ==========================
 
 ``z_i' = z_{i+1}`` for ``i < r`` always. In the scaled time ``tau = lambda t``
-the loop is the extended system of THEORY 2 in ``x = (y, xi)``, with ``xi``
-defined as in THEORY 3-5 (:meth:`ClosedLoop.extended_state`).
+the loop is the extended system of docs/theory.md §2 in ``x = (y, xi)``, with ``xi``
+defined as in docs/theory.md §3-5 (:meth:`ClosedLoop.extended_state`).
 
-**Integrators.** Fixed-step explicit Euler (the field's usual check, THEORY 8;
+**Integrators.** Fixed-step explicit Euler (the field's usual check, docs/theory.md §8;
 ``sign(0) = 0``), vectorised over a batch of initial conditions, an ``(N, n)``
 array, and implicit Euler as the accurate option. The reason: on these
 homogeneous loops of negative degree the error of a fixed-step explicit scheme
@@ -111,7 +111,7 @@ class ClosedLoop:
 
     ``scenario`` is required by the perturbed loops (``theorem2``, ``theorem3``,
     ``prop1``) and refused by ``pure`` and ``host`` (pure chain, ``gamma = 1``,
-    ``phi = 0``). ``reset_period`` is ``h`` of THEORY 4 in scaled time (paper:
+    ``phi = 0``). ``reset_period`` is ``h`` of docs/theory.md §4 in scaled time (paper:
     ``h = 1``); only ``theorem3`` has one.
     """
 
@@ -251,11 +251,11 @@ class ClosedLoop:
         return out.reshape(X.shape)
 
     def extended_state(self, t, X) -> np.ndarray:
-        """The scaled extended state ``x = (D_lambda z, xi)`` of THEORY 2-5 (``D_lambda z`` alone for pure).
+        """The scaled extended state ``x = (D_lambda z, xi)`` of docs/theory.md §2-5 (``D_lambda z`` alone for pure).
 
-        ``xi = eta`` (host); ``(gamma/g) eta + phi`` with ``g = gamma_m`` (theorem2, THEORY 3:
-        ``eta + phi`` when ``gamma = gamma_m``) or ``g = gamma_d`` (theorem3, THEORY 4);
-        ``eta + gamma_d phi/gamma`` (prop1, THEORY 5, ``rem2``). ``t`` broadcasts against ``X[..., 0]``.
+        ``xi = eta`` (host); ``(gamma/g) eta + phi`` with ``g = gamma_m`` (theorem2, docs/theory.md §3:
+        ``eta + phi`` when ``gamma = gamma_m``) or ``g = gamma_d`` (theorem3, docs/theory.md §4);
+        ``eta + gamma_d phi/gamma`` (prop1, docs/theory.md §5, ``rem2``). ``t`` broadcasts against ``X[..., 0]``.
         """
         X = np.asarray(X, dtype=float)
         y = X[..., : self.r] * self._scale
@@ -551,7 +551,7 @@ class Simulation:
             return self.loop.control(self.t[:, None], self.solution.X)[0]
 
     def extended_state(self) -> np.ndarray:
-        """``x = (D_lambda z, xi)`` at the recorded nodes (THEORY 2-5), ``(m, N, r+1)``."""
+        """``x = (D_lambda z, xi)`` at the recorded nodes (docs/theory.md §2-5), ``(m, N, r+1)``."""
         return self.loop.extended_state(self.t[:, None], self.solution.X)
 
     def scaled_time(self) -> np.ndarray:
@@ -597,7 +597,8 @@ def simulate(
 
 
 def sphere_initial_conditions(r: int, radii, per_radius: int, seed: int = 0) -> np.ndarray:
-    """Seeded points on the homogeneous spheres ``{N(z) = rho}`` of R^r (THEORY 0), ``per_radius`` for each ``rho``.
+    """Seeded points on the homogeneous spheres ``{N(z) = rho}`` of R^r (docs/theory.md §0), ``per_radius``
+    for each ``rho``.
 
     A face of the cube ``[-1, 1]^r`` is drawn uniformly, then a uniform point on it,
     then ``delta_rho`` maps it to the sphere of radius ``rho``. Shape ``(len(radii) * per_radius, r)``.
@@ -644,13 +645,13 @@ def scenario_loops(
 
 
 def trajectory_checks(sim: Simulation, *, tol: float, A=None, d_prime=None, floor_factor: float = 20.0) -> dict:
-    """Per-trajectory arrays ``(N,)`` of the confirmation of THEORY 8 (i)-(iii) for a simulation.
+    """Per-trajectory arrays ``(N,)`` of the confirmation of docs/theory.md §8 (i)-(iii) for a simulation.
 
     Keys: ``converged``, ``diverged``, ``settling_time``, ``final_abs_z`` (N, r),
     ``max_abs_u``; with a certificate (``A``, ``d_prime``) ``settling_time_bound``,
     ``envelope_ok``, ``max_envelope_violation`` (not for the pure loop, which has no
     ``W``, nor for Theorem 3, whose ``W`` jumps at resets: :func:`loop_report` checks
-    its resets instead, THEORY 4); for the
+    its resets instead, docs/theory.md §4); for the
     perturbed loops ``final_u_plus_phi_over_gamma`` and its largest modulus after settling.
     The envelope floor is ``floor_factor lambda h`` (Euler's floor ``W^{1/3} ~ lambda h``
     measured at 2.4 (r = 1) and 9 (r = 2) times ``lambda h``).

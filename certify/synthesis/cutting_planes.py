@@ -163,7 +163,7 @@ def _solve(problem, opts, what):
 
 
 def _off_switching(base, z: np.ndarray) -> np.ndarray:
-    """Points to keep: for a switching controller ``Vdot`` is set-valued on ``z_r = v_{r-1}`` (THEORY 7),
+    """Points to keep: for a switching controller ``Vdot`` is set-valued on ``z_r = v_{r-1}`` (docs/theory.md §7),
     so points within rounding of that surface (where float and 50-digit evaluations may take different
     sides) give no constraint; their neighbours on both sides do, and the rigorous stage covers the surface."""
     return ~base.near_switching(components(z))
