@@ -37,6 +37,7 @@ or number mixed in is a constant (zero gradient).
 from __future__ import annotations
 
 import numbers
+from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
@@ -44,7 +45,7 @@ import numpy as np
 from . import slopes
 from .interval import AmbiguousComparisonError, Interval, const, interval_namespace
 
-__all__ = ["MODES", "Forward", "ForwardNamespace", "midpoints"]
+__all__ = ["MODES", "Forward", "ForwardNamespace", "Replay", "midpoints"]
 
 MODES = ("derivative", "slope")
 
@@ -145,6 +146,11 @@ class Forward:
     def _new(self, pair, grad) -> Forward:
         return Forward(pair, grad, self.mode)
 
+    def _grads(self, other_grad: Interval) -> tuple[Interval, Interval]:
+        """``self.grad`` and ``other_grad`` with as many components (decoupled variables, created after one of
+        them was computed, do not enter it: zero components)."""
+        return _padded(self.grad, len(other_grad)), _padded(other_grad, len(self.grad))
+
     def __neg__(self) -> Forward:
         return self._new(-self.pair, -self.grad)
 
@@ -155,7 +161,10 @@ class Forward:
         p = self._parts(other)
         if p is None:
             return NotImplemented
-        return self._new(self.pair + p[0], self.grad if p[1] is None else self.grad + p[1])
+        if p[1] is None:
+            return self._new(self.pair + p[0], self.grad)
+        gu, gv = self._grads(p[1])
+        return self._new(self.pair + p[0], gu + gv)
 
     __radd__ = __add__
 
@@ -163,7 +172,10 @@ class Forward:
         p = self._parts(other)
         if p is None:
             return NotImplemented
-        return self._new(self.pair - p[0], self.grad if p[1] is None else self.grad - p[1])
+        if p[1] is None:
+            return self._new(self.pair - p[0], self.grad)
+        gu, gv = self._grads(p[1])
+        return self._new(self.pair - p[0], gu - gv)
 
     def __rsub__(self, other) -> Forward:
         p = self._parts(other)
@@ -183,7 +195,8 @@ class Forward:
         if gv is None:
             return self._new(self.pair * v, self.grad * v)
         # grad(u v) = grad u V + U grad v (module docstring).
-        return self._new(self.pair * v, self.grad * other.value + self._factor() * gv)
+        gu, gv = self._grads(gv)
+        return self._new(self.pair * v, gu * other.value + self._factor() * gv)
 
     __rmul__ = __mul__
 
@@ -195,7 +208,8 @@ class Forward:
         q = self._new(self.pair / v, None)
         if gv is None:
             return self._new(q.pair, self.grad / v)
-        return self._new(q.pair, (self.grad - q._factor() * gv) / other.value)
+        gu, gv = self._grads(gv)
+        return self._new(q.pair, (gu - q._factor() * gv) / other.value)
 
     def __rtruediv__(self, other) -> Forward:
         p = self._parts(other)
@@ -217,6 +231,20 @@ def _unit_gradients(k: int, n: int) -> list[Interval]:
     return out
 
 
+@dataclass(frozen=True)
+class Replay:
+    """The box-level decisions of an earlier evaluation, made again on sub-boxes of its boxes (the faces of the
+    monotonicity test): ``rows[i]`` is the box of that evaluation row ``i`` lies in; ``choices`` its
+    :attr:`ForwardNamespace.choices`; ``decoupled`` its :attr:`ForwardNamespace.decoupled`; ``fixes``, per
+    decoupled operation, ``-1`` / ``+1`` on the rows where the decoupled value is held at the lower / upper end
+    of its range, ``0`` elsewhere (``None``: nowhere)."""
+
+    choices: list
+    rows: np.ndarray
+    decoupled: list = ()
+    fixes: list | None = None
+
+
 class ForwardNamespace:
     """The :mod:`controllers.arith.floats` contract on :class:`Forward` values (and constants).
 
@@ -224,31 +252,44 @@ class ForwardNamespace:
 
     - `mode`: ``"derivative"`` (gradient enclosures valid between any two points of a box, as the
       monotonicity test needs) or ``"slope"`` (slopes from the centre, for the centred form);
-    - `replay`: the box-level choices of an earlier evaluation (:attr:`choices`) and, for each row of
-      this batch, the row of that batch it belongs to: ``(choices, rows)``. ``None`` records choices.
+    - `replay`: the box-level decisions of an earlier evaluation (:class:`Replay`); ``None`` records them;
+    - `decouple`: where a univariate operation's derivative (slope) enclosure is unbounded on a box, its
+      output becomes a variable of its own, ranging over its natural enclosure ``Y`` there (module docstring).
 
-    One instance serves one evaluation (it records the choices made on its boxes).
+    One instance serves one evaluation (it records the decisions made on its boxes).
     """
 
     name = "forward"
 
-    def __init__(self, mode: str = "derivative", replay: tuple | None = None):
+    def __init__(self, mode: str = "derivative", replay: Replay | None = None, decouple: bool = False):
         if mode not in MODES:
             raise ValueError(f"`mode` must be one of {', '.join(MODES)}, got {mode!r}.")
         self.mode = mode
         self._replay = replay
+        self._decouple = decouple or (replay is not None and len(replay.decoupled) > 0)
         self.choices: list[np.ndarray] = []
+        self.decoupled: list[tuple[np.ndarray, Interval]] = []  # per operation: (rows decoupled, their Y)
+        self.extra: list[tuple[int, Interval]] = []  # per decoupled variable: (its operation, its radius Y - y_c)
+        self.parameters = 0
 
     def variables(self, lo: np.ndarray, hi: np.ndarray) -> list[Forward]:
         """The ``k`` parameters of the boxes ``[lo, hi]`` (arrays of shape ``(N, k)``), centred at the
         midpoints :func:`midpoints`."""
         lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
         n, k = lo.shape
+        self.parameters = k
         mid = midpoints(lo, hi)
         units = _unit_gradients(k, n)
         return [
             Forward.of(Interval(lo[:, i], hi[:, i]), Interval.point(mid[:, i]), units[i], self.mode) for i in range(k)
         ]
+
+    def radius(self, lo: np.ndarray, hi: np.ndarray) -> Interval:
+        """``X - c`` for the boxes' parameters and ``Y - y_c`` for the decoupled variables, shape
+        ``(k + m, N)``: what the gradient components multiply in the centred form."""
+        mid = midpoints(lo, hi)
+        real = Interval(lo.T, hi.T) - Interval.point(mid.T)
+        return Interval.concatenate([real] + [r[None, :] for _, r in self.extra])
 
     const = staticmethod(const)
 
@@ -256,7 +297,40 @@ class ForwardNamespace:
         if not isinstance(x, Forward):
             return natural(x)
         factor = derivative(x.value) if self.mode == "derivative" else slope(x.centre, x.value)
-        return Forward(natural(x.pair), factor * x.grad, self.mode)
+        out = Forward(natural(x.pair), factor * x.grad, self.mode)
+        return self._decoupled(out) if self._decouple else out
+
+    def _decoupled(self, out: Forward) -> Forward:
+        """``out`` with its rows of unbounded gradient decoupled (recorded), or those of the replayed
+        evaluation: there ``out`` ranges over ``Y`` (the recorded one when replayed) as a variable of its own,
+        held at an end of ``Y`` where the replay fixes it."""
+        t = len(self.decoupled)
+        if self._replay is None:
+            rows = ~(np.isfinite(out.grad.lo) & np.isfinite(out.grad.hi)).all(axis=0)
+            Y = out.value
+        else:
+            if t >= len(self._replay.decoupled):
+                raise RuntimeError("The replayed evaluation decouples more operations than the recorded one.")
+            mask, parent = self._replay.decoupled[t]
+            rows, Y = mask[self._replay.rows], parent[self._replay.rows]
+        self.decoupled.append((rows, Y))
+        if not rows.any():
+            return out
+        fix = np.zeros(len(rows), dtype=int)
+        if self._replay is not None and self._replay.fixes is not None:
+            fix = np.where(rows, self._replay.fixes[t], 0)
+        held = Interval.point(np.where(fix < 0, Y.lo, np.where(fix > 0, Y.hi, 0.0)))
+        free = rows & (fix == 0)
+        value = Interval.where(fix != 0, held, Interval.where(rows, Y, out.value))
+        centre = Interval.where(fix != 0, held, out.centre)
+        grad = Interval.where(rows, _zero_grad(out), out.grad)
+        if free.any():
+            self.extra.append((t, Interval.where(free, Y - centre, 0.0)))
+            k = self.parameters + len(self.extra)
+            unit = np.zeros((1,) + free.shape)
+            unit[0, free] = 1.0
+            grad = Interval.concatenate([_padded(grad, k - 1), Interval._new(unit, unit.copy())])
+        return Forward.of(value, centre, grad, self.mode)
 
     def abs(self, x):
         return self._unary(x, interval_namespace.abs, slopes.abs_derivative, slopes.abs_slope)
@@ -298,6 +372,7 @@ class ForwardNamespace:
         cx, cy = (v.centre if isinstance(v, Forward) else _constant(v) for v in (x, y))
         zero = _zero_grad(fx if fx is not None else fy)
         gx, gy = (zero if f is None else f.grad for f in (fx, fy))
+        gx, gy = _padded(gx, len(gy)), _padded(gy, len(gx))
         # max = x where x >= y on the whole box, y where y >= x, else a convex combination of both.
         hull = Interval.hull(gx, gy)
         grad = Interval.where(ux.lo >= uy.hi, gx, Interval.where(uy.lo >= ux.hi, gy, hull))
@@ -308,7 +383,7 @@ class ForwardNamespace:
     def possibly_zero(self, g) -> np.ndarray:
         """Per box, whether ``g`` may vanish on it: recorded, or replayed from the parent boxes."""
         if self._replay is not None:
-            choices, rows = self._replay
+            choices, rows = self._replay.choices, self._replay.rows
             k = len(self.choices)
             if k >= len(choices):
                 raise RuntimeError("The replayed evaluation makes more box-level choices than the recorded one.")
@@ -325,7 +400,16 @@ class ForwardNamespace:
             return Interval.where(mask, a, b)
         ref = a if isinstance(a, Forward) else b
         (ap, ag), (bp, bg) = ((v.pair, v.grad) if isinstance(v, Forward) else (v, _zero_grad(ref)) for v in (a, b))
+        ag, bg = _padded(ag, len(bg)), _padded(bg, len(ag))
         return Forward(Interval.where(mask, ap, bp), Interval.where(mask, ag, bg), ref.mode)
+
+
+def _padded(g: Interval, n: int) -> Interval:
+    """``g`` (components along the first axis) with zero components appended up to ``n``."""
+    if len(g) >= n:
+        return g
+    zeros = np.zeros((n - len(g),) + g.shape[1:])
+    return Interval._new(np.concatenate([g.lo, zeros]), np.concatenate([g.hi, zeros]))
 
 
 def _zero_grad(f: Forward) -> Interval:
