@@ -26,17 +26,17 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 
-from controllers.arith.interval import Interval
-
-from .charts import Chart, bisect, box_params, initial_boxes, point_params
-from .forms import FORMS, enclose
+from .bounding import SPLITS, Objective, bounds, bounds_and_axes, lower_bound, point_upper_bound, point_values
+from .charts import Chart, bisect, initial_boxes
+from .forms import FORMS
+from .leaves import Leaves, Search
 
 __all__ = [
     "Objective",
+    "Worst",
     "Minimum",
     "Search",
     "Outcome",
@@ -47,20 +47,6 @@ __all__ = [
     "point_upper_bound",
     "split_and_bound",
 ]
-
-SPLITS = ("collapse", "widest")
-
-
-class Objective(Protocol):
-    """A degree-0 function ``f = num / den`` on a sphere, to minimise."""
-
-    name: str
-
-    def charts(self) -> list[Chart]: ...
-
-    def ratio(self, chart: Chart, params: list) -> tuple[Interval, Interval | None]:
-        """Enclosures of ``num`` and ``den`` (``None`` for ``den = 1``) on boxes of ``chart``."""
-        ...
 
 
 @dataclass(frozen=True)
@@ -90,12 +76,45 @@ class Outcome(enum.StrEnum):
 
 
 @dataclass(frozen=True)
+class Worst:
+    """The leaf whose lower bound is the certified one: chart label, box ``lo``/``hi`` (chart parameters) and its
+    enclosure's lower end ``bound``; ``point`` the chart parameters of the smallest point value found in it (its
+    centre, strata, corners and a few samples) and ``value`` that point's sound upper bound."""
+
+    chart: str
+    lo: tuple
+    hi: tuple
+    bound: float
+    point: tuple
+    value: float
+
+
+def _worst(objective: Objective, search: Search, samples: int = 64) -> Worst | None:
+    """The :class:`Worst` leaf of ``search`` and the smallest point value found in it."""
+    found = search.worst()
+    if not found:
+        return None
+    label, lo, hi, bound = found
+    chart = next(c for c in objective.charts() if c.label == label)
+    k = len(lo)
+    corners = np.array(np.meshgrid(*[[0.0, 1.0]] * k)).reshape(k, -1).T if k else np.empty((0, 0))
+    u = np.concatenate([[np.full(k, 0.5)], corners, np.random.default_rng(0).random((samples if k else 0, k))])
+    pts = lo + (hi - lo) * u
+    values, pts = point_values(objective, chart, pts, np.repeat([lo], len(pts), 0), np.repeat([hi], len(pts), 0))
+    i = int(np.argmin(values)) if len(values) else 0
+    point = tuple(float(x) for x in pts[i]) if len(values) else ()
+    value = float(values[i]) if len(values) else np.inf
+    return Worst(label, tuple(float(x) for x in lo), tuple(float(x) for x in hi), bound, point, value)
+
+
+@dataclass(frozen=True)
 class Minimum:
     """A certified lower bound ``lower`` of ``min f`` over the sphere and the best point value ``upper``.
 
     ``point``/``chart``: where ``upper`` was attained (chart parameters and the chart's label);
     ``leaves``: per chart label, the ``(lo, hi)`` of every leaf (each with a lower bound ``>= lower``), kept
-    on request for a certificate.
+    on request for a certificate; ``worst``: where the certified bound comes from, for a search that did not
+    converge (:class:`Worst`).
     """
 
     name: str
@@ -108,6 +127,7 @@ class Minimum:
     seconds: float
     open_leaves: int
     leaves: dict = field(default_factory=dict)
+    worst: Worst | None = None
 
     @property
     def gap(self) -> float:
@@ -115,57 +135,6 @@ class Minimum:
         if self.upper == self.lower:
             return 0.0
         return (self.upper - self.lower) / abs(self.upper) if self.upper != 0 else np.inf
-
-
-# -- enclosures of f --------------------------------------------------------------------------------------
-
-
-def lower_bound(num: Interval, den: Interval | None) -> np.ndarray:
-    """A lower bound of ``num / den`` over each box, for ``den >= 0`` pointwise.
-
-    Where ``den`` may vanish on the box, ``num / den >= num.lo / den.hi >= 0`` if ``num.lo >= 0`` (``+inf`` if
-    ``den`` is identically 0 there: no constraint); otherwise nothing better than ``-inf`` is known.
-    """
-    if den is None:
-        return num.lo.copy()
-    touches = den.lo <= 0
-    with np.errstate(all="ignore"):
-        q = (num / den).lo
-        n_lo = np.where(num.lo >= 0, num.lo, 1.0)
-        d_hi = np.where((den.hi > 0) & (den.hi < np.inf), den.hi, 1.0)
-        touching = (Interval(n_lo, n_lo) / Interval(d_hi, d_hi)).lo
-    touching = np.where(den.hi > 0, np.where(den.hi < np.inf, np.maximum(touching, 0.0), 0.0), np.inf)
-    return np.where(touches, np.where(num.lo >= 0, touching, -np.inf), q)
-
-
-def point_upper_bound(num: Interval, den: Interval | None) -> np.ndarray:
-    """An upper bound of ``f`` at each point (degenerate box), hence of the minimum; ``inf`` where ``den`` may be 0."""
-    if den is None:
-        return num.hi.copy()
-    with np.errstate(all="ignore"):
-        return np.where(den.lo > 0, (num / den).hi, np.inf)
-
-
-def bounds(objective: Objective, chart: Chart, lo: np.ndarray, hi: np.ndarray, form: str = "natural") -> np.ndarray:
-    """Lower bounds of ``f`` on the boxes ``[lo, hi]`` of ``chart`` by an enclosure ``form`` of
-    :mod:`certify.rigorous.forms`: ``num`` and ``den`` enclosed separately (:func:`lower_bound`) and, where
-    ``den`` is certainly positive, the quotient's own enclosure, which keeps their correlation."""
-    if form == "natural" or lo.shape[1] == 0:  # no parameter (r = 1): one point, the natural form is exact
-        return lower_bound(*objective.ratio(chart, box_params(lo, hi)))
-
-    def f(params, xp):
-        num, den = objective.ratio(chart, params, xp)
-        return [num] if den is None else [num, den, num / den]
-
-    out = enclose(f, lo, hi, form=form)
-    if len(out) == 1:
-        return out[0].lo.copy()
-    low = lower_bound(out[0], out[1])
-    return np.where(out[1].lo > 0, np.maximum(low, out[2].lo), low)
-
-
-def _point_values(objective: Objective, chart: Chart, points: np.ndarray) -> np.ndarray:
-    return point_upper_bound(*objective.ratio(chart, point_params(chart, points)))
 
 
 # -- the batch step -----------------------------------------------------------------------------------------
@@ -178,21 +147,20 @@ class Children:
     lo: np.ndarray
     hi: np.ndarray
     lower: np.ndarray
+    axis: np.ndarray  # the side each child halves when it is split (bounding.split_axes)
     stuck_lo: np.ndarray  # parents that cannot be halved any more (no float inside a side): final leaves
     stuck_hi: np.ndarray
     stuck_lower: np.ndarray
-    best: float  # the smallest point upper bound at the children's midpoints
+    best: float  # the smallest point upper bound at the children's centres (and their strata)
     best_point: np.ndarray
-    boxes: int  # enclosures evaluated
+    boxes: int  # boxes bounded (children, and the collapse rule's probes)
 
 
-def _axes(objective, chart, lo, hi, lower, split: str) -> np.ndarray:
-    """The side to halve per box: the widest, or (``collapse``) the one whose collapse to its midpoint raises
-    the lower bound most -- the side the enclosure is most sensitive to, in the units of ``f``."""
+def _collapse(objective, chart, lo, hi) -> np.ndarray:
+    """The side whose collapse to its midpoint raises the natural lower bound most -- the side the enclosure
+    is most sensitive to, in the units of ``f`` (``dim`` natural evaluations per box)."""
     widest = np.argmax(hi - lo, axis=1)
     dim = lo.shape[1]
-    if split == "widest" or dim < 2:
-        return widest
     mids = 0.5 * lo + 0.5 * hi
     blocks_lo, blocks_hi = [], []
     for j in range(dim):
@@ -212,110 +180,44 @@ def split_and_bound(
     lo: np.ndarray,
     hi: np.ndarray,
     lower: np.ndarray,
-    split: str = "collapse",
+    axis: np.ndarray,
+    split: str = "smear",
     form: str = "natural",
+    level: float | None = None,
 ) -> Children:
-    """Halve each parent box (along :func:`_axes`), bound ``f`` on both children (never below the parent's
-    bound, which encloses them too) and at their midpoints."""
+    """Halve each parent box along ``axis`` (for the ``collapse`` rule: along :func:`_collapse`), bound ``f``
+    on both children (never below the parent's bound, which encloses them too; the first-order ``form`` only
+    where the natural one is below ``level``) and at their centres and strata."""
     if lo.shape[1] == 0:  # a chart with no free parameter (r = 1): its one point is final
         empty = np.empty((0, 0))
-        return Children(empty, empty, np.empty(0), lo, hi, lower, np.inf, np.empty(0), 0)
-    axis = _axes(objective, chart, lo, hi, lower, split)
+        return Children(empty, empty, np.empty(0), np.empty(0, int), lo, hi, lower, np.inf, np.empty(0), 0)
+    axis, probe = axis.copy(), np.flatnonzero(axis < 0)
+    if len(probe):
+        axis[probe] = _collapse(objective, chart, lo[probe], hi[probe]) if lo.shape[1] > 1 else 0
+    probes = len(probe) * lo.shape[1] if lo.shape[1] > 1 else 0
     clo, chi, blocked = bisect(lo, hi, axis)
     parent = np.concatenate([lower[~blocked], lower[~blocked]])
-    bound = np.maximum(bounds(objective, chart, clo, chi, form), parent) if len(clo) else parent
     best, best_point = np.inf, np.full(lo.shape[1], np.nan)
     if len(clo):
-        mids = 0.5 * clo + 0.5 * chi
-        values = _point_values(objective, chart, mids)
-        i = int(np.argmin(values))
-        best, best_point = float(values[i]), mids[i]
-    evaluated = len(clo) * 2 + (len(lo) * lo.shape[1] if split == "collapse" and lo.shape[1] > 1 else 0)
-    return Children(clo, chi, bound, lo[blocked], hi[blocked], lower[blocked], best, best_point, evaluated)
+        bound, child_axis = bounds_and_axes(objective, chart, clo, chi, form, level, split)
+        bound = np.maximum(bound, parent)
+        # Only a child that stays open can hold a point below the closing level.
+        kept = np.flatnonzero(~(bound >= level)) if level is not None else np.arange(len(clo))
+        values, points = point_values(objective, chart, 0.5 * clo[kept] + 0.5 * chi[kept], clo[kept], chi[kept])
+        if len(values):
+            i = int(np.argmin(values))
+            best, best_point = float(values[i]), points[i]
+    else:
+        bound, child_axis = parent, np.empty(0, int)
+    return Children(
+        clo, chi, bound, child_axis, lo[blocked], hi[blocked], lower[blocked], best, best_point, len(clo) + probes
+    )
 
 
 # -- the driver ---------------------------------------------------------------------------------------------
 
 
-@dataclass
-class _Leaves:
-    """Open (to refine) and closed (final) leaves of one chart."""
-
-    chart: Chart
-    lo: np.ndarray
-    hi: np.ndarray
-    lower: np.ndarray
-    closed_lo: list = field(default_factory=list)
-    closed_hi: list = field(default_factory=list)
-
-    def close(self, mask: np.ndarray, keep: bool) -> float:
-        """Move the leaves ``mask`` selects to the closed set; return their smallest lower bound."""
-        if not mask.any():
-            return np.inf
-        if keep:
-            self.closed_lo.append(self.lo[mask])
-            self.closed_hi.append(self.hi[mask])
-        low = float(self.lower[mask].min())
-        self.lo, self.hi, self.lower = self.lo[~mask], self.hi[~mask], self.lower[~mask]
-        return low
-
-
-@dataclass
-class Search:
-    """The state of a minimisation between two rounds: what a checkpoint holds and a resumed run continues."""
-
-    leaves: list[_Leaves]
-    closed_min: float = np.inf
-    best: tuple = (np.inf, (), "")
-    boxes: int = 0
-    elapsed: float = 0.0
-
-    @property
-    def open_count(self) -> int:
-        return sum(len(x.lower) for x in self.leaves)
-
-    @property
-    def lower(self) -> float:
-        return min([self.closed_min] + [float(x.lower.min()) for x in self.leaves if len(x.lower)])
-
-    def to_arrays(self) -> tuple[dict, dict]:
-        """``(arrays, meta)``: numpy arrays per chart and the scalars, for an ``.npz`` file."""
-        arrays = {}
-        for k, x in enumerate(self.leaves):
-            dim = x.lo.shape[1]
-            arrays.update(
-                {
-                    f"open_lo_{k}": x.lo,
-                    f"open_hi_{k}": x.hi,
-                    f"open_lower_{k}": x.lower,
-                    f"closed_lo_{k}": np.concatenate(x.closed_lo) if x.closed_lo else np.empty((0, dim)),
-                    f"closed_hi_{k}": np.concatenate(x.closed_hi) if x.closed_hi else np.empty((0, dim)),
-                }
-            )
-        meta = dict(
-            charts=[x.chart.label for x in self.leaves],
-            closed_min=self.closed_min,
-            best=[self.best[0], list(self.best[1]), self.best[2]],
-            boxes=self.boxes,
-            elapsed=self.elapsed,
-        )
-        return arrays, meta
-
-    @classmethod
-    def from_arrays(cls, charts: list[Chart], arrays, meta: dict) -> Search:
-        if meta["charts"] != [c.label for c in charts]:
-            raise ValueError("the saved search covers other charts.")
-        leaves = []
-        for k, chart in enumerate(charts):
-            x = _Leaves(chart, arrays[f"open_lo_{k}"], arrays[f"open_hi_{k}"], arrays[f"open_lower_{k}"])
-            if len(arrays[f"closed_lo_{k}"]):
-                x.closed_lo, x.closed_hi = [arrays[f"closed_lo_{k}"]], [arrays[f"closed_hi_{k}"]]
-            leaves.append(x)
-        best = (float(meta["best"][0]), tuple(meta["best"][1]), meta["best"][2])
-        return cls(leaves, float(meta["closed_min"]), best, int(meta["boxes"]), float(meta["elapsed"]))
-
-
-def _select(leaves: list[_Leaves], count: int) -> list[np.ndarray]:
+def _select(leaves: list[Leaves], count: int) -> list[np.ndarray]:
     """Per chart, the mask of its leaves among the ``count`` smallest lower bounds overall."""
     sizes = [len(x.lower) for x in leaves]
     all_lower = np.concatenate([x.lower for x in leaves])
@@ -335,30 +237,32 @@ def _task(args):
     return split_and_bound(*args)
 
 
-def _start(objective: Objective, initial: int, upper, form: str) -> Search:
+def _start(objective: Objective, initial: int, upper, form: str, split: str) -> Search:
     search = Search([], best=(np.inf, (), "") if upper is None else upper)
     for chart in objective.charts():
         lo, hi = initial_boxes(chart, initial)
-        search.leaves.append(_Leaves(chart, lo, hi, bounds(objective, chart, lo, hi, form)))
-        search.boxes += len(lo)
-        mids = 0.5 * lo + 0.5 * hi
-        values = _point_values(objective, chart, mids)
+        values, points = point_values(objective, chart, 0.5 * lo + 0.5 * hi, lo, hi)
         i = int(np.argmin(values))
         if values[i] < search.best[0]:
-            search.best = (float(values[i]), tuple(float(x) for x in mids[i]), chart.label)
+            search.best = (float(values[i]), tuple(float(x) for x in points[i]), chart.label)
+        search.leaves.append(Leaves(chart, lo, hi, *bounds_and_axes(objective, chart, lo, hi, form, None, split)))
+        search.boxes += len(lo)
     return search
 
 
-def _round(search: Search, objective: Objective, batch: int, split: str, form: str, keep: bool, executor_map) -> None:
-    """Refine the open leaves with the smallest lower bounds; the state changes only once every task is back,
-    so an interruption in between leaves the search as it was before the round."""
+def _round(search: Search, objective: Objective, level: float, options: tuple, keep: bool, executor_map) -> None:
+    """Refine the open leaves with the smallest lower bounds (``options``: ``batch, split, form``); the state
+    changes only once every task is back, so an interruption in between leaves the search as it was before the
+    round."""
+    batch, split, form = options
+    level = float(level) if np.isfinite(level) else None
     masks = _select(search.leaves, max(batch, search.open_count // 4))
     tasks, owners = [], []
     for k, (x, mask) in enumerate(zip(search.leaves, masks)):
         idx = np.flatnonzero(mask)
         for j in range(0, len(idx), batch):
             part = idx[j : j + batch]
-            tasks.append((objective, x.chart, x.lo[part], x.hi[part], x.lower[part], split, form))
+            tasks.append((objective, x.chart, x.lo[part], x.hi[part], x.lower[part], x.axis[part], split, form, level))
             owners.append(k)
     results = list(executor_map(_task, tasks))
     with _signals_deferred():
@@ -381,18 +285,20 @@ def _signals_deferred():
 
 def _commit(search: Search, masks, owners, results, keep: bool) -> None:
     for x, mask in zip(search.leaves, masks):
-        x.lo, x.hi, x.lower = x.lo[~mask], x.hi[~mask], x.lower[~mask]
+        x.keep_only(~mask)
     for k, children in zip(owners, results):
         x = search.leaves[k]
         search.boxes += children.boxes
         x.lo = np.concatenate([x.lo, children.lo])
         x.hi = np.concatenate([x.hi, children.hi])
         x.lower = np.concatenate([x.lower, children.lower])
+        x.axis = np.concatenate([x.axis, children.axis])
         if len(children.stuck_lo):  # final: no float inside a side
             if keep:
                 x.closed_lo.append(children.stuck_lo)
                 x.closed_hi.append(children.stuck_hi)
-            search.closed_min = min(search.closed_min, float(children.stuck_lower.min()))
+            i = int(np.argmin(children.stuck_lower))
+            search.closed(float(children.stuck_lower[i]), x.chart.label, (children.stuck_lo[i], children.stuck_hi[i]))
         if children.best < search.best[0]:
             search.best = (children.best, tuple(float(v) for v in children.best_point), x.chart.label)
 
@@ -407,7 +313,7 @@ def minimise(
     seconds: float = 120.0,
     batch: int = 4096,
     initial: int = 64,
-    split: str = "collapse",
+    split: str = "smear",
     form: str = "monotone",
     keep: bool = False,
     executor_map: Callable = _serial_map,
@@ -426,8 +332,11 @@ def minimise(
     - ``max_boxes``, ``seconds``: the budget (enclosures evaluated, wall time, both counted over resumed runs);
     - ``batch``: leaves per task; each round refines at least ``batch`` and at most a quarter of the open leaves;
     - ``initial``: each chart starts cut into this many equal boxes;
-    - ``split``: ``collapse`` or ``widest`` (:func:`_axes`);
-    - ``form``: the enclosure of :mod:`certify.rigorous.forms` that bounds ``f`` on each box (:func:`bounds`);
+    - ``split``: the side each box halves: ``smear`` (the first-order form's largest change
+      ``sup |g_i| w_i``, free with a first-order form), ``collapse`` (the side whose collapse raises the
+      natural bound most, ``dim`` natural evaluations per box) or ``widest``;
+    - ``form``: the enclosure of :mod:`certify.rigorous.forms` that bounds ``f`` on each box, after the natural
+      form and only where that stays below the closing level (:func:`~certify.rigorous.bounding.bounds`);
     - ``keep``: keep every leaf, for a certificate;
     - ``executor_map``: ``map(fn, items)`` that runs the tasks (serially by default);
     - ``progress``: called with ``(lower, upper, boxes, open leaves)`` after each round;
@@ -440,7 +349,7 @@ def minimise(
     if form not in FORMS:
         raise ValueError(f"`form` must be one of {', '.join(FORMS)}, got {form!r}.")
     start = time.perf_counter()
-    search = _start(objective, initial, upper, form) if resume is None else resume
+    search = _start(objective, initial, upper, form, split) if resume is None else resume
     spent = search.elapsed
     saved = time.monotonic()
     outcome = Outcome.BUDGET
@@ -454,8 +363,7 @@ def minimise(
             level = U - gap * abs(U) if np.isfinite(U) else np.inf
             if claim is not None and claim.stop:
                 level = claim.threshold if not claim.strict else np.nextafter(claim.threshold, np.inf)
-            for x in search.leaves:
-                search.closed_min = min(search.closed_min, x.close(x.lower >= level, keep))
+            search.close(level, keep)
             if search.open_count == 0:
                 outcome = Outcome.CONVERGED if search.closed_min >= level else Outcome.STUCK
                 break
@@ -464,7 +372,7 @@ def minimise(
             if checkpoint is not None and time.monotonic() - saved > checkpoint_every:
                 checkpoint(search)
                 saved = time.monotonic()
-            _round(search, objective, batch, split, form, keep, executor_map)
+            _round(search, objective, level, (batch, split, form), keep, executor_map)
             if progress is not None:
                 progress(search.lower, search.best[0], search.boxes, search.open_count)
     except BaseException:
@@ -488,4 +396,5 @@ def minimise(
         search.elapsed,
         search.open_count,
         kept,
+        None if outcome in (Outcome.CONVERGED, Outcome.REFUTED) else _worst(objective, search),
     )
