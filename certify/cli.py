@@ -69,15 +69,26 @@ def _summary(result) -> str:
                     f"refuted: {proof.statement} fails at {tuple(round(c, 6) for c in proof.point)}"
                     f" ({proof.chart}; value there at most {_num(proof.best)})"
                 )
-            elif proof.outcome == "budget":
+            elif proof.outcome in ("budget", "stuck"):
                 lines.append(
-                    f"budget: {proof.statement}: bound {_num(proof.bound)}, best {_num(proof.best)} "
-                    f"(gap {_num(proof.gap)}, {proof.open_leaves} leaves open, worst at {proof.chart})"
+                    f"{proof.outcome}: {proof.statement}: bound {_num(proof.bound)}, best {_num(proof.best)} "
+                    f"(gap {_num(proof.gap)}, {proof.open_leaves} leaves open){_worst(proof.worst)}"
                 )
     for group, label in ((t3, "Th3"), (p1, "Prop1"), (t1, "Th1")):
         if group.reason:
             lines.append(f"{label}: {group.reason}")
     return "\n".join(lines)
+
+
+def _worst(worst: dict | None) -> str:
+    """Where an unfinished proof's bound comes from: its chart, box, bound and worst point (50 digits)."""
+    if not worst:
+        return ""
+    box = ", ".join(f"[{a:.6g}, {b:.6g}]" for a, b in zip(worst["lo"], worst["hi"]))
+    text = f"; its bound {_num(worst['bound'])} comes from the box {box} of chart {worst['chart']}"
+    if "point" in worst:
+        text += f", where the worst point found, {tuple(round(c, 6) for c in worst['point'])}, has {worst['value']}"
+    return text
 
 
 def _num(value) -> str:

@@ -62,7 +62,10 @@ class Proof:
     reached), ``budget`` (the budget ran out first: ``bound`` is still certified) or ``refuted`` (a point
     violates the statement: ``point``, ``chart``, ``value``); ``bound``: the certified bound of the constant
     (a lower bound for a minimum, an upper bound for a maximum; ``None`` when none is finite); ``best``: the
-    best value attained at a point (the other side); ``gap = |best - bound| / |best|``.
+    best value attained at a point (the other side); ``gap = |best - bound| / |best|``; ``worst``, for a proof
+    that did not converge, where its bound comes from: the chart, the box (chart parameters ``lo``, ``hi``), its
+    enclosure's bound, and the point of that box with the worst value found (chart parameters and the point of the
+    sphere) with that value in 50 digits (a string), all in the constant's own sense.
     """
 
     constant: str
@@ -76,6 +79,7 @@ class Proof:
     point: tuple | None = None
     chart: str | None = None
     open_leaves: int = 0
+    worst: dict | None = None
 
 
 @dataclass(frozen=True)

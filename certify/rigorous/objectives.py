@@ -27,9 +27,11 @@ import enum
 from dataclasses import dataclass
 from fractions import Fraction
 
+import mpmath
 import numpy as np
 
 from certify.core.conditions import W23, Perturbation, Theorem, flow_inequality, h2_product
+from controllers.arith.floats import mpmath_namespace
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import HostGains, HostTerms, host_terms
 
@@ -77,22 +79,23 @@ def _switch(s, xp):
     return choose
 
 
-def terms_on(controller, chart: Chart, params, xp=interval_namespace):
+def terms_on(controller, chart: Chart, params, xp=interval_namespace, switching: bool = True):
     """The controller terms on boxes of a chart, and the chart's extra parameter (``xi`` or ``e``).
 
     ``xp``: intervals, or the first-order namespace of :mod:`certify.rigorous.forms` (which needs
-    ``possibly_zero`` and ``where`` for the switching parameter)."""
+    ``possibly_zero`` and ``where`` for the switching parameter); ``switching=False``: the controller's own
+    ``sign(z_r - v_{r-1})`` in place of the switching parameter (at points, in 50 digits)."""
     zhat, extra, s = chart.split(params)
     if params:  # the face's coordinate, of the parameters' shape
         zhat[chart.axis] = xp.const(chart.side) * xp.pow_abs(params[0], 0)
     else:  # a chart of r = 1 has no free parameter
         zhat[chart.axis] = Interval(np.full(1, float(chart.side)), np.full(1, float(chart.side)))
-    return controller.terms(zhat, xp, _switch(s, xp) if chart.switching else None), extra
+    return controller.terms(zhat, xp, _switch(s, xp) if chart.switching and switching else None), extra
 
 
-def host_on(controller, gains: HostGains, chart: Chart, params, xp=interval_namespace) -> HostTerms:
+def host_on(controller, gains: HostGains, chart: Chart, params, xp=interval_namespace, switching=True) -> HostTerms:
     """The closed-loop pieces on boxes of a chart of the sphere of ``R^{r+1}`` (polar charts by homogeneity)."""
-    t, extra = terms_on(controller, chart, params, xp)
+    t, extra = terms_on(controller, chart, params, xp, switching)
     chain = t.chain
     if chart.kind is ChartKind.POLAR:
         chain = chain.scaled(extra, xp)
@@ -169,11 +172,19 @@ class ConstantObjective:
         r, switching = self.controller.r, self.controller.switching
         return sphere_charts(r, switching) if self.constant in _ON_R_R else extended_charts(r, switching)
 
-    def ratio(self, chart: Chart, params, xp=interval_namespace) -> tuple:
+    def exact(self, chart: Chart, params) -> mpmath.mpf:
+        """The minimised ``f`` at one point of ``chart`` (float parameters) in 50-digit arithmetic, with the
+        controller's own ``sign`` across a switching surface (``nan`` where ``den = 0``)."""
+        with mpmath.workdps(50):
+            values = [mpmath.mpf(float(x)) for x in params]
+            num, den = self.ratio(chart, values, mpmath_namespace, switching=False)
+            return +num if den is None else (num / den if den != 0 else mpmath.nan)
+
+    def ratio(self, chart: Chart, params, xp=interval_namespace, switching: bool = True) -> tuple:
         """``(num, den)`` on boxes of ``chart`` over the namespace ``xp`` (``den`` is ``None`` for 1)."""
         k = self.constant
         if k in _ON_R_R:
-            t, _ = terms_on(self.controller, chart, params, xp)
+            t, _ = terms_on(self.controller, chart, params, xp, switching)
             if k is Constant.C:
                 return -t.V1dot, xp.pow_abs(t.V1, Fraction(1, 2))
             if k is Constant.POSITIVITY:
@@ -181,7 +192,7 @@ class ConstantObjective:
             if k is Constant.H2:
                 return -h2_product(self.controller, t, xp), None
             return -xp.abs(t.drV1), None
-        h = host_on(self.controller, self.gains, chart, params, xp)
+        h = host_on(self.controller, self.gains, chart, params, xp, switching)
         A = self.A
         if k is Constant.A_POS:
             return -h.Q, h.P

@@ -164,4 +164,22 @@ class Prover:
             point=self.point_of(objective, m),
             chart=m.chart or None,
             open_leaves=m.open_leaves,
+            worst=self.worst_of(objective, m),
         )
+
+    def worst_of(self, objective: ConstantObjective, m: Minimum) -> dict | None:
+        """Where an unfinished proof's bound comes from (:attr:`Proof.worst`), in the constant's own sense."""
+        w = m.worst
+        if w is None:
+            return None
+        sign = -1 if objective.sense is Sense.MAX else 1
+        chart = next(c for c in objective.charts() if c.label == w.chart)
+        found = dict(chart=w.chart, lo=list(w.lo), hi=list(w.hi), bound=sign * w.bound)
+        if w.point:
+            exact = objective.exact(chart, w.point)
+            found.update(
+                params=list(w.point),
+                point=[float(x) for x in chart.point(np.asarray(w.point))],
+                value=mpmath.nstr(sign * exact, 50) if mpmath.isfinite(exact) else "undefined",
+            )
+        return found
