@@ -18,7 +18,7 @@ and every point ``x`` of the input boxes where ``f`` is defined,
 ``f(x) in F(X)``. The contract's extended values ``|0|^a = +inf`` (``a < 0``)
 are enclosed by an upper endpoint ``+inf``.
 
-**Rounding.** All rounding goes through :func:`_round_out`, which moves ``lo``
+**Rounding.** All rounding goes through :func:`controllers.arith.powers.round_out`, which moves ``lo``
 one float down and ``hi`` one float up (``np.nextafter``), or through
 ``np.nextafter`` directly in the float-only error terms of ``pow``.
 
@@ -32,38 +32,8 @@ one float down and ``hi`` one float up (``np.nextafter``), or through
 - Multiplication by a point (a 0-d interval ``[c, c]``, e.g. a constant or a
   gain) orders the two endpoint products by the sign of ``c``; a zero product
   is exact only where the endpoint itself is zero. Same rounding as above.
-- ``pow_abs``/``sig`` with an integer exponent: square-and-multiply on the
-  endpoint pairs of nonnegative factors, ``[a, b] [c, d] = [a c, b d]``, each
-  product rounded out by one float (correctly rounded), the lower end clipped
-  at 0. Both endpoints of the argument go through one vectorised call.
-- ``pow_abs``/``sig`` with a non-integer exponent ``a`` at an endpoint
-  ``0 < t < inf``: ``y = t ** float(a)`` (numpy's ``power``, not correctly
-  rounded), enclosed by ``y +- (s y + 2 alpha)`` with
-  ``s = (r1 + rho) (1 + 2 r1)``, ``r1 = K 2^-52``, ``alpha = K 2^-1074``,
-  ``K = 16`` ulps (libm error budget; glibc's ``pow`` stays below 1 ulp and
-  numpy's AVX-512 SVML code below 4), ``rho = 1.001 |a - float(a)| (|e| + 1)
-  ln 2`` and ``t = m 2^e``, ``m in [1/2, 1)`` (``np.frexp``).
-  Proof: let ``v = t^float(a)``, ``w = t^a``. The budget gives
-  ``|y - v| <= r1 v + alpha`` (an ulp of ``v`` is at most
-  ``2^-52 v + 2^-1074``), hence ``v <= (y + alpha) / (1 - r1)``. With
-  ``z = |a - float(a)| |ln t| <= |a - float(a)| (|e| + 1) ln 2``, which is
-  checked to be ``<= 1/1024`` (true for ``|a| < 2^33``),
-  ``|w - v| = v |exp((a - float(a)) ln t) - 1| <= v z e^z <= rho v``.
-  Together ``|y - w| <= s y + (1 + s) alpha <= s y + 2 alpha``. The error term
-  is evaluated in floats rounded upward, as ``rho = c_rho (|e| + 1)`` with
-  ``c_rho = 1.001 |a - float(a)| ln 2``: ``c_rho``, ``r1``, ``1 + 2 r1`` and
-  ``2 alpha`` are replaced by the least floats above them, and after each
-  ``+`` or ``*`` the result moves one float up (``np.nextafter``). Every
-  operand is nonnegative and ``+``, ``*`` are monotone and correctly rounded,
-  so each step bounds the exact value of the previous ones from above (also on
-  underflow, and on overflow, where it stays ``+inf``): the computed ``err``
-  is ``>= s y + 2 alpha``. Then ``[y - err, y + err]`` is rounded out by one
-  float. (This is the rule of the interval evaluation it replaces, at a tenth
-  of its cost; the enclosure is the same up to a few ulps of ``err``.) A ``y``
-  that overflowed is replaced by the largest float with upper bound ``+inf``.
-  At ``t = 0`` and ``t = +inf`` the result is exact: ``0^a = 0`` and
-  ``inf^a = inf`` for ``a > 0``, the reverse for ``a < 0``. Negative
-  exponents are reciprocals of positive powers.
+- ``pow_abs``/``sig``: the outward-rounded power enclosures of
+  :mod:`controllers.arith.powers` (with their proof), on both endpoints in one vectorised call.
 """
 
 from __future__ import annotations
@@ -73,6 +43,9 @@ import numbers
 from fractions import Fraction
 
 import numpy as np
+
+from .powers import pow_point
+from .powers import round_out as _round_out
 
 __all__ = [
     "AmbiguousComparisonError",
@@ -91,12 +64,6 @@ __all__ = [
 ]
 
 _MAX = np.finfo(np.float64).max
-_LIBM_ULPS = 16
-_R1 = Fraction(_LIBM_ULPS, 2**52)
-_ALPHA = Fraction(_LIBM_ULPS, 2**1074)
-_LN2_UP = Fraction(6931471805599454, 10**16)  # > ln 2
-_EXP_Z_UP = Fraction(1001, 1000)  # >= e^z for z <= 1/1024
-_FREXP_BOUND = 1075  # |e| + 1 <= 1075 for every positive finite t = m 2^e
 
 
 class AmbiguousComparisonError(TypeError):
@@ -108,17 +75,6 @@ def _ambiguous(*_):
         "Comparing intervals is ambiguous; use the certainly_*/possibly_* "
         "predicates of controllers.arith.interval instead."
     )
-
-
-def _round_out(lo, hi, exact_lo=False, exact_hi=False):
-    """Move ``lo`` one float towards ``-inf`` and ``hi`` one towards ``+inf``, except where the
-    bound is known to be exact (``exact_lo``/``exact_hi`` masks)."""
-    return (np.where(exact_lo, lo, np.nextafter(lo, -np.inf)), np.where(exact_hi, hi, np.nextafter(hi, np.inf)))
-
-
-def _nonneg(x):
-    """``x`` with negative entries (and ``-0.0``) replaced by ``+0.0``."""
-    return np.where(x > 0, x, 0.0)
 
 
 class Interval:
@@ -339,7 +295,7 @@ class Interval:
         if a == 0:
             return Interval._new(np.ones(self.shape), np.ones(self.shape))
         m = self.abs()
-        p = _pow_point(np.stack((m.lo, m.hi)), a)  # both endpoints in one pass
+        p = Interval._new(*pow_point(np.stack((m.lo, m.hi)), a))  # both endpoints in one pass
         if a > 0:
             return Interval._new(p.lo[0], p.hi[1])
         return Interval._new(p.lo[1], p.hi[0])
@@ -357,7 +313,7 @@ class Interval:
             return Interval._new(
                 np.where(pos, p.lo, np.where(neg, -p.hi, -np.inf)), np.where(pos, p.hi, np.where(neg, -p.lo, np.inf))
             )
-        p = _pow_point(np.abs(np.stack((self.lo, self.hi))), a)
+        p = Interval._new(*pow_point(np.abs(np.stack((self.lo, self.hi))), a))
         return Interval._new(np.where(self.lo >= 0, p.lo[0], -p.hi[0]), np.where(self.hi >= 0, p.hi[1], -p.lo[1]))
 
     # -- no ambiguous comparisons -------------------------------------------
@@ -382,12 +338,6 @@ def _rational_const(c: Fraction) -> Interval:
     f = float(c)  # correctly rounded
     lo, hi = _round_out(f, f)
     return Interval._new(f if Fraction(f) <= c else lo, f if Fraction(f) >= c else hi)
-
-
-def _up_float(q: Fraction) -> float:
-    """The least float ``>= q`` (``q`` a rational in the float range)."""
-    f = float(q)
-    return f if Fraction(f) >= q else float(np.nextafter(f, np.inf))
 
 
 def _coerce(x):
@@ -415,73 +365,6 @@ def _exponent(a) -> Fraction:
     if not isinstance(a, numbers.Rational):
         raise TypeError(f"The exponent `a` must be an int or Fraction, not {type(a).__name__}.")
     return Fraction(a)
-
-
-@np.errstate(divide="ignore", over="ignore", under="ignore")
-def _pow_point(t: np.ndarray, a: Fraction) -> Interval:
-    """Elementwise enclosure of ``t^a`` for ``t in [0, inf]`` and ``a != 0``."""
-    zero, inf = t == 0, t == np.inf
-    t = np.where(zero | inf, 1.0, t)
-    n = abs(a)
-    p = _pow_int(t, int(n)) if n.denominator == 1 else _pow_libm(t, n)
-    lo, hi = _nonneg(p.lo), p.hi
-    if a < 0:
-        lo, hi = _round_out(1.0 / hi, 1.0 / lo)
-        lo = _nonneg(lo)
-    vanishes, blows_up = (zero, inf) if a > 0 else (inf, zero)
-    return Interval._new(
-        np.where(vanishes, 0.0, np.where(blows_up, _MAX, lo)), np.where(vanishes, 0.0, np.where(blows_up, np.inf, hi))
-    )
-
-
-def _pow_int(t: np.ndarray, n: int) -> Interval:
-    """``t^n`` for finite floats ``t > 0`` and an integer ``n >= 1``, by square-and-multiply on
-    ``[lo, hi]`` pairs: for nonnegative factors ``[a, b] [c, d] = [a c, b d]``, each product rounded out
-    by one float (correct rounding) and the lower end clipped at 0 (the exact value is positive)."""
-    lo = hi = t
-    rlo = rhi = None
-    while n:
-        if n & 1:
-            if rlo is None:
-                rlo, rhi = lo, hi
-            else:
-                rlo, rhi = _nonneg(np.nextafter(rlo * lo, -np.inf)), np.nextafter(rhi * hi, np.inf)
-        n >>= 1
-        if n:
-            lo, hi = _nonneg(np.nextafter(lo * lo, -np.inf)), np.nextafter(hi * hi, np.inf)
-    return Interval._new(rlo, rhi)
-
-
-@functools.lru_cache(maxsize=256)
-def _libm_constants(a: Fraction) -> tuple[float, float, float, float, float]:
-    """``(float(a), c_rho, r1, k, alpha2)``: floats ``>=`` the exact ``1.001 |a - float(a)| ln 2``,
-    ``r1 = K 2^-52``, ``1 + 2 r1`` and ``2 alpha`` of the module docstring."""
-    af = float(a)
-    delta = abs(a - Fraction(af))
-    if delta * _LN2_UP * _FREXP_BOUND > Fraction(1, 1024):
-        raise ValueError(f"The exponent {a} is too large for `pow_abs`.")
-    return (af, _up_float(_EXP_Z_UP * delta * _LN2_UP), _up_float(_R1), _up_float(1 + 2 * _R1), _up_float(2 * _ALPHA))
-
-
-def _up(x):
-    return np.nextafter(x, np.inf)
-
-
-@np.errstate(over="ignore", under="ignore")
-def _pow_libm(t: np.ndarray, a: Fraction) -> Interval:
-    """``t^a`` for finite ``t > 0`` and non-integer ``a > 0`` (module docstring)."""
-    af, c_rho, r1, k, alpha2 = _libm_constants(a)
-    y = t**af
-    overflow = y == np.inf
-    y = np.where(overflow, _MAX, y)
-    # The error term in floats, each operation rounded up by one float: all operands are >= 0 and
-    # upper bounds of the exact ones, and + and * are monotone and correctly rounded.
-    rho = _up((np.abs(np.frexp(t)[1]) + 1.0) * c_rho)
-    s = _up(_up(r1 + rho) * k)
-    err = _up(_up(s * y) + alpha2)
-    lo = np.nextafter(y - err, -np.inf)
-    hi = np.where(overflow, np.inf, np.nextafter(y + err, np.inf))
-    return Interval._new(lo, hi)
 
 
 # -- predicates ---------------------------------------------------------------
