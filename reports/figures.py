@@ -9,14 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.colors import TwoSlopeNorm
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import TwoSlopeNorm  # noqa: E402
-
-from .model import FigureData  # noqa: E402
+from .model import FigureData
 
 __all__ = ["draw", "KINDS"]
 
@@ -92,16 +89,15 @@ KINDS = {"map": _map, "curve": _curve, "region": _region, "panels": _panels}
 def draw(figure: FigureData, directory: Path) -> Path:
     """Draw ``figure`` to ``directory / figure.file``."""
     n = len(figure.data["panels"]) if figure.kind == "panels" else 1
-    fig, axes = plt.subplots(n, 1, figsize=(7.5, 4.5 if n == 1 else 1.0 + 2.1 * n), sharex=True, squeeze=False)
-    try:
-        KINDS[figure.kind](list(axes[:, 0]), fig, figure.data)
-        if n == 1:
-            axes[0, 0].set_title(figure.title)
-        else:
-            fig.suptitle(figure.title)
-        fig.tight_layout()
-        path = Path(directory) / figure.file
-        fig.savefig(path, dpi=110)
-        return path
-    finally:
-        plt.close(fig)
+    # A Figure of its own (no pyplot): no global backend or figure registry is touched.
+    fig = Figure(figsize=(7.5, 4.5 if n == 1 else 1.0 + 2.1 * n))
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)
+    KINDS[figure.kind](list(axes[:, 0]), fig, figure.data)
+    if n == 1:
+        axes[0, 0].set_title(figure.title)
+    else:
+        fig.suptitle(figure.title)
+    fig.tight_layout()
+    path = Path(directory) / figure.file
+    fig.savefig(path, dpi=110)
+    return path

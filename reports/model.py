@@ -16,14 +16,13 @@ Changelog of ``format``:
 
 from __future__ import annotations
 
-import enum
 from dataclasses import asdict, dataclass, field
 
-import numpy as np
+from certify.core.results import plain
 
 FORMAT = 3
 
-__all__ = ["FORMAT", "PAPER", "Finding", "Statement", "FigureData", "Report", "plain"]
+__all__ = ["FORMAT", "PAPER", "Finding", "Statement", "FigureData", "Report"]
 
 PAPER = {
     "authors": "Yacine Chitour, Mohamed Harmouche, Salah Laghrouche",
@@ -99,21 +98,3 @@ class Report:
         out.update(asdict(self))
         out["figures"] = [dict(asdict(f), file=f.file, data=None) for f in self.figures]
         return plain(out)
-
-
-def plain(obj):
-    """A JSON-ready copy: enums to values, numpy scalars and arrays to Python numbers and lists,
-    tuples to lists, NaN and infinities to None."""
-    if isinstance(obj, dict):
-        return {k: plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple, np.ndarray)):
-        return [plain(v) for v in obj]
-    if isinstance(obj, enum.Enum):
-        return obj.value
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if np.isfinite(obj) else None
-    return obj

@@ -14,7 +14,7 @@ import enum
 import json
 from dataclasses import dataclass, field
 
-from reports.model import plain
+import numpy as np
 
 FORMAT = 1
 
@@ -29,6 +29,7 @@ __all__ = [
     "Prop1",
     "CheckResult",
     "FORMAT",
+    "plain",
 ]
 
 
@@ -237,3 +238,21 @@ class CheckResult:
 
     def to_json(self, **kwargs) -> str:
         return json.dumps(self.to_dict(), indent=2, **kwargs)
+
+
+def plain(obj):
+    """A JSON-ready copy: enums to values, numpy scalars and arrays to Python numbers and lists,
+    tuples to lists, NaN and infinities to None."""
+    if isinstance(obj, dict):
+        return {k: plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [plain(v) for v in obj]
+    if isinstance(obj, enum.Enum):
+        return obj.value
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    return obj

@@ -55,6 +55,7 @@ from pathlib import Path
 import numpy as np
 
 from certify.core.progress import Progress
+from certify.core.results import plain
 from certify.core.sphere import face_points
 from certify.core.workers import fork_map
 from controllers import InvalidParameterError, Weights, components, make_controller
@@ -62,7 +63,6 @@ from controllers.arith.floats import NumpyNamespace
 from controllers.host import HostGains
 from controllers.plants import PlantBounds, Scenario, paper_scenario
 from controllers.validation import check_positive
-from reports.model import plain
 
 __all__ = [
     "LOOPS",
