@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+import numpy as np
+
 from certify.core.problem import Problem
 from certify.core.results import CheckResult
 from certify.rigorous.certificate import certificate_data
 from certify.rigorous.stage import RigorOptions, certify_result
 from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controller
-from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions
+from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions, synthesise
+from certify.synthesis.guided import findings, proof_closed
+from controllers import make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT, PlantBounds
 
@@ -38,9 +44,44 @@ def certify_tuning(
     certificate = None
     if rigor is not None:
         result, evidence = prove_sampled(result, plant, rigor)
+        if lyapunov == "synthesised" and isinstance(synthesis, SynthesisOptions):
+            result, evidence = _guided(
+                result, evidence, (order, controller, gains, kP, kI, plant, options), synthesis, rigor
+            )
         if with_certificate and rigor.keep_boxes and evidence is not None:
             certificate = certificate_data(evidence)
     return (result, certificate) if with_certificate else result
+
+
+def _guided(result, evidence, check_args, opts: SynthesisOptions, rigor: RigorOptions):
+    """Counterexample-guided synthesis (:mod:`certify.synthesis.guided`): while the rigorous stage leaves H1 of the
+    synthesised ``V`` refuted or unproved, its findings become LP cuts and the family is synthesised and proved
+    again, at most ``opts.guided_rounds`` times. The result records the rounds and the cuts."""
+    order, controller, gains, kP, kI, plant, options = check_args
+    cuts, positivity, rounds = [], [], 0
+    while rounds < opts.guided_rounds and not proof_closed(result):
+        new_cuts, new_positivity = findings(result)
+        if not new_cuts and not new_positivity:
+            break
+        cuts, positivity, rounds = cuts + new_cuts, positivity + new_positivity, rounds + 1
+        base = make_controller(controller, order, gains)
+        syn = synthesise(
+            base,
+            opts,
+            cuts=np.array(cuts).reshape(-1, order),
+            positivity_cuts=np.array(positivity).reshape(-1, max(order - 1, 0)),
+        )
+        result = check_tuning(order, controller, gains, kP, kI, plant, options, "synthesised", syn)
+        result, evidence = prove_sampled(result, plant, rigor)
+    if rounds:
+        record = dict(
+            result.synthesis or {},
+            guided_rounds=rounds,
+            prover_cuts=[list(c) for c in cuts],
+            prover_positivity_cuts=[list(c) for c in positivity],
+        )
+        result = replace(result, synthesis=record)
+    return result, evidence
 
 
 def prove_sampled(result: CheckResult, plant: PlantBounds, rigor: RigorOptions) -> tuple[CheckResult, list | None]:

@@ -312,3 +312,28 @@ def test_printed_modified_hong_has_no_synthesised_V_either():
     non-finite rows constrain nothing, and the finite ones near the set already refute the family."""
     syn = S.synthesise(make_controller("modified-hong", 3, (1.0, 2.0, 8.0)), FAST)
     assert syn.status == "infeasible" and syn.certificate_check <= 0
+
+
+def test_a_violation_the_synthesis_missed_guides_the_next_synthesis_to_a_proved_V():
+    """Counterexample-guided synthesis: a V synthesised from 40 points and checked on one fresh point fails H1
+    somewhere (found and confirmed in 50 digits); that point becomes an LP cut, and the next V's H1 is proved."""
+    from certify.synthesis.guided import findings
+
+    weak = S.SynthesisOptions(samples=40, positivity_samples=20, fresh=1, batch=1, rounds=2, refine=1, guided_rounds=0)
+    first = check_tuning(
+        3, "hong", (1.0, 2.0, 12.0), options=CheckOptions(samples=2000), lyapunov="synthesised", synthesis=weak
+    )
+    assert first.synthesis["status"] == "found" and first.hypotheses.H1.status is Status.REFUTED
+    cuts, _ = findings(first)
+    assert cuts and cuts[0] == tuple(first.hypotheses.H1.counterexample.point)
+    guided = certify_tuning(
+        3,
+        "hong",
+        (1.0, 2.0, 12.0),
+        options=CheckOptions(samples=2000),
+        rigor=RigorOptions(seconds=5, progress=False),
+        lyapunov="synthesised",
+        synthesis=replace(weak, guided_rounds=3),
+    )
+    assert guided.hypotheses.H1.status is Status.CERTIFIED and guided.synthesis["guided_rounds"] >= 1
+    assert [tuple(c) for c in guided.synthesis["prover_cuts"]][0] == cuts[0]

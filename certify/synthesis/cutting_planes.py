@@ -70,12 +70,23 @@ class SynthesisOptions:
     eta_max: float = 1.0
     keep: float = 0.5  # the margin kept when theta is made small: keep * the largest margin
     seed: int = 0
+    guided_rounds: int = 3  # re-syntheses with the rigorous stage's findings as cuts (certify.synthesis.guided)
     solver: str = "SCIPY"
     progress: bool = False
 
     def __post_init__(self):
-        for name in ("samples", "positivity_samples", "batch", "fresh", "cuts", "rounds", "refine", "seed"):
-            value, low = getattr(self, name), 0 if name == "seed" else 1
+        for name in (
+            "samples",
+            "positivity_samples",
+            "batch",
+            "fresh",
+            "cuts",
+            "rounds",
+            "refine",
+            "seed",
+            "guided_rounds",
+        ):
+            value, low = getattr(self, name), 0 if name in ("seed", "guided_rounds") else 1
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise InvalidParameterError(f"`{name}` must be an integer >= {low}, got {value!r}.")
         if not 0 < self.keep <= 1:
@@ -303,16 +314,26 @@ def _worst(scores, n):
     return bad[np.argsort(-scores[bad])[:n]]
 
 
-def synthesise(base, opts: SynthesisOptions = SynthesisOptions(), basis=None) -> Synthesis:
-    """Find ``theta`` for the base controller (a :class:`controllers.hong.Levels`) by cutting planes."""
+def synthesise(
+    base, opts: SynthesisOptions = SynthesisOptions(), basis=None, cuts=None, positivity_cuts=None
+) -> Synthesis:
+    """Find ``theta`` for the base controller (a :class:`controllers.hong.Levels`) by cutting planes.
+
+    ``cuts`` (points of the sphere of ``R^r``) and ``positivity_cuts`` (of that of ``R^{r-1}``) join the
+    initial samples: points where an earlier ``V`` failed, e.g. found by the rigorous stage
+    (:mod:`certify.synthesis.guided`)."""
     clock = time.perf_counter()
     basis = default_basis(base) if basis is None else tuple(basis)
     rng = np.random.default_rng(opts.seed)
     r = base.r
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         z = sample_sphere(base, opts.samples, rng).z
+        if cuts is not None and len(cuts):
+            z = np.concatenate([np.asarray(cuts, dtype=float).reshape(-1, r), z])
         z = z[_off_switching(base, z)]
         y = subsphere_points(base.weights.p[: r - 1], opts.positivity_samples, rng) if r > 1 else np.zeros((0, 0))
+        if r > 1 and positivity_cuts is not None and len(positivity_cuts):
+            y = np.concatenate([np.asarray(positivity_cuts, dtype=float).reshape(-1, r - 1), y])
         D, d0 = _rows(base, basis, z)
         Phi = _values(base, basis, y) if r > 1 else np.zeros((0, len(basis)))
         # Rows that are not finite (the printed modified Hong is singular on {w_{r-1} = 0}) constrain
