@@ -18,7 +18,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .validation import check_order
+from .validation import InvalidParameterError, check_order
 
 __all__ = ["Weights", "Face", "weights", "faces"]
 
@@ -63,18 +63,18 @@ class Weights:
         """``pi(x) = psi_{1/N(x)}(x)``: the point of the unit sphere on the orbit of ``x != 0``."""
         n = self.norm(x)
         if np.any(n == 0):
-            raise ValueError("`x` must be nonzero to be projected onto the sphere.")
+            raise InvalidParameterError("`x` must be nonzero to be projected onto the sphere.")
         return self.dilate(x, 1.0 / n)
 
     def time_scaling(self, lam: float) -> np.ndarray:
         """Diagonal of ``D_lambda = diag(lambda^r, ..., lambda)``."""
         if not (np.isfinite(lam) and lam > 0):
-            raise ValueError("`lambda` must be a positive finite number.")
+            raise InvalidParameterError("`lambda` must be a positive finite number.")
         return float(lam) ** np.arange(self.r, 0, -1, dtype=float)
 
     def _weights_for(self, n: int) -> np.ndarray:
         if n not in (self.r, self.r + 1):
-            raise ValueError(f"a point must have r = {self.r} or r + 1 coordinates, not {n}.")
+            raise InvalidParameterError(f"a point must have r = {self.r} or r + 1 coordinates, not {n}.")
         return np.array([float(w) for w in self.p[:n]])
 
 

@@ -24,7 +24,7 @@ import numpy as np
 from controllers.arith.floats import numpy_namespace
 
 from .homogeneity import Weights
-from .validation import check_gains
+from .validation import InvalidParameterError, check_gains
 
 __all__ = ["Exponents", "ChainData", "ControllerTerms", "Levels", "Hong"]
 
@@ -200,7 +200,7 @@ class Levels:
         continuous controller ignores it.
         """
         if len(z) != self.r:
-            raise ValueError(f"`z` must have r = {self.r} components, got {len(z)}.")
+            raise InvalidParameterError(f"`z` must have r = {self.r} components, got {len(z)}.")
         ex, r = self.exponents, self.r
         v, w, W = self.lower_levels(z, xp)
         top = self.top_level(z, v, xp, switch)
@@ -261,7 +261,7 @@ class Levels:
     def level(self, z, k, xp=numpy_namespace):
         """``W_k`` of a lower level (``1 <= k <= r-1``) and its gradient ``(d_1 W_k, ..., d_k W_k)``."""
         if not 1 <= k < self.r:
-            raise ValueError(f"`k` must lie in 1..{self.r - 1}, got {k}.")
+            raise InvalidParameterError(f"`k` must lie in 1..{self.r - 1}, got {k}.")
         v, w, W = self.lower_levels(z, xp, k)
         if k == 1:
             return W[0], (w[0],)

@@ -27,6 +27,7 @@ from itertools import combinations
 from controllers.arith.floats import numpy_namespace
 
 from .hong import ControllerTerms, Levels
+from .validation import InvalidParameterError
 
 __all__ = ["LevelTerm", "Monomial", "default_basis", "Synthesised", "flow_rows"]
 
@@ -185,7 +186,9 @@ class Synthesised:
 
     def __init__(self, base: Levels, basis, theta):
         if len(basis) != len(theta):
-            raise ValueError(f"`theta` must have one coefficient per basis function ({len(basis)}), got {len(theta)}.")
+            raise InvalidParameterError(
+                f"`theta` must have one coefficient per basis function ({len(basis)}), got {len(theta)}."
+            )
         self.base = base
         self.basis = tuple(basis)
         self.theta = tuple(float(t) for t in theta)
@@ -220,7 +223,7 @@ class Synthesised:
     def terms(self, z, xp=numpy_namespace, switch=None) -> ControllerTerms:
         """docs/theory.md §1's quantities with the synthesised ``V`` in place of ``V0`` (``W = (F, W_r)``)."""
         if len(z) != self.r:
-            raise ValueError(f"`z` must have r = {self.r} components, got {len(z)}.")
+            raise InvalidParameterError(f"`z` must have r = {self.r} components, got {len(z)}.")
         v, w, top, grad_r = self.base.last_level(z, xp, switch)
         F, grad_F = self._F(z, xp)
         V = F + top.W

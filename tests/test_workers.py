@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from certify.core.workers import LocalPool, fork_map
+from certify.core.workers import LocalPool, WorkerLost, fork_map
 
 
 def _children(pid: int) -> set[int]:
@@ -58,6 +58,41 @@ def test_fork_map_reraises_a_task_error_and_stops_the_workers():
         fork_map(task, 8, 2)
     time.sleep(0.2)
     assert not _children(os.getpid()) - before
+
+
+def _fails_on_three(i: int) -> int:
+    if i == 3:
+        raise ValueError("item 3 failed")
+    time.sleep(0.05)
+    return i
+
+
+def _kill_self_on_two(i: int) -> int:
+    if i == 2:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return i
+
+
+def test_pool_map_keeps_the_order_of_the_items_over_many_maps():
+    with LocalPool(3) as pool:
+        for n in (0, 1, 10):
+            assert list(pool.map(abs, range(-n, 0))) == [abs(i) for i in range(-n, 0)]
+
+
+def test_pool_map_reraises_a_task_error_and_closes_the_pool():
+    before = _children(os.getpid())
+    pool = LocalPool(2)
+    with pytest.raises(ValueError, match="item 3 failed"):
+        pool.map(_fails_on_three, range(8))
+    time.sleep(0.2)
+    assert not _children(os.getpid()) - before
+    with pytest.raises(ValueError, match="closed"):
+        pool.map(abs, [1])
+
+
+def test_pool_map_reports_a_worker_killed_from_outside():
+    with LocalPool(2) as pool, pytest.raises(WorkerLost, match="item 2"):
+        pool.map(_kill_self_on_two, range(6))
 
 
 def test_closing_a_pool_terminates_busy_workers():
@@ -110,7 +145,7 @@ def test_killing_a_running_proof_leaves_no_worker(tmp_path, sig):
         time.sleep(1.0)
         assert not _alive(workers), f"workers left after {sig.name}"
         err = proc.stderr.read()
-        assert "Traceback" not in err
+        assert "Traceback" not in err, err
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -28,6 +28,8 @@ import sys
 import time
 from typing import TextIO
 
+from controllers.validation import InvalidParameterError
+
 __all__ = ["Progress", "duration"]
 
 BAR_WIDTH = 24
@@ -72,7 +74,7 @@ class Progress:
         clock=time.monotonic,
     ):
         if not total > 0:
-            raise ValueError(f"`total` must be positive, got {total!r}.")
+            raise InvalidParameterError(f"`total` must be positive, got {total!r}.")
         self.label, self.total, self.enabled = label, float(total), bool(enabled)
         self.stream = sys.stderr if stream is None else stream
         if interactive is None:

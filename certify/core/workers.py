@@ -1,12 +1,15 @@
 """Local worker processes that never outlive the run that started them.
 
-:class:`LocalPool` forks ``workers`` processes (fork: the work and what it closes over need not be
-picklable, only each task's arguments and results). Each worker
+:class:`LocalPool` keeps forked processes for many ``map`` calls (the function is pickled by reference,
+the items and results by value); :func:`fork_map` forks for one map, and its task, inherited through fork,
+may be a closure. Each worker
 
 - asks the kernel to send it ``SIGTERM`` when its parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``), and
   also watches its parent itself, exiting within half a second once the parent is gone (other systems,
   or a parent killed between fork and ``prctl``);
-- ignores ``SIGINT``: Ctrl-C reaches the whole process group, and it is the parent's to handle.
+- ignores ``SIGINT``: Ctrl-C reaches the whole process group, and it is the parent's to handle;
+- dies at once on ``SIGTERM`` and ``SIGHUP`` (the default action, not the parent's :func:`exit_on_signals`
+  handlers it inherited through fork, which would unwind the task and report into a closed pipe).
 
 The parent shuts the pool down on every way out of the ``with`` block, including exceptions and the
 ``SystemExit`` that :func:`exit_on_signals` raises for ``SIGTERM`` and ``SIGHUP``, and terminates workers
@@ -23,10 +26,11 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import connection
 
-__all__ = ["LocalPool", "exit_on_signals", "fork_map", "serial_map"]
+from controllers.validation import InvalidParameterError
+
+__all__ = ["LocalPool", "WorkerLost", "exit_on_signals", "fork_map", "serial_map"]
 
 _PR_SET_PDEATHSIG = 1
 
@@ -39,6 +43,8 @@ def serial_map(fn: Callable, items: Iterable) -> Iterator:
 def _die_with(parent: int) -> None:
     """Worker initialiser: exit when ``parent`` is gone (see the module docstring)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for sig in (signal.SIGTERM, signal.SIGHUP):  # not the parent's SystemExit handlers: terminate means die now
+        signal.signal(sig, signal.SIG_DFL)
     if sys.platform.startswith("linux"):
         try:
             ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
@@ -55,32 +61,92 @@ def _die_with(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
+class WorkerLost(RuntimeError):
+    """A worker process ended without answering (killed from outside, or out of memory)."""
+
+
+def _serve(conn, parent: int) -> None:
+    """Worker loop of :class:`LocalPool`: ``(fn, i, item)`` in, ``(i, ok, fn(item) or the exception)`` out."""
+    _die_with(parent)
+    while True:
+        try:
+            message = conn.recv()
+        except EOFError:
+            return
+        if message is None:
+            return
+        fn, i, item = message
+        try:
+            answer = (i, True, fn(item))
+        except Exception as exc:  # re-raised in the parent
+            answer = (i, False, exc)
+        conn.send(answer)
+
+
 class LocalPool:
-    """``workers`` forked processes with an ordered ``map``; a context manager that always cleans up."""
+    """``workers`` forked processes with an ordered ``map``; a context manager that always cleans up.
+
+    Each worker takes the next item as soon as it is free. Anything that goes wrong during a ``map``
+    (a task's exception, Ctrl-C, a lost worker) closes the pool: the workers would otherwise be left
+    with answers nobody reads.
+    """
 
     def __init__(self, workers: int):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ValueError(f"`workers` must be a positive integer, got {workers!r}.")
+            raise InvalidParameterError(f"`workers` must be a positive integer, got {workers!r}.")
         if "fork" not in multiprocessing.get_all_start_methods():
-            raise ValueError("`workers` > 1 needs the fork start method, unavailable on this platform.")
+            raise InvalidParameterError("`workers` > 1 needs the fork start method, unavailable on this platform.")
         self.workers = workers
-        self._pool = ProcessPoolExecutor(
-            workers, mp_context=multiprocessing.get_context("fork"), initializer=_die_with, initargs=(os.getpid(),)
-        )
+        context = multiprocessing.get_context("fork")
+        self._procs: list = []
+        for _ in range(workers):
+            here, there = context.Pipe()
+            p = context.Process(target=_serve, args=(there, os.getpid()), daemon=True)
+            p.start()
+            there.close()
+            self._procs.append((p, here))
 
     def map(self, fn: Callable, items: Iterable) -> Iterator:
-        return self._pool.map(fn, items)
+        """``map(fn, items)`` over the workers; ``fn`` and the items are pickled (``fn`` by reference)."""
+        if not self._procs:
+            raise InvalidParameterError("this pool is closed.")
+        queue = iter(enumerate(items))
+        results, busy = {}, {}
+
+        def feed(conn) -> None:
+            task = next(queue, None)
+            if task is not None:
+                conn.send((fn, *task))
+                busy[conn] = task[0]
+
+        try:
+            for _, conn in self._procs:
+                feed(conn)
+            while busy:
+                for conn in connection.wait(list(busy)):
+                    try:
+                        i, ok, value = conn.recv()
+                    except EOFError:
+                        raise WorkerLost(f"a worker ended while computing item {busy[conn]}.") from None
+                    del busy[conn]
+                    if not ok:
+                        raise value
+                    results[i] = value
+                    feed(conn)
+        except BaseException:
+            self.close()
+            raise
+        return iter([results[i] for i in range(len(results))])
 
     def close(self) -> None:
-        """Stop the workers now: pending tasks are cancelled and the workers terminated first (a worker that
-        saw its queue closed under it would report the broken pipe)."""
-        processes = list(getattr(self._pool, "_processes", {}).values())
-        for p in processes:
+        """Stop the workers now, busy or not."""
+        procs, self._procs = self._procs, []
+        for p, _ in procs:
             if p.is_alive():
                 p.terminate()
-        for p in processes:
+        for p, conn in procs:
             p.join(timeout=2)
-        self._pool.shutdown(wait=False, cancel_futures=True)
+            conn.close()
 
     def __enter__(self) -> LocalPool:
         return self

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.validation import InvalidParameterError
+
 from .forms import FORMS
 from .objectives import ConstantObjective
 from .optimise import bounds
@@ -31,7 +33,7 @@ def certificate_data(evidence) -> dict:
     claims = []
     for item in evidence:
         if not item.minimum.leaves:
-            raise ValueError("the proof kept no boxes: run it with `keep_boxes=True`.")
+            raise InvalidParameterError("the proof kept no boxes: run it with `keep_boxes=True`.")
         charts = [dict(chart=label, lo=lo.tolist(), hi=hi.tolist()) for label, (lo, hi) in item.minimum.leaves.items()]
         claims.append(
             dict(objective=item.objective.spec(), form=item.form, bound=item.bound, strict=item.strict, charts=charts)

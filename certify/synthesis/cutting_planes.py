@@ -24,6 +24,7 @@ family makes ``Vdot < 0`` at those points.
 
 from __future__ import annotations
 
+import enum
 import time
 from dataclasses import dataclass
 from fractions import Fraction
@@ -45,6 +46,7 @@ from controllers.validation import InvalidParameterError, check_positive
 __all__ = [
     "SynthesisOptions",
     "Synthesis",
+    "SynthesisStatus",
     "Infeasibility",
     "synthesise",
     "check_infeasibility",
@@ -107,12 +109,20 @@ class Infeasibility:
     eps: float
 
 
+class SynthesisStatus(enum.StrEnum):
+    """``found``: margin > 0 and no violation on the fresh points; ``infeasible``: margin <= 0 on the samples,
+    with a Farkas certificate that checks; ``not_converged``: neither within the rounds."""
+
+    FOUND = "found"
+    INFEASIBLE = "infeasible"
+    NOT_CONVERGED = "not_converged"
+
+
 @dataclass(frozen=True)
 class Synthesis:
-    """The outcome: ``status`` is ``found`` (margin > 0, no violation on ``validated`` fresh points),
-    ``infeasible`` (margin <= 0 on the samples, with a certificate) or ``not_converged``."""
+    """The outcome of a synthesis (:class:`SynthesisStatus`), the ``V`` found, and the LP's record."""
 
-    status: str
+    status: SynthesisStatus
     lyapunov: Synthesised | None
     eta: float | None
     rounds: int
@@ -364,7 +374,7 @@ def synthesise(
                 bar.close()
                 history.append((common["constraints"], eta, 0))
                 return Synthesis(
-                    "found",
+                    SynthesisStatus.FOUND,
                     Synthesised(base, basis, theta),
                     eta,
                     validated=checked,
@@ -383,7 +393,7 @@ def synthesise(
                 Phi, y = np.concatenate([Phi, _values(base, basis, fy[iy])]), np.concatenate([y, fy[iy]])
     bar.close()
     return Synthesis(
-        "not_converged",
+        SynthesisStatus.NOT_CONVERGED,
         None,
         eta,
         seconds=time.perf_counter() - clock,
@@ -411,7 +421,7 @@ def _infeasible(base, basis, z, y, D, d0, Phi, opts, clock, lp_seconds, history,
     value = check_infeasibility(base, basis, cert)
     ok = value <= 0
     return Synthesis(
-        "infeasible" if ok else "not_converged",
+        SynthesisStatus.INFEASIBLE if ok else SynthesisStatus.NOT_CONVERGED,
         None,
         eta0,
         seconds=time.perf_counter() - clock,
@@ -433,7 +443,7 @@ def _infeasible(base, basis, z, y, D, d0, Phi, opts, clock, lp_seconds, history,
 def _exact(x) -> Fraction:
     """The exact value of a finite ``mpf``."""
     if not mpmath.isfinite(x):
-        raise ValueError("a certificate row is not finite.")
+        raise InvalidParameterError("a certificate row is not finite.")
     sign, man, exp, _ = mpmath.mpf(x)._mpf_  # x = (-1)^sign man 2^exp exactly
     return (-1) ** sign * Fraction(man) * Fraction(2) ** exp
 
@@ -445,9 +455,9 @@ def check_infeasibility(base, basis, cert: Infeasibility) -> Fraction:
     has ``Vdot >= 0`` at one of the certificate's points. A tampered certificate gives ``> 0``.
     """
     if len(cert.y) != len(cert.z) or len(cert.mu) != len(cert.positivity_points):
-        raise ValueError("a certificate needs one multiplier per point.")
+        raise InvalidParameterError("a certificate needs one multiplier per point.")
     if any(v < 0 for v in cert.y + cert.mu) or not any(v > 0 for v in cert.y):
-        raise ValueError("a certificate's multipliers are nonnegative and some y is positive.")
+        raise InvalidParameterError("a certificate's multipliers are nonnegative and some y is positive.")
     K = len(basis)
     total = [Fraction(0)] * K
     rhs = Fraction(0)
