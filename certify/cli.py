@@ -13,6 +13,7 @@ from pathlib import Path
 
 from controllers.plants import PlantBounds
 from controllers.validation import InvalidParameterError
+from reports.model import Verdict
 from reports.output import check_file, check_folder, write_folder, write_json
 
 from .cli_parser import COMMANDS, UsageError, build_parser, check_arguments, prepare
@@ -173,7 +174,7 @@ def _run_paper(args) -> int:
 def _paper_exit(report, strict: bool) -> int:
     """0 once the report is written: its verdicts are its content. With ``strict``, 2 when a statement
     is refuted or uncertified (``confirmed``, ``corrected`` and ``not tested`` pass)."""
-    failed = {s.verdict for s in report.statements} & {"refuted", "uncertified"}
+    failed = {s.verdict for s in report.statements} & {Verdict.REFUTED, Verdict.UNCERTIFIED}
     return EXIT_REFUTED if strict and failed else EXIT_OK
 
 

@@ -10,7 +10,7 @@ counterexample, a Farkas certificate or a simulated run, named in the evidence.
 from __future__ import annotations
 
 from certify.core.results import CheckResult, Status
-from reports.model import Statement
+from reports.model import Statement, Verdict
 from reports.text import gains as fmt_gains
 from reports.text import number, point
 from reports.verdict import controller_name
@@ -25,7 +25,7 @@ def corrections(reference: CheckResult) -> list[Statement]:
         Statement(
             "Section II-D1 (Hong's controller)",
             "V1 = V0^lambda / lambda with lambda = 2/(2r-1)",
-            "corrected",
+            Verdict.CORRECTED,
             "the paper's own identity 1 - lambda = beta_{r-1}/(1 + beta_{r-1}) and the degree of V1 require it "
             "(docs/theory.md §9.1)",
             "lambda = 2/(2r+1) = 1/(1 + beta_{r-1})",
@@ -33,7 +33,7 @@ def corrections(reference: CheckResult) -> list[Statement]:
         Statement(
             "Theorem 1, condition (ii)",
             "z -> d_r V1(z) u0(z) is non negative",
-            "corrected",
+            Verdict.CORRECTED,
             f"the proof needs (kP - 1) d_r V1 u0 <= 0; H2 for the reference tuning: {h2.status.value} "
             "(docs/theory.md §9.2)",
             "d_r V1 u0 <= 0 (non-positive)",
@@ -41,7 +41,7 @@ def corrections(reference: CheckResult) -> list[Statement]:
         Statement(
             "Section II-D2 (Modified Hong's controller)",
             "the power alpha_r/beta_{r-1} inside w_r",
-            "corrected",
+            Verdict.CORRECTED,
             "with it W_r and d_r V1 lack the degrees Theorem 1 needs; the commented form of the paper's source "
             "is consistent (docs/theory.md §9.3)",
             "the power belongs to u0 = -l_r sig(w_r)^(alpha_r/beta_{r-1}) only",
@@ -49,14 +49,14 @@ def corrections(reference: CheckResult) -> list[Statement]:
         Statement(
             "Proof of Theorem 2 (Section II-B, after eq. (7))",
             "Wdot <= -(d/2) W^(1/2)",
-            "corrected",
+            Verdict.CORRECTED,
             "|d_xi W| and W^(2/3) have the same degree, as eq. (7) uses (docs/theory.md §9.4)",
             "Wdot <= -(d/2) W^(2/3)",
         ),
         Statement(
             "Theorem 3 and its proof (Section II-C)",
             "lambda0 = max(phibar/phi*, 1/(gamma_d gamma~)); the reset jump is bounded by D0 gamma~",
-            "corrected",
+            Verdict.CORRECTED,
             "the reset jump does not shrink with lambda or gamma~, so the gain condition (R) is tested: reference "
             f"tuning m_R = {number(t3.reset_margin, 4)} ({t3.status.value}) (docs/theory.md §9.5)",
             "lambda0 = max(phibar/phi*, gammabar/(gamma_d gamma~)); the reset condition (R) "
@@ -65,48 +65,48 @@ def corrections(reference: CheckResult) -> list[Statement]:
         Statement(
             "Proposition 1, eq. (11)",
             "u_st = k_P u0(D_lambda z) - k_I int_0^(lambda t) d_r V1 ds) / gamma_d (a parenthesis missing)",
-            "corrected",
+            Verdict.CORRECTED,
             "the whole bracket is divided by gamma_d, as the proof uses (docs/theory.md §9.6)",
             "u_st = (k_P u0(D_lambda z) - k_I int_0^(lambda t) d_r V1(D_lambda z(s)) ds) / gamma_d",
         ),
         Statement(
             "Theorem 3 (the integral over [[lambda t], lambda t])",
             "[x], not defined",
-            "corrected",
+            Verdict.CORRECTED,
             "the integral restarts at the instants n / lambda (docs/theory.md §9.7)",
             "[x] is the floor: the largest integer not greater than x",
         ),
         Statement(
             "Theorem 1 (Section II-A), used in Section II-D2",
             "V1 is C^1 away from 0, here for the modified Hong controller",
-            "refuted",
+            Verdict.REFUTED,
             "u0 and d_r V1 jump across the switching surface z_r = v_{r-1}; the rigorous stage carries one shared "
             "Filippov parameter there instead (docs/theory.md §7, §9.8)",
         ),
     ]
 
 
-def _h1_verdict(c: CheckResult) -> tuple[str, str]:
+def _h1_verdict(c: CheckResult) -> tuple[Verdict, str]:
     h1 = c.hypotheses.H1
     if h1.status is Status.REFUTED and h1.counterexample is not None:
         ce = h1.counterexample
-        return "refuted", (
+        return Verdict.REFUTED, (
             f"H1 fails at z = {point(ce.point, 5)}: V1dot / V1^(1/2) = {ce.value_high_precision} >= 0 (50 digits)"
         )
-    verdict = "confirmed" if h1.status is Status.CERTIFIED else "uncertified"
+    verdict = Verdict.CONFIRMED if h1.status is Status.CERTIFIED else Verdict.UNCERTIFIED
     return verdict, f"H1 {h1.status.value}, c = {number(h1.c, 4)}"
 
 
-def _family_verdict(c: CheckResult) -> tuple[str, str]:
+def _family_verdict(c: CheckResult) -> tuple[Verdict, str]:
     """Refuted only by an exactly checked Farkas certificate; confirmed only when H1-H3 are certified."""
     h, syn = c.hypotheses, c.synthesis
     if syn["status"] != "found":
-        verdict = "refuted" if h.H1.status is Status.REFUTED else "uncertified"
+        verdict = Verdict.REFUTED if h.H1.status is Status.REFUTED else Verdict.UNCERTIFIED
         return verdict, f"synthesis {syn['status']}: {syn['message']}"
     if h.H1.status is Status.REFUTED:
-        return "refuted", f"the synthesised V fails H1 at z = {point(h.H1.counterexample.point, 5)}"
+        return Verdict.REFUTED, f"the synthesised V fails H1 at z = {point(h.H1.counterexample.point, 5)}"
     proved = all(g.status is Status.CERTIFIED for g in (h.H1, h.H2, h.H3))
-    return ("confirmed" if proved else "uncertified"), (
+    return (Verdict.CONFIRMED if proved else Verdict.UNCERTIFIED), (
         f"V found with margin eta = {number(syn['eta'], 3)}; H1 {h.H1.status.value} (c = {number(h.H1.c, 4)})"
     )
 
@@ -126,7 +126,7 @@ def _runs(paper_runs: list) -> list[Statement]:
             Statement(
                 "Section III (Simulations), Figures 1-6",
                 f"the paper's runs converge with {controller_name(controller)}",
-                "confirmed" if ok else "refuted",
+                Verdict.CONFIRMED if ok else Verdict.REFUTED,
                 f"explicit Euler, h = {h}, {T} s: {evidence}",
             )
         )
@@ -156,7 +156,7 @@ def _claims(checks, synthesised, reference, confirmation, tuning) -> list[Statem
         Statement(
             "Theorem 1",
             "HOST stabilises the chain (reference tuning r = 2, Hong, l = (1, 2))",
-            "confirmed" if t1.status is Status.CERTIFIED else "uncertified",
+            Verdict.CONFIRMED if t1.status is Status.CERTIFIED else Verdict.UNCERTIFIED,
             f"Theorem 1 {t1.status.value}: A = {number(t1.A, 6)}, d = {number(t1.d, 6)}",
         ),
     ]
@@ -166,7 +166,7 @@ def _claims(checks, synthesised, reference, confirmation, tuning) -> list[Statem
             Statement(
                 "Theorem 2",
                 "trajectories respect the certified decay envelope (reference tuning)",
-                "confirmed" if env else "refuted",
+                Verdict.CONFIRMED if env else Verdict.REFUTED,
                 "; ".join(
                     f"within the envelope: {'yes' if s.get('envelope_ok') else 'no'}, settling "
                     f"{number(s.get('settling_time'), 4)} s <= bound {number(s.get('settling_time_bound'), 4)} s"
@@ -176,7 +176,7 @@ def _claims(checks, synthesised, reference, confirmation, tuning) -> list[Statem
         )
     h1 = None if tuning.certificate is None else tuning.certificate.hypotheses.H1
     found = h1 is not None and h1.status is Status.CERTIFIED
-    verdict = "confirmed" if found else "uncertified" if tuning.found else "not tested"
+    verdict = Verdict.CONFIRMED if found else Verdict.UNCERTIFIED if tuning.found else Verdict.NOT_TESTED
     gains = "-" if tuning.gains is None else fmt_gains(tuning.gains)
     out.append(
         Statement(

@@ -16,35 +16,61 @@ Changelog of ``format``:
 
 from __future__ import annotations
 
+import enum
 from dataclasses import asdict, dataclass, field
 
 from certify.core.results import plain
+from controllers.validation import InvalidParameterError
 
 FORMAT = 3
 
-__all__ = ["FORMAT", "PAPER", "Finding", "Statement", "FigureData", "Report"]
+__all__ = ["FORMAT", "PAPER", "Verdict", "FindingStatus", "Finding", "Statement", "FigureData", "Report"]
 
 PAPER = {
     "authors": "Yacine Chitour, Mohamed Harmouche, Salah Laghrouche",
     "title": "Higher order super-twisting algorithm for perturbed chains of integrators of arbitrary order",
 }
 
-VERDICTS = ("confirmed", "refuted", "corrected", "uncertified", "not tested")
 
-FINDINGS = ("certified", "refuted", "sampled", "uncertified", "simulated", "recommended")
+class Verdict(enum.StrEnum):
+    """The run's verdict on a statement of the paper."""
+
+    CONFIRMED = "confirmed"
+    REFUTED = "refuted"
+    CORRECTED = "corrected"  # the tool checks a corrected statement instead (docs/theory.md)
+    UNCERTIFIED = "uncertified"
+    NOT_TESTED = "not tested"
+
+
+class FindingStatus(enum.StrEnum):
+    """How a sentence of the report's verdict was obtained."""
+
+    CERTIFIED = "certified"
+    REFUTED = "refuted"
+    SAMPLED = "sampled"
+    UNCERTIFIED = "uncertified"
+    SIMULATED = "simulated"
+    RECOMMENDED = "recommended"
+
+
+def _member(kind: type[enum.StrEnum], value, what: str):
+    try:
+        return kind(value)
+    except ValueError:
+        choices = ", ".join(repr(m.value) for m in kind)
+        raise InvalidParameterError(f"`{what}` must be one of {choices}, got {value!r}.") from None
 
 
 @dataclass(frozen=True)
 class Finding:
-    """One sentence of the verdict: ``status`` (one of :data:`FINDINGS`) says how it was obtained."""
+    """One sentence of the verdict: ``status`` says how it was obtained."""
 
-    status: str
+    status: FindingStatus
     subject: str
     text: str
 
     def __post_init__(self):
-        if self.status not in FINDINGS:
-            raise ValueError(f"`status` must be one of {', '.join(FINDINGS)}, got {self.status!r}.")
+        object.__setattr__(self, "status", _member(FindingStatus, self.status, "status"))
 
 
 @dataclass(frozen=True)
@@ -54,13 +80,12 @@ class Statement:
 
     source: str  # the paper's printed numbering: section, theorem, equation
     text: str
-    verdict: str
+    verdict: Verdict
     evidence: str
     correction: str = ""
 
     def __post_init__(self):
-        if self.verdict not in VERDICTS:
-            raise ValueError(f"`verdict` must be one of {', '.join(VERDICTS)}, got {self.verdict!r}.")
+        object.__setattr__(self, "verdict", _member(Verdict, self.verdict, "verdict"))
 
 
 @dataclass(frozen=True)

@@ -5,8 +5,11 @@ import html as html_module
 import json
 import re
 
+import pytest
+
+from controllers.validation import InvalidParameterError
 from reports.document import lyapunov_lines, summary_rows
-from reports.model import FORMAT, PAPER, Finding
+from reports.model import FORMAT, PAPER, Finding, FindingStatus, Statement, Verdict
 from reports.text import number, point
 from reports.verdict import PRACTICAL_LIMIT, verdict
 
@@ -161,3 +164,13 @@ def test_a_recommended_tuning_is_called_impractical_from_its_numbers_only(paper_
     assert "--lyapunov synthesised" in big.text and number(PRACTICAL_LIMIT) in big.text
     small = verdict(example, None, [], [], _tuning([1, 2, 4, 40], 12.0))[-1]
     assert "Useless" not in small.text and "--lyapunov synthesised" not in small.text
+
+
+def test_statuses_and_verdicts_are_enum_members_and_unknown_ones_are_input_errors():
+    s = Statement("Theorem 1", "finite-time stability", "refuted", "a point")
+    assert s.verdict is Verdict.REFUTED
+    assert Finding("sampled", "H1", "holds on samples").status is FindingStatus.SAMPLED
+    with pytest.raises(InvalidParameterError, match="'confirmed'"):
+        Statement("Theorem 1", "finite-time stability", "proved", "a point")
+    with pytest.raises(InvalidParameterError, match="'certified'"):
+        Finding("proved", "H1", "holds")
