@@ -10,7 +10,7 @@ from certify.core.problem import Problem
 from certify.core.results import CheckResult
 from certify.rigorous.certificate import certificate_data
 from certify.rigorous.stage import RigorOptions, certify_result
-from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controller
+from certify.sampled.stage import CheckOptions, check_tuning, family_synthesis, lyapunov_controller
 from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions, synthesise
 from certify.synthesis.guided import findings, proof_closed
 from controllers import make_controller
@@ -30,27 +30,26 @@ def certify_tuning(
     options: CheckOptions = CheckOptions(),
     rigor: RigorOptions | None = RigorOptions(),
     *,
-    with_certificate: bool = False,
     lyapunov: str = "hong",
-    synthesis: SynthesisOptions | Synthesis = SynthesisOptions(),
-):
+    synthesis: SynthesisOptions | Synthesis | None = None,
+) -> CheckResult:
     """Sample the constants of Theorems 1-3 and Proposition 1, then (unless ``rigor`` is ``None``)
     prove them on the whole sphere. ``lyapunov``, ``synthesis``: as in :func:`check_tuning`.
 
-    **Returns:** a :class:`~certify.core.results.CheckResult`; with ``with_certificate``, also the
-    re-checkable certificate data of the proved claims (``None`` without the rigorous stage).
+    **Returns:** a :class:`~certify.core.results.CheckResult`; with ``rigor.keep_boxes``, its ``certificate``
+    holds the re-checkable certificate data of the proved claims.
     """
-    result: CheckResult = check_tuning(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis)
-    certificate = None
+    synthesis = family_synthesis(lyapunov, synthesis)
+    result = check_tuning(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis)
     if rigor is not None:
         result, evidence = prove_sampled(result, plant, rigor)
-        if lyapunov == "synthesised" and isinstance(synthesis, SynthesisOptions):
+        if isinstance(synthesis, SynthesisOptions):
             result, evidence = _guided(
                 result, evidence, (order, controller, gains, kP, kI, plant, options), synthesis, rigor
             )
-        if with_certificate and rigor.keep_boxes and evidence is not None:
-            certificate = certificate_data(evidence)
-    return (result, certificate) if with_certificate else result
+        if rigor.keep_boxes and evidence is not None:
+            result = replace(result, certificate=certificate_data(evidence))
+    return result
 
 
 def _guided(result, evidence, check_args, opts: SynthesisOptions, rigor: RigorOptions):

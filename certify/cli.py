@@ -109,7 +109,7 @@ def _run_check(args) -> int:
     check_file(args.json, "--json")
     check_file(args.certificate, "--certificate")
     _check_checkpoint_options(args)
-    result, certificate = certify_tuning(
+    result = certify_tuning(
         args.order,
         args.controller,
         args.gains,
@@ -118,7 +118,6 @@ def _run_check(args) -> int:
         _plant(args),
         options,
         rigor,
-        with_certificate=True,
         lyapunov=args.lyapunov,
         synthesis=_synthesis_options(args),
     )
@@ -126,11 +125,14 @@ def _run_check(args) -> int:
     if args.json is not None:
         write_json(args.json, result.to_dict(), "--json")
     if args.certificate is not None:
-        write_json(args.certificate, certificate, "--certificate")
+        write_json(args.certificate, result.certificate, "--certificate")
     return EXIT_OK if result.holds else EXIT_REFUTED
 
 
 def _synthesis_options(args):
+    """The synthesis options of a synthesised ``V1``; ``None`` for Hong's."""
+    if args.lyapunov == "hong":
+        return None
     from certify.synthesis.cutting_planes import SynthesisOptions
 
     return SynthesisOptions(fresh=args.synthesis_fresh, bound=args.synthesis_bound, seed=args.seed)

@@ -142,7 +142,7 @@ def _reference(reference: dict, confirmation: Sequence[dict]) -> Finding:
     if t2["status"] == "certified":
         text += (
             f", and Theorem 2 for |phi'| <= {number(t2['phi_star'], 4)} lambda, so lambda >= lambda0 = "
-            f"{number(t2['lambda0'], 4)} handles the plant's phibar = {number(plant['phi_dot_max'])}"
+            f"{number(t2['lambda0'], 4)} handles the plant's phibar = {number(plant['phibar'])}"
         )
     else:
         text += f"; Theorem 2 is {t2['status']}"

@@ -14,14 +14,14 @@ from certify.sampled.stage import CheckOptions
 
 @pytest.fixture(scope="module")
 def order_two(tmp_path_factory):
-    result, certificate = certify_tuning(
+    result = certify_tuning(
         2,
         "hong",
         [1.0, 2.0],
         options=CheckOptions(samples=20_000),
         rigor=RigorOptions(seconds=60, keep_boxes=True),
-        with_certificate=True,
     )
+    certificate = result.certificate
     path = tmp_path_factory.mktemp("cert") / "certificate.json"
     path.write_text(json.dumps(certificate))
     return result, certificate, path

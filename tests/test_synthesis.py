@@ -23,6 +23,8 @@ from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controlle
 from certify.simulation.confirmation import certificate_root, check_envelope, converged
 from certify.simulation.loops import ClosedLoop, simulate, sphere_initial_conditions
 from certify.synthesis import cutting_planes as S
+from certify.synthesis.farkas import check_infeasibility
+from certify.synthesis.lp import flow_constraints, positivity_constraints, solve_margin_lp
 from controllers import Weights, components, make_controller
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import HostGains
@@ -148,17 +150,14 @@ def test_cutting_planes_add_violations_until_fresh_samples_show_none():
     assert syn.status == "found" and syn.rounds > 1  # 60 points were not enough: cuts were needed
     assert syn.history[0][2] > 0 and syn.history[-1][2] == 0
     assert syn.constraints > opts.samples + opts.positivity_samples
-    rng = np.random.default_rng(12345)  # an independent fresh set
-    sz, sy = S._violations(
-        base,
-        syn.lyapunov.basis,
-        np.array(syn.lyapunov.theta),
-        syn.eta,
-        S.sample_sphere(base, 50_000, rng).z,
-        subsphere_points(base.weights.p[: base.r - 1], 10_000, rng),
-        opts,
-    )
-    assert np.mean(sz > 0) < 1e-3 and np.mean(sy > 0) < 1e-3
+    # An independent fresh set, checked through the controller interface rather than the LP's rows:
+    # Vdot = V1dot / V^(lam - 1) on the sphere of R^r, F = W_1 (the F part) on the sphere of R^(r-1).
+    rng, V = np.random.default_rng(12345), syn.lyapunov
+    t = V.terms(components(S.sample_sphere(base, 50_000, rng).z))
+    vdot = t.V1dot / np.abs(t.V0) ** (base.exponents.lam - 1)
+    y = subsphere_points(base.weights.p[: base.r - 1], 10_000, rng)
+    F = V.terms(components(np.concatenate([y, np.zeros((len(y), 1))], axis=1))).W[0]
+    assert np.mean(vdot > -syn.eta / 2) < 1e-3 and np.mean(F < opts.eps / 2) < 1e-3
 
 
 @pytest.fixture(scope="module")
@@ -170,12 +169,12 @@ def infeasible():
 def test_infeasible_tuning_comes_with_an_exactly_checked_certificate(infeasible):
     base, syn = infeasible
     assert syn.status == "infeasible" and syn.eta < 0 and syn.certificate_check <= 0
-    assert S.check_infeasibility(base, default_basis(base), syn.infeasibility) <= 0
+    assert check_infeasibility(base, default_basis(base), syn.infeasibility) <= 0
     # The certificate's statement, checked directly: the best theta on its points alone has Vdot >= 0 somewhere.
     cert = syn.infeasibility
-    D, d0 = S._rows(base, default_basis(base), np.array(cert.z))
-    Phi = S._values(base, default_basis(base), np.array(cert.positivity_points))
-    _, eta, _, _, _ = S.solve_margin_lp(D, d0, Phi, FAST, eps=0.0)
+    D, d0 = flow_constraints(base, default_basis(base), np.array(cert.z))
+    Phi = positivity_constraints(base, default_basis(base), np.array(cert.positivity_points))
+    _, eta, _, _, _ = solve_margin_lp(D, d0, Phi, FAST, eps=0.0)
     assert eta <= 0
 
 
@@ -190,9 +189,9 @@ def test_tampered_infeasibility_certificate_is_rejected(infeasible):
         replace(cert, y=tuple(v * (1 + 9 * (i == 0)) for i, v in enumerate(cert.y))),  # one weight changed
     ]
     for t in tampered:
-        assert S.check_infeasibility(base, basis, t) > 0
+        assert check_infeasibility(base, basis, t) > 0
     with pytest.raises(ValueError):
-        S.check_infeasibility(base, basis, replace(cert, y=tuple(-v for v in cert.y)))
+        check_infeasibility(base, basis, replace(cert, y=tuple(-v for v in cert.y)))
 
 
 def test_infeasible_synthesis_refutes_H1_for_the_family():
@@ -225,14 +224,13 @@ def order_two():
         (1.0, 2.0),
         options=CheckOptions(samples=20_000),
         rigor=RigorOptions(seconds=60, progress=False, keep_boxes=True),
-        with_certificate=True,
         lyapunov="synthesised",
         synthesis=FAST,
     )
 
 
 def test_order_two_synthesised_certificate_is_proved_and_rechecks(order_two, tmp_path):
-    result, certificate = order_two
+    result, certificate = order_two, order_two.certificate
     h = result.hypotheses
     assert all(g.status is Status.CERTIFIED for g in (h.H1, h.H2, h.H3, result.theorem1))
     assert result.input["lyapunov"] == "synthesised" and result.synthesis["status"] == "found"
@@ -245,7 +243,7 @@ def test_order_two_synthesised_certificate_is_proved_and_rechecks(order_two, tmp
 def test_host_loop_with_the_synthesised_V1_respects_its_certified_envelope(order_two):
     """The HOST integral term uses d_r V1 of the synthesised V: trajectories of that loop stay below
     W^{1/3}(0) - (d/3) t with the certified A and d."""
-    result, _ = order_two
+    result = order_two
     ctrl, t1 = lyapunov_controller(result), result.theorem1
     h = 2e-3
     sim = simulate(
@@ -331,7 +329,7 @@ def test_a_violation_the_synthesis_missed_guides_the_next_synthesis_to_a_proved_
         "hong",
         (1.0, 2.0, 12.0),
         options=CheckOptions(samples=2000),
-        rigor=RigorOptions(seconds=5, progress=False),
+        rigor=RigorOptions(seconds=60, progress=False),  # converges in about 5 s on an idle machine
         lyapunov="synthesised",
         synthesis=replace(weak, guided_rounds=3),
     )

@@ -4,6 +4,10 @@ import math
 
 import pytest
 
+from certify.api import certify_tuning
+from certify.rigorous.stage import RigorOptions
+from certify.sampled.stage import CheckOptions
+from certify.synthesis.cutting_planes import SynthesisOptions
 from controllers import InvalidParameterError, Weights, make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT, PlantBounds
@@ -65,3 +69,23 @@ def test_paper_plant_constants():
     assert math.isclose(PAPER_PLANT.rho, 1 / 6)
     assert math.isclose(PAPER_PLANT.delta_gamma, 2 * PAPER_PLANT.rho / (1 + PAPER_PLANT.rho))
     assert issubclass(InvalidParameterError, ValueError)
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: CheckOptions(samples=0), "`samples`"),
+        (lambda: RigorOptions(gap=-0.1), "`gap`"),
+        (lambda: SynthesisOptions(fresh=0), "`fresh`"),
+    ],
+)
+def test_bad_options_are_input_errors(make, match):
+    with pytest.raises(InvalidParameterError, match=match):
+        make()
+
+
+def test_a_synthesis_with_hongs_lyapunov_function_is_an_input_error():
+    with pytest.raises(InvalidParameterError, match="`synthesis`"):
+        certify_tuning(2, "hong", (1.0, 2.0), rigor=None, synthesis=SynthesisOptions())
+    with pytest.raises(InvalidParameterError, match="`lyapunov`"):
+        certify_tuning(2, "hong", (1.0, 2.0), rigor=None, lyapunov="quadratic")

@@ -1,10 +1,16 @@
-"""Result objects of a certificate check, and their JSON form (format version 1).
+"""Result objects of a certificate check, and their JSON form (``format``, changelog below).
 
 A status says how a value was obtained: ``sampled`` (extremum over finitely
 many points of the sphere: an optimistic estimate), ``certified`` (proved for
 every point, by the rigorous stage), ``refuted`` (a counterexample, confirmed
 in high precision), ``uncertified`` (the rigorous stage ran out of budget),
 ``not_applicable`` (a hypothesis it depends on failed, or an input is missing).
+
+Changelog of ``format``:
+  1. first version.
+  2. ``input.plant`` under the names of :class:`controllers.plants.PlantBounds` (``gammabar``, ``phibar``,
+     ``phi_M``); each rigorous proof is a :class:`Proof` (outcome, certified bound, best point value, gap,
+     boxes, open leaves); the guided synthesis records its rounds and cuts.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-FORMAT = 1
+FORMAT = 2
 
 __all__ = [
     "Status",
@@ -215,6 +221,7 @@ class CheckResult:
     timings: dict = field(default_factory=dict)
     rigorous: dict | None = None  # how the rigorous stage ran (margin, budget, switching treatment), or None
     synthesis: dict | None = None  # the synthesised Lyapunov function (basis, theta, LP record), or None
+    certificate: dict | None = field(default=None, repr=False)  # re-checkable proof data; its own file, not JSON
 
     @property
     def holds(self) -> bool:
@@ -231,7 +238,9 @@ class CheckResult:
 
     def to_dict(self) -> dict:
         out = {"format": FORMAT}
-        out.update(plain(dataclasses.asdict(self)))
+        fields = dataclasses.asdict(dataclasses.replace(self, certificate=None))
+        del fields["certificate"]
+        out.update(plain(fields))
         h1 = out["hypotheses"]["H1"]
         h1["value"] = self.hypotheses.H1.value
         return out

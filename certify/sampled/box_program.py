@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cvxpy as cp
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
@@ -54,6 +53,8 @@ def largest_box(alpha: np.ndarray, tau: np.ndarray, beta: np.ndarray, c: float) 
     keep = binding_constraints(alpha, tau, beta)
     A = np.column_stack([alpha[keep], tau[keep], c * tau[keep]]) / beta[keep, None]
     scale = 1.0 / A.max(axis=0)  # x = scale * y keeps the program's numbers near 1
+    import cvxpy as cp  # here, not at import: it takes seconds to load
+
     y = cp.Variable(3, pos=True)
     problem = cp.Problem(cp.Maximize(cp.sum(cp.log(y))), [(A * scale) @ y <= 1])
     try:

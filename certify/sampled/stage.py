@@ -10,7 +10,7 @@ which every value is labelled ``sampled``, ``refuted`` or ``not_applicable``
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -66,13 +66,14 @@ def check_tuning(
     plant: PlantBounds = PAPER_PLANT,
     options: CheckOptions = CheckOptions(),
     lyapunov: str = "hong",
-    synthesis: SynthesisOptions | Synthesis = SynthesisOptions(),
+    synthesis: SynthesisOptions | Synthesis | None = None,
 ) -> CheckResult:
     """The sampled certificate of the HOST tuning ``(controller, l = gains, kP, kI)`` for ``plant``.
 
     ``lyapunov``: ``hong`` (Hong's ``V1``) or ``synthesised`` (``V = F + W_r`` found by
-    :func:`certify.synthesis.cutting_planes.synthesise` with ``synthesis``, or given as a :class:`Synthesis` for
-    this controller; the result's ``synthesis`` records it).
+    :func:`certify.synthesis.cutting_planes.synthesise` with ``synthesis`` (default :class:`SynthesisOptions`),
+    or given as a :class:`Synthesis` for this controller; the result's ``synthesis`` records it). ``synthesis``
+    with Hong's ``V1`` is an input error.
 
     **Returns:** a :class:`CheckResult`; hypotheses that fail are ``refuted`` with a counterexample
     confirmed in 50-digit arithmetic, and whatever depends on them is ``not_applicable``.
@@ -97,16 +98,27 @@ def check_integral_gains(
     plant: PlantBounds = PAPER_PLANT,
     options: CheckOptions = CheckOptions(),
     lyapunov: str = "hong",
-    synthesis: SynthesisOptions | Synthesis = SynthesisOptions(),
+    synthesis: SynthesisOptions | Synthesis | None = None,
 ) -> list[CheckResult]:
     """:func:`check_tuning` for each pair ``(kP, kI)`` of ``integral_gains``, in order; each result is the
     one :func:`check_tuning` returns for it. ``V1`` and the hypotheses H1-H3 do not depend on ``kP, kI``
     (docs/theory.md §2): they are sampled, refined and confirmed once for all pairs."""
-    if lyapunov not in LYAPUNOV:
-        raise InvalidParameterError(f"`lyapunov` must be one of {', '.join(LYAPUNOV)}, got {lyapunov!r}.")
+    synthesis = family_synthesis(lyapunov, synthesis)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # singular sets are data here
         base = _sample_hypotheses(order, controller, gains, options, lyapunov, synthesis)
         return [_check(base, float(kP), float(kI), plant) for kP, kI in integral_gains]
+
+
+def family_synthesis(lyapunov: str, synthesis: SynthesisOptions | Synthesis | None):
+    """The synthesis a check of ``lyapunov`` runs: ``None`` for Hong's ``V1`` (where a ``synthesis`` is an
+    input error: there is nothing to synthesise), the given one or the default options otherwise."""
+    if lyapunov not in LYAPUNOV:
+        raise InvalidParameterError(f"`lyapunov` must be one of {', '.join(LYAPUNOV)}, got {lyapunov!r}.")
+    if lyapunov == "hong":
+        if synthesis is not None:
+            raise InvalidParameterError("`synthesis` is for lyapunov='synthesised'; Hong's V1 is not synthesised.")
+        return None
+    return SynthesisOptions() if synthesis is None else synthesis
 
 
 def lyapunov_controller(result: CheckResult):
@@ -197,14 +209,7 @@ def _sample_hypotheses(order, controller, gains, options, lyapunov, synthesis_op
 def _inputs(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> dict:
     i = dict(base.inputs)
     head = {k: i.pop(k) for k in ("order", "controller", "gains")}
-    bounds = dict(
-        gamma_m=plant.gamma_m,
-        gamma_M=plant.gamma_M,
-        gamma_dot_max=plant.gammabar,
-        phi_dot_max=plant.phibar,
-        phi_max=plant.phi_M,
-    )
-    return dict(**head, kP=kP, kI=kI, plant=bounds, **i)
+    return dict(**head, kP=kP, kI=kI, plant=asdict(plant), **i)
 
 
 def _not_applicable(inputs, hyp, th1, why, timings, record) -> CheckResult:

@@ -13,13 +13,9 @@ are added as cutting planes until ``fresh`` new samples show none, and neither d
 maximisation of the violation from the worst of them. Everything
 here is *sampled*: the rigorous stage proves the resulting ``V1`` or not.
 
-When the optimal margin is ``<= 0`` the LP's dual (the multipliers ``y`` of the
-``Vdot`` rows and ``mu`` of the ``F`` rows) is a Farkas certificate: for every
-``theta`` in the box with ``F >= 0`` on the ``y_j``, the margin at the ``z_i``
-is at most ``(-y.Vdot_r - eps sum mu + bound |D^T y - Phi^T mu|_1) / sum y``.
-:func:`check_infeasibility` re-evaluates the rows it involves in 50 digits and
-computes that bound in exact rationals; ``<= 0`` means that no member of the
-family makes ``Vdot < 0`` at those points.
+When the optimal margin is ``<= 0`` the LP's dual is a Farkas certificate, checked in exact
+rationals (:mod:`certify.synthesis.farkas`): no member of the family makes ``Vdot < 0`` at its
+points. The programs themselves are in :mod:`certify.synthesis.lp`.
 """
 
 from __future__ import annotations
@@ -27,30 +23,24 @@ from __future__ import annotations
 import enum
 import time
 from dataclasses import dataclass
-from fractions import Fraction
 
-import cvxpy as cp
-import mpmath
 import numpy as np
 
 from certify.core.conditions import h1_ratio
 from certify.core.progress import Progress
 from certify.core.refine import refine_minimum
 from certify.core.sphere import sample_sphere, subsphere_points
-from certify.sampled.box_program import SolverError
+from certify.synthesis.farkas import Infeasibility, check_infeasibility
+from certify.synthesis.lp import flow_constraints, positivity_constraints, smallest_theta, solve_margin_lp
 from controllers import components
-from controllers.arith.floats import mpmath_namespace
-from controllers.synthesised import Synthesised, default_basis, flow_rows
+from controllers.synthesised import Synthesised, default_basis
 from controllers.validation import InvalidParameterError, check_positive
 
 __all__ = [
     "SynthesisOptions",
     "Synthesis",
     "SynthesisStatus",
-    "Infeasibility",
     "synthesise",
-    "check_infeasibility",
-    "solve_margin_lp",
 ]
 
 
@@ -95,18 +85,6 @@ class SynthesisOptions:
             raise InvalidParameterError(f"`keep` must lie in (0, 1], got {self.keep!r}.")
         for name in ("bound", "eps", "eta_max"):
             check_positive(name, getattr(self, name))
-
-
-@dataclass(frozen=True)
-class Infeasibility:
-    """A Farkas certificate on the points it involves (``z`` on ``S^{r-1}``... see the module docstring)."""
-
-    z: tuple  # points of the sphere of R^r with y > 0
-    y: tuple
-    positivity_points: tuple  # points of the sphere of R^{r-1} with mu > 0
-    mu: tuple
-    bound: float
-    eps: float
 
 
 class SynthesisStatus(enum.StrEnum):
@@ -170,19 +148,6 @@ class Synthesis:
         return out
 
 
-def _solve(problem, opts, what):
-    # cvxpy's HIGHS interface builds a highspy object, which prints a banner before any option reaches it;
-    # SciPy's HiGHS (cvxpy's SCIPY interface, method "highs") prints only when `disp` is set.
-    extra = {"scipy_options": {"method": "highs", "disp": False}} if opts.solver == "SCIPY" else {}
-    try:
-        # The SciPy backend canonicalises a dense 10^5 x 100 matrix in about half the default's time.
-        problem.solve(solver=getattr(cp, opts.solver), canon_backend=cp.SCIPY_CANON_BACKEND, **extra)
-    except cp.error.SolverError as exc:
-        raise SolverError(f"the {what} failed in {opts.solver}: {exc}") from None
-    if problem.status != cp.OPTIMAL:
-        raise SolverError(f"the {what} ended with status {problem.status!r}, not 'optimal'.")
-
-
 def _off_switching(base, z: np.ndarray) -> np.ndarray:
     """Points to keep: for a switching controller ``Vdot`` is set-valued on ``z_r = v_{r-1}`` (docs/theory.md §7),
     so points within rounding of that surface (where float and 50-digit evaluations may take different
@@ -190,66 +155,19 @@ def _off_switching(base, z: np.ndarray) -> np.ndarray:
     return ~base.near_switching(components(z))
 
 
-def _rows(base, basis, z):
-    """``(D, d0)``: ``Vdot = D theta + d0`` at the points ``z`` (N, r)."""
-    _, flows, _, flow_r = flow_rows(base, basis, components(z))
-    D = np.column_stack(flows) if flows else np.zeros((len(z), 0))
-    return D, np.asarray(flow_r, dtype=float)
-
-
-def _values(base, basis, y):
-    """``Phi``: ``F = Phi theta`` at the points ``y`` (N, r-1)."""
-    z = np.concatenate([y, np.zeros((len(y), 1))], axis=1)
-    values, _, _, _ = flow_rows(base, basis, components(z))
-    return np.column_stack(values) if values else np.zeros((len(y), 0))
-
-
-def solve_margin_lp(D, d0, Phi, opts: SynthesisOptions, eps=None):
-    """The LP of the module docstring: ``(theta, eta, y, mu, seconds)``; ``SolverError`` unless OPTIMAL."""
-    eps = opts.eps if eps is None else eps
-    K = D.shape[1]
-    theta, eta = cp.Variable(K), cp.Variable()
-    flow = [D @ theta + d0 + eta <= 0] if K else [d0 + eta <= 0]
-    cons = flow + [eta <= opts.eta_max]
-    if K:
-        cons += [Phi @ theta >= eps, cp.abs(theta) <= opts.bound]
-    problem = cp.Problem(cp.Maximize(eta), cons)
-    clock = time.perf_counter()
-    _solve(problem, opts, "synthesis LP")
-    seconds = time.perf_counter() - clock
-    th = np.asarray(theta.value, dtype=float) if K else np.zeros(0)
-    y = np.maximum(np.asarray(flow[0].dual_value, dtype=float).reshape(-1), 0.0)
-    mu = np.maximum(np.asarray(cons[2].dual_value, dtype=float).reshape(-1), 0.0) if K else np.zeros(0)
-    return th, float(eta.value), y, mu, seconds
-
-
-def smallest_theta(D, d0, Phi, opts: SynthesisOptions, eta: float) -> np.ndarray:
-    """The ``theta`` of least ``|theta|_1`` with margin ``eta`` (a second LP): small, sparse
-    coefficients keep ``F`` free of large cancelling terms, which interval enclosures overestimate."""
-    K = D.shape[1]
-    if K == 0:
-        return np.zeros(0)
-    theta = cp.Variable(K)
-    cons = [D @ theta + d0 + eta <= 0, Phi @ theta >= opts.eps, cp.abs(theta) <= opts.bound]
-    problem = cp.Problem(cp.Minimize(cp.norm1(theta)), cons)
-    _solve(problem, opts, "regularising LP")
-    return np.asarray(theta.value, dtype=float)
-
-
 def _violations(base, basis, theta, eta, z, y, opts, chunk=100_000):
     """Scores ``> 0`` where a point violates a constraint at half margin: ``Vdot + eta/2`` on ``z``
     and ``eps/2 - F`` on ``y``."""
 
     def vdot(part):
-        D, d0 = _rows(base, basis, part)
-        return D @ theta + d0
+        D, d0 = flow_constraints(base, basis, part)
+        return D @ theta + d0 + eta / 2
 
-    sz = np.concatenate([vdot(z[i : i + chunk]) + eta / 2 for i in range(0, len(z), chunk)]) if len(z) else np.zeros(0)
-    sy = (
-        np.concatenate([opts.eps / 2 - _values(base, basis, y[i : i + chunk]) @ theta for i in range(0, len(y), chunk)])
-        if len(y)
-        else np.zeros(0)
-    )
+    def shortfall(part):
+        return opts.eps / 2 - positivity_constraints(base, basis, part) @ theta
+
+    sz = np.concatenate([vdot(z[i : i + chunk]) for i in range(0, len(z), chunk)]) if len(z) else np.zeros(0)
+    sy = np.concatenate([shortfall(y[i : i + chunk]) for i in range(0, len(y), chunk)]) if len(y) else np.zeros(0)
     return np.nan_to_num(sz, nan=np.inf), np.nan_to_num(sy, nan=np.inf)
 
 
@@ -344,8 +262,8 @@ def synthesise(
         y = subsphere_points(base.weights.p[: r - 1], opts.positivity_samples, rng) if r > 1 else np.zeros((0, 0))
         if r > 1 and positivity_cuts is not None and len(positivity_cuts):
             y = np.concatenate([np.asarray(positivity_cuts, dtype=float).reshape(-1, r - 1), y])
-        D, d0 = _rows(base, basis, z)
-        Phi = _values(base, basis, y) if r > 1 else np.zeros((0, len(basis)))
+        D, d0 = flow_constraints(base, basis, z)
+        Phi = positivity_constraints(base, basis, y) if r > 1 else np.zeros((0, len(basis)))
         # Rows that are not finite (the printed modified Hong is singular on {w_{r-1} = 0}) constrain
         # nothing; the fresh samples still count such points as violations, so the loop cannot succeed there.
         finite = np.all(np.isfinite(D), axis=1) & np.isfinite(d0)
@@ -386,11 +304,11 @@ def synthesise(
                 )
             history.append((common["constraints"], eta, bad))
             iz, iy = _worst(sz, opts.cuts), _worst(sy, opts.cuts)
-            Dz, dz = _rows(base, basis, fz[iz])
+            Dz, dz = flow_constraints(base, basis, fz[iz])
             keep = np.all(np.isfinite(Dz), axis=1) & np.isfinite(dz)
             D, d0, z = np.concatenate([D, Dz[keep]]), np.concatenate([d0, dz[keep]]), np.concatenate([z, fz[iz][keep]])
             if len(iy):
-                Phi, y = np.concatenate([Phi, _values(base, basis, fy[iy])]), np.concatenate([y, fy[iy]])
+                Phi, y = np.concatenate([Phi, positivity_constraints(base, basis, fy[iy])]), np.concatenate([y, fy[iy]])
     bar.close()
     return Synthesis(
         SynthesisStatus.NOT_CONVERGED,
@@ -438,41 +356,3 @@ def _infeasible(base, basis, z, y, D, d0, Phi, opts, clock, lp_seconds, history,
         ),
         **common,
     )
-
-
-def _exact(x) -> Fraction:
-    """The exact value of a finite ``mpf``."""
-    if not mpmath.isfinite(x):
-        raise InvalidParameterError("a certificate row is not finite.")
-    sign, man, exp, _ = mpmath.mpf(x)._mpf_  # x = (-1)^sign man 2^exp exactly
-    return (-1) ** sign * Fraction(man) * Fraction(2) ** exp
-
-
-def check_infeasibility(base, basis, cert: Infeasibility) -> Fraction:
-    """The Farkas bound on the margin, in exact rationals from 50-digit values of the involved rows.
-
-    ``<= 0``: every ``theta`` with ``|theta_k| <= bound`` and ``F >= eps`` at the positivity points
-    has ``Vdot >= 0`` at one of the certificate's points. A tampered certificate gives ``> 0``.
-    """
-    if len(cert.y) != len(cert.z) or len(cert.mu) != len(cert.positivity_points):
-        raise InvalidParameterError("a certificate needs one multiplier per point.")
-    if any(v < 0 for v in cert.y + cert.mu) or not any(v > 0 for v in cert.y):
-        raise InvalidParameterError("a certificate's multipliers are nonnegative and some y is positive.")
-    K = len(basis)
-    total = [Fraction(0)] * K
-    rhs = Fraction(0)
-    with mpmath.workdps(50):
-        for point, yi in zip(cert.z, cert.y):
-            mp = tuple(mpmath.mpf(float(c)) for c in point)
-            _, flows, _, flow_r = flow_rows(base, basis, mp, mpmath_namespace)
-            yi = Fraction(yi)
-            rhs -= yi * _exact(flow_r)
-            total = [t + yi * _exact(f) for t, f in zip(total, flows)]
-        for point, mi in zip(cert.positivity_points, cert.mu):
-            mp = tuple(mpmath.mpf(float(c)) for c in point) + (mpmath.mpf(0),)
-            values, _, _, _ = flow_rows(base, basis, mp, mpmath_namespace)
-            mi = Fraction(mi)
-            rhs -= mi * Fraction(cert.eps)
-            total = [t - mi * _exact(v) for t, v in zip(total, values)]
-    bound = Fraction(cert.bound)
-    return (rhs + bound * sum(abs(t) for t in total)) / sum(Fraction(v) for v in cert.y)
