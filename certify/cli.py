@@ -13,6 +13,7 @@ from pathlib import Path
 
 from controllers.plants import PlantBounds
 from controllers.validation import InvalidParameterError
+from reports.model import Verdict
 from reports.output import check_file, check_folder, write_folder, write_json
 
 from .cli_parser import COMMANDS, UsageError, build_parser, check_arguments, prepare
@@ -119,7 +120,7 @@ def _run_check(args) -> int:
     check_file(args.json, "--json")
     check_file(args.certificate, "--certificate")
     _check_checkpoint_options(args)
-    result, certificate = certify_tuning(
+    result = certify_tuning(
         args.order,
         args.controller,
         args.gains,
@@ -128,7 +129,6 @@ def _run_check(args) -> int:
         _plant(args),
         options,
         rigor,
-        with_certificate=True,
         lyapunov=args.lyapunov,
         synthesis=_synthesis_options(args),
     )
@@ -136,11 +136,14 @@ def _run_check(args) -> int:
     if args.json is not None:
         write_json(args.json, result.to_dict(), "--json")
     if args.certificate is not None:
-        write_json(args.certificate, certificate, "--certificate")
+        write_json(args.certificate, result.certificate, "--certificate")
     return EXIT_OK if result.holds else EXIT_REFUTED
 
 
 def _synthesis_options(args):
+    """The synthesis options of a synthesised ``V1``; ``None`` for Hong's."""
+    if args.lyapunov == "hong":
+        return None
     from certify.synthesis.cutting_planes import SynthesisOptions
 
     return SynthesisOptions(fresh=args.synthesis_fresh, bound=args.synthesis_bound, seed=args.seed)
@@ -184,7 +187,7 @@ def _run_paper(args) -> int:
 def _paper_exit(report, strict: bool) -> int:
     """0 once the report is written: its verdicts are its content. With ``strict``, 2 when a statement
     is refuted or uncertified (``confirmed``, ``corrected`` and ``not tested`` pass)."""
-    failed = {s.verdict for s in report.statements} & {"refuted", "uncertified"}
+    failed = {s.verdict for s in report.statements} & {Verdict.REFUTED, Verdict.UNCERTIFIED}
     return EXIT_REFUTED if strict and failed else EXIT_OK
 
 

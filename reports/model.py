@@ -19,33 +19,58 @@ from __future__ import annotations
 import enum
 from dataclasses import asdict, dataclass, field
 
-import numpy as np
+from certify.core.results import plain
+from controllers.validation import InvalidParameterError
 
 FORMAT = 3
 
-__all__ = ["FORMAT", "PAPER", "Finding", "Statement", "FigureData", "Report", "plain"]
+__all__ = ["FORMAT", "PAPER", "Verdict", "FindingStatus", "Finding", "Statement", "FigureData", "Report"]
 
 PAPER = {
     "authors": "Yacine Chitour, Mohamed Harmouche, Salah Laghrouche",
     "title": "Higher order super-twisting algorithm for perturbed chains of integrators of arbitrary order",
 }
 
-VERDICTS = ("confirmed", "refuted", "corrected", "uncertified", "not tested")
 
-FINDINGS = ("certified", "refuted", "sampled", "uncertified", "simulated", "recommended")
+class Verdict(enum.StrEnum):
+    """The run's verdict on a statement of the paper."""
+
+    CONFIRMED = "confirmed"
+    REFUTED = "refuted"
+    CORRECTED = "corrected"  # the tool checks a corrected statement instead (docs/theory.md)
+    UNCERTIFIED = "uncertified"
+    NOT_TESTED = "not tested"
+
+
+class FindingStatus(enum.StrEnum):
+    """How a sentence of the report's verdict was obtained."""
+
+    CERTIFIED = "certified"
+    REFUTED = "refuted"
+    SAMPLED = "sampled"
+    UNCERTIFIED = "uncertified"
+    SIMULATED = "simulated"
+    RECOMMENDED = "recommended"
+
+
+def _member(kind: type[enum.StrEnum], value, what: str):
+    try:
+        return kind(value)
+    except ValueError:
+        choices = ", ".join(repr(m.value) for m in kind)
+        raise InvalidParameterError(f"`{what}` must be one of {choices}, got {value!r}.") from None
 
 
 @dataclass(frozen=True)
 class Finding:
-    """One sentence of the verdict: ``status`` (one of :data:`FINDINGS`) says how it was obtained."""
+    """One sentence of the verdict: ``status`` says how it was obtained."""
 
-    status: str
+    status: FindingStatus
     subject: str
     text: str
 
     def __post_init__(self):
-        if self.status not in FINDINGS:
-            raise ValueError(f"`status` must be one of {', '.join(FINDINGS)}, got {self.status!r}.")
+        object.__setattr__(self, "status", _member(FindingStatus, self.status, "status"))
 
 
 @dataclass(frozen=True)
@@ -55,13 +80,12 @@ class Statement:
 
     source: str  # the paper's printed numbering: section, theorem, equation
     text: str
-    verdict: str
+    verdict: Verdict
     evidence: str
     correction: str = ""
 
     def __post_init__(self):
-        if self.verdict not in VERDICTS:
-            raise ValueError(f"`verdict` must be one of {', '.join(VERDICTS)}, got {self.verdict!r}.")
+        object.__setattr__(self, "verdict", _member(Verdict, self.verdict, "verdict"))
 
 
 @dataclass(frozen=True)
@@ -99,21 +123,3 @@ class Report:
         out.update(asdict(self))
         out["figures"] = [dict(asdict(f), file=f.file, data=None) for f in self.figures]
         return plain(out)
-
-
-def plain(obj):
-    """A JSON-ready copy: enums to values, numpy scalars and arrays to Python numbers and lists,
-    tuples to lists, NaN and infinities to None."""
-    if isinstance(obj, dict):
-        return {k: plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple, np.ndarray)):
-        return [plain(v) for v in obj]
-    if isinstance(obj, enum.Enum):
-        return obj.value
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if np.isfinite(obj) else None
-    return obj
