@@ -66,7 +66,8 @@ class Proof:
     """The rigorous stage's record of one certified extremum (:func:`certify.rigorous.optimise.minimise`).
 
     ``statement``: what was proved (or tried) on the whole sphere; ``outcome``: ``converged`` (the gap was
-    reached), ``budget`` (the budget ran out first: ``bound`` is still certified) or ``refuted`` (a point
+    reached), ``budget`` (the budget ran out first: ``bound`` is still certified), ``stuck`` (leaves that cannot be
+    halved any more kept the gap from being reached: ``bound`` is still certified) or ``refuted`` (a point
     violates the statement: ``point``, ``chart``, ``value``); ``bound``: the certified bound of the constant
     (a lower bound for a minimum, an upper bound for a maximum; ``None`` when none is finite); ``best``: the
     best value attained at a point (the other side); ``gap = |best - bound| / |best|``; ``worst``, for a proof
