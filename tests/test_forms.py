@@ -90,6 +90,7 @@ def check_chart(task) -> dict:
     pair_box = np.concatenate([c * BOXES + np.repeat(np.arange(BOXES), POINTS) for c in range(clusters)])
     pair_point = np.concatenate([c * POINTS + np.tile(np.arange(POINTS), BOXES) for c in range(clusters)])
     forms = {form: enclose(f, lo, hi, form=form) for form in FORMS}
+    forms["monotone, decoupled"] = enclose(f, lo, hi, form="monotone", decouple=True)
     choices = box_choices(f, lo, hi)
     failures, skipped = _exact_failures(f, pts, lo, hi, (pair_box, pair_point), forms, choices)
     float_failures, floats = _float_failures(f, lo, hi, forms, choices, rng)
@@ -221,6 +222,25 @@ def test_monotone_faces_keep_the_parent_boxes_switching_choices():
     assert -2.0 - 1e-12 <= mono.lo[0] <= -2.0  # the box's function s - x at the face (1, -1)
     (own,) = enclose(_switched, np.array([[1.0, -1.0]]), np.array([[1.0, -1.0]]), form="natural")
     assert own.lo[0] == 0.0  # the face with its own choice: what an unreplayed evaluation would have used
+
+
+def test_the_monotonicity_test_refines_only_the_ends_and_rows_asked_for():
+    """``ends``/``thresholds``: a lower end is refined as by the full test where it is below the threshold and
+    left as the centred form gives it elsewhere; an upper end not asked for stays the centred one."""
+    rng = np.random.default_rng(3)
+    centre = rng.uniform(-1.0, 1.0, (400, 2))
+    width = rng.uniform(0.01, 0.5, (400, 1))
+    lo, hi = centre - width, centre + width
+    full = enclose(_smooth, lo, hi, form="monotone")
+    centred = enclose(_smooth, lo, hi, form="centred")
+    t = float(np.median(centred[0].lo))
+    part = enclose(_smooth, lo, hi, form="monotone", ends=["lo", None], thresholds=[t, None])
+    below = centred[0].lo < t
+    assert below.any() and (~below).any()
+    assert np.array_equal(part[0].lo[below], full[0].lo[below])
+    assert np.array_equal(part[0].lo[~below], centred[0].lo[~below])
+    assert np.array_equal(part[0].hi, centred[0].hi) and np.array_equal(part[1].lo, centred[1].lo)
+    assert (full[0].lo[below] > centred[0].lo[below]).any()  # the test did refine something
 
 
 # -- proofs with the forms -------------------------------------------------------------------------------

@@ -5,6 +5,8 @@ valid bound."""
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import mpmath
 import numpy as np
 import pytest
@@ -16,6 +18,7 @@ from certify.core.problem import Problem
 from certify.rigorous.charts import box_params, extended_charts, point_params, sphere_charts
 from certify.rigorous.objectives import Constant, ConstantObjective, Sense
 from certify.rigorous.optimise import Outcome, SignClaim, bounds, lower_bound, minimise, point_upper_bound
+from certify.rigorous.prover import Prover
 from certify.sampled.stage import CheckOptions, check_tuning
 from controllers import make_controller
 from controllers.arith.floats import mpmath_namespace
@@ -306,8 +309,8 @@ def test_more_budget_never_weakens_a_certified_bound(hong2):
     assert 0 < previous <= res.theorem1.d
 
 
-@pytest.mark.parametrize("split", ["collapse", "widest"])
-def test_theorem1_decay_reaches_the_gap_with_both_split_rules(hong2, split):
+@pytest.mark.parametrize("split", ["smear", "collapse", "widest"])
+def test_theorem1_decay_reaches_the_gap_with_every_split_rule(hong2, split):
     ctrl, res = hong2
     m = minimise(
         ConstantObjective(Constant.DECAY, ctrl, HostGains(1, 1), A=res.theorem1.A),
@@ -385,6 +388,51 @@ def test_kept_leaves_tile_every_chart_and_each_bounds_the_minimum(hong2):
         assert np.all(lo >= chart.lo) and np.all(hi <= chart.hi) and np.all(lo < hi)
         assert np.prod(hi - lo, axis=1).sum() == pytest.approx(np.prod(chart.hi - chart.lo), rel=1e-12)
         assert np.all(bounds(obj, chart, lo, hi, "monotone") >= m.lower)  # the form the search used
+
+
+class _OnAStratum:
+    """``f = |p_0|^(1/8)`` on the charts of the sphere of ``R^2``: its minimum 0 lies on the stratum ``zhat_j = 0``
+    only, a face of every box bisection makes (never a box centre)."""
+
+    name = "stratum"
+
+    def charts(self):
+        return sphere_charts(2, False)
+
+    def ratio(self, chart, params, xp=ixp):
+        return xp.pow_abs(params[0], Fraction(1, 8)), None
+
+
+def test_the_point_search_evaluates_the_strata_the_boxes_meet():
+    m = minimise(_OnAStratum(), gap=0.5, max_boxes=2_000)
+    assert m.upper == 0.0 and m.point[0] == 0.0
+
+
+def test_an_unfinished_search_says_where_its_bound_comes_from(hong2):
+    ctrl, res = hong2
+    obj = ConstantObjective(Constant.DECAY, ctrl, HostGains(1, 1), A=res.theorem1.A)
+    m = minimise(obj, gap=1e-9, max_boxes=3_000)
+    w = m.worst
+    assert m.outcome is Outcome.BUDGET and w is not None and w.bound == m.lower
+    lo, hi, point = np.array(w.lo), np.array(w.hi), np.array(w.point)
+    assert np.all(lo <= point) and np.all(point <= hi) and w.bound <= w.value
+    chart = next(c for c in obj.charts() if c.label == w.chart)
+    exact = obj.exact(chart, w.point)  # 50 digits, between the box's bound and the point's enclosure
+    assert mpmath.mpf(w.bound) <= exact <= mpmath.mpf(w.value)
+    prover = Prover(
+        Problem(ctrl, HostGains(1, 1), PAPER_PLANT),
+        gap=1e-9,
+        seconds=60,
+        max_boxes=3_000,
+        keep=False,
+        executor_map=map,
+        progress=False,
+    )
+    _, proof = prover(obj, "d(A)", SignClaim(0.0))
+    assert proof.worst["bound"] == proof.bound and len(proof.worst["value"].replace("-", "").split(".")[1]) >= 40
+    assert mpmath.mpf(proof.worst["bound"]) <= mpmath.mpf(proof.worst["value"])
+    assert _on_sphere(np.array(proof.worst["point"]))
+    assert minimise(obj, gap=0.05).worst is None  # a converged search has nothing to explain
 
 
 def test_charts_cover_the_faces():

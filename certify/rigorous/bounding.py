@@ -6,7 +6,7 @@ step of :func:`certify.rigorous.optimise.minimise` computes, and what a certific
   and the first-order form is spent only on the boxes it leaves below the target.
 - :func:`split_axes`: the side of each box to halve next (the first-order smear, or the widest side).
 - :func:`point_values`: sound upper bounds of ``f`` at points (so of its minimum), at the points given and,
-  where a box straddles a coordinate hyperplane ``zhat_j = 0``, at its centre projected onto that stratum
+  where a box meets a coordinate hyperplane ``zhat_j = 0``, at its centre projected onto that stratum
   (a violation can live on a stratum only).
 """
 
@@ -147,21 +147,21 @@ def split_axes(smear: np.ndarray | None, lo: np.ndarray, hi: np.ndarray, split: 
 
 
 def _strata(chart: Chart, lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """``points`` projected onto the coordinate hyperplanes ``zhat_j = 0`` their boxes straddle: onto each one,
-    and onto all of them at once where there are several."""
+    """``points`` projected onto the coordinate hyperplanes ``zhat_j = 0`` their boxes meet (bisection puts 0 on
+    a face of the boxes, never inside): onto each one, and onto all of them at once where there are several."""
     free = chart.r - 1  # the chart's free zhat coordinates come first
-    straddles = (lo[:, :free] < 0) & (hi[:, :free] > 0)
-    if not straddles.any():
+    meets = (lo[:, :free] <= 0) & (hi[:, :free] >= 0)
+    if not meets.any():
         return np.empty((0, lo.shape[1]))
     out = []
     for j in range(free):
-        rows = np.flatnonzero(straddles[:, j])
+        rows = np.flatnonzero(meets[:, j])
         p = points[rows].copy()
         p[:, j] = 0.0
         out.append(p)
-    several = np.flatnonzero(straddles.sum(axis=1) > 1)
+    several = np.flatnonzero(meets.sum(axis=1) > 1)
     p = points[several].copy()
-    p[:, :free] = np.where(straddles[several], 0.0, p[:, :free])
+    p[:, :free] = np.where(meets[several], 0.0, p[:, :free])
     out.append(p)
     return np.concatenate(out)
 
