@@ -1,6 +1,7 @@
 """The rigorous engine's targets on this machine (docs/theory.md §6), each beside the natural form, same run.
 
-Box counts are the machine-independent measure; times are wall clock on a shared machine (indicative).
+Box counts are the machine-independent measure; times are wall clock on a shared machine (indicative), with the
+CPU time of this process beside them (all of it with ``--workers 1``; the driver's share with a pool).
 
 - ``r2``: Hong, l = (1, 2), kP = kI = 1: Theorem 1's d(A), ``d_cert / d_sampled`` (target >= 0.99 in <= 1 s);
 - ``r3``: Hong, l = (1, 2, 40): Theorem 1's d(A) at the gap (target 1% in <= 10 s);
