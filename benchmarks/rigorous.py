@@ -35,12 +35,12 @@ HONG = {"r2": (1.0, 2.0), "r3": (1.0, 2.0, 40.0)}
 
 def run(label, objective, args, executor_map, claim=None, **options):
     """One minimisation, printed on one line; returns it and its wall time."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     m = minimise(objective, gap=args.gap, claim=claim, seconds=args.seconds, executor_map=executor_map, **options)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     print(
         f"  {label:<34} {m.outcome.value:<9} bound {m.lower:>12.6g}  best {m.upper:>12.6g}  gap {m.gap:8.3%}"
-        f"  {m.boxes:>10} boxes  {wall:8.2f} s",
+        f"  {m.boxes:>10} boxes  {wall:8.2f} s ({cpu:.2f} s CPU here)",
         flush=True,
     )
     return m, wall
