@@ -429,7 +429,12 @@ def test_an_unfinished_search_says_where_its_bound_comes_from(hong2):
         progress=False,
     )
     _, proof = prover(obj, "d(A)", SignClaim(0.0))
-    assert proof.worst["bound"] == proof.bound and len(proof.worst["value"].replace("-", "").split(".")[1]) >= 40
+    assert proof.worst["bound"] == proof.bound
+    with mpmath.workdps(50):  # 50 correct digits, not a float's binary expansion printed to 50 digits
+        chart = next(c for c in obj.charts() if c.label == proof.worst["chart"])
+        exact = obj.exact(chart, proof.worst["params"])
+        assert abs(mpmath.mpf(proof.worst["value"]) - exact) <= mpmath.mpf(10) ** -45 * abs(exact)
+        assert abs(exact - mpmath.mpf(float(exact))) > 0  # not a float
     assert mpmath.mpf(proof.worst["bound"]) <= mpmath.mpf(proof.worst["value"])
     assert _on_sphere(np.array(proof.worst["point"]))
     assert minimise(obj, gap=0.05).worst is None  # a converged search has nothing to explain

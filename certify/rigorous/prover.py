@@ -176,10 +176,8 @@ class Prover:
         chart = next(c for c in objective.charts() if c.label == w.chart)
         found = dict(chart=w.chart, lo=list(w.lo), hi=list(w.hi), bound=sign * w.bound)
         if w.point:
-            exact = objective.exact(chart, w.point)
-            found.update(
-                params=list(w.point),
-                point=[float(x) for x in chart.point(np.asarray(w.point))],
-                value=mpmath.nstr(sign * exact, 50) if mpmath.isfinite(exact) else "undefined",
-            )
+            with mpmath.workdps(50):  # the sign too: at the default precision it would round to 53 bits
+                exact = objective.exact(chart, w.point)
+                value = mpmath.nstr(sign * exact, 50) if mpmath.isfinite(exact) else "undefined"
+            found.update(params=list(w.point), point=[float(x) for x in chart.point(np.asarray(w.point))], value=value)
         return found
