@@ -43,6 +43,10 @@ def run(label, objective, args, executor_map, claim=None, **options):
         f"  {m.boxes:>10} boxes  {wall:8.2f} s ({cpu:.2f} s CPU here)",
         flush=True,
     )
+    if m.worst is not None:  # where the bound of an unfinished search comes from
+        w = m.worst
+        box = ", ".join(f"[{a:.6g}, {b:.6g}]" for a, b in zip(w.lo, w.hi))
+        print(f"    worst leaf: {w.chart}, box {box}, bound {w.bound:.6g}; best point there {w.point}: {w.value:.6g}")
     return m, wall
 
 
