@@ -40,12 +40,14 @@ def certify_tuning(
     holds the re-checkable certificate data of the proved claims.
     """
     synthesis = family_synthesis(lyapunov, synthesis)
-    result = check_tuning(order, controller, gains, kP, kI, plant, options, lyapunov, synthesis)
+    result = check_tuning(
+        order, controller, gains, kP=kP, kI=kI, plant=plant, options=options, lyapunov=lyapunov, synthesis=synthesis
+    )
     if rigor is not None:
         result, evidence = prove_sampled(result, plant, rigor)
         if isinstance(synthesis, SynthesisOptions):
             result, evidence = _guided(
-                result, evidence, (order, controller, gains, kP, kI, plant, options), synthesis, rigor
+                result, evidence, (order, controller, gains, kP, kI, plant, options), opts=synthesis, rigor=rigor
             )
         if rigor.keep_boxes and evidence is not None:
             result = replace(result, certificate=certificate_data(evidence))
@@ -70,7 +72,9 @@ def _guided(result, evidence, check_args, opts: SynthesisOptions, rigor: RigorOp
             cuts=np.array(cuts).reshape(-1, order),
             positivity_cuts=np.array(positivity).reshape(-1, max(order - 1, 0)),
         )
-        result = check_tuning(order, controller, gains, kP, kI, plant, options, "synthesised", syn)
+        result = check_tuning(
+            order, controller, gains, kP=kP, kI=kI, plant=plant, options=options, lyapunov="synthesised", synthesis=syn
+        )
         result, evidence = prove_sampled(result, plant, rigor)
     if rounds:
         record = dict(

@@ -214,7 +214,7 @@ class Levels:
         V1 = xp.pow_abs(V0, lam) / xp.const(lam)
         P = xp.pow_abs(V0, lam - 1)
 
-        grad0 = self._descend(z, v, w, r - 1, top.G, top.R, xp, own=True, extra=top.grad_extra) + [top.w]
+        grad0 = self._descend(z, v, w, k0=r - 1, G=top.G, R=top.R, xp=xp, own=True, extra=top.grad_extra) + [top.w]
         grad = tuple(P * g for g in grad0)
         flow = top.flow
         for j in range(r - 1):
@@ -266,7 +266,7 @@ class Levels:
         if k == 1:
             return W[0], (w[0],)
         G = -xp.const(self.exponents.beta[k - 1]) * (z[k - 1] - v[k - 2])
-        return W[k - 1], tuple(self._descend(z, v, w, k - 1, G, None, xp, own=False)) + (w[k - 1],)
+        return W[k - 1], tuple(self._descend(z, v, w, k0=k - 1, G=G, R=None, xp=xp, own=False)) + (w[k - 1],)
 
     def last_level(self, z, xp=numpy_namespace, switch=None):
         """``(v, w, top, grad W_r)``: the levels, the last one, and the gradient of ``W_r`` alone."""
@@ -274,7 +274,7 @@ class Levels:
         top = self.top_level(z, v, xp, switch)
         if self.r == 1:
             return v, w, top, (top.w,)
-        lower = self._descend(z, v, w, self.r - 1, top.G, top.R, xp, own=False, extra=top.grad_extra)
+        lower = self._descend(z, v, w, k0=self.r - 1, G=top.G, R=top.R, xp=xp, own=False, extra=top.grad_extra)
         return v, w, top, tuple(lower) + (top.w,)
 
     def near_switching(self, z, rtol: float = 1e-9):

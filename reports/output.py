@@ -31,6 +31,7 @@ import shutil
 import tempfile
 import uuid
 from collections.abc import Callable
+from importlib.metadata import version
 from pathlib import Path
 
 from controllers.validation import InvalidParameterError
@@ -49,9 +50,7 @@ class OutputError(InvalidParameterError):
 
 def stamp(data: dict) -> dict:
     """``data`` with the ``generator`` field first: how a later run recognises its own output."""
-    from certify import __version__
-
-    return {"generator": f"{GENERATOR} {__version__}", **{k: v for k, v in data.items() if k != "generator"}}
+    return {"generator": f"{GENERATOR} {version(GENERATOR)}", **{k: v for k, v in data.items() if k != "generator"}}
 
 
 def _ours(data) -> bool:

@@ -97,8 +97,8 @@ def run_figure(data_file, outcome: str = "") -> FigureData:
         f"paper_{controller}_{run}",
         "panels",
         f"Paper run: {NAMES.get(controller, controller)}, {run} (Figure {figure})",
-        caption,
-        dict(panels=panels, x_label="time t (s)"),
+        caption=caption,
+        data=dict(panels=panels, x_label="time t (s)"),
     )
 
 

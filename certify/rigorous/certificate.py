@@ -89,7 +89,7 @@ def _replay(objective: ConstantObjective, chart, lo: np.ndarray, hi: np.ndarray,
         return f"unknown enclosure form {form!r}"
     bad = 0
     for k in range(0, len(lo), _BATCH):
-        low = bounds(objective, chart, lo[k : k + _BATCH], hi[k : k + _BATCH], form)
+        low = bounds(objective, chart, lo[k : k + _BATCH], hi=hi[k : k + _BATCH], form=form)
         bad += int(np.sum(~(low > bound) if strict else ~(low >= bound)))
     return f"{bad} boxes whose enclosure does not prove the statement" if bad else None
 
@@ -109,7 +109,7 @@ def _check(data) -> RecheckResult:
             n = len(stored[label]["lo"])
             lo = np.asarray(stored[label]["lo"], dtype=float).reshape(n, len(chart.lo))
             hi = np.asarray(stored[label]["hi"], dtype=float).reshape(n, len(chart.lo))
-            why = _replay(objective, chart, lo, hi, item)
+            why = _replay(objective, chart, lo, hi=hi, statement=item)
             total += n
             if why is not None:
                 return RecheckResult(False, len(data["claims"]), total, f"{objective.name} on {label}: {why}")

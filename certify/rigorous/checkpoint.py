@@ -89,13 +89,13 @@ class Checkpoint:
             m["name"],
             Outcome(m["outcome"]),
             m["lower"],
-            m["upper"],
-            tuple(m["point"]),
-            m["chart"],
-            m["boxes"],
-            m["seconds"],
-            m["open_leaves"],
-            leaves,
+            upper=m["upper"],
+            point=tuple(m["point"]),
+            chart=m["chart"],
+            boxes=m["boxes"],
+            seconds=m["seconds"],
+            open_leaves=m["open_leaves"],
+            leaves=leaves,
         )
 
     # -- writing ----------------------------------------------------------------------------------------

@@ -69,7 +69,7 @@ def sample_theorem2(
     bound, lam = None, None
     if initial_state is not None:
         lam = lambda0 if lambda0 > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
-        bound = initial_settling_bound(problem, A, decay, initial_state, lam)
+        bound = initial_settling_bound(problem, A, decay, z0=initial_state, lam=lam)
     return Theorem2(
         Status.SAMPLED,
         decay=decay,
@@ -104,7 +104,7 @@ def sample_theorem3(
         box, box_reason = largest_box(alpha, t_xi, beta, gains.kI * v1 * reset_period), ""
     except SolverError as exc:  # delta0 and the plant's lambda0 are explicit; only the box corner is lost
         box, box_reason = None, f"no box corner: {exc}"
-    margin = reset_margin(decay, th2.c2, plant, gains.kI, v1)
+    margin = reset_margin(decay, th2.c2, plant, kI=gains.kI, v1=v1)
     common = dict(
         decay=decay,
         delta0=delta0,
@@ -113,7 +113,7 @@ def sample_theorem3(
         gamma_tilde=box and box.g,
         box_rho=box and box.rho,
         reset_margin=margin,
-        reset_margin_paper=reset_margin(decay, th2.c2, plant, gains.kI, v1, share=0.5),
+        reset_margin_paper=reset_margin(decay, th2.c2, plant, kI=gains.kI, v1=v1, share=0.5),
         reset_period=reset_period,
         lp_constraints=box.constraints if box else 0,
         convergence=CONVERGENCE,

@@ -32,9 +32,9 @@ from certify.core.refine import refine_minimum
 from certify.core.sphere import sample_sphere, subsphere_points
 from certify.synthesis.farkas import Infeasibility, check_infeasibility
 from certify.synthesis.lp import flow_constraints, positivity_constraints, smallest_theta, solve_margin_lp
+from certify.synthesis.options import SynthesisOptions
 from controllers import components
 from controllers.synthesised import Synthesised, default_basis
-from controllers.validation import InvalidParameterError, check_positive
 
 __all__ = [
     "SynthesisOptions",
@@ -42,49 +42,6 @@ __all__ = [
     "SynthesisStatus",
     "synthesise",
 ]
-
-
-@dataclass(frozen=True)
-class SynthesisOptions:
-    """Sizes and bounds of the cutting-plane loop (default: 10^6 fresh samples must show no violation).
-    ``solver``: a cvxpy solver name; ``SCIPY`` is HiGHS inside SciPy, with its output off. ``progress``:
-    one line per cutting-plane round on stderr (a bar on a terminal)."""
-
-    samples: int = 20_000  # initial points on the sphere of R^r
-    positivity_samples: int = 5_000  # initial points on the sphere of R^{r-1}
-    batch: int = 100_000  # fresh points per round
-    fresh: int = 1_000_000  # fresh points that must show no violation
-    cuts: int = 2_000  # worst violations added per round
-    refine: int = 6  # worst fresh points refined locally once a fresh set shows no violation
-    rounds: int = 25
-    bound: float = 1e3  # |theta_k| <= bound
-    eps: float = 1e-3  # F >= eps on the sphere of R^{r-1}
-    eta_max: float = 1.0
-    keep: float = 0.5  # the margin kept when theta is made small: keep * the largest margin
-    seed: int = 0
-    guided_rounds: int = 3  # re-syntheses with the rigorous stage's findings as cuts (certify.synthesis.guided)
-    solver: str = "SCIPY"
-    progress: bool = False
-
-    def __post_init__(self):
-        for name in (
-            "samples",
-            "positivity_samples",
-            "batch",
-            "fresh",
-            "cuts",
-            "rounds",
-            "refine",
-            "seed",
-            "guided_rounds",
-        ):
-            value, low = getattr(self, name), 0 if name in ("seed", "guided_rounds") else 1
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise InvalidParameterError(f"`{name}` must be an integer >= {low}, got {value!r}.")
-        if not 0 < self.keep <= 1:
-            raise InvalidParameterError(f"`keep` must lie in (0, 1], got {self.keep!r}.")
-        for name in ("bound", "eps", "eta_max"):
-            check_positive(name, getattr(self, name))
 
 
 class SynthesisStatus(enum.StrEnum):
@@ -187,11 +144,19 @@ def _search_violations(base, basis, theta, eta, opts, rng):
         fz = sample_sphere(base, n, rng).z
         fz = fz[_off_switching(base, fz)]
         fy = subsphere_points(base.weights.p[: r - 1], max(n // 4, 1), rng) if r > 1 else np.zeros((0, 0))
-        sz, sy = _violations(base, basis, theta, eta, fz, fy, opts)
+        sz, sy = _violations(base, basis, theta, eta=eta, z=fz, y=fy, opts=opts)
         checked += n
         if (sz > 0).any() or (sy > 0).any():  # cut at the locally worst points of the violated regions too
-            rz, ry = _refined(base, basis, theta, eta, opts, fz[_worst(sz, opts.refine)], fy[_worst(sy, opts.refine)])
-            rsz, rsy = _violations(base, basis, theta, eta, rz, ry, opts)
+            rz, ry = _refined(
+                base,
+                basis,
+                theta,
+                eta=eta,
+                opts=opts,
+                starts_z=fz[_worst(sz, opts.refine)],
+                starts_y=fy[_worst(sy, opts.refine)],
+            )
+            rsz, rsy = _violations(base, basis, theta, eta=eta, z=rz, y=ry, opts=opts)
             return (
                 checked,
                 np.concatenate([fz, rz]),
@@ -207,10 +172,10 @@ def _search_violations(base, basis, theta, eta, opts, rng):
         scores, points = (np.concatenate(x) for x in zip(*top[key]))
         return points[np.argsort(-scores)[: opts.refine]]
 
-    rz, ry = _refined(base, basis, theta, eta, opts, best("z"), best("y"))
+    rz, ry = _refined(base, basis, theta, eta=eta, opts=opts, starts_z=best("z"), starts_y=best("y"))
     hz = refine_minimum(lambda p: -h1(p), best("h1"))
     rz = np.concatenate([rz, hz[_off_switching(base, hz)]])
-    sz, sy = _violations(base, basis, theta, eta, rz, ry, opts)
+    sz, sy = _violations(base, basis, theta, eta=eta, z=rz, y=ry, opts=opts)
     sz = np.where(h1(rz) >= 0, np.maximum(sz, 0.0) + np.finfo(float).tiny, sz)  # V1dot >= 0 is a violation
     return checked, rz, ry, sz, sy
 
@@ -220,13 +185,13 @@ def _refined(base, basis, theta, eta, opts, starts_z, starts_y):
     r = base.r
     empty_y, empty_z = np.zeros((0, max(r - 1, 0))), np.zeros((0, r))
     rz = (
-        refine_minimum(lambda p: -_violations(base, basis, theta, eta, p, empty_y, opts)[0], starts_z)
+        refine_minimum(lambda p: -_violations(base, basis, theta, eta=eta, z=p, y=empty_y, opts=opts)[0], starts_z)
         if len(starts_z)
         else empty_z
     )
     rz = rz[_off_switching(base, rz)]
     ry = (
-        refine_minimum(lambda p: -_violations(base, basis, theta, eta, empty_z, p, opts)[1], starts_y)
+        refine_minimum(lambda p: -_violations(base, basis, theta, eta=eta, z=empty_z, y=p, opts=opts)[1], starts_y)
         if r > 1 and len(starts_y)
         else empty_y
     )
@@ -280,12 +245,25 @@ def synthesise(
             if eta <= 0:
                 bar.advance(note=f"round {rounds}: LP margin {eta:.3g} <= 0, checking its Farkas certificate")
                 bar.close()
-                return _infeasible(base, basis, z, y, D, d0, Phi, opts, clock, lp_seconds, history, common)
+                return _infeasible(
+                    base,
+                    basis,
+                    z,
+                    y=y,
+                    D=D,
+                    d0=d0,
+                    Phi=Phi,
+                    opts=opts,
+                    clock=clock,
+                    lp_seconds=lp_seconds,
+                    history=history,
+                    common=common,
+                )
             lp_clock = time.perf_counter()
             eta = opts.keep * eta
-            theta = smallest_theta(D, d0, Phi, opts, eta)
+            theta = smallest_theta(D, d0, Phi, opts=opts, eta=eta)
             lp_seconds += time.perf_counter() - lp_clock
-            checked, fz, fy, sz, sy = _search_violations(base, basis, theta, eta, opts, rng)
+            checked, fz, fy, sz, sy = _search_violations(base, basis, theta, eta=eta, opts=opts, rng=rng)
             bad = int((sz > 0).sum() + (sy > 0).sum())
             bar.advance(note=f"round {rounds}: {common['constraints']} LP rows, {bad} violations in {checked} samples")
             if not bad:

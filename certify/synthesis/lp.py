@@ -16,7 +16,7 @@ from controllers import components
 from controllers.synthesised import flow_rows
 
 if TYPE_CHECKING:
-    from certify.synthesis.cutting_planes import SynthesisOptions
+    from certify.synthesis.options import SynthesisOptions
 
 __all__ = ["flow_constraints", "positivity_constraints", "solve_margin_lp", "smallest_theta"]
 
