@@ -140,6 +140,22 @@ def test_batch_and_single_agree_exactly(kind, name):
         assert np.array_equal(F[i], loop.rhs(0.3, X[i]))
 
 
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_the_origin_is_an_equilibrium_of_the_pure_and_host_loops(name):
+    """At z = 0 the formulas of u0 and d_r V1 give 0 * inf; the loop uses their limits (0), so a start at
+    the origin stays there (it was once reported diverged), and a start beside it is unaffected."""
+    for kind in ("pure", "host"):
+        loop = make_loop(kind, make_controller(name, 3, (1.0, 2.0, 3.0)), lam=1.0)
+        X = np.zeros((2, loop.n))
+        X[1, 0] = 1e-3
+        F = loop.rhs(0.0, X)
+        assert np.array_equal(F[0], np.zeros(loop.n))
+        assert np.all(np.isfinite(F[1])) and np.any(F[1] != 0)
+        sim = simulate(loop, np.zeros(3), horizon=0.5, h=1e-3, record_every=50, progress=False)
+        assert not sim.solution.diverged.any()
+        assert np.array_equal(sim.solution.X[-1], np.zeros((1, loop.n)))
+
+
 def test_batch_single_and_workers_give_the_same_trajectories():
     loop = make_loop("theorem3", make_controller("hong", 2, (1.0, 2.0)), lam=1.3)
     z0 = sphere_initial_conditions(2, (0.5, 2.0), 3, seed=4)

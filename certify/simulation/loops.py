@@ -180,7 +180,13 @@ class ClosedLoop:
     def _feedback(self, z):
         """``(u0, eta')`` at ``z = (z_1, ..., z_r)`` (components, original coordinates)."""
         y = tuple(s * zi for s, zi in zip(self._scale, z))
-        u0, drV1 = self.controller.feedback(y, simulation_namespace)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u0, drV1 = self.controller.feedback(y, simulation_namespace)
+        # At the origin the formulas give 0 * inf; both are 0 there (u0 is continuous and odd, V1 is C^1 with
+        # its minimum at 0).
+        origin = np.logical_and.reduce([zi == 0 for zi in y])
+        if np.any(origin):
+            u0, drV1 = np.where(origin, 0.0, u0), np.where(origin, 0.0, drV1)
         return u0, (-self.gains.kI * self.lam) * drV1
 
     def _input(self, u0, eta):
