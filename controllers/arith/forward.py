@@ -306,8 +306,10 @@ class ForwardNamespace:
         held at an end of ``Y`` where the replay fixes it."""
         t = len(self.decoupled)
         if self._replay is None:
-            rows = ~(np.isfinite(out.grad.lo) & np.isfinite(out.grad.hi)).all(axis=0)
             Y = out.value
+            # A variable needs a bounded range: where Y is unbounded the operation stays as it is.
+            bounded = np.isfinite(Y.lo) & np.isfinite(Y.hi)
+            rows = ~(np.isfinite(out.grad.lo) & np.isfinite(out.grad.hi)).all(axis=0) & bounded
         else:
             if t >= len(self._replay.decoupled):
                 raise RuntimeError("The replayed evaluation decouples more operations than the recorded one.")
