@@ -218,23 +218,8 @@ def synthesise(
     clock = time.perf_counter()
     basis = default_basis(base) if basis is None else tuple(basis)
     rng = np.random.default_rng(opts.seed)
-    r = base.r
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        z = sample_sphere(base, opts.samples, rng).z
-        if cuts is not None and len(cuts):
-            z = np.concatenate([np.asarray(cuts, dtype=float).reshape(-1, r), z])
-        z = z[_off_switching(base, z)]
-        y = subsphere_points(base.weights.p[: r - 1], opts.positivity_samples, rng) if r > 1 else np.zeros((0, 0))
-        if r > 1 and positivity_cuts is not None and len(positivity_cuts):
-            y = np.concatenate([np.asarray(positivity_cuts, dtype=float).reshape(-1, r - 1), y])
-        D, d0 = flow_constraints(base, basis, z)
-        Phi = positivity_constraints(base, basis, y) if r > 1 else np.zeros((0, len(basis)))
-        # Rows that are not finite (the printed modified Hong is singular on {w_{r-1} = 0}) constrain
-        # nothing; the fresh samples still count such points as violations, so the loop cannot succeed there.
-        finite = np.all(np.isfinite(D), axis=1) & np.isfinite(d0)
-        z, D, d0 = z[finite], D[finite], d0[finite]
-        finite = np.all(np.isfinite(Phi), axis=1)
-        y, Phi = (y[finite], Phi[finite]) if r > 1 else (y, Phi)
+        z, y, D, d0, Phi = _initial_rows(base, basis, opts, rng, cuts=cuts, positivity_cuts=positivity_cuts)
         history, lp_seconds = [], 0.0
         label = f"synthesising V1, at most {opts.rounds} rounds"
         bar = Progress(label, opts.rounds, enabled=opts.progress, estimate=False)
@@ -299,6 +284,27 @@ def synthesise(
         message=f"{opts.rounds} rounds left {bad} violations in a fresh batch",
         **common,
     )
+
+
+def _initial_rows(base, basis, opts: SynthesisOptions, rng, *, cuts, positivity_cuts):
+    """The LP's first rows: ``(z, y, D, d0, Phi)`` at the initial samples and the given cuts (finite rows only)."""
+    r = base.r
+    z = sample_sphere(base, opts.samples, rng).z
+    if cuts is not None and len(cuts):
+        z = np.concatenate([np.asarray(cuts, dtype=float).reshape(-1, r), z])
+    z = z[_off_switching(base, z)]
+    y = subsphere_points(base.weights.p[: r - 1], opts.positivity_samples, rng) if r > 1 else np.zeros((0, 0))
+    if r > 1 and positivity_cuts is not None and len(positivity_cuts):
+        y = np.concatenate([np.asarray(positivity_cuts, dtype=float).reshape(-1, r - 1), y])
+    D, d0 = flow_constraints(base, basis, z)
+    Phi = positivity_constraints(base, basis, y) if r > 1 else np.zeros((0, len(basis)))
+    # Rows that are not finite (the printed modified Hong is singular on {w_{r-1} = 0}) constrain
+    # nothing; the fresh samples still count such points as violations, so the loop cannot succeed there.
+    finite = np.all(np.isfinite(D), axis=1) & np.isfinite(d0)
+    z, D, d0 = z[finite], D[finite], d0[finite]
+    finite = np.all(np.isfinite(Phi), axis=1)
+    y, Phi = (y[finite], Phi[finite]) if r > 1 else (y, Phi)
+    return z, y, D, d0, Phi
 
 
 def _infeasible(base, basis, z, y, D, d0, Phi, opts, clock, lp_seconds, history, common) -> Synthesis:
