@@ -25,8 +25,9 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import connection
+from typing import Protocol
 
-__all__ = ["LocalPool", "exit_on_signals", "fork_map", "serial_map"]
+__all__ = ["Engine", "LocalPool", "exit_on_signals", "fork_map", "serial_map"]
 
 _PR_SET_PDEATHSIG = 1
 
@@ -34,6 +35,28 @@ _PR_SET_PDEATHSIG = 1
 def serial_map(fn: Callable, items: Iterable) -> Iterator:
     """``map`` in this process: the executor of a run with one worker."""
     return map(fn, items)
+
+
+class Engine(Protocol):
+    """Where a run's tasks are evaluated: this :class:`LocalPool`, or a Dask cluster
+    (:class:`certify.core.dask_engine.DaskEngine`). The one who opens an engine closes it (``with``)."""
+
+    @property
+    def workers(self) -> int: ...
+
+    def map(self, fn: Callable, items: Iterable) -> Iterator:
+        """``fn`` on each item, the results in the order of ``items``."""
+        ...
+
+    def describe(self) -> dict:
+        """The engine for the JSON: ``engine`` (``local`` or ``dask``), ``workers`` and what else locates it."""
+        ...
+
+    def close(self) -> None: ...
+
+    def __enter__(self) -> Engine: ...
+
+    def __exit__(self, *exc) -> None: ...
 
 
 def _die_with(parent: int) -> None:
@@ -70,6 +93,9 @@ class LocalPool:
 
     def map(self, fn: Callable, items: Iterable) -> Iterator:
         return self._pool.map(fn, items)
+
+    def describe(self) -> dict:
+        return dict(engine="local", workers=self.workers)
 
     def close(self) -> None:
         """Stop the workers now: pending tasks are cancelled and the workers terminated first (a worker that
