@@ -49,6 +49,7 @@ __all__ = [
 ]
 
 SPLITS = ("collapse", "widest")
+TASK_LEAVES = 256  # the fewest leaves a task gets when a round is spread over several workers
 
 
 class Objective(Protocol):
@@ -349,15 +350,19 @@ def _start(objective: Objective, initial: int, upper, form: str) -> Search:
     return search
 
 
-def _round(search: Search, objective: Objective, batch: int, split: str, form: str, keep: bool, executor_map) -> None:
-    """Refine the open leaves with the smallest lower bounds; the state changes only once every task is back,
-    so an interruption in between leaves the search as it was before the round."""
-    masks = _select(search.leaves, max(batch, search.open_count // 4))
+def _round(
+    search: Search, objective: Objective, batch: int, split: str, form: str, keep: bool, executor_map, workers: int
+) -> None:
+    """Refine the open leaves with the smallest lower bounds, in tasks of at most ``batch`` leaves, spread over at
+    least ``workers`` tasks where each keeps :data:`TASK_LEAVES`; the state changes only once every task is back,
+    so an interruption (or a lost worker) in between leaves the search as it was before the round."""
+    masks = _select(search.leaves, max(batch, workers * TASK_LEAVES, search.open_count // 4))
+    size = min(batch, max(TASK_LEAVES, -(-sum(int(m.sum()) for m in masks) // workers)))
     tasks, owners = [], []
     for k, (x, mask) in enumerate(zip(search.leaves, masks)):
         idx = np.flatnonzero(mask)
-        for j in range(0, len(idx), batch):
-            part = idx[j : j + batch]
+        for j in range(0, len(idx), size):
+            part = idx[j : j + size]
             tasks.append((objective, x.chart, x.lo[part], x.hi[part], x.lower[part], split, form))
             owners.append(k)
     results = list(executor_map(_task, tasks))
@@ -411,6 +416,7 @@ def minimise(
     form: str = "monotone",
     keep: bool = False,
     executor_map: Callable = _serial_map,
+    workers: int = 1,
     progress: Callable | None = None,
     resume: Search | None = None,
     checkpoint: Callable[[Search], None] | None = None,
@@ -429,7 +435,8 @@ def minimise(
     - ``split``: ``collapse`` or ``widest`` (:func:`_axes`);
     - ``form``: the enclosure of :mod:`certify.rigorous.forms` that bounds ``f`` on each box (:func:`bounds`);
     - ``keep``: keep every leaf, for a certificate;
-    - ``executor_map``: ``map(fn, items)`` that runs the tasks (serially by default);
+    - ``executor_map``: ``map(fn, items)`` that runs the tasks (serially by default); ``workers``: how many run
+      at once there (a round is spread over at least as many tasks, each of at least :data:`TASK_LEAVES` leaves);
     - ``progress``: called with ``(lower, upper, boxes, open leaves)`` after each round;
     - ``resume``: a saved :class:`Search` to continue; ``checkpoint``: called with the search between rounds
       every ``checkpoint_every`` seconds, and once more if the run is interrupted (by an exception, such as
@@ -439,6 +446,8 @@ def minimise(
         raise ValueError(f"`split` must be one of {', '.join(SPLITS)}, got {split!r}.")
     if form not in FORMS:
         raise ValueError(f"`form` must be one of {', '.join(FORMS)}, got {form!r}.")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"`workers` must be a positive integer, got {workers!r}.")
     start = time.perf_counter()
     search = _start(objective, initial, upper, form) if resume is None else resume
     spent = search.elapsed
@@ -464,7 +473,7 @@ def minimise(
             if checkpoint is not None and time.monotonic() - saved > checkpoint_every:
                 checkpoint(search)
                 saved = time.monotonic()
-            _round(search, objective, batch, split, form, keep, executor_map)
+            _round(search, objective, batch, split, form, keep, executor_map, workers)
             if progress is not None:
                 progress(search.lower, search.best[0], search.boxes, search.open_count)
     except BaseException:

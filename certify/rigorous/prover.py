@@ -55,7 +55,8 @@ def counterexample_at(problem: Problem, point, what: str, claim: str) -> Counter
 
 
 class Prover:
-    """Minimisations under one budget (``seconds``, ``max_boxes`` per constant) and relative ``gap``."""
+    """Minimisations under one budget (``seconds``, ``max_boxes`` per constant) and relative ``gap``, their tasks
+    run by ``executor_map`` on ``workers`` processes."""
 
     def __init__(
         self,
@@ -69,10 +70,11 @@ class Prover:
         progress: bool,
         checkpoint: Checkpoint | None = None,
         form: str = "monotone",
+        workers: int = 1,
     ):
         self.problem = problem
         self.gap, self.seconds, self.max_boxes, self.keep = gap, seconds, max_boxes, keep
-        self.executor_map, self.progress, self.checkpoint = executor_map, progress, checkpoint
+        self.executor_map, self.workers, self.progress, self.checkpoint = executor_map, workers, progress, checkpoint
         self.evidence: list[Evidence] = []
         self.calls = 0
         self.form = form
@@ -132,6 +134,7 @@ class Prover:
                 keep=self.keep,
                 form=self.form,
                 executor_map=self.executor_map,
+                workers=self.workers,
                 resume=saved,
                 checkpoint=None if cp is None else (lambda search: cp.progress(index, key, search)),
                 checkpoint_every=5.0 if cp is None else cp.every,

@@ -22,7 +22,7 @@ import numpy as np
 
 from certify.core.problem import Problem
 from certify.core.results import CheckResult, Prop1, Status, Theorem1, Theorem2, Theorem3
-from certify.core.workers import LocalPool, serial_map
+from certify.core.workers import Engine, LocalPool, serial_map
 from controllers.validation import InvalidParameterError, check_nonnegative, check_positive
 
 from .checkpoint import Checkpoint
@@ -41,8 +41,10 @@ A_RETRIES = 3  # a sampled A that a point shows too small is raised past it, at 
 @dataclass(frozen=True)
 class RigorOptions:
     """``gap``: the relative gap each certified constant is refined to; ``seconds``, ``max_boxes``: the budget
-    per constant; ``workers``: processes evaluating boxes (default: the cores); ``claims``: ``(name, value)`` pairs
-    to prove instead of computing those constants; ``keep_boxes``: keep every leaf, for a certificate."""
+    per constant; ``workers``: processes evaluating boxes (default: the cores); ``engine``: an open
+    :class:`~certify.core.workers.Engine` to evaluate them on instead (a Dask cluster; its opener closes it);
+    ``claims``: ``(name, value)`` pairs to prove instead of computing those constants; ``keep_boxes``: keep every
+    leaf, for a certificate."""
 
     gap: float = 0.01
     seconds: float = 120.0
@@ -55,6 +57,7 @@ class RigorOptions:
     resume: Path | None = None  # continue the run this checkpoint was written for
     checkpoint_every: float = 5.0
     form: str = "monotone"  # the interval enclosure of each box (certify/rigorous/forms.py)
+    engine: Engine | None = None
 
     def __post_init__(self):
         if not (0 < self.gap < 1):
@@ -224,7 +227,7 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
 
     user = dict(options.claims)
     progress = sys.stderr.isatty() if options.progress is None else options.progress
-    pool = _executor(options.workers)
+    pool = options.engine if options.engine is not None else _executor(options.workers)
     try:
         run = dict(
             input=result.input, claims=sorted(user.items()), gap=options.gap, keep=options.keep_boxes, form=options.form
@@ -242,10 +245,11 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
             progress=progress,
             checkpoint=checkpoint,
             form=options.form,
+            workers=max(1, pool.workers) if pool else 1,
         )
         out = _certify(result, prover, problem, user)
     finally:
-        if pool is not None:
+        if pool is not None and options.engine is None:
             pool.close()
     switching = (
         "shared Filippov parameter s in [-1, 1] per box for sign(z_r - v_{r-1}) (docs/theory.md §7)"
@@ -260,6 +264,7 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
         switching=switching,
         user_claims=user,
         workers=pool.workers if pool else 1,
+        engine=pool.describe() if pool else dict(engine="local", workers=1),
     )
     return replace(out, rigorous=rig), prover.evidence
 
