@@ -262,6 +262,7 @@ def bisect_lambda(
     iterations: int = 8,
     method: str = "euler",
     workers: int = 1,
+    engine=None,
     measured: dict | None = None,
 ) -> LambdaSearch:
     """Geometric bisection on ``lambda`` in ``[lam_min, lam0]`` for the smallest scale at which the batch ``z0``
@@ -271,6 +272,7 @@ def bisect_lambda(
     ``tau_horizon / lambda``: the same step and horizon in scaled time, so that the
     trials differ only in the perturbation the scaled loop sees. ``measured`` maps a ``lambda``
     to the fraction of the batch already found converging in that very trial (it is not run again).
+    ``workers``, ``engine``: where each trial's batch is integrated (:func:`~certify.simulation.loops.integrate`).
     """
     lam0, lam_min = check_positive("lam0", lam0), check_positive("lam_min", lam_min)
     if lam_min >= lam0:
@@ -288,6 +290,7 @@ def bisect_lambda(
             h=tau_step / lam,
             method=method,
             workers=workers,
+            engine=engine,
             progress=False,
         )
         f = float(np.mean(converged(sim, tol=tol)))

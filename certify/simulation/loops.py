@@ -430,6 +430,11 @@ def _run(system, X, nodes, is_jump, record, method, jump, blowup, progress):
     return np.stack(records), before, dead_at
 
 
+def _run_chunk(args):
+    """:func:`_run` on one chunk sent to an engine (a module-level function: it travels by name)."""
+    return _run(*args)
+
+
 def _check_workers(workers) -> int:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InvalidParameterError(f"`workers` must be a positive integer, got {workers!r}.")
@@ -450,6 +455,7 @@ def integrate(
     record_every: int | None = None,
     blowup: float = 1e12,
     workers: int = 1,
+    engine=None,
     progress: bool = True,
 ) -> Solution:
     """Fixed-step integration of ``X' = system.rhs(t, X)`` from ``X(0) = x0`` over ``[0, horizon]``.
@@ -470,6 +476,9 @@ def integrate(
       method: ``rhs`` and ``jump`` need not be picklable). Threads would not help:
       the step is ~100 small numpy calls and the GIL serialises them. The result
       does not depend on ``workers``.
+    - ``engine``: an open :class:`~certify.core.workers.Engine` (a Dask cluster) to integrate the batch on
+      instead, one chunk of initial states per worker (``system`` and ``jump`` are pickled with it; the
+      result is the same).
     - ``progress``: show progress on stderr when stderr is a terminal.
 
     **Returns:** a :class:`Solution`.
@@ -496,7 +505,7 @@ def integrate(
     if record.sum() * x0.size > 5e8:
         raise InvalidParameterError("`record_every` is too small: the record would exceed 4 GB.")
     scheme = METHODS[method]
-    chunks = np.array_split(x0, min(workers, x0.shape[0]))
+    chunks = np.array_split(x0, max(1, min(workers if engine is None else engine.workers, x0.shape[0])))
     bar = Progress("simulating", steps, enabled=progress and sys.stderr.isatty(), summary=False)  # terminal only
 
     def run(i):
@@ -505,7 +514,11 @@ def integrate(
         )
 
     try:
-        parts = fork_map(run, len(chunks), workers)
+        if engine is None:
+            parts = fork_map(run, len(chunks), workers)
+        else:
+            sent = [(system, np.asfortranarray(c), nodes, is_jump, record, scheme, jump, blowup, None) for c in chunks]
+            parts = list(engine.map(_run_chunk, sent))
     finally:
         bar.close()
     fields = dict(
@@ -569,6 +582,7 @@ def simulate(
     record_every: int | None = None,
     blowup: float = 1e12,
     workers: int = 1,
+    engine=None,
     progress: bool = True,
 ) -> Simulation:
     """Simulate ``loop`` from ``z(0) = z0`` (``(N, r)`` or ``(r,)``) and ``eta(0) = 0``.
@@ -591,6 +605,7 @@ def simulate(
         record_every=record_every,
         blowup=blowup,
         workers=workers,
+        engine=engine,
         progress=progress,
     )
     return Simulation(loop, solution)
@@ -788,6 +803,7 @@ def simulate_to_json(
     lam_min: float | None = None,
     lambda_iterations: int = 8,
     workers: int = 1,
+    engine=None,
     progress: bool = True,
     trajectories: list | None = None,
 ) -> list[dict]:
@@ -805,7 +821,8 @@ def simulate_to_json(
     ``z0``) down to ``lam_min`` (default ``lam0 / 100``), ``lambda_iterations`` bisection steps (the run
     at ``lam`` is not repeated when ``lam0 = lam``). ``trajectories``, a list, receives the
     :class:`Simulation` from ``z0`` of each loop (for a figure, without simulating it again). Theorem 3 runs also report
-    ``resets`` when ``c2`` and ``v1`` are given.
+    ``resets`` when ``c2`` and ``v1`` are given. ``engine`` (see :func:`integrate`) runs the batch and the bisection's
+    trials in chunks of starts.
     """
     from .confirmation import bisect_lambda  # confirmation imports this module
 
@@ -828,7 +845,7 @@ def simulate_to_json(
         report = loop_report(sim, scenario=scenario, c2=c2, v1=v1, **cert)
         measured = {lam: float(bool(report["converged"]))}  # the fraction converged at lam, on the search's batch
         if mc is not None:
-            checks = trajectory_checks(simulate(loop, mc, workers=workers, **run), **cert)
+            checks = trajectory_checks(simulate(loop, mc, workers=workers, engine=engine, **run), **cert)
             report["monte_carlo"] = dict(radii=list(radii), seed=seed, **_batch_summary(checks))
             measured = {lam: float(np.mean(checks["converged"]))}
         if lam0 is not None and loop.scenario is not None:
@@ -843,6 +860,7 @@ def simulate_to_json(
                 iterations=lambda_iterations,
                 method=method,
                 workers=workers,
+                engine=engine,
                 measured=measured,
             )
             report["lambda_search"] = plain(
