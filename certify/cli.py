@@ -6,9 +6,11 @@ The parser, the domain of every option and the checks across options are in
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from controllers.plants import PlantBounds
@@ -16,6 +18,7 @@ from controllers.validation import InvalidParameterError
 from reports.output import check_file, check_folder, write_folder, write_json
 
 from .cli_parser import COMMANDS, UsageError, build_parser, check_arguments, prepare
+from .core.dask_engine import EngineError, EngineLost
 
 EXIT_OK, EXIT_ERROR, EXIT_REFUTED = 0, 1, 2
 
@@ -108,25 +111,44 @@ def _run_check(args) -> int:
     check_file(args.json, "--json")
     check_file(args.certificate, "--certificate")
     _check_checkpoint_options(args)
-    result, certificate = certify_tuning(
-        args.order,
-        args.controller,
-        args.gains,
-        args.kp,
-        args.ki,
-        _plant(args),
-        options,
-        rigor,
-        with_certificate=True,
-        lyapunov=args.lyapunov,
-        synthesis=_synthesis_options(args),
-    )
+    with _engine(args) as engine:
+        try:
+            result, certificate = certify_tuning(
+                args.order,
+                args.controller,
+                args.gains,
+                args.kp,
+                args.ki,
+                _plant(args),
+                options,
+                None if rigor is None else replace(rigor, engine=engine),
+                with_certificate=True,
+                lyapunov=args.lyapunov,
+                synthesis=_synthesis_options(args),
+            )
+        except EngineLost as exc:
+            raise EngineLost(f"{exc}; {_resume_hint(args.checkpoint)}") from None
     print(_summary(result))
     if args.json is not None:
         write_json(args.json, result.to_dict(), "--json")
     if args.certificate is not None:
         write_json(args.certificate, certificate, "--certificate")
     return EXIT_OK if result.holds else EXIT_REFUTED
+
+
+def _engine(args):
+    """The engine ``--dask`` names, opened (a context manager that closes it), or ``None`` without the option."""
+    if args.dask is None:
+        return contextlib.nullcontext()
+    from .core.dask_engine import dask_engine
+
+    return dask_engine(args.dask)
+
+
+def _resume_hint(checkpoint: Path | None) -> str:
+    if checkpoint is None:
+        return "nothing was saved (with `--checkpoint FILE` a rerun with `--resume FILE` continues the search)"
+    return f"the search so far is in `{checkpoint}`: `--resume {checkpoint}` continues it, with or without `--dask`"
 
 
 def _synthesis_options(args):
@@ -148,7 +170,8 @@ def _run_paper(args) -> int:
         progress=True if args.verbose else False if args.quiet else None,
     )
     check_folder(args.out, "report.json", "--out")
-    report = run_paper(args.out, options, quiet=args.quiet)
+    with _engine(args) as engine:
+        report = run_paper(args.out, options, quiet=args.quiet, engine=engine)
     if args.quiet:
         print(f"report written to {args.out}/ in {report.wall_time:.0f} s")
         return _paper_exit(report, args.strict)
@@ -192,7 +215,8 @@ def _run_tune(args) -> int:
         synthesis=_synthesis_options(args),
     )
     check_file(args.json, "--json")
-    tuning = admissible_tuning(args.order, args.controller, _plant(args), options)
+    with _engine(args) as engine:
+        tuning = admissible_tuning(args.order, args.controller, _plant(args), replace(options, engine=engine))
     if not tuning.found:
         print(f"no admissible tuning found: {tuning.message}")
         return EXIT_REFUTED
@@ -213,8 +237,6 @@ def _run_tune(args) -> int:
 
 
 def _run_simulate(args) -> int:
-    from certify.simulation.loops import simulate_to_json
-
     plant = _plant(args)
     check_file(args.json, "--json")
     if args.out is not None:
@@ -229,7 +251,26 @@ def _run_simulate(args) -> int:
         if res.theorem1.A is None:
             raise UsageError("`--certificate`: Theorem 1 does not apply to this tuning (H1 refuted on samples)")
         cert = dict(A=res.theorem1.A, d_prime=res.theorem2.decay)
-    runs = simulate_to_json(
+    with _engine(args) as engine:
+        runs = _simulate(args, cert, engine)
+        where = dict(engine="local", workers=1) if engine is None else engine.describe()
+    for run in runs:
+        print(
+            f"{run['scenario']:<9} {run.get('loop', ''):<9} converged={run['converged']} "
+            f"settling_time={_num(run['settling_time'])} bound={_num(run['settling_time_bound'])} "
+            f"envelope_ok={run['envelope_ok']}"
+        )
+    if args.out is not None:
+        write_folder(args.out, "summary.json", lambda stage: _paper_data(stage, args), "--out")
+    if args.json is not None:
+        write_json(args.json, dict(format=1, engine=where, runs=runs), "--json")
+    return EXIT_OK if all(run["converged"] for run in runs) else EXIT_REFUTED
+
+
+def _simulate(args, cert: dict, engine) -> list[dict]:
+    from certify.simulation.loops import simulate_to_json
+
+    return simulate_to_json(
         args.scenario,
         controller=args.controller,
         r=args.order,
@@ -244,19 +285,9 @@ def _run_simulate(args) -> int:
         seed=args.seed,
         tol=args.tolerance,
         progress=not args.quiet,
+        engine=engine,
         **cert,
     )
-    for run in runs:
-        print(
-            f"{run['scenario']:<9} {run.get('loop', ''):<9} converged={run['converged']} "
-            f"settling_time={_num(run['settling_time'])} bound={_num(run['settling_time_bound'])} "
-            f"envelope_ok={run['envelope_ok']}"
-        )
-    if args.out is not None:
-        write_folder(args.out, "summary.json", lambda stage: _paper_data(stage, args), "--out")
-    if args.json is not None:
-        write_json(args.json, dict(format=1, runs=runs), "--json")
-    return EXIT_OK if all(run["converged"] for run in runs) else EXIT_REFUTED
 
 
 def _check_certificate_file(path: Path) -> None:
@@ -342,7 +373,7 @@ def main(argv=None) -> int:
         check_arguments(args)
         run = dict(check=_run_check, recheck=_run_recheck, tune=_run_tune, simulate=_run_simulate, paper=_run_paper)
         return run[args.command](args)
-    except (UsageError, InvalidParameterError) as exc:
+    except (UsageError, InvalidParameterError, EngineError) as exc:
         return _error(str(exc))
     except KeyboardInterrupt:
         _error("interrupted")

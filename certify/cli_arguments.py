@@ -13,6 +13,7 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from certify.core.dask_engine import check_address
 from certify.rigorous.stage import CLAIMABLE, NONNEGATIVE_CLAIMS
 
 __all__ = [
@@ -30,6 +31,7 @@ __all__ = [
     "number",
     "number_list",
     "claim",
+    "dask_address",
     "join_negative_values",
 ]
 
@@ -132,6 +134,14 @@ def claim(text: str) -> tuple[str, float]:
     if x is None:
         raise argparse.ArgumentTypeError(f"`--claim {name}` must be {domain}, got {value!r}")
     return name, x
+
+
+def dask_address(text: str) -> str:
+    """``--dask ADDRESS``: ``local``, ``local:N`` or ``tcp://HOST:PORT`` (:mod:`certify.core.dask_engine`)."""
+    try:
+        return check_address(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"`--dask` {exc}") from None
 
 
 _NEGATIVE = re.compile(r"-(\d|\.\d|inf|nan)", re.IGNORECASE)

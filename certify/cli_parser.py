@@ -31,6 +31,7 @@ from .cli_arguments import (
     SEED,
     Domain,
     claim,
+    dask_address,
     join_negative_values,
     number,
     number_list,
@@ -114,6 +115,17 @@ def _add_plant(g) -> None:
     _number(g, "--phi-max", NONNEGATIVE, p.phi_M, "phi_M >= |phi| (Proposition 1)")
 
 
+def _add_dask(g, what: str) -> None:
+    g.add_argument(
+        "--dask",
+        type=dask_address,
+        metavar="ADDRESS",
+        help=f"evaluate {what} on Dask: local or local:N (a LocalCluster of one worker process per core, or of N, "
+        "an integer >= 1, started and closed here) or tcp://HOST:PORT (the scheduler of a running cluster); needs "
+        "the dask extra (default: local processes; docs/cluster.md)",
+    )
+
+
 def _add_tuning(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("tuning and plant (defaults: the paper's plant)")
     _number(g, "--order", ORDER, None, "order r of the chain of integrators", "R", required=True)
@@ -182,6 +194,7 @@ def _add_check(sub, common) -> None:
         metavar="FILE",
         help="continue the run a --checkpoint FILE was written for (same tuning and options)",
     )
+    _add_dask(rig, "the boxes")
 
 
 def _add_paper(sub, common) -> None:
@@ -204,6 +217,7 @@ def _add_paper(sub, common) -> None:
         action="store_true",
         help="exit 2 when a statement of the paper is refuted or uncertified (default: 0 once the report is written)",
     )
+    _add_dask(p, "the rigorous checks' boxes and the Monte-Carlo starts")
 
 
 def _add_tune(sub, common) -> None:
@@ -225,6 +239,7 @@ def _add_tune(sub, common) -> None:
     _number(tune, "--seed", SEED, 0, "seed of the sphere samples", "N")
     tune.add_argument("--no-rigorous", action="store_true", help="return the sampled certificate only")
     tune.add_argument("--json", type=Path, metavar="FILE", help="write the tuning and its certificate to this file")
+    _add_dask(tune, "the boxes of the final rigorous check")
     _add_lyapunov(tune)
 
 
@@ -263,6 +278,7 @@ def _add_simulate(sub, common) -> None:
     sim.add_argument(
         "--out", type=Path, metavar="DIR", help="folder for the paper's run data and figures (scenario paper)"
     )
+    _add_dask(sim, "chunks of the Monte-Carlo starts (--batch)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -400,6 +416,8 @@ def _check_simulate(args) -> None:
     _count("--z0", args.z0, args.order, "z")
     if args.out is not None and args.scenario != "paper":
         raise UsageError("`--out` writes the paper's runs: it needs `--scenario paper`")
+    if args.dask is not None and args.batch == 0:
+        raise UsageError("`--dask` runs the Monte-Carlo starts: it needs `--batch N` with N >= 1")
 
 
 def check_arguments(args) -> None:
@@ -414,9 +432,9 @@ def check_arguments(args) -> None:
         names = [name for name, _ in args.claim]
         if len(set(names)) < len(names):
             raise UsageError(f"`--claim` names each constant once, got {', '.join(names)}")
-        if args.no_rigorous and (args.claim or args.certificate or args.checkpoint or args.resume):
+        if args.no_rigorous and (args.claim or args.certificate or args.checkpoint or args.resume or args.dask):
             raise UsageError(
-                "`--claim`, `--certificate`, `--checkpoint` and `--resume` need the rigorous stage "
+                "`--claim`, `--certificate`, `--checkpoint`, `--resume` and `--dask` need the rigorous stage "
                 "(drop `--no-rigorous`)"
             )
     elif args.command == "tune":
@@ -424,5 +442,7 @@ def check_arguments(args) -> None:
         lowest = max(args.start or [1.0])
         if args.max_gain < lowest:
             raise UsageError(f"`--max-gain` must be at least every gain of `--start` ({lowest:g}), got {args.max_gain}")
+        if args.no_rigorous and args.dask:
+            raise UsageError("`--dask` runs the final rigorous check: it needs it (drop `--no-rigorous`)")
     elif args.command == "simulate":
         _check_simulate(args)

@@ -27,6 +27,7 @@ import numpy as np
 
 from certify.core.progress import Progress
 from certify.core.results import CheckResult, Status
+from certify.core.workers import Engine
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.stage import CheckOptions
 from certify.simulation.loops import PAPER_GAINS, run_outcome, simulate_to_json, write_paper_data
@@ -86,10 +87,12 @@ def _tuning_search(options: PaperOptions):
     )
 
 
-def _checks(options: PaperOptions, show: bool) -> tuple[dict, CheckResult, CheckResult]:
+def _checks(options: PaperOptions, show: bool, engine: Engine | None) -> tuple[dict, CheckResult, CheckResult]:
     """The paper's tuning for each controller and for the synthesised family, and the reference."""
     check = CheckOptions(samples=options.samples, seed=options.seed)
-    rigor = RigorOptions(seconds=options.rigorous_seconds, workers=options.workers, progress=bool(options.progress))
+    rigor = RigorOptions(
+        seconds=options.rigorous_seconds, workers=options.workers, progress=bool(options.progress), engine=engine
+    )
     jobs = [(4, name, PAPER_GAINS, "hong") for name in CONTROLLERS] + [(4, "hong", PAPER_GAINS, "synthesised")]
     jobs.append((*REFERENCE, "hong"))
     results = []
@@ -106,7 +109,7 @@ def _checks(options: PaperOptions, show: bool) -> tuple[dict, CheckResult, Check
     return dict(zip(CONTROLLERS, results[:3])), results[3], results[4]
 
 
-def _confirm(reference: CheckResult, options: PaperOptions, show: bool) -> tuple[list, list]:
+def _confirm(reference: CheckResult, options: PaperOptions, show: bool, engine: Engine | None) -> tuple[list, list]:
     """Theorem 2's loop for the certified reference at its ``lambda0``: envelope, settling, lambda bisection."""
     t1, t2 = reference.theorem1, reference.theorem2
     if t2.status not in (Status.CERTIFIED, Status.SAMPLED):
@@ -132,6 +135,7 @@ def _confirm(reference: CheckResult, options: PaperOptions, show: bool) -> tuple
             lam0=lam,
             lambda_iterations=options.lambda_iterations,
             workers=options.workers,
+            engine=engine,
             progress=show,
             trajectories=trajectories,
         )
@@ -159,16 +163,20 @@ def _run_name(loop: str) -> str:
     return "perturbed" if loop not in ("pure", "host") else loop
 
 
-def run_paper(out: Path, options: PaperOptions = PaperOptions(), quiet: bool = False) -> Report:
-    """Run the main job and write its report folder to ``out``."""
+def run_paper(
+    out: Path, options: PaperOptions = PaperOptions(), quiet: bool = False, engine: Engine | None = None
+) -> Report:
+    """Run the main job and write its report folder to ``out``. ``engine``: an open
+    :class:`~certify.core.workers.Engine` (a Dask cluster) for the checks' rigorous stage and the confirmation's
+    Monte-Carlo batch; the paper's runs and the tuning search stay on this machine."""
     start, show = time.perf_counter(), not quiet
     context = multiprocessing.get_context("fork")
     with ProcessPoolExecutor(1, mp_context=context) as background:
         search = background.submit(_tuning_search, options)
-        checks, synthesised, reference = _checks(options, show)
+        checks, synthesised, reference = _checks(options, show, engine)
         with tempfile.TemporaryDirectory() as tmp:
             paper_runs, run_figures = _paper_runs(options, show, Path(tmp))
-        confirmation, confirm_figures = _confirm(reference, options, show)
+        confirmation, confirm_figures = _confirm(reference, options, show, engine)
         with Progress("waiting for the tuning search (started in the background)", 1, enabled=show) as bar:
             tuning = search.result()
             bar.close(note=f"{tuning.message}; the search took {tuning.seconds:.0f} s")
@@ -182,7 +190,10 @@ def run_paper(out: Path, options: PaperOptions = PaperOptions(), quiet: bool = F
         generated=time.strftime("%Y-%m-%d %H:%M:%S"),
         wall_time=time.perf_counter() - start,
         verdict=verdict(example, reference_dict, paper_runs, confirmation, tuning_dict),
-        options={k: v for k, v in asdict(options).items() if k != "progress"},
+        options=dict(
+            {k: v for k, v in asdict(options).items() if k != "progress"},
+            engine=dict(engine="local", workers=options.workers) if engine is None else engine.describe(),
+        ),
         checks=(*example, reference_dict),
         simulations=tuple(paper_runs) + tuple(confirmation),
         tuning=tuning_dict,

@@ -24,6 +24,7 @@ import numpy as np
 from certify.core.conditions import h1_ratio
 from certify.core.results import CheckResult, Status
 from certify.core.sphere import subsphere_points
+from certify.core.workers import Engine
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.stage import CheckOptions, check_h1, check_integral_gains
 from certify.synthesis.cutting_planes import SynthesisOptions, synthesise
@@ -40,7 +41,8 @@ OBJECTIVES = ("lambda0", "decay")
 
 @dataclass(frozen=True)
 class TuningOptions:
-    """``objective``: ``lambda0`` (smallest Theorem 2 scale) or ``decay`` (largest ``d``)."""
+    """``objective``: ``lambda0`` (smallest Theorem 2 scale) or ``decay`` (largest ``d``); ``engine``: an open
+    :class:`~certify.core.workers.Engine` (a Dask cluster; its opener closes it) for the final rigorous check."""
 
     objective: str = "lambda0"
     seconds: float = 300.0
@@ -55,6 +57,7 @@ class TuningOptions:
     rigorous_seconds: float | None = None  # per claim and chart of the final check (None: a tenth of what is left)
     lyapunov: str = "hong"  # or "synthesised": only l_r is searched, the other gains are `start`'s
     synthesis: SynthesisOptions = SynthesisOptions()
+    engine: Engine | None = None
 
     def __post_init__(self):
         if self.lyapunov not in ("hong", "synthesised"):
@@ -278,7 +281,7 @@ def _integral_gains(r, controller, gains, plant, options, levels, start, synthes
     if options.rigorous:
         left = max(options.seconds - (time.perf_counter() - start), 10.0)
         seconds = left / 10 if options.rigorous_seconds is None else options.rigorous_seconds
-        rigor = RigorOptions(seconds=seconds, progress=False)
+        rigor = RigorOptions(seconds=seconds, progress=False, engine=options.engine)
         res = prove_sampled(res, plant, rigor)[0]  # the grid's sampled result, not sampled again
         if res.hypotheses.H1.status is Status.REFUTED or res.theorem1.status is Status.REFUTED:
             return Tuning(

@@ -157,7 +157,7 @@ def _proofs(check: dict) -> list[Block]:
     text = (
         f"Rigorous stage: each constant certified by interval global optimisation to a gap of "
         f"{number(100 * rig['gap'], 3)}% (or what {number(rig['seconds_per_constant'])} s and "
-        f"{rig['max_boxes_per_constant']} boxes per constant allowed), on {rig['workers']} worker(s); "
+        f"{rig['max_boxes_per_constant']} boxes per constant allowed), on {rig['workers']} worker(s){_engine(rig)}; "
         f"switching surface: {rig['switching']}. The bound is certified for the whole sphere; 'best' is the "
         "value at a point (the true extremum lies between them)."
     )
@@ -166,6 +166,12 @@ def _proofs(check: dict) -> list[Block]:
         header = ("constant", "statement", "outcome", "bound", "best", "gap", "boxes", "seconds")
         blocks.append(Table(header, rows, status=(2,)))
     return blocks
+
+
+def _engine(rig: dict) -> str:
+    """`` of a Dask cluster (tcp://...)`` where the boxes went to one (docs/cluster.md), else nothing."""
+    engine = rig.get("engine") or {}
+    return f" of a Dask cluster ({engine['scheduler']})" if engine.get("engine") == "dask" else ""
 
 
 def _tuning(t: dict | None) -> list[Block]:

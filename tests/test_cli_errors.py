@@ -105,6 +105,24 @@ def test_a_numeric_option_outside_its_domain_exits_one_naming_it(args, name, cap
 
 
 @pytest.mark.parametrize(
+    "args",
+    [
+        [*CHECK, "--dask", "local:0"],
+        [*CHECK, "--dask", "tcp://127.0.0.1"],
+        ["tune", "--order", "2", "--dask", "udp://127.0.0.1:1"],
+        ["simulate", "--batch", "2", "--dask", ""],
+        ["paper", "--dask", "cluster"],
+        [*CHECK, "--no-rigorous", "--dask", "local"],  # nothing to send: the options exclude each other
+        ["tune", "--order", "1", "--no-rigorous", "--dask", "local:2"],
+        ["simulate", "--dask", "local"],  # no --batch: no Monte-Carlo starts to send
+    ],
+)
+def test_a_dask_address_of_no_cluster_or_with_nothing_to_send_exits_one_naming_it(args, capfd, tmp_path):
+    """Refused before any cluster is started (``local`` would start one)."""
+    _refused(args, capfd, tmp_path, "`--dask`")
+
+
+@pytest.mark.parametrize(
     "content, says",
     [(None, "does not exist"), ("folder", "is a folder"), (b"[1, 2]", "not a certificate"), (b"{", "not JSON")]
     + [(b"\xff\xfe", "not JSON"), (b'{"format": 1}', "not a certificate")],
@@ -225,7 +243,7 @@ def test_the_main_job_exits_zero_once_its_report_is_written_and_two_with_strict(
     verdicts, plain, strict, capfd, tmp_path, monkeypatch
 ):
     """The verdicts are the report's content; only ``--strict`` turns a refuted or uncertified one into 2."""
-    monkeypatch.setattr(certify.paper, "run_paper", lambda out, options, quiet: _statements(*verdicts))
+    monkeypatch.setattr(certify.paper, "run_paper", lambda out, options, quiet, engine: _statements(*verdicts))
     out = str(tmp_path / "report")
     assert _run(["paper", "--out", out, "--quiet"], capfd, tmp_path)[0] == plain
     assert _run(["--out", out, "--quiet"], capfd, tmp_path)[0] == plain  # `certify` alone is `certify paper`
@@ -248,6 +266,8 @@ DOMAINS = [  # as the README states them
     ("simulate", "--batch", "an integer >= 0"),
     ("simulate", "--z0", "finite numbers"),
     ("paper", "--tuning-budget", "a number > 0"),
+    ("check", "--dask", "local:N (a LocalCluster of one worker process per core, or of N, an integer >= 1"),
+    ("simulate", "--dask", "tcp://HOST:PORT"),
 ]
 
 
@@ -307,6 +327,7 @@ NUMERIC = {
 }
 BASE = dict(check=[*CHECK, "--no-rigorous"], tune=["tune", "--order", "1", "--no-rigorous"], simulate=["simulate"])
 LISTS = {"--gains", "--start", "--z0", "--claim"}
+ADDRESSES = {"--dask"}  # no number: test_a_dask_address_of_no_cluster_or_with_nothing_to_send_exits_one_naming_it
 
 
 def _just_outside(domain) -> list[str]:
@@ -326,7 +347,7 @@ def test_the_domain_table_covers_every_numeric_option(command):
     numeric = {
         o for o, a in _actions(command).items() if a.nargs != 0 and a.choices is None and a.type not in (None, Path)
     }
-    assert numeric - LISTS == set(NUMERIC[command])
+    assert numeric - LISTS - ADDRESSES == set(NUMERIC[command])
 
 
 @pytest.mark.parametrize("command, option", [(c, o) for c, options in NUMERIC.items() for o in options])

@@ -169,6 +169,13 @@ class Builder:
         if self.value(option, st.just(f"{TMP}/{name}"), invalid, p=p) == f"{TMP}/{name}":
             self.case.outputs.append(name)
 
+    def engine(self) -> None:
+        """``--dask`` only with an address of no cluster (a valid one starts a cluster: seconds)."""
+        if self.want_bad and self.chance(0.05):
+            bad = st.sampled_from(["", "local:0", "local:-2", "local:x", "tcp://h", "tcp://h:0", "udp://h:1", "h:1"])
+            self.case.options.append(("--dask", self.draw(bad)))
+            self.case.bad.add("--dask")
+
     def verbosity(self) -> None:
         quiet = self.flag("--quiet", 0.4)
         if (self.want_bad or not quiet) and self.flag("--verbose", 0.15) and quiet:
@@ -368,6 +375,8 @@ def _config(b: Builder) -> None:
 def command_lines(draw, command: str) -> Case:
     b = Builder(draw, command)
     BUILDERS[command](b)
+    if command != "recheck":
+        b.engine()
     b.verbosity()
     if b.want_bad and b.chance(0.05):
         b.case.options.append(("--bogus", "1"))
