@@ -15,6 +15,7 @@ from pathlib import Path
 
 from controllers.plants import PlantBounds
 from controllers.validation import InvalidParameterError
+from reports.model import Verdict
 from reports.output import check_file, check_folder, write_folder, write_json
 
 from .cli_parser import COMMANDS, UsageError, build_parser, check_arguments, prepare
@@ -113,7 +114,7 @@ def _run_check(args) -> int:
     _check_checkpoint_options(args)
     with _engine(args) as engine:
         try:
-            result, certificate = certify_tuning(
+            result = certify_tuning(
                 args.order,
                 args.controller,
                 args.gains,
@@ -122,7 +123,6 @@ def _run_check(args) -> int:
                 _plant(args),
                 options,
                 None if rigor is None else replace(rigor, engine=engine),
-                with_certificate=True,
                 lyapunov=args.lyapunov,
                 synthesis=_synthesis_options(args),
             )
@@ -132,7 +132,7 @@ def _run_check(args) -> int:
     if args.json is not None:
         write_json(args.json, result.to_dict(), "--json")
     if args.certificate is not None:
-        write_json(args.certificate, certificate, "--certificate")
+        write_json(args.certificate, result.certificate, "--certificate")
     return EXIT_OK if result.holds else EXIT_REFUTED
 
 
@@ -152,6 +152,9 @@ def _resume_hint(checkpoint: Path | None) -> str:
 
 
 def _synthesis_options(args):
+    """The synthesis options of a synthesised ``V1``; ``None`` for Hong's."""
+    if args.lyapunov == "hong":
+        return None
     from certify.synthesis.cutting_planes import SynthesisOptions
 
     return SynthesisOptions(fresh=args.synthesis_fresh, bound=args.synthesis_bound, seed=args.seed)
@@ -196,7 +199,7 @@ def _run_paper(args) -> int:
 def _paper_exit(report, strict: bool) -> int:
     """0 once the report is written: its verdicts are its content. With ``strict``, 2 when a statement
     is refuted or uncertified (``confirmed``, ``corrected`` and ``not tested`` pass)."""
-    failed = {s.verdict for s in report.statements} & {"refuted", "uncertified"}
+    failed = {s.verdict for s in report.statements} & {Verdict.REFUTED, Verdict.UNCERTIFIED}
     return EXIT_REFUTED if strict and failed else EXIT_OK
 
 
