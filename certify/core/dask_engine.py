@@ -116,6 +116,7 @@ class DaskEngine:
                 processes=True,
                 host="127.0.0.1",
                 dashboard_address=None,
+                scheduler_kwargs=dict(dashboard_address="127.0.0.1:0"),  # its HTTP routes: any free port (no warning)
                 silence_logs=logging.CRITICAL,
             )
             self._client = distributed.Client(self._cluster, timeout=self.timeout, set_as_default=False)
@@ -163,8 +164,18 @@ class DaskEngine:
                         results[yielded] = None
                         yielded += 1
             except TimeoutError:
-                self._identity()  # EngineLost if the scheduler does not answer
+                self._check_alive()
             remaining = [f for f in remaining if not ready[slot[f.key]]]
+
+    def _check_alive(self) -> None:
+        """:class:`EngineLost` if the scheduler does not answer, or has had no worker for ``timeout`` seconds
+        (its tasks would wait for ever)."""
+        if self._identity()["workers"]:
+            return
+        try:
+            self._client.wait_for_workers(1, timeout=self.timeout)
+        except (OSError, TimeoutError):
+            raise EngineLost(f"`--dask` {self.address}: no worker left for {self.timeout:g} s") from None
 
     def _results(self, batch: list) -> list:
         if any(f.status == "cancelled" for f in batch):
@@ -173,6 +184,10 @@ class DaskEngine:
             return self._client.gather(batch)
         except self._distributed.client.FutureCancelledError:
             raise EngineLost(f"`--dask` {self.address}: the connection to the scheduler was lost") from None
+        except self._distributed.KilledWorker:
+            raise EngineLost(
+                f"`--dask` {self.address}: a task's workers died too often (distributed.scheduler.allowed-failures)"
+            ) from None
 
     def close(self) -> None:
         """Close the client, and the cluster if the engine started it; quick even when the scheduler is gone."""
