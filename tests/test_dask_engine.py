@@ -14,6 +14,7 @@ import socket
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ pytest.importorskip("distributed")
 from certify.api import certify_tuning  # noqa: E402
 from certify.cli import main  # noqa: E402
 from certify.core.dask_engine import check_address, dask_engine  # noqa: E402
+from certify.rigorous.certificate import recheck  # noqa: E402
 from certify.rigorous.stage import RigorOptions  # noqa: E402
 from certify.sampled.stage import CheckOptions  # noqa: E402
 from certify.simulation.loops import scenario_loops, simulate, sphere_initial_conditions  # noqa: E402
@@ -89,13 +91,18 @@ def _cluster_processes(before: set[int]) -> list[str]:
     return [line for line in lines if "multiprocessing.resource_tracker" not in line]
 
 
-def test_a_local_cluster_of_two_processes_proves_theorem1_r2_as_the_local_pool_does(local_cluster):
+def test_a_local_cluster_of_two_processes_proves_theorem1_r2_as_the_local_pool_does(local_cluster, tmp_path):
     """Statuses, certified values, proof bounds and box counts are those of the local pool: the driver keeps the
-    leaves and commits a round only once every task is back, in task order, whatever ran the tasks."""
-    local = certify_tuning(2, "hong", [1, 2], options=SAMPLES, rigor=RigorOptions(workers=2, seconds=60))
-    dask = certify_tuning(2, "hong", [1, 2], options=SAMPLES, rigor=RigorOptions(engine=local_cluster, seconds=60))
+    leaves and commits a round only once every task is back, in task order, whatever ran the tasks. The
+    cluster's certificate rechecks."""
+    rigor = RigorOptions(seconds=60, keep_boxes=True)
+    local = certify_tuning(2, "hong", [1, 2], options=SAMPLES, rigor=replace(rigor, workers=2))
+    dask = certify_tuning(2, "hong", [1, 2], options=SAMPLES, rigor=replace(rigor, engine=local_cluster))
     assert local.theorem1.status.value == "certified" and dask.holds
     assert _values(dask) == _values(local)
+    path = tmp_path / "certificate.json"
+    path.write_text(json.dumps(dask.certificate))
+    assert recheck(path).confirmed
     assert dask.rigorous["engine"] == dict(
         engine="dask", cluster="local", scheduler=local_cluster.describe()["scheduler"], workers=2
     )
@@ -249,15 +256,18 @@ def test_a_worker_killed_mid_proof_loses_no_box(cluster, tmp_path, local_verdict
     assert _verdict(dask) == local_verdict
 
 
-def test_a_scheduler_lost_mid_proof_ends_in_one_line_and_leaves_a_checkpoint(cluster, tmp_path, local_verdict):
+@pytest.mark.parametrize("lost", ["scheduler", "last worker"])
+def test_a_cluster_lost_mid_proof_ends_in_one_line_and_leaves_a_checkpoint(cluster, tmp_path, local_verdict, lost):
+    """The scheduler killed, or the only worker (its tasks would wait for ever): exit 1 within seconds, one line
+    naming ``--dask`` and the checkpoint, which resumes on local processes to the local pool's verdict."""
     c = cluster(1)
     saved = tmp_path / "run.npz"
     argv = [CERTIFY, *CHECK, *FINE, "--dask", c.address, "--checkpoint", str(saved)]
     run = subprocess.Popen(argv + ["--json", str(tmp_path / "x.json")], stderr=subprocess.PIPE, text=True)
     try:
-        c.busy_worker()
-        c.scheduler.send_signal(signal.SIGKILL)
-        lost = time.monotonic()
+        worker = c.busy_worker()
+        (c.scheduler if lost == "scheduler" else worker).send_signal(signal.SIGKILL)
+        since = time.monotonic()
         _, err = run.communicate(timeout=60)
     finally:
         if run.poll() is None:
@@ -265,7 +275,7 @@ def test_a_scheduler_lost_mid_proof_ends_in_one_line_and_leaves_a_checkpoint(clu
             run.wait()
     lines = err.strip().splitlines()
     assert run.returncode == 1 and len(lines) == 1 and "`--dask`" in lines[0] and f"--resume {saved}" in lines[0], err
-    assert time.monotonic() - lost < 20 and saved.exists() and not (tmp_path / "x.json").exists()
+    assert time.monotonic() - since < 20 and saved.exists() and not (tmp_path / "x.json").exists()
     resumed = tmp_path / "resumed.json"
     assert main([*CHECK, *FINE, "--quiet", "--resume", str(saved), "--json", str(resumed)]) == 0
     assert _verdict(json.loads(resumed.read_text())) == local_verdict
