@@ -10,8 +10,9 @@
    ``certify tune --order 4`` finds), as a cluster of N = 8, 32, 128 workers would run it (rounds spread over N
    tasks), runs for ``--r4-seconds`` in this process with every task timed; its rounds are replayed on N
    workers (each round: the driver's own time, then the tasks dealt in order to the first free worker, each
-   costing its measured time plus the per-task overhead of 1, then the round trip of 1). No cluster of that
-   size was used: the speed-ups are the model's, not measurements.
+   costing its measured time; the scheduler releases one task per measured per-task overhead of 1, so at most
+   one task starts per overhead however many workers wait; then the round trip of 1). No cluster of that size
+   was used: the speed-ups are the model's, not measurements.
 
     .venv/bin/python benchmarks/dask_engine.py [--workers 2] [--gap 0.01] [--repeat 2] [--r4-seconds 60]
 """
@@ -55,7 +56,7 @@ def per_task(engine, count: int) -> tuple[float, float]:
 def theorem1(engine, A: float, gap: float) -> tuple[list, float]:
     """The two minimisations of Theorem 1 for r = 3 (``W > 0`` at ``A``, then ``d(A)``) and their wall time."""
     ctrl, gains = make_controller("hong", 3, list(R3)), HostGains(1.0, 1.0)
-    run = dict(gap=gap, executor_map=engine.map, workers=engine.workers, max_boxes=50_000_000)
+    run = dict(gap=gap, executor_map=engine.map, workers=engine.workers, max_boxes=50_000_000, seconds=3600.0)
     start, out = time.perf_counter(), []
     out.append(minimise(ConstantObjective(Constant.A_POS, ctrl, gains), claim=SignClaim(-A, True, True), **run))
     out.append(minimise(ConstantObjective(Constant.DECAY, ctrl, gains, A=A), claim=SignClaim(0.0), **run))
@@ -89,12 +90,13 @@ def recorded_rounds(seconds: float, gap: float, workers: int) -> tuple[list, obj
 
 
 def replay(rounds: list, workers: int, overhead: float, trip: float) -> float:
-    """Modelled wall time of ``rounds`` on ``workers``: list scheduling in task order (module docstring)."""
+    """Modelled wall time of ``rounds`` on ``workers``: list scheduling in task order, the ``i``-th task of a round
+    released by the scheduler no sooner than ``i * overhead`` (module docstring)."""
     total = 0.0
     for driver, durations in rounds:
         free = [0.0] * min(workers, len(durations))
-        for d in durations:
-            heapq.heappush(free, heapq.heappop(free) + d + overhead)
+        for i, d in enumerate(durations, 1):
+            heapq.heappush(free, max(heapq.heappop(free), i * overhead) + d)
         total += driver + max(free) + trip
     return total
 
@@ -144,8 +146,8 @@ def main():
         serial, modelled = driver + sum(tasks), replay(rounds, workers, dask_task, dask_trip)
         print(
             f"   as {workers:>3} workers run it: {m.outcome.value}, bound {m.lower:.6g}, best {m.upper:.6g}, {m.boxes} "
-            f"boxes in {len(rounds)} rounds of {len(tasks) / len(rounds):.1f} tasks on average "
-            f"({len(rounds[-1][1])} in the last), {np.mean(tasks) * 1e3:.1f} ms of work per task "
+            f"boxes, {len(tasks)} tasks in {len(rounds)} rounds ({len(tasks) / len(rounds):.1f} per round on average, "
+            f"{len(rounds[-1][1])} in the last), {np.mean(tasks) * 1e3:.1f} ms of work per task "
             f"(median {np.median(tasks) * 1e3:.1f} ms), "
             f"driver {driver:.1f} s of {serial:.1f} s"
         )
