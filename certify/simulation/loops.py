@@ -441,6 +441,18 @@ def _run_chunk(args):
     return _run(*args)
 
 
+def _run_chunks(run: tuple, workers: int, engine, bar) -> list:
+    """:func:`_run` on chunks of the initial states ``run[1]``: forked (``workers``, the progress ``bar`` on the
+    first chunk), or one chunk per worker of ``engine`` (pickled: no bar)."""
+    system, x0, *rest = run
+    chunks = np.array_split(x0, max(1, min(workers if engine is None else engine.workers, x0.shape[0])))
+    if engine is not None:
+        return list(engine.map(_run_chunk, [(system, np.asfortranarray(c), *rest, None) for c in chunks]))
+    return fork_map(
+        lambda i: _run(system, np.asfortranarray(chunks[i]), *rest, bar if i == 0 else None), len(chunks), workers
+    )
+
+
 def _check_workers(workers) -> int:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InvalidParameterError(f"`workers` must be a positive integer, got {workers!r}.")
@@ -510,21 +522,9 @@ def integrate(
     record[-1] = True
     if record.sum() * x0.size > 5e8:
         raise InvalidParameterError("`record_every` is too small: the record would exceed 4 GB.")
-    scheme = METHODS[method]
-    chunks = np.array_split(x0, max(1, min(workers if engine is None else engine.workers, x0.shape[0])))
     bar = Progress("simulating", steps, enabled=progress and sys.stderr.isatty(), summary=False)  # terminal only
-
-    def run(i):
-        return _run(
-            system, np.asfortranarray(chunks[i]), nodes, is_jump, record, scheme, jump, blowup, bar if i == 0 else None
-        )
-
     try:
-        if engine is None:
-            parts = fork_map(run, len(chunks), workers)
-        else:
-            sent = [(system, np.asfortranarray(c), nodes, is_jump, record, scheme, jump, blowup, None) for c in chunks]
-            parts = list(engine.map(_run_chunk, sent))
+        parts = _run_chunks((system, x0, nodes, is_jump, record, METHODS[method], jump, blowup), workers, engine, bar)
     finally:
         bar.close()
     fields = dict(
