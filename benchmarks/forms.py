@@ -98,7 +98,10 @@ def overestimation(label, objective, d, chart, p, rng):
 def proofs(label, objective, fraction, args, executor_map, keep=False):
     """Section 2: the default engine's ``d_cert``, then ``d >= fraction * d_cert`` with each form (ratios against
     the natural form). Returns the minimisations by form."""
-    ref = minimise(objective, gap=0.01, claim=SignClaim(0.0), seconds=args.seconds, executor_map=executor_map)
+    workers = max(1, args.workers)
+    ref = minimise(
+        objective, gap=0.01, claim=SignClaim(0.0), seconds=args.seconds, executor_map=executor_map, workers=workers
+    )
     target = fraction * ref.lower
     print(
         f"\n{label}: Theorem 1 at d >= {target:.6g} ({fraction:g} of d_cert = {ref.lower:.6g}), A = {objective.A:.6g}"
@@ -115,6 +118,7 @@ def proofs(label, objective, fraction, args, executor_map, keep=False):
             max_boxes=args.max_boxes,
             keep=keep and form == "centred",
             executor_map=executor_map,
+            workers=workers,
         )
         wall = time.perf_counter() - start
         out[form] = (m, wall)

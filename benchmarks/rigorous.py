@@ -36,7 +36,15 @@ HONG = {"r2": (1.0, 2.0), "r3": (1.0, 2.0, 40.0)}
 def run(label, objective, args, executor_map, claim=None, **options):
     """One minimisation, printed on one line; returns it and its wall time."""
     start, cpu = time.perf_counter(), time.process_time()
-    m = minimise(objective, gap=args.gap, claim=claim, seconds=args.seconds, executor_map=executor_map, **options)
+    m = minimise(
+        objective,
+        gap=args.gap,
+        claim=claim,
+        seconds=args.seconds,
+        executor_map=executor_map,
+        workers=max(1, args.workers),
+        **options,
+    )
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     print(
         f"  {label:<34} {m.outcome.value:<9} bound {m.lower:>12.6g}  best {m.upper:>12.6g}  gap {m.gap:8.3%}"
