@@ -144,6 +144,9 @@ def _run_check(args) -> int:
         write_json(args.json, result.to_dict(), "--json")
     if args.certificate is not None:
         write_json(args.certificate, result.certificate, "--certificate")
+    if args.checkpoint is not None and not args.checkpoint.exists():
+        note = f"`--checkpoint`: nothing written to `{args.checkpoint}`: the rigorous stage did not run"
+        print(note, file=sys.stderr)
     return EXIT_OK if result.holds else EXIT_REFUTED
 
 

@@ -463,7 +463,10 @@ def _check_run(case: Case, capfd, genuine: Path) -> None:
     elif code == 1:
         assert case.maybe, err
     else:
-        assert set(case.outputs) <= written, (case.outputs, written)
+        expected = set(case.outputs)
+        if "run.npz" in expected and "`--checkpoint`: nothing written" in err:  # no V1 to prove: no search to save
+            expected.discard("run.npz")
+        assert expected <= written, (case.outputs, written)
     if case.command == "recheck" and not case.bad:
         assert code == CERTIFICATES[case.files["certificate"]], out
 

@@ -60,6 +60,8 @@ class Checkpoint:
         self._arrays: dict = {}
         if resume is not None:
             self._load(Path(resume))
+        if self.path is not None and (resume is None or not self.path.exists() or not self.path.samefile(resume)):
+            self.write()  # the file exists from the start of the stage, whatever the stage does next
 
     # -- reading ----------------------------------------------------------------------------------------
 
