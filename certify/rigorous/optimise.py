@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controllers.validation import InvalidParameterError
+
 from .bounding import SPLITS, Objective, bounds, bounds_and_axes, lower_bound, point_upper_bound, point_values
 from .charts import Chart, bisect, initial_boxes
 from .forms import FORMS
@@ -350,12 +352,7 @@ def minimise(
       every ``checkpoint_every`` seconds, and once more if the run is interrupted (by an exception, such as
       Ctrl-C or the ``SystemExit`` of a signal), with the state before the interrupted round.
     """
-    if split not in SPLITS:
-        raise ValueError(f"`split` must be one of {', '.join(SPLITS)}, got {split!r}.")
-    if form not in FORMS:
-        raise ValueError(f"`form` must be one of {', '.join(FORMS)}, got {form!r}.")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"`workers` must be a positive integer, got {workers!r}.")
+    _check_search_options(split, form, workers)
     start = time.perf_counter()
     search = _start(objective, initial, upper, form, split) if resume is None else resume
     spent = search.elapsed
@@ -368,9 +365,7 @@ def minimise(
             if claim is not None and claim.fails(U):
                 outcome = Outcome.REFUTED
                 break
-            level = U - gap * abs(U) if np.isfinite(U) else np.inf
-            if claim is not None and claim.stop:
-                level = claim.threshold if not claim.strict else np.nextafter(claim.threshold, np.inf)
+            level = _closing_level(U, gap, claim)
             search.close(level, keep)
             if search.open_count == 0:
                 outcome = Outcome.CONVERGED if search.closed_min >= level else Outcome.STUCK
@@ -388,21 +383,42 @@ def minimise(
             search.elapsed = spent + time.perf_counter() - start
             checkpoint(search)
         raise
+    return _minimum(objective, search, outcome, keep)
+
+
+def _check_search_options(split: str, form: str, workers: int) -> None:
+    if split not in SPLITS:
+        raise InvalidParameterError(f"`split` must be one of {', '.join(SPLITS)}, got {split!r}.")
+    if form not in FORMS:
+        raise InvalidParameterError(f"`form` must be one of {', '.join(FORMS)}, got {form!r}.")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InvalidParameterError(f"`workers` must be a positive integer, got {workers!r}.")
+
+
+def _closing_level(U: float, gap: float, claim: SignClaim | None) -> float:
+    """The level a leaf's lower bound must reach to close: within ``gap`` of the best point value ``U``, or a
+    claim's threshold when only the claim is asked."""
+    if claim is not None and claim.stop:
+        return claim.threshold if not claim.strict else np.nextafter(claim.threshold, np.inf)
+    return U - gap * abs(U) if np.isfinite(U) else np.inf
+
+
+def _minimum(objective: Objective, search: Search, outcome: Outcome, keep: bool) -> Minimum:
     kept = {}
     if keep:
         for x in search.leaves:
             kept[x.chart.label] = (np.concatenate(x.closed_lo + [x.lo]), np.concatenate(x.closed_hi + [x.hi]))
-    best = search.best
+    value, point, chart = search.best
     return Minimum(
         objective.name,
         outcome,
         search.lower,
-        best[0],
-        best[1],
-        best[2],
-        search.boxes,
-        search.elapsed,
-        search.open_count,
-        kept,
-        None if outcome in (Outcome.CONVERGED, Outcome.REFUTED) else _worst(objective, search),
+        upper=value,
+        point=point,
+        chart=chart,
+        boxes=search.boxes,
+        seconds=search.elapsed,
+        open_leaves=search.open_count,
+        leaves=kept,
+        worst=None if outcome in (Outcome.CONVERGED, Outcome.REFUTED) else _worst(objective, search),
     )
