@@ -178,38 +178,46 @@ def _paper_exit(report, strict: bool) -> int:
 
 
 def _run_tune(args) -> int:
-    from .tuning import TuningOptions, admissible_tuning
+    from .tuning import TuningOptions, admissible_tuning, tuning_to_dict
 
+    families = ("hong", "synthesised") if args.families == "both" else (args.families,)
     options = TuningOptions(
         objective=args.objective,
+        initial_state=None if args.z0 is None else tuple(args.z0),
         seconds=args.time_budget,
         start=None if args.start is None else tuple(args.start),
         max_gain=args.max_gain,
+        spread=args.spread,
         samples=args.samples,
+        final_samples=args.final_samples,
         seed=args.seed,
+        generations=args.generations,
+        population=args.population,
+        families=families,
         rigorous=not args.no_rigorous,
-        lyapunov=args.lyapunov,
+        rigorous_seconds=args.proof_seconds,
+        proofs=args.proofs,
+        workers=args.workers,
         synthesis=_synthesis_options(args),
     )
     check_file(args.json, "--json")
     tuning = admissible_tuning(args.order, args.controller, _plant(args), options)
-    if not tuning.found:
-        print(f"no admissible tuning found: {tuning.message}")
-        return EXIT_REFUTED
-    print(f"gains = {tuning.gains}, kP = {tuning.kP}, kI = {tuning.kI}, lambda = {tuning.lam} ({tuning.message})")
-    print(_summary(tuning.certificate))
+    for theorem, why in tuning.stronger:
+        print(f"[not reached] {theorem}: {why}")
+    data = tuning_to_dict(tuning)
     if args.json is not None:
-        data = dict(
-            gains=list(tuning.gains),
-            kP=tuning.kP,
-            kI=tuning.kI,
-            **{"lambda": tuning.lam},
-            message=tuning.message,
-            levels=[list(v) for v in tuning.levels],
-            certificate=tuning.certificate.to_dict(),
-        )
-        write_json(args.json, data, "--json")
-    return EXIT_OK if tuning.certificate.holds and tuning.certificate.rigorous is not None else EXIT_REFUTED
+        write_json(args.json, dict(format=1, **data), "--json")
+    if not tuning.found:
+        print(f"no admissible tuning found: {tuning.message} ({tuning.seconds:.0f} s)")
+        return EXIT_REFUTED
+    c = tuning.certified
+    print(
+        f"{tuning.message}: l = {tuple(c.gains)}, kP = {c.kP:g}, kI = {c.kI:g}, lambda0 = {_num(c.lambda0)} "
+        f"(sampled {_num(c.lambda0_sampled)}), settling bound {_num(c.settling_time_bound)} s, "
+        f"|u| <= {_num(c.control_bound)}; {tuning.seconds:.0f} s"
+    )
+    print(_summary(tuning.certificate))
+    return EXIT_OK if c.status == "certified" else EXIT_REFUTED
 
 
 def _run_simulate(args) -> int:

@@ -25,6 +25,8 @@ __all__ = [
     "ORDER",
     "SAMPLES",
     "COUNT",
+    "POPULATION",
+    "ABOVE_ONE",
     "SEED",
     "BATCH",
     "number",
@@ -86,6 +88,8 @@ PROPORTIONAL_GAIN = Domain(1.0)  # kP >= 1 (ST-feedback, equation (1))
 ORDER = Domain(1, integer=True)
 SAMPLES = Domain(100, integer=True)
 COUNT = Domain(1, integer=True)
+POPULATION = Domain(2, integer=True)
+ABOVE_ONE = Domain(1, low_open=True)
 SEED = Domain(0, integer=True)
 BATCH = Domain(0, integer=True)
 

@@ -19,11 +19,13 @@ from controllers.plants import PAPER_PLANT
 
 from . import __version__
 from .cli_arguments import (
+    ABOVE_ONE,
     BATCH,
     COUNT,
     NONNEGATIVE,
     OPEN_UNIT,
     ORDER,
+    POPULATION,
     POSITIVE,
     PROPORTIONAL_GAIN,
     REAL,
@@ -39,6 +41,7 @@ from .cli_arguments import (
 __all__ = ["COMMANDS", "UsageError", "build_parser", "value_options", "prepare", "apply_config", "check_arguments"]
 
 COMMANDS = ("check", "recheck", "paper", "tune", "simulate")
+TUNING_OBJECTIVES = ("lambda0", "settling", "control")
 SCENARIOS = ("pure", "host", "theorem2", "theorem3", "prop1", "paper")
 
 EXIT_CODES = MappingProxyType(
@@ -207,25 +210,55 @@ def _add_paper(sub, common) -> None:
 
 
 def _add_tune(sub, common) -> None:
-    tune = _sub(sub, "tune", common, "an admissible tuning, level by level, with its certificate")
+    tune = _sub(sub, "tune", common, "an admissible tuning for the plant: the strongest theorem, certified")
+    tune.description = (
+        "Searches l, kP, kI, the decay fraction d'/d and lambda (differential evolution over log-gains on\n"
+        "sampled checks) for Theorem 3 if it can hold, otherwise Proposition 1, otherwise Theorem 2, then\n"
+        "proves the best candidates with the rigorous stage, best first; a tuning whose proof fails is never\n"
+        "returned. The report says why the stronger theorems fail, with the best margins the search found."
+    )
     tg = tune.add_argument_group("order, controller and plant (defaults: the paper's plant)")
     _number(tg, "--order", ORDER, None, "order r of the chain of integrators", "R", required=True)
     tg.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
     _add_plant(tg)
-    tune.add_argument(
+    sg = tune.add_argument_group("what to minimise")
+    sg.add_argument(
         "--objective",
-        choices=["lambda0", "decay"],
+        choices=list(TUNING_OBJECTIVES),
         default="lambda0",
-        help="smallest Theorem 2 lambda0 (default) or largest d",
+        help="smallest lambda0 (default), smallest settling-time bound from --z0, or smallest bound on |u| from --z0",
     )
-    _number(tune, "--time-budget", POSITIVE, 300.0, "seconds for the whole search", "SECONDS")
-    _gains(tune, "--start", "starting gains, lower bounds of the search", "default 1,...,1")
-    _number(tune, "--max-gain", POSITIVE, 1e9, "largest gain searched, at least every gain of --start")
-    _number(tune, "--samples", SAMPLES, 20_000, "sphere samples per level and check", "N")
-    _number(tune, "--seed", SEED, 0, "seed of the sphere samples", "N")
-    tune.add_argument("--no-rigorous", action="store_true", help="return the sampled certificate only")
+    sg.add_argument(
+        "--z0",
+        type=number_list("--z0", "z", REAL),
+        metavar="Z1,...,ZR",
+        help="initial state of the settling-time and control bounds: r finite numbers (required by those objectives)",
+    )
+    sg.add_argument(
+        "--families",
+        choices=["hong", "synthesised", "both"],
+        default="both",
+        help="Lyapunov families compared: Hong's V1, a synthesised V1 for the best gains, or both (default both)",
+    )
+    g = tune.add_argument_group("search and proof budget")
+    _number(g, "--time-budget", POSITIVE, 300.0, "seconds for the whole search and proofs", "SECONDS")
+    _gains(g, "--start", "starting gains of the search", "default 1,...,1")
+    _number(g, "--max-gain", POSITIVE, 1e9, "largest gain searched, at least every gain of --start")
+    _number(g, "--spread", ABOVE_ONE, 10.0, "each l_k (k >= 2) is searched within this factor of the start's")
+    _number(g, "--samples", SAMPLES, 4_000, "sphere samples per candidate of the search", "N")
+    _number(g, "--final-samples", SAMPLES, 50_000, "sphere samples of the check before a proof", "N")
+    _number(g, "--generations", COUNT, 12, "generations of differential evolution", "N")
+    _number(g, "--population", POPULATION, 5, "candidates per generation and search variable", "N")
+    _number(g, "--proofs", COUNT, 3, "candidates the rigorous stage tries per theorem, best first", "N")
+    _number(g, "--proof-seconds", POSITIVE, 20.0, "rigorous budget per certified constant", "SECONDS")
+    _number(g, "--workers", COUNT, 2, "processes evaluating candidates and boxes", "N")
+    _number(g, "--seed", SEED, 0, "seed of the search and of the sphere samples", "N")
+    tune.add_argument("--no-rigorous", action="store_true", help="return the sampled result only (not certified)")
     tune.add_argument("--json", type=Path, metavar="FILE", help="write the tuning and its certificate to this file")
-    _add_lyapunov(tune)
+    _number(
+        tune, "--synthesis-fresh", COUNT, 1_000_000, "fresh samples that must show no violation of a synthesised V", "N"
+    )
+    _number(tune, "--synthesis-bound", POSITIVE, 1e3, "bound on |theta_k|")
 
 
 def _add_simulate(sub, common) -> None:
@@ -421,6 +454,9 @@ def check_arguments(args) -> None:
             )
     elif args.command == "tune":
         _count("--start", args.start, args.order, "l")
+        if args.objective != "lambda0" and args.z0 is None:
+            raise UsageError(f"`--z0` is required by `--objective {args.objective}`")
+        _count("--z0", args.z0, args.order, "z")
         lowest = max(args.start or [1.0])
         if args.max_gain < lowest:
             raise UsageError(f"`--max-gain` must be at least every gain of `--start` ({lowest:g}), got {args.max_gain}")

@@ -43,6 +43,7 @@ __all__ = [
     "settling_time_bound",
     "theorem3_drift",
     "W23",
+    "control_ratio",
     "xi_gain_ratio",
 ]
 
@@ -107,6 +108,13 @@ def xi_gain_ratio(h, A: float, xp=numpy_namespace):
     """``|d_xi W| / W^{2/3}``: its maximum is ``c2`` (reset jumps, Theorem 3), and ``phi* = min flow_margin /
     xi_gain_ratio`` (Theorem 2)."""
     return xp.abs(h.dxi_W(A, xp)) / W23(h, A, xp)
+
+
+def control_ratio(h, A: float, xp=numpy_namespace):
+    """``(kP |u0| + |xi|) / W^{1/3}`` (degree 0): with ``K`` its maximum, ``kP |u0(y)| + |xi| <= K W^{1/3}``
+    everywhere, and ``W`` does not grow along the flow, so the control stays below ``K W(x0)^{1/3}`` plus
+    the perturbation part (paper Remark 3, made quantitative: docs/theory.md §5)."""
+    return (h.gains.kP * xp.abs(h.chain.u0) + xp.abs(h.xi)) / xp.cbrt(h.W(A))
 
 
 class Theorem(enum.StrEnum):

@@ -27,6 +27,8 @@ __all__ = [
     "Theorem2",
     "Theorem3",
     "Prop1",
+    "TheoremSweep",
+    "DecaySweep",
     "CheckResult",
     "FORMAT",
 ]
@@ -202,6 +204,46 @@ class Prop1:
 
 
 @dataclass(frozen=True)
+class TheoremSweep:
+    """One theorem over the grid of decay fractions: where it holds on the samples, and its numbers there.
+
+    ``holds_for``: the open interval ``(f_lo, f_hi)`` of fractions ``d'/d`` where it holds on the samples
+    (``None``: none); ``delta0[i]``: its ``delta0`` (or ``delta0'``) at ``fractions[i]`` (``None`` for
+    Theorem 2); ``lambda0[i]``, ``settling_time_bound[i]``, ``control_bound[i]``: at the plant's ``lambda0``
+    where it holds (``None`` elsewhere; the last two need an initial state); ``best_fraction``: the grid
+    fraction with the smallest ``lambda0``.
+    """
+
+    theorem: str
+    holds_for: tuple | None
+    delta0: tuple
+    lambda0: tuple
+    settling_time_bound: tuple
+    control_bound: tuple
+    best_fraction: float | None
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class DecaySweep:
+    """Theorems 2, 3 and Proposition 1 for every ``d' = f d`` on the grid ``fractions`` (sampled)."""
+
+    fractions: tuple
+    d: float
+    reset_from: float  # f_R: (R) holds iff d' > f_R d
+    flow_to: float  # f_F: Theorem 3's flow condition (F) admits the plant's rho iff d' < f_F d
+    reset_ratio: tuple  # m_R / d' at each fraction
+    control_gain: float  # K = max (kP |u0| + |xi|) / W^{1/3} on the samples
+    theorem2: TheoremSweep
+    theorem3: TheoremSweep
+    prop1: TheoremSweep
+
+    def theorem(self, name: str) -> TheoremSweep:
+        """The sweep of ``theorem2``, ``theorem3`` or ``prop1``."""
+        return {"theorem2": self.theorem2, "theorem3": self.theorem3, "prop1": self.prop1}[name]
+
+
+@dataclass(frozen=True)
 class CheckResult:
     """Everything a check found for one tuning (the library call's return value)."""
 
@@ -214,6 +256,7 @@ class CheckResult:
     timings: dict = field(default_factory=dict)
     rigorous: dict | None = None  # how the rigorous stage ran (margin, budget, switching treatment), or None
     synthesis: dict | None = None  # the synthesised Lyapunov function (basis, theta, LP record), or None
+    decay_sweep: DecaySweep | None = None  # Theorems 2, 3 and Proposition 1 over d' = f d (sampled), or None
 
     @property
     def holds(self) -> bool:

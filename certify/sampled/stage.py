@@ -23,6 +23,7 @@ from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_positive
 
+from .decay_sweep import scoped, sweep_decay
 from .hypotheses import sample_h1, sample_hypotheses
 from .perturbed import sample_prop1, sample_theorem2, sample_theorem3
 from .theorem1 import extended_samples, sample_theorem1
@@ -235,5 +236,8 @@ def _check(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> CheckRes
     th2 = sample_theorem2(problem, pts, h, pieces, th1, options.decay_fraction, options.initial_state)
     th3 = sample_theorem3(problem, h, pieces, th1, th2, v1, options.reset_period)
     pr1 = sample_prop1(problem, h, pieces, th1, th2)
+    sweep = sweep_decay(problem, h, pieces, th1, th2.c2, v1, options.reset_period, options.initial_state)
+    th3 = scoped(th3, sweep.theorem3, options.decay_fraction)
+    pr1 = scoped(pr1, sweep.prop1, options.decay_fraction)
     timings["theorems2_3_prop1"] = time.perf_counter() - clock
-    return CheckResult(inputs, hyp, th1, th2, th3, pr1, timings, synthesis=record)
+    return CheckResult(inputs, hyp, th1, th2, th3, pr1, timings, synthesis=record, decay_sweep=sweep)

@@ -1,0 +1,16 @@
+"""An admissible tuning for a given plant: the strongest theorem that can hold, with usable gains
+(:func:`admissible_tuning`); the level-by-level start of its search (:mod:`.levels`)."""
+
+from .admissible import Tuning, TuningOptions, admissible_tuning
+from .levels import level_gains, truncated_margin, truncated_ratio
+from .record import tuning_to_dict
+
+__all__ = [
+    "Tuning",
+    "TuningOptions",
+    "admissible_tuning",
+    "level_gains",
+    "truncated_margin",
+    "truncated_ratio",
+    "tuning_to_dict",
+]

@@ -1,0 +1,139 @@
+"""The proof of a candidate: a sampled check on more points at its decay fraction, then the rigorous stage
+(certify.api.prove_sampled), and the numbers the tuning reports (docs/theory.md §3-6)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from certify.api import prove_sampled
+from certify.core.problem import Problem
+from certify.core.results import CheckResult, Status
+from certify.rigorous.stage import RigorOptions
+from certify.sampled.decay_sweep import initial_roots
+from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controller
+from controllers.host import HostGains
+
+from .candidates import Evaluation
+
+__all__ = ["Certified", "certify_candidate"]
+
+CONSTANTS = 13  # certified extrema of a full rigorous stage (H1-H3, Theorems 1-3, Proposition 1)
+
+
+@dataclass(frozen=True)
+class Certified:
+    """A candidate after its proof: ``holds`` when ``theorem`` is certified (or, without the rigorous
+    stage, holds on the samples); its ``lambda0``, ``delta0`` (Theorem 3's, or Proposition 1's ``delta0'``),
+    and from the initial state the settling-time bound and the bound on ``|u|`` (``control_status``:
+    how the gain ``K`` of that bound was obtained)."""
+
+    theorem: str
+    gains: tuple
+    kP: float
+    kI: float
+    lyapunov: str
+    decay_fraction: float
+    holds: bool
+    status: str
+    lambda0: float | None
+    lambda0_sampled: float | None
+    delta0: float | None
+    settling_time_bound: float | None
+    control_bound: float | None
+    control_status: str
+    result: CheckResult
+    seconds: float
+    reason: str = ""
+
+    @property
+    def lyapunov_name(self) -> str:
+        return "synthesised V1" if self.lyapunov == "synthesised" else "Hong's V1"
+
+    def summary(self) -> dict:
+        gains = ", ".join(f"{g:.4g}" for g in self.gains)
+        return dict(
+            theorem=self.theorem,
+            candidate=f"l = ({gains}), kP = {self.kP:.4g}, kI = {self.kI:.4g}, {self.lyapunov_name}",
+            decay_fraction=self.decay_fraction,
+            status=self.status,
+            lambda0=self.lambda0,
+            lambda0_sampled=self.lambda0_sampled,
+            seconds=self.seconds,
+            reason=self.reason or self.status,
+        )
+
+
+def _bounds(result: CheckResult, theorem: str, lam: float | None, z0, plant) -> tuple[float | None, float | None]:
+    """The settling-time bound ``3 W0^{1/3} / (d' lambda)`` and the bound ``K W0^{1/3} / g + offset`` on
+    ``|u|`` at ``lambda``, with ``W0`` the largest ``W`` over the initial ``xi`` the plant allows."""
+    sweep = result.decay_sweep
+    if z0 is None or lam is None or theorem == "theorem3" or sweep is None:
+        return None, None
+    A, decay = result.theorem1.A, getattr(result, theorem).decay
+    if theorem == "prop1":
+        xi, divisor, offset = plant.gamma_d * plant.phi_M / plant.gamma_m, plant.gamma_d, plant.phi_M / plant.gamma_m
+    else:
+        phi_M = plant.phi_M or 0.0
+        xi, divisor, offset = phi_M, plant.gamma_m, phi_M / plant.gamma_m
+    problem = Problem(lyapunov_controller(result), HostGains(result.input["kP"], result.input["kI"]), plant)
+    root = float(initial_roots(problem, A, z0, np.array([lam]), xi)[0])
+    control = None if theorem == "theorem2" and plant.phi_M is None else sweep.control_gain * root / divisor + offset
+    return 3 * root / (decay * lam), control
+
+
+def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_left: float) -> Certified:
+    """Check ``evaluation``'s candidate on ``options.final_samples`` at the decay fraction that is best for
+    ``options.objective``, then prove it (unless ``options.rigorous`` is off) within ``seconds_left``."""
+    clock = time.perf_counter()
+    c = evaluation.candidate
+    fraction = evaluation.best[theorem][options.objective][1]
+    check = CheckOptions(
+        samples=options.final_samples, seed=options.seed, decay_fraction=fraction, initial_state=c.initial_state
+    )
+    with np.errstate(all="ignore"):
+        result = check_tuning(c.order, c.controller, c.gains, c.kP, c.kI, c.plant, check, c.lyapunov, c.synthesis)
+    sampled = getattr(result, theorem)
+    lam_sampled = sampled.lambda0
+
+    def outcome(result, status, reason=""):
+        th = getattr(result, theorem)
+        ok = status in ("certified", "sampled")
+        lam = (th.lambda0_certified if status == "certified" else th.lambda0) if ok else None
+        settle, control = _bounds(result, theorem, lam, c.initial_state, c.plant) if ok else (None, None)
+        return Certified(
+            theorem,
+            c.gains,
+            c.kP,
+            c.kI,
+            c.lyapunov,
+            fraction,
+            ok,
+            status,
+            lam,
+            lam_sampled,
+            th.delta0 if theorem != "theorem2" else None,
+            settle,
+            control,
+            "sampled (K on the samples)",
+            result,
+            time.perf_counter() - clock,
+            reason,
+        )
+
+    if sampled.status is not Status.SAMPLED:
+        return outcome(result, "refuted", f"on {options.final_samples} samples: {sampled.reason or sampled.status}")
+    if not options.rigorous:
+        return outcome(result, "sampled")
+    per_constant = max(1.0, min(options.rigorous_seconds, seconds_left / CONSTANTS))
+    rigor = RigorOptions(seconds=per_constant, workers=options.workers or 2, progress=False)
+    proved, _ = prove_sampled(result, c.plant, rigor)
+    th = getattr(proved, theorem)
+    if proved.holds and th.status is Status.CERTIFIED:
+        return outcome(proved, "certified")
+    why = th.reason or f"{theorem} {th.status.value}"
+    if not proved.holds:
+        why = f"Theorem 1 or a hypothesis is not certified ({proved.theorem1.status.value}: {proved.theorem1.reason})"
+    return outcome(proved, th.status.value if th.status is not Status.CERTIFIED else "uncertified", why)

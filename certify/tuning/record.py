@@ -1,0 +1,77 @@
+"""A tuning as plain data: the JSON of ``certify tune`` and the tuning section of the main job's report."""
+
+from __future__ import annotations
+
+from reports.model import plain
+
+from .admissible import Tuning
+
+__all__ = ["THEOREM_NAMES", "tuning_to_dict"]
+
+THEOREM_NAMES = {"theorem3": "Theorem 3", "prop1": "Proposition 1", "theorem2": "Theorem 2"}
+
+
+def _constants(t: Tuning) -> dict:
+    """The certified (or, without the rigorous stage, sampled) constants the tuning's theorem rests on."""
+    res, c = t.certificate, t.certified
+    hyp, t1 = res.hypotheses, res.theorem1
+    th = getattr(res, c.theorem)
+    out = dict(c=hyp.H1.c, v1=hyp.H3.v1, A=t1.A, d=t1.d, d_prime=th.decay, lambda0=c.lambda0)
+    if c.theorem == "prop1":
+        out.update(delta0_prime=th.delta0, Phi_star=th.Phi_star)
+    elif c.theorem == "theorem3":
+        out.update(delta0=th.delta0, reset_margin=th.reset_margin)
+    else:
+        out.update(phi_star=th.phi_star, c2=th.c2)
+    return out
+
+
+def tuning_to_dict(t: Tuning) -> dict:
+    """Everything a tuning says, JSON-ready: the theorem, its constants, ``lambda0``, the settling-time and
+    control bounds, why the stronger theorems fail, condition (R), the trade-off and the search."""
+    c = t.certified
+    found = {}
+    if c is not None:
+        found = dict(
+            gains=list(c.gains),
+            kP=c.kP,
+            kI=c.kI,
+            lyapunov=c.lyapunov,
+            decay_fraction=c.decay_fraction,
+            status=c.status,
+            **{"lambda": c.lambda0},
+            lambda0=c.lambda0,
+            lambda0_sampled=c.lambda0_sampled,
+            delta0=c.delta0,
+            settling_time_bound=c.settling_time_bound,
+            control_bound=c.control_bound,
+            control_status=c.control_status,
+            constants=_constants(t),
+            certificate=c.result.to_dict(),
+        )
+    plant = t.plant
+    return plain(
+        dict(
+            found=t.found,
+            theorem=t.theorem,
+            theorem_name=THEOREM_NAMES.get(t.theorem),
+            message=t.message,
+            objective=t.objective,
+            plant=dict(
+                gamma_m=plant.gamma_m,
+                gamma_M=plant.gamma_M,
+                gamma_dot_max=plant.gammabar,
+                phi_dot_max=plant.phibar,
+                phi_max=plant.phi_M,
+                rho=plant.rho,
+            ),
+            **found,
+            stronger=[dict(theorem=name, name=THEOREM_NAMES[name], reason=why) for name, why in t.stronger],
+            reset_condition=t.reset,
+            pareto=t.pareto,
+            tried=list(t.tried),
+            search=t.search,
+            levels=[list(level) for level in t.levels],
+            seconds=t.seconds,
+        )
+    )
