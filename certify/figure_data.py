@@ -25,7 +25,7 @@ from reports.model import FigureData
 from reports.text import gains as fmt_gains
 from reports.text import number
 
-__all__ = ["check_figures", "confirmation_figures"]
+__all__ = ["check_figures", "confirmation_figures", "pareto_figure"]
 
 REFERENCE = (2, "hong", (1.0, 2.0))
 NAMES = ("z1", "z2", "z3", "z4", "xi")
@@ -234,3 +234,33 @@ def _lambda_sweep(runs: list, lam: float, batch: int) -> list[FigureData]:
             ),
         )
     ]
+
+
+def pareto_figure(tuning: dict) -> FigureData | None:
+    """The search's trade-off (a tuning dict of :func:`certify.tuning.tuning_to_dict`): Proposition 1's
+    robustness margin ``delta0' - rho`` against ``lambda0`` for every candidate, its Pareto front, the
+    tuning returned."""
+    pareto = tuning.get("pareto") or {}
+    points, front = pareto.get("points") or [], pareto.get("front") or []
+    if not points:
+        return None
+    series = [
+        dict(x=[p[0] for p in points], y=[p[1] for p in points], label="candidates (sampled)", style="."),
+        dict(x=[p[0] for p in front], y=[p[1] for p in front], label="Pareto front (sampled)", style="o-"),
+    ]
+    c = tuning.get("constants") or {}
+    if tuning.get("theorem") == "prop1" and c.get("delta0_prime") is not None and c.get("lambda0") is not None:
+        margin = c["delta0_prime"] - tuning["plant"]["rho"]
+        series.append(dict(x=[margin], y=[c["lambda0"]], label=f"tuning returned ({tuning['status']})", style="*"))
+    r = tuning.get("order")
+    rho = number(tuning["plant"]["rho"], 4)
+    return FigureData(
+        "tuning_pareto",
+        "curve",
+        f"Trade-off of the tuning search (r = {r}): robustness margin against time scale",
+        f"Each dot is a candidate of the search at its smallest decay fraction d'/d (where lambda0 is smallest and "
+        f"delta0' largest): its margin delta0' - rho of Proposition 1 (the plant's rho = {rho}) "
+        "and its lambda0, both sampled; the front keeps the candidates that no other beats on both. The star is "
+        "the tuning returned, with its proved values.",
+        dict(series=series, x_label="delta0' - rho (Proposition 1)", y_label="lambda0", log_y=True),
+    )

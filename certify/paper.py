@@ -6,8 +6,9 @@
    r = 2 Hong ``l = (1, 2)``.
 2. The paper's simulations (Section III), and a simulation of the certified
    reference that confirms its decay envelope, settling bound and ``lambda0``.
-3. An admissible tuning near the paper's (``certify.tuning``), searched in a
-   background process while 1 and 2 run (it is mostly single-threaded).
+3. An admissible tuning for the paper's plant at r = 2 (``certify.tuning``): the strongest theorem
+   that holds for it, certified, and its simulation on the actual perturbed plant, in a background
+   process (one core) while 1 and 2 run.
 4. The report: a verdict in words, then JSON, Markdown, self-contained HTML,
    figures, and the paper's statements with the verdict of this run.
 
@@ -30,6 +31,7 @@ from certify.core.results import CheckResult, Status
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.stage import CheckOptions
 from certify.simulation.loops import PAPER_GAINS, run_outcome, simulate_to_json, write_paper_data
+from certify.simulation.tuned import confirm_tuning
 from controllers.plants import PAPER_PLANT
 from controllers.validation import InvalidParameterError, check_positive
 from reports.model import Report
@@ -39,14 +41,15 @@ from reports.text import gains as fmt_gains
 from reports.verdict import verdict
 
 from .api import certify_tuning
-from .figure_data import check_figures, confirmation_figures
+from .figure_data import check_figures, confirmation_figures, pareto_figure
 from .statements import statements
-from .tuning import TuningOptions, admissible_tuning
+from .tuning import TuningOptions, admissible_tuning, tuning_to_dict
 
 __all__ = ["PaperOptions", "run_paper", "CONTROLLERS", "REFERENCE"]
 
 CONTROLLERS = ("hong", "modified-hong", "modified-hong-v")
 REFERENCE = (2, "hong", (1.0, 2.0))
+TUNING_INITIAL_STATE = (1.0, -1.0)
 
 
 @dataclass(frozen=True)
@@ -75,15 +78,40 @@ class PaperOptions:
                 raise InvalidParameterError(f"`{name}` must be an integer >= {low}, got {value!r}.")
 
 
-def _tuning_search(options: PaperOptions):
-    return admissible_tuning(
-        4,
-        "hong",
-        PAPER_PLANT,
-        TuningOptions(
-            seconds=options.tuning_seconds, start=PAPER_GAINS, samples=20_000, seed=options.seed, rigorous_seconds=2.0
-        ),
+def _tuning_search(options: PaperOptions) -> dict:
+    """The plant's strongest theorem at r = 2 (Hong's controller, the paper's plant), searched and proved in
+    this one process, then confirmed by simulating the actual perturbed plant (``certify.simulation.tuned``)."""
+    search = TuningOptions(
+        initial_state=TUNING_INITIAL_STATE,
+        seconds=options.tuning_seconds,
+        samples=4_000,
+        final_samples=20_000,
+        seed=options.seed,
+        generations=8,
+        population=4,
+        families=("hong",),
+        rigorous_seconds=5.0,
+        proofs=2,
+        workers=1,
     )
+    tuning = admissible_tuning(2, "hong", PAPER_PLANT, search)
+    data = tuning_to_dict(tuning)
+    c = tuning.certified
+    if c is not None:
+        data["confirmation"] = confirm_tuning(
+            c.result,
+            c.theorem,
+            c.lambda0,
+            PAPER_PLANT,
+            initial_state=TUNING_INITIAL_STATE,
+            per_radius=4,
+            phases=4,
+            horizon=4.0,
+            steps_per_unit=500.0,
+            seed=options.seed,
+            workers=1,
+        )
+    return data
 
 
 def _checks(options: PaperOptions, show: bool) -> tuple[dict, CheckResult, CheckResult]:
@@ -171,12 +199,13 @@ def run_paper(out: Path, options: PaperOptions = PaperOptions(), quiet: bool = F
         confirmation, confirm_figures = _confirm(reference, options, show)
         with Progress("waiting for the tuning search (started in the background)", 1, enabled=show) as bar:
             tuning = search.result()
-            bar.close(note=f"{tuning.message}; the search took {tuning.seconds:.0f} s")
+            bar.close(note=f"{tuning['message']}; the search took {tuning['seconds']:.0f} s")
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # the maps cross singular sets
         figures = [*check_figures(checks["hong"], reference, options.seed), *run_figures, *confirm_figures]
+    figures += [f for f in (pareto_figure(tuning),) if f is not None]
     example = [dict(c.to_dict(), role="the paper's example") for c in (*checks.values(), synthesised)]
     reference_dict = dict(reference.to_dict(), role="the reference tuning")
-    tuning_dict = _tuning_dict(tuning)
+    tuning_dict = tuning
     report = Report(
         title="hostcert: the paper's example",
         generated=time.strftime("%Y-%m-%d %H:%M:%S"),
@@ -196,18 +225,3 @@ def run_paper(out: Path, options: PaperOptions = PaperOptions(), quiet: bool = F
     )
     write_report(report, out)
     return report
-
-
-def _tuning_dict(t) -> dict:
-    cert = None if t.certificate is None else t.certificate.to_dict()
-    return dict(
-        found=t.found,
-        gains=None if t.gains is None else list(t.gains),
-        kP=t.kP,
-        kI=t.kI,
-        **{"lambda": t.lam},
-        levels=[list(level) for level in t.levels],
-        seconds=t.seconds,
-        message=t.message,
-        certificate=cert,
-    )

@@ -174,20 +174,38 @@ def _claims(checks, synthesised, reference, confirmation, tuning) -> list[Statem
                 ),
             )
         )
-    h1 = None if tuning.certificate is None else tuning.certificate.hypotheses.H1
-    found = h1 is not None and h1.status is Status.CERTIFIED
-    verdict = "confirmed" if found else "uncertified" if tuning.found else "not tested"
-    gains = "-" if tuning.gains is None else fmt_gains(tuning.gains)
-    out.append(
-        Statement(
-            "Section II-D1 (Hong's controller)",
-            "gains exist that make Hong's V1 satisfy H1 for r = 4",
-            verdict,
-            f"level-by-level search: {tuning.message}, l = {gains}; H1 "
-            f"{'-' if h1 is None else h1.status.value} (c = {number(None if h1 is None else h1.c, 4)})",
+    return out + _tuning_claims(tuning)
+
+
+def _tuning_claims(tuning: dict) -> list[Statement]:
+    """What the tuning search for the paper's plant found: the plant's theorem, and condition (R)."""
+    theorem = tuning.get("theorem_name") or "no theorem"
+    proved = tuning.get("found") and tuning.get("status") == "certified"
+    plant_theorem = tuning.get("theorem") in ("prop1", "theorem3")
+    evidence = tuning["message"]
+    if tuning.get("found"):
+        evidence = (
+            f"{theorem} {tuning['status']} for l = {fmt_gains(tuning['gains'])}, kP = {number(tuning['kP'])}, "
+            f"kI = {number(tuning['kI'])}, d' = {number(tuning['decay_fraction'])} d, lambda0 = "
+            f"{number(tuning['lambda0'], 4)} (the tool's search, r = 2)"
         )
-    )
-    return out
+    reset = tuning.get("reset_condition") or {}
+    return [
+        Statement(
+            "Proposition 1 / Theorem 3",
+            "the HOST controller handles a chain whose gain gamma varies in [gamma_m, gamma_M] (the paper's plant, "
+            "rho = 1/6), for some tuning",
+            "confirmed" if proved and plant_theorem else "uncertified",
+            evidence,
+        ),
+        Statement(
+            "Theorem 3",
+            "some tuning satisfies the reset condition (R) together with the flow condition (the resets do not undo "
+            "the decrease; docs/theory.md §4)",
+            "confirmed" if reset.get("holds") else "uncertified",
+            "the tool's search (sampled): " + reset.get("text", "not searched"),
+        ),
+    ]
 
 
 def statements(checks, synthesised, reference, paper_runs, confirmation, tuning) -> list[Statement]:

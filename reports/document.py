@@ -9,9 +9,11 @@ renderers draw this list, so the Markdown and the HTML hold the same items.
 from __future__ import annotations
 
 from .blocks import Block, Bullets, Heading, Image, Paragraph, Table
+from .decay import decay_lines
 from .model import Report
 from .text import gains as fmt_gains
 from .text import number, point, yes_no
+from .tuning_section import tuning_blocks
 from .verdict import controller_name, lyapunov_name
 
 __all__ = ["document", "summary_rows", "lyapunov_lines", "CONSTANTS", "LOOP_NAMES", "STATUS_LEGEND"]
@@ -130,6 +132,9 @@ def _check(check: dict) -> list[Block]:
     reasons = [(GROUP_NAMES[g], r) for g, r in reasons if r and r not in skipped]
     if reasons:
         out.append(Bullets(tuple(reasons)))
+    sweep = decay_lines(check)
+    if sweep:
+        out.append(Paragraph(" ".join(sweep)))
     out += _proofs(check)
     return out
 
@@ -166,26 +171,6 @@ def _proofs(check: dict) -> list[Block]:
         header = ("constant", "statement", "outcome", "bound", "best", "gap", "boxes", "seconds")
         blocks.append(Table(header, rows, status=(2,)))
     return blocks
-
-
-def _tuning(t: dict | None) -> list[Block]:
-    if t is None:
-        return []
-    out: list[Block] = [Heading(2, "Recommended tuning", "tuning")]
-    if not t.get("found"):
-        return out + [Paragraph(f"No admissible tuning found: {t['message']} ({t['seconds']:.0f} s of search).")]
-    out.append(
-        Paragraph(
-            f"{t['message']}: l = {fmt_gains(t['gains'], 6)}, kP = {number(t['kP'])}, kI = {number(t['kI'])}, "
-            f"lambda = {number(t['lambda'])}; found level by level in {t['seconds']:.0f} s."
-        )
-    )
-    levels = tuple((str(k), number(g), number(m, 4)) for k, g, m in t["levels"])
-    if levels:
-        out.append(Table(("level k", "l_k", "truncated margin (sampled)"), levels))
-    if t.get("certificate"):
-        out += [Paragraph("The certificate the tuning carries:")] + _check(dict(t["certificate"], role=""))[1:]
-    return out
 
 
 def _simulations(runs) -> list[Block]:
@@ -275,7 +260,7 @@ def document(report: Report) -> list[Block]:
         Bullets(STATUS_LEGEND),
     ]
     out += _statements(report.statements)
-    out += _tuning(report.tuning)
+    out += tuning_blocks(report.tuning, _check)
     if report.checks:
         out.append(Heading(2, "Checks", "checks"))
         for check in report.checks:

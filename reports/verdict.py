@@ -177,20 +177,20 @@ def _tuning(tuning: dict | None, example: Sequence[dict], limit: float) -> Findi
     if not tuning.get("found"):
         return Finding("uncertified", "Recommended tuning", f"None found: {tuning['message']}.")
     cert = tuning["certificate"]
-    groups = [cert["hypotheses"][h]["status"] for h in ("H1", "H2", "H3")] + [cert["theorem1"]["status"]]
-    status = (
-        "certified"
-        if set(groups) == {"certified"}
-        else "uncertified"
-        if "uncertified" in groups or "refuted" in groups
-        else "sampled"
-    )
+    status = tuning.get("status", "sampled")
     i = cert["input"]
     text = (
         f"{controller_name(i['controller'])}, r = {i['order']}, l = {fmt_gains(tuning['gains'])}, "
-        f"kP = {number(tuning['kP'])}, kI = {number(tuning['kI'])}, lambda = {number(tuning['lambda'], 4)} "
-        f"({tuning['message']}; H1 {cert['hypotheses']['H1']['status']}, Theorem 1 {cert['theorem1']['status']})."
+        f"kP = {number(tuning['kP'])}, kI = {number(tuning['kI'])}, lambda = {number(tuning['lambda'], 4)}: "
+        f"{tuning['message']}."
     )
+    if tuning.get("settling_time_bound") is not None:
+        text += f" Settling-time bound {number(tuning['settling_time_bound'], 4)} s"
+        if tuning.get("control_bound") is not None:
+            text += f", |u| <= {number(tuning['control_bound'], 4)}"
+        text += f" from z0 = {tuple(i['initial_state'])}." if i.get("initial_state") else "."
+    for stronger in tuning.get("stronger", ()):
+        text += f" {stronger['name']} is not reached: {stronger['reason']}."
     named = [(f"l_{k + 1}", g) for k, g in enumerate(tuning["gains"])] + [("lambda", tuning["lambda"] or 0.0)]
     large = [(n, v) for n, v in named if v > limit]
     if large:
@@ -201,9 +201,8 @@ def _tuning(tuning: dict | None, example: Sequence[dict], limit: float) -> Findi
             "grows with l_r and with lambda"
             + (f"; the paper's largest gain is {number(paper_max)}" if paper_max is not None else "")
             + "). What would help is a Lyapunov function other than Hong's V1, which forces such gains: "
-            f"`certify tune --order {i['order']} --lyapunov synthesised --start "
-            f"{','.join(number(g) for g in (example[0]['input']['gains'] if example else tuning['gains']))}` "
-            "searches the smallest last gain for which the synthesised family has a member (not run by this job)."
+            f"`certify tune --order {i['order']} --families synthesised` searches the synthesised family "
+            "(not run by this job)."
         )
     return Finding(status, "Recommended tuning", text)
 

@@ -92,6 +92,10 @@ def test_inputs_that_raised_tracebacks_are_one_line_errors(args, name, capfd, tm
         ([*CHECK, "--synthesis-bound", "inf"], "`--synthesis-bound`"),
         (["tune", "--order", "2", "--max-gain", "0.5"], "`--max-gain`"),
         (["tune", "--order", "2", "--time-budget", "nan"], "`--time-budget`"),
+        (["tune", "--order", "2", "--spread", "1"], "`--spread`"),
+        (["tune", "--order", "2", "--population", "1"], "`--population`"),
+        (["tune", "--order", "2", "--objective", "settling"], "`--z0`"),
+        (["tune", "--order", "2", "--objective", "control", "--z0", "1,2,3"], "`--z0`"),
         (["simulate", "--lambda", "0"], "`--lambda`"),
         (["simulate", "--step", "0"], "`--step`"),
         (["simulate", "--horizon", "-1"], "`--horizon`"),
@@ -158,6 +162,7 @@ def test_negative_looking_values_reach_the_options_own_check(capfd, tmp_path):
         ([*CHECK, "--kp", "0.5"], "`--kp`", "`kP`"),
         ([*CHECK, "--reset-period", "0"], "`--reset-period`", "reset_period"),
         (["tune", "--order", "2", "--start", "1,2,3"], "`--start`", "`start`"),
+        (["tune", "--order", "2", "--objective", "settling"], "`--z0`", "`initial_state`"),
         (["simulate", "--order", "2", "--gains", "1,2"], "`--z0`", "`z0`"),
         (["paper", "--step", "0"], "`--step`", "`h`"),
     ],
@@ -245,6 +250,8 @@ DOMAINS = [  # as the README states them
     ("check", "--max-boxes", "an integer >= 1"),
     ("check", "--claim", "v1, a number >= 0"),
     ("tune", "--max-gain", "a number > 0"),
+    ("tune", "--spread", "a number > 1"),
+    ("tune", "--population", "an integer >= 2"),
     ("simulate", "--batch", "an integer >= 0"),
     ("simulate", "--z0", "finite numbers"),
     ("paper", "--tuning-budget", "a number > 0"),
@@ -299,6 +306,8 @@ NUMERIC = {
         "--max-boxes": COUNT,
     },
     "tune": {"--order": ORDER, **PLANT, "--time-budget": POS, "--max-gain": POS, "--samples": SAMPLES, "--seed": SEED}
+    | {"--spread": (1, True, None, False, False), "--final-samples": SAMPLES, "--generations": COUNT}
+    | {"--population": (2, False, None, False, True), "--proofs": COUNT, "--proof-seconds": POS, "--workers": COUNT}
     | LYAPUNOV,
     "simulate": {"--order": ORDER, "--kp": (1, False, None, False, False), "--ki": POS, **PLANT, "--lambda": POS}
     | {"--step": POS, "--horizon": POS, "--batch": SEED, "--seed": SEED, "--tolerance": POS},

@@ -11,8 +11,6 @@ import pytest
 
 from certify.cli import main
 from certify.core.results import Status
-from certify.simulation.loops import simulate_to_json
-from certify.tuning import TuningOptions, admissible_tuning
 from reports.figures import draw
 from reports.model import FigureData
 
@@ -30,7 +28,9 @@ def test_main_job_writes_the_report_folder(paper_report):
         assert {"hypotheses", "theorem1", "theorem2", "theorem3", "prop1"} <= set(check)
         for group in ("theorem1", "theorem2", "theorem3", "prop1"):
             assert check[group]["status"] in {s.value for s in Status}
-    assert {"gains", "kP", "kI", "lambda", "certificate"} <= set(data["tuning"])
+    assert {"found", "theorem", "stronger", "reset_condition", "pareto", "search"} <= set(data["tuning"])
+    if data["tuning"]["found"]:
+        assert {"gains", "kP", "kI", "lambda", "constants", "certificate"} <= set(data["tuning"])
     assert any("simulation tuning" in s["text"] for s in data["statements"])
     assert (out / "report.md").read_text().startswith("# ")
     html = (out / "report.html").read_text()
@@ -60,32 +60,6 @@ def test_figures_come_from_the_data_object_alone(tmp_path):
         "f", "curve", "t", "c", dict(series=[dict(x=[0, 1], y=[1, 0], label="s")], x_label="x", y_label="y")
     )
     assert draw(fig, tmp_path).is_file()
-
-
-def test_tune_order_two_is_certified_and_its_simulation_respects_the_envelope():
-    tuning = admissible_tuning(
-        2, "hong", options=TuningOptions(seconds=120, samples=10_000, kP_grid=(1.0,), kI_grid=(1.0,))
-    )
-    assert tuning.found and tuning.certificate.holds
-    cert = tuning.certificate
-    assert cert.theorem1.status is Status.CERTIFIED
-    lam = cert.theorem2.lambda0
-    runs = simulate_to_json(
-        "theorem2",
-        controller="hong",
-        r=2,
-        gains=tuning.gains,
-        kP=tuning.kP,
-        kI=tuning.kI,
-        lam=lam,
-        h=1e-3 / lam,
-        horizon=20.0 / lam,
-        z0=(1.0, -1.0),
-        A=cert.theorem1.A,
-        d_prime=cert.theorem2.decay,
-        progress=False,
-    )
-    assert all(r["envelope_ok"] for r in runs)
 
 
 def _cli(*args, cwd):

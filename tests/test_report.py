@@ -148,7 +148,16 @@ def _tuning(gains, lam):
         "hypotheses": {h: {"status": "certified"} for h in ("H1", "H2", "H3")},
         "theorem1": {"status": "certified"},
     }
-    return dict(found=True, gains=gains, kP=1.0, kI=1.0, **{"lambda": lam}, message="certified", certificate=cert)
+    return dict(
+        found=True,
+        status="certified",
+        gains=gains,
+        kP=1.0,
+        kI=1.0,
+        **{"lambda": lam},
+        message="certified",
+        certificate=cert,
+    )
 
 
 def test_a_recommended_tuning_is_called_impractical_from_its_numbers_only(paper_report):
@@ -158,6 +167,6 @@ def test_a_recommended_tuning_is_called_impractical_from_its_numbers_only(paper_
     big = verdict(example, None, [], [], _tuning([1, 1.4, 6, 7.2e7], 9.6e6))[-1]
     assert big.subject == "Recommended tuning" and big.status == "certified"
     assert "Useless in practice: l_4 = 7.2e+07 and lambda = 9.6e+06" in big.text
-    assert "--lyapunov synthesised" in big.text and number(PRACTICAL_LIMIT) in big.text
+    assert "--families synthesised" in big.text and number(PRACTICAL_LIMIT) in big.text
     small = verdict(example, None, [], [], _tuning([1, 2, 4, 40], 12.0))[-1]
-    assert "Useless" not in small.text and "--lyapunov synthesised" not in small.text
+    assert "Useless" not in small.text and "--families synthesised" not in small.text

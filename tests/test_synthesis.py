@@ -262,31 +262,6 @@ def test_host_loop_with_the_synthesised_V1_respects_its_certified_envelope(order
     assert converged(sim, tol=1e-3).all()
 
 
-def test_tune_with_the_synthesised_family_returns_its_smallest_last_gain():
-    from certify.tuning import TuningOptions, admissible_tuning
-
-    t = admissible_tuning(
-        3,
-        "hong",
-        options=TuningOptions(
-            start=(1.0, 2.0, 1.0),
-            samples=3_000,
-            rigorous=False,
-            kP_grid=(1.0,),
-            kI_grid=(1.0,),
-            lyapunov="synthesised",
-            synthesis=FAST,
-        ),
-    )
-    assert t.found and t.certificate.input["lyapunov"] == "synthesised"
-    assert t.certificate.synthesis["status"] == "found"
-    l3 = t.gains[-1]
-    assert 4.0 < l3 < 8.0  # doubling from 1 fails up to 4, then bisection refines within (4, 8]
-    assert S.synthesise(make_controller("hong", 3, (1.0, 2.0, l3)), FAST).status == "found"
-    below = S.synthesise(make_controller("hong", 3, (1.0, 2.0, l3 / 1.05)), FAST)  # below the resolution 2^(1/16)
-    assert below.status == "infeasible" and below.certificate_check <= 0
-
-
 def test_rigorous_stage_reports_where_a_synthesised_V_is_not_positive():
     """A sampled H1 that the prover refutes at a point with V <= 0 is H1 refuted, with that point."""
     from certify.rigorous.stage import certify_result

@@ -35,6 +35,7 @@ from .search import SearchSpace, search
 __all__ = ["TuningOptions", "Tuning", "admissible_tuning"]
 
 FAMILIES = ("hong", "synthesised")
+SEARCH_SYNTHESIS = SynthesisOptions(samples=5_000, batch=50_000, fresh=100_000)  # per candidate; proofs use the user's
 
 
 @dataclass(frozen=True)
@@ -119,6 +120,7 @@ class Tuning:
     seconds: float
     message: str
     plant: PlantBounds = PAPER_PLANT
+    order: int | None = None
     objective: str = "lambda0"
     evaluations: tuple = field(default=(), repr=False, compare=False)
 
@@ -181,8 +183,21 @@ def admissible_tuning(
         r, controller, start, samples=options.samples, seed=options.seed, max_gain=options.max_gain, deadline=deadline
     )
     gains = start if gains is None else gains
+    family = "hong" if "hong" in options.families else "synthesised"
+    if family == "synthesised":  # the family needs a far smaller l_r than Hong's levels: the user's start
+        gains = [*gains[:-1], start[-1]]
     template = Candidate(
-        r, controller, tuple(gains), 1.0, 1.0, plant, options.samples, options.seed, "hong", options.initial_state
+        r,
+        controller,
+        tuple(gains),
+        1.0,
+        1.0,
+        plant,
+        options.samples,
+        options.seed,
+        family,
+        options.initial_state,
+        SEARCH_SYNTHESIS,
     )
     ranges = tuple((g / options.spread, min(g * options.spread, options.max_gain)) for g in gains[1:])
     space = SearchSpace(template, ranges)
@@ -213,7 +228,7 @@ def admissible_tuning(
         )
         evaluations += second.evaluations
         runs = {"theorem3": first, target: second} if target != "theorem3" else {"theorem3": second}
-        if "synthesised" in options.families:
+        if family == "hong" and "synthesised" in options.families:
             evaluations += _synthesised(evaluations, target, options, mapper)
     finally:
         if pool is not None:
@@ -226,7 +241,7 @@ def _synthesised(evaluations, target: str, options: TuningOptions, mapper) -> li
     from .candidates import evaluate
 
     top = _ranked([e for e in evaluations if e.candidate.lyapunov == "hong"], target, options.objective)
-    batch = [replace(e.candidate, lyapunov="synthesised", synthesis=options.synthesis) for e in top[: options.proofs]]
+    batch = [replace(e.candidate, lyapunov="synthesised") for e in top[: options.proofs]]
     return list(mapper(evaluate, batch))
 
 
@@ -235,10 +250,13 @@ def _certify(evaluations, runs, levels, plant, options, clock) -> Tuning:
     tried = []
     theorems = [t for t in THEOREMS if not (t == "prop1" and plant.phi_M is None)]
     found = None
+    eligible = [e for e in evaluations if e.candidate.lyapunov in options.families]
     for theorem in theorems:
-        ranked = _ranked(evaluations, theorem, options.objective)[: options.proofs]
+        ranked = _ranked(eligible, theorem, options.objective)[: options.proofs]
         for e in ranked:
             left = options.seconds - (time.perf_counter() - clock)
+            if left <= 0 and tried:  # the budget is spent: no further proof is started
+                break
             outcome = certify_candidate(e, theorem, options, left)
             tried.append(outcome.summary())
             if outcome.holds:
@@ -255,10 +273,12 @@ def _certify(evaluations, runs, levels, plant, options, clock) -> Tuning:
         for name, run in runs.items()
     }
     search_record["evaluations"] = len(evaluations)
-    status = "certified" if options.rigorous else "sampled (not proved)"
     if found:
         c = found[1]
+        status = "certified" if c.status == "certified" else "holds on the samples (not proved)"
         message = f"{_NAMES[theorem]} {status} ({c.lyapunov_name}), d' = {c.decay_fraction:g} d"
+        if theorem == "theorem2" and plant.gamma_m < plant.gamma_M:
+            message += " (Theorem 2 covers a constant, known gamma = gamma_m, not this plant's varying gamma)"
     else:
         message = f"no candidate's proof holds ({len(tried)} tried)" if tried else "no candidate satisfies a theorem"
     return Tuning(
@@ -274,6 +294,7 @@ def _certify(evaluations, runs, levels, plant, options, clock) -> Tuning:
         seconds=time.perf_counter() - clock,
         message=message,
         plant=plant,
+        order=evaluations[0].candidate.order if evaluations else None,
         objective=options.objective,
         evaluations=tuple(evaluations),
     )

@@ -94,7 +94,7 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
         samples=options.final_samples, seed=options.seed, decay_fraction=fraction, initial_state=c.initial_state
     )
     with np.errstate(all="ignore"):
-        result = check_tuning(c.order, c.controller, c.gains, c.kP, c.kI, c.plant, check, c.lyapunov, c.synthesis)
+        result = check_tuning(c.order, c.controller, c.gains, c.kP, c.kI, c.plant, check, c.lyapunov, options.synthesis)
     sampled = getattr(result, theorem)
     lam_sampled = sampled.lambda0
 
@@ -136,4 +136,4 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
     why = th.reason or f"{theorem} {th.status.value}"
     if not proved.holds:
         why = f"Theorem 1 or a hypothesis is not certified ({proved.theorem1.status.value}: {proved.theorem1.reason})"
-    return outcome(proved, th.status.value if th.status is not Status.CERTIFIED else "uncertified", why)
+    return outcome(proved, "refuted" if th.status is Status.REFUTED or proved.refuted else "uncertified", why)

@@ -53,6 +53,7 @@ def tuning_to_dict(t: Tuning) -> dict:
     return plain(
         dict(
             found=t.found,
+            order=t.order,
             theorem=t.theorem,
             theorem_name=THEOREM_NAMES.get(t.theorem),
             message=t.message,

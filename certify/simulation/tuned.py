@@ -1,0 +1,123 @@
+"""Confirmation of a tuning by simulation of the actual perturbed plant (docs/theory.md §8).
+
+The plant is the one the theorem covers, not the nominal chain: ``gamma(t)`` sweeps ``[gamma_m, gamma_M]``
+with ``|gamma'| <= gammabar`` and ``phi(t)`` stays within ``|phi| <= phi_M``, ``|phi'| <= phibar``, as in
+the paper's perturbed runs (Section III: ``phi = sin t``, ``gamma = 3 + sin(t/2)/2``), here with every
+bound reached: ``gamma = gamma_d + a sin(w_g t + theta_g)``, ``a = (gamma_M - gamma_m)/2``,
+``w_g = gammabar / a``; ``phi = phi_M sin(w_phi t + theta_phi)``, ``w_phi = phibar / phi_M``. Monte-Carlo
+over initial states (on homogeneous spheres of several radii, and the user's) and over the phases
+``(theta_g, theta_phi)``: each trajectory must converge, stay inside the certified envelope
+``W^{1/3}(x0) - (d' lambda / 3) t`` and settle before the certified bound ``3 W^{1/3}(x0) / (d' lambda)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from certify.core.results import CheckResult
+from certify.core.workers import fork_map
+from certify.sampled.stage import lyapunov_controller
+from controllers.host import HostGains
+from controllers.plants import PlantBounds, Scenario
+
+from .loops import ClosedLoop, simulate, sphere_initial_conditions, trajectory_checks
+
+__all__ = ["LOOP_OF", "confirm_tuning", "perturbation_scenario"]
+
+LOOP_OF = {"theorem2": "theorem2", "theorem3": "theorem3", "prop1": "prop1"}
+
+
+def perturbation_scenario(plant: PlantBounds, theta_gamma: float, theta_phi: float) -> Scenario:
+    """``gamma`` and ``phi`` that reach every bound of ``plant``, with the given phases (module docstring)."""
+    a = (plant.gamma_M - plant.gamma_m) / 2
+    w_g = plant.gammabar / a if a > 0 else 0.0
+    amplitude = plant.phi_M if plant.phi_M is not None else plant.phibar
+    w_phi = plant.phibar / amplitude if amplitude else 0.0
+    centre = plant.gamma_d
+
+    def gamma(t):
+        return centre + a * np.sin(w_g * np.asarray(t) + theta_gamma)
+
+    def phi(t):
+        return amplitude * np.sin(w_phi * np.asarray(t) + theta_phi)
+
+    return Scenario(name=f"phases ({theta_gamma:.3g}, {theta_phi:.3g})", phi=phi, gamma=gamma, bounds=plant)
+
+
+def confirm_tuning(
+    result: CheckResult,
+    theorem: str,
+    lam: float,
+    plant: PlantBounds,
+    *,
+    initial_state=None,
+    per_radius: int = 8,
+    radii=(0.5, 1.0, 2.0),
+    phases: int = 4,
+    horizon: float = 20.0,
+    steps_per_unit: float = 1e3,
+    tol: float = 1e-3,
+    seed: int = 0,
+    workers: int = 2,
+) -> dict:
+    """Simulate the loop of ``theorem`` with the tuning of ``result`` at scale ``lam`` on ``plant``.
+
+    ``phases``: phase pairs drawn with ``seed``; ``steps_per_unit``: Euler steps per unit of scaled time
+    (``h = 1 / (steps_per_unit lambda)``); ``horizon``: in original time. **Returns:** a JSON-ready summary
+    (counts, worst margins).
+    """
+    controller = lyapunov_controller(result)
+    gains = HostGains(result.input["kP"], result.input["kI"])
+    A, d_prime = result.theorem1.A, getattr(result, theorem).decay
+    r = controller.r
+    z0 = sphere_initial_conditions(r, radii, per_radius, seed)
+    if initial_state is not None:
+        z0 = np.vstack([np.asarray(initial_state, dtype=float), z0])
+    rng = np.random.default_rng(seed)
+    angles = rng.uniform(0, 2 * np.pi, size=(phases, 2))
+    h = 1.0 / (steps_per_unit * lam)
+    T = horizon
+
+    def task(i):
+        loop = ClosedLoop(LOOP_OF[theorem], controller, gains, lam, perturbation_scenario(plant, *angles[i]))
+        sim = simulate(loop, z0, horizon=T, h=h, progress=False)
+        checks = trajectory_checks(sim, tol=tol, A=A, d_prime=d_prime)
+        return {k: np.asarray(v) for k, v in checks.items()}
+
+    runs = fork_map(task, phases, workers)
+    return _summary(runs, angles, lam, h, T, tol, z0, initial_state is not None)
+
+
+def _summary(runs, angles, lam, h, T, tol, z0, with_initial) -> dict:
+    def all_of(key):
+        return bool(all(np.all(run[key]) for run in runs if key in run))
+
+    def worst(key, fn=np.nanmax):
+        values = [fn(run[key]) for run in runs if key in run]
+        return float(fn(values)) if values else None
+
+    slack = [run["settling_time_bound"] - run["settling_time"] for run in runs if "settling_time_bound" in run]
+    out = dict(
+        trajectories=int(len(z0) * len(runs)),
+        initial_states=int(len(z0)),
+        phases=[list(map(float, a)) for a in angles],
+        lam=float(lam),
+        h=float(h),
+        horizon=float(T),
+        tolerance=tol,
+        converged=all_of("converged"),
+        converged_count=int(sum(np.sum(run["converged"]) for run in runs)),
+        envelope_ok=all_of("envelope_ok"),
+        settling_ok=all_of("settling_ok"),
+        max_envelope_violation=worst("max_envelope_violation"),
+        max_settling_time=worst("settling_time"),
+        min_settling_slack=float(np.nanmin(np.concatenate(slack))) if slack else None,
+        max_abs_u=worst("max_abs_u"),
+    )
+    if with_initial:  # the first trajectory of each phase starts at the user's initial state
+        out["initial_state"] = dict(
+            max_abs_u=max(float(run["max_abs_u"][0]) for run in runs),
+            settling_time=max(float(run["settling_time"][0]) for run in runs),
+            settling_time_bound=max(float(run["settling_time_bound"][0]) for run in runs),
+        )
+    return out

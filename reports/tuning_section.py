@@ -1,0 +1,115 @@
+"""The tuning section of the report: the theorem the tuning satisfies, its constants, ``lambda0``, the
+settling-time and control bounds, why the stronger theorems fail, condition (R), the search and the
+simulated confirmation (the tuning dict of ``certify.tuning.tuning_to_dict``)."""
+
+from __future__ import annotations
+
+from .blocks import Block, Bullets, Heading, Paragraph, Table
+from .text import gains as fmt_gains
+from .text import number
+
+__all__ = ["tuning_blocks"]
+
+_CONSTANT_NAMES = {
+    "c": "H1 c",
+    "v1": "H3 v1",
+    "A": "Theorem 1 A",
+    "d": "Theorem 1 d",
+    "d_prime": "decay d'",
+    "lambda0": "lambda0",
+    "delta0_prime": "Proposition 1 delta0'",
+    "Phi_star": "Proposition 1 Phi*",
+    "delta0": "Theorem 3 delta0",
+    "reset_margin": "Theorem 3 m_R",
+    "phi_star": "Theorem 2 phi*",
+    "c2": "c2",
+}
+
+
+def _found(t: dict, check) -> list[Block]:
+    status = t["status"]
+    lyap = "a synthesised V1" if t["lyapunov"] == "synthesised" else "Hong's V1"
+    out: list[Block] = [
+        Paragraph(
+            f"{t['theorem_name']} is {status} for the plant (rho = {number(t['plant']['rho'], 4)}) with l = "
+            f"{fmt_gains(t['gains'], 6)}, kP = {number(t['kP'])}, kI = {number(t['kI'])}, {lyap}, decay d' = "
+            f"{number(t['decay_fraction'])} d and lambda = lambda0 = {number(t['lambda0'], 5)} "
+            f"(sampled {number(t['lambda0_sampled'], 5)}); objective: smallest {t['objective']}."
+        )
+    ]
+    rows = tuple((_CONSTANT_NAMES.get(k, k), status, number(v, 5)) for k, v in t["constants"].items())
+    out.append(Table(("constant", "status", "value"), rows, status=(1,)))
+    bounds = []
+    if t.get("settling_time_bound") is not None:
+        bounds.append(
+            f"settling-time bound from the initial state: {number(t['settling_time_bound'], 4)} s (3 W(x0)^(1/3) / "
+            f"(d' lambda), W(x0) the largest over the initial integral states the plant allows)"
+        )
+    if t.get("control_bound") is not None:
+        bounds.append(
+            f"|u| <= {number(t['control_bound'], 4)} along the trajectory from it (K W(x0)^(1/3) / gamma_d + "
+            f"phi_M / gamma_m, W non-increasing; K {t['control_status']})"
+        )
+    if bounds:
+        out.append(Paragraph("; ".join(bounds) + "."))
+    if check is not None:
+        out += [Paragraph("The certificate the tuning carries:")] + check(dict(t["certificate"], role=""))[1:]
+    return out
+
+
+def _confirmation(sim: dict | None) -> list[Block]:
+    if not sim:
+        return []
+    text = (
+        f"Simulation of the actual perturbed plant (gamma(t) sweeping [gamma_m, gamma_M] at |gamma'| = gammabar, "
+        f"phi(t) at |phi| = phi_M and |phi'| = phibar, {len(sim['phases'])} phase pairs, {sim['initial_states']} "
+        f"initial states, explicit Euler h = {number(sim['h'], 3)} s over {number(sim['horizon'])} s): "
+        f"{sim['converged_count']} of {sim['trajectories']} trajectories converged; within the certified envelope: "
+        f"{'yes' if sim['envelope_ok'] else 'no'}; settled before the certified bound: "
+        f"{'yes' if sim['settling_ok'] else 'no'} (latest settling {number(sim['max_settling_time'], 4)} s); "
+        f"largest |u| {number(sim['max_abs_u'], 4)}."
+    )
+    if sim.get("initial_state"):
+        s = sim["initial_state"]
+        text += (
+            f" From the initial state: settling {number(s['settling_time'], 4)} s <= bound "
+            f"{number(s['settling_time_bound'], 4)} s, largest |u| {number(s['max_abs_u'], 4)}."
+        )
+    return [Paragraph(text + " Simulations are evidence, not proof.")]
+
+
+def tuning_blocks(t: dict | None, check=None) -> list[Block]:
+    """The blocks of the tuning section; ``check`` draws a check's blocks (the certificate)."""
+    if t is None:
+        return []
+    out: list[Block] = [Heading(2, "Recommended tuning", "tuning")]
+    if t.get("found"):
+        out += _found(t, check)
+    else:
+        out.append(Paragraph(f"No admissible tuning found: {t['message']} ({t['seconds']:.0f} s of search)."))
+    if t.get("stronger"):
+        out.append(Paragraph("Why the stronger theorems were not reached:"))
+        out.append(Bullets(tuple((s["name"], s["reason"]) for s in t["stronger"])))
+    reset = t.get("reset_condition") or {}
+    if reset.get("text"):
+        out.append(Paragraph(f"Condition (R) of Theorem 3: {reset['text']}."))
+    runs = [
+        f"{k}: {v['evaluations']} candidates, {v['generations']} generations, {v['seconds']:.0f} s ({v['stopped']})"
+        for k, v in t.get("search", {}).items()
+        if isinstance(v, dict)
+    ]
+    tried = [
+        f"{x['theorem']} {x['candidate']} at d' = {number(x['decay_fraction'])} d: {x['status']}"
+        + (f" ({x['reason']})" if x["reason"] != x["status"] else "")
+        for x in t.get("tried", ())
+    ]
+    out.append(
+        Paragraph(
+            f"The search ({t['seconds']:.0f} s): "
+            + "; ".join(runs)
+            + ". Proofs tried: "
+            + ("; ".join(tried) or "none")
+            + "."
+        )
+    )
+    return out + _confirmation(t.get("confirmation"))

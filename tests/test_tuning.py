@@ -1,0 +1,158 @@
+"""The decay sweep of a check, and the tuning search for the plant's strongest theorem."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import certify.tuning.admissible as admissible
+from certify.core.results import Status
+from certify.core.workers import LocalPool, serial_map
+from certify.sampled.stage import CheckOptions, check_tuning
+from certify.simulation.tuned import confirm_tuning, perturbation_scenario
+from certify.tuning import TuningOptions, admissible_tuning, tuning_to_dict
+from certify.tuning.candidates import Candidate
+from certify.tuning.search import SearchSpace, search
+from controllers.plants import PAPER_PLANT
+from controllers.validation import InvalidParameterError
+
+GOOD = ((1.0, 1.606), 2.0, 1.0)  # Proposition 1 holds on samples for d' < 0.31 d, not at d/2
+SMALL = dict(samples=1_500, final_samples=8_000, generations=3, population=3, families=("hong",), proofs=2)
+
+
+def _check(gains, kP, kI, fraction=0.5, samples=4_000):
+    options = CheckOptions(samples=samples, decay_fraction=fraction, initial_state=(1.0, -1.0))
+    return check_tuning(2, "hong", gains, kP, kI, PAPER_PLANT, options)
+
+
+def test_propositions_admissible_decays_are_exactly_the_sweeps_range():
+    sweep = _check(*GOOD).decay_sweep.prop1
+    low, high = sweep.holds_for
+    assert low == 0.0 and 0.2 < high < 0.5
+    assert _check(*GOOD, fraction=0.98 * high).prop1.status is Status.SAMPLED
+    assert _check(*GOOD, fraction=1.02 * high).prop1.status is Status.REFUTED
+
+
+def test_the_sweeps_lambda0_at_a_decay_is_the_checks_lambda0_there():
+    result = _check(*GOOD)
+    sweep = result.decay_sweep
+    for f in (0.05, 0.2):
+        i = sweep.fractions.index(f)
+        assert sweep.prop1.lambda0[i] == pytest.approx(_check(*GOOD, fraction=f).prop1.lambda0, rel=1e-9)
+    finite = [lam for lam in sweep.prop1.lambda0 if lam is not None]
+    assert finite == sorted(finite)  # lambda0 grows with d'
+    assert sweep.prop1.best_fraction == sweep.fractions[0]
+
+
+def test_a_refutation_says_which_decays_it_refutes():
+    scoped = _check(*GOOD).prop1
+    assert scoped.status is Status.REFUTED and scoped.reason.startswith("at d' = 0.5 d only:")
+    assert "it holds for 0 d < d'" in scoped.reason
+    everywhere = _check((1.0, 2.0), 1.0, 1.0)
+    for theorem in (everywhere.prop1, everywhere.theorem3):
+        assert theorem.status is Status.REFUTED and "fails for every d' in (0, d) too" in theorem.reason
+
+
+def test_the_reset_condition_needs_the_decay_fraction_the_sweep_states():
+    result = _check(*GOOD)
+    sweep = result.decay_sweep
+    for f, ratio in zip(sweep.fractions, sweep.reset_ratio):
+        assert (ratio > 0) == (f > sweep.reset_from)
+    i = sweep.fractions.index(0.5)
+    assert sweep.reset_ratio[i] * result.theorem2.decay == pytest.approx(result.theorem3.reset_margin, rel=1e-9)
+
+
+def test_the_search_is_the_same_whatever_the_executor():
+    template = Candidate(2, "hong", (1.0, 2.0), 1.0, 1.0, PAPER_PLANT, 600, 0)
+    space = SearchSpace(template, ((0.5, 5.0),))
+    kw = dict(seed=3, generations=2, population=2, deadline=float("inf"), start=template)
+    alone = search(space, "prop1", "lambda0", executor_map=serial_map, **kw)
+    with LocalPool(2) as pool:
+        pooled = search(space, "prop1", "lambda0", executor_map=pool.map, **kw)
+    assert [e.candidate for e in alone.evaluations] == [e.candidate for e in pooled.evaluations]
+    assert all(1.0 <= e.candidate.kP <= 10.0 and 0.5 <= e.candidate.gains[1] <= 5.0 for e in alone.evaluations)
+
+
+def test_an_objective_from_an_initial_state_needs_one():
+    with pytest.raises(InvalidParameterError, match="`initial_state`"):
+        TuningOptions(objective="settling")
+
+
+def test_the_perturbation_scenario_reaches_and_respects_every_bound_of_the_plant():
+    t = np.linspace(0, 100, 200_001)
+    s = perturbation_scenario(PAPER_PLANT, 0.3, 1.1)
+    gamma, phi = s.gamma(t), s.phi(t)
+    assert gamma.min() == pytest.approx(2.5, abs=1e-6) and gamma.max() == pytest.approx(3.5, abs=1e-6)
+    assert np.abs(np.diff(gamma) / np.diff(t)).max() == pytest.approx(0.25, rel=1e-3)
+    assert np.abs(phi).max() == pytest.approx(1.0, abs=1e-6)
+    assert np.abs(np.diff(phi) / np.diff(t)).max() == pytest.approx(1.0, rel=1e-3)
+
+
+@pytest.fixture(scope="module")
+def tuned():
+    """The search at r = 2 for the paper's plant, small budgets, proved, one worker."""
+    options = TuningOptions(initial_state=(1.0, -1.0), seconds=90, rigorous_seconds=4.0, workers=1, **SMALL)
+    return admissible_tuning(2, "hong", PAPER_PLANT, options)
+
+
+def test_order_two_gets_proposition_1_certified_for_the_papers_plant(tuned):
+    assert tuned.found and tuned.theorem == "prop1"
+    c, res = tuned.certified, tuned.certificate
+    assert c.status == "certified" and res.rigorous is not None and res.holds
+    assert res.prop1.status is Status.CERTIFIED and c.lambda0 == res.prop1.lambda0_certified
+    assert res.prop1.delta0_certified > PAPER_PLANT.rho
+    assert res.input["decay_fraction"] == c.decay_fraction
+    assert [name for name, _ in tuned.stronger] == ["theorem3"]
+    data = tuning_to_dict(tuned)
+    assert data["theorem_name"] == "Proposition 1" and data["constants"]["lambda0"] == c.lambda0
+
+
+def test_the_reset_finding_states_the_necessary_condition_at_its_candidate(tuned):
+    reset = tuned.reset
+    assert reset["evaluations"] > 0 and not reset["holds"] and reset["best_ratio"] < 0
+    ratio = PAPER_PLANT.gamma_M / PAPER_PLANT.gamma_d
+    assert reset["kI_needed"] == pytest.approx(9 * ratio**2 * reset["v1"] ** 2 * reset["A"] ** 2 / 8)
+    assert "finding about the paper" in reset["text"]
+
+
+def test_the_pareto_front_is_not_dominated(tuned):
+    front = tuned.pareto["front"]
+    points = tuned.pareto["points"]
+    assert front and set(map(tuple, front)) <= set(map(tuple, points))
+    for m, lam in front:
+        assert not any(pm > m and pl < lam for pm, pl in points)
+
+
+def test_the_simulated_perturbed_plant_stays_within_the_certificate(tuned):
+    c = tuned.certified
+    sim = confirm_tuning(
+        c.result,
+        c.theorem,
+        c.lambda0,
+        PAPER_PLANT,
+        initial_state=(1.0, -1.0),
+        per_radius=2,
+        phases=2,
+        horizon=3.0,
+        steps_per_unit=400.0,
+        workers=1,
+    )
+    assert sim["converged"] and sim["envelope_ok"] and sim["settling_ok"]
+    start = sim["initial_state"]
+    assert start["settling_time"] <= c.settling_time_bound and start["max_abs_u"] <= c.control_bound
+
+
+def test_a_candidate_whose_proof_fails_is_never_returned(monkeypatch):
+    real, calls = admissible.certify_candidate, []
+
+    def first_fails(evaluation, theorem, options, left):
+        out = real(evaluation, theorem, options, left)
+        calls.append(out)
+        return replace(out, holds=False, status="uncertified", reason="made to fail") if len(calls) == 1 else out
+
+    monkeypatch.setattr(admissible, "certify_candidate", first_fails)
+    options = TuningOptions(seconds=60, rigorous=False, workers=1, **SMALL)
+    t = admissible_tuning(2, "hong", PAPER_PLANT, options)
+    assert len(calls) >= 2 and t.tried[0]["reason"] == "made to fail"
+    first = calls[0]
+    assert t.found and (t.gains, t.kP, t.kI) != (first.gains, first.kP, first.kI)
