@@ -1,5 +1,5 @@
 """The decay fraction in words: for which ``d' = f d`` Theorem 3 and Proposition 1 hold on the samples, and
-where ``lambda0`` is smallest (the ``decay_sweep`` of a check, docs/theory.md §3-5)."""
+where ``lambda0`` is smallest (the ``decay_sweep`` of a check, docs/theory.md §5.1)."""
 
 from __future__ import annotations
 

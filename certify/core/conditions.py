@@ -113,7 +113,7 @@ def xi_gain_ratio(h, A: float, xp=numpy_namespace):
 def control_ratio(h, A: float, xp=numpy_namespace):
     """``(kP |u0| + |xi|) / W^{1/3}`` (degree 0): with ``K`` its maximum, ``kP |u0(y)| + |xi| <= K W^{1/3}``
     everywhere, and ``W`` does not grow along the flow, so the control stays below ``K W(x0)^{1/3}`` plus
-    the perturbation part (paper Remark 3, made quantitative: docs/theory.md §5)."""
+    the perturbation part (paper Remark 3, made quantitative: docs/theory.md §5.2)."""
     return (h.gains.kP * xp.abs(h.chain.u0) + xp.abs(h.xi)) / xp.cbrt(h.W(A))
 
 

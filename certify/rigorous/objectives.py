@@ -18,6 +18,7 @@ constant              sense  f                                                  
 ``1/lambda0`` (Th 3)  min    ``(-Wdot - d' W^{2/3} - rho (...)) / (unit |d_xi W|)``          ``R^{r+1}``
 ``delta0'`` (Prop 1)  min    ``(-Wdot - d' W^{2/3}) / |d_r W (kP u0 + xi)|``                 ``R^{r+1}``
 ``Phi*`` (Prop 1)     min    ``(-Wdot - d' W^{2/3} - rho |d_r W (kP u0 + xi)|) / |d_xi W|``  ``R^{r+1}``
+``K`` (control)       max    ``(kP |u0| + |xi|) / W^{1/3}``                                  ``R^{r+1}``
 ====================  =====  ==============================================================  =========
 """
 
@@ -59,9 +60,10 @@ class Constant(enum.StrEnum):
     THEOREM3_SCALE = "inverse_lambda0"
     PROP1_DELTA0 = "prop1_delta0"
     PROP1_PHI_STAR = "Phi_star"
+    CONTROL = "control_gain"
 
 
-_MAXIMA = {Constant.H2, Constant.V1, Constant.A_POS, Constant.A_DEC, Constant.C2}
+_MAXIMA = {Constant.H2, Constant.V1, Constant.A_POS, Constant.A_DEC, Constant.C2, Constant.CONTROL}
 _ON_R_R = {Constant.C, Constant.POSITIVITY, Constant.H2, Constant.V1}
 
 
@@ -191,6 +193,8 @@ class ConstantObjective:
             return -h.Wdot(A), W23(h, A, xp)
         if k is Constant.C2:
             return -xp.abs(h.dxi_W(A, xp)), W23(h, A, xp)
+        if k is Constant.CONTROL:
+            return -(self.gains.kP * xp.abs(h.chain.u0) + xp.abs(h.xi)), xp.cbrt(h.W(A))
         slack = -flow_inequality(h, A, self.decay, Perturbation(), xp)
         if k is Constant.PHI_STAR:
             return slack, xp.abs(h.dxi_W(A, xp))

@@ -1,5 +1,5 @@
 """Theorems 2, 3 and Proposition 1 on the samples for every decay ``d' = f d``, ``0 < f < 1`` (paper
-Theorems 2-3, Proposition 1; docs/theory.md §3-5).
+Theorems 2-3, Proposition 1; docs/theory.md §5.1).
 
 The decay fraction ``f = d'/d`` is free: the paper takes ``d' = d/2``, and a refutation at that ``d'`` says
 nothing about another. Every flow condition divided by ``W^{2/3}`` is ``D - f d >= load`` with

@@ -1,6 +1,6 @@
 """An admissible tuning for a given plant: the strongest theorem that can hold, with usable gains.
 
-The search (paper Theorems 2-3, Proposition 1; docs/theory.md §3-5):
+The search (paper Theorems 2-3, Proposition 1; docs/theory.md §5.3):
 
 1. a start, level by level (:mod:`.levels`), from the user's gains;
 2. differential evolution over log-gains for Theorem 3 (:mod:`.search`): it maximises how close the

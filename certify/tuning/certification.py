@@ -1,5 +1,5 @@
 """The proof of a candidate: a sampled check on more points at its decay fraction, then the rigorous stage
-(certify.api.prove_sampled), and the numbers the tuning reports (docs/theory.md §3-6)."""
+(certify.api.prove_sampled), and the numbers the tuning reports (docs/theory.md §5.1-5.3, §6)."""
 
 from __future__ import annotations
 
@@ -11,6 +11,9 @@ import numpy as np
 from certify.api import prove_sampled
 from certify.core.problem import Problem
 from certify.core.results import CheckResult, Status
+from certify.core.workers import LocalPool, serial_map
+from certify.rigorous.objectives import Constant, ConstantObjective
+from certify.rigorous.prover import Prover
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.decay_sweep import initial_roots
 from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controller
@@ -20,7 +23,7 @@ from .candidates import Evaluation
 
 __all__ = ["Certified", "certify_candidate"]
 
-CONSTANTS = 13  # certified extrema of a full rigorous stage (H1-H3, Theorems 1-3, Proposition 1)
+CONSTANTS = 14  # certified extrema: a full rigorous stage (H1-H3, Theorems 1-3, Proposition 1) and K
 
 
 @dataclass(frozen=True)
@@ -66,7 +69,30 @@ class Certified:
         )
 
 
-def _bounds(result: CheckResult, theorem: str, lam: float | None, z0, plant) -> tuple[float | None, float | None]:
+def control_gain(result: CheckResult, plant, seconds: float, workers: int) -> float | None:
+    """The certified ``K = max (kP |u0| + |xi|) / W^{1/3}`` at the result's ``A`` (an upper bound, proved on
+    the whole sphere by the rigorous engine), or ``None`` when the budget gives no finite bound."""
+    problem = Problem(lyapunov_controller(result), HostGains(result.input["kP"], result.input["kI"]), plant)
+    objective = ConstantObjective(Constant.CONTROL, problem.controller, problem.gains, A=result.theorem1.A)
+    pool = LocalPool(workers) if workers > 1 else None
+    try:
+        prover = Prover(
+            problem,
+            gap=0.01,
+            seconds=seconds,
+            max_boxes=5_000_000,
+            keep=False,
+            executor_map=pool.map if pool else serial_map,
+            progress=False,
+        )
+        m, _ = prover(objective, "kP |u0| + |xi| <= K W^(1/3) on the sphere, K = max (kP |u0| + |xi|) / W^(1/3)")
+    finally:
+        if pool is not None:
+            pool.close()
+    return float(-m.lower) if np.isfinite(m.lower) else None
+
+
+def _bounds(result: CheckResult, theorem: str, lam, z0, plant, K) -> tuple[float | None, float | None]:
     """The settling-time bound ``3 W0^{1/3} / (d' lambda)`` and the bound ``K W0^{1/3} / g + offset`` on
     ``|u|`` at ``lambda``, with ``W0`` the largest ``W`` over the initial ``xi`` the plant allows."""
     sweep = result.decay_sweep
@@ -80,7 +106,7 @@ def _bounds(result: CheckResult, theorem: str, lam: float | None, z0, plant) -> 
         xi, divisor, offset = phi_M, plant.gamma_m, phi_M / plant.gamma_m
     problem = Problem(lyapunov_controller(result), HostGains(result.input["kP"], result.input["kI"]), plant)
     root = float(initial_roots(problem, A, z0, np.array([lam]), xi)[0])
-    control = None if theorem == "theorem2" and plant.phi_M is None else sweep.control_gain * root / divisor + offset
+    control = None if theorem == "theorem2" and plant.phi_M is None else K * root / divisor + offset
     return 3 * root / (decay * lam), control
 
 
@@ -102,7 +128,11 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
         th = getattr(result, theorem)
         ok = status in ("certified", "sampled")
         lam = (th.lambda0_certified if status == "certified" else th.lambda0) if ok else None
-        settle, control = _bounds(result, theorem, lam, c.initial_state, c.plant) if ok else (None, None)
+        K, how = (result.decay_sweep.control_gain, "sampled") if result.decay_sweep else (None, "")
+        if ok and status == "certified" and c.initial_state is not None and theorem != "theorem3":
+            proved_K = control_gain(result, c.plant, per_constant, options.workers or 2)
+            K, how = (proved_K, "certified") if proved_K is not None else (K, "sampled (its proof gave no bound)")
+        settle, control = _bounds(result, theorem, lam, c.initial_state, c.plant, K) if ok else (None, None)
         return Certified(
             theorem,
             c.gains,
@@ -117,17 +147,17 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
             th.delta0 if theorem != "theorem2" else None,
             settle,
             control,
-            "sampled (K on the samples)",
+            how,
             result,
             time.perf_counter() - clock,
             reason,
         )
 
+    per_constant = max(1.0, min(options.rigorous_seconds, seconds_left / CONSTANTS))
     if sampled.status is not Status.SAMPLED:
         return outcome(result, "refuted", f"on {options.final_samples} samples: {sampled.reason or sampled.status}")
     if not options.rigorous:
         return outcome(result, "sampled")
-    per_constant = max(1.0, min(options.rigorous_seconds, seconds_left / CONSTANTS))
     rigor = RigorOptions(seconds=per_constant, workers=options.workers or 2, progress=False)
     proved, _ = prove_sampled(result, c.plant, rigor)
     th = getattr(proved, theorem)
