@@ -33,6 +33,7 @@ SAMPLES = (100, False, None, False, True)
 COUNT = (1, False, None, False, True)
 SEED = (0, False, None, False, True)
 BATCH = (0, False, None, False, True)
+POPULATION = (2, False, None, False, True)
 
 
 def _text(x: float) -> str:
@@ -260,15 +261,23 @@ def _tune(b: Builder) -> None:
         b.case.options.append(("--order", "1"))
     b.choice("--controller", ["hong", "modified-hong", "modified-hong-v"])
     b.plant()
-    b.choice("--objective", ["lambda0", "decay"])
+    if b.choice("--objective", ["lambda0", "settling", "control"]) in ("settling", "control"):
+        b.case.options.append(("--z0", "1"))
     b.number("--time-budget", POSITIVE, 0.3, 1.5, always=True)
     b.value("--start", gains_list(r, 0.5, 3), bad_list(r), p=0.2)
     b.value("--max-gain", inside(10, 1e9), st.one_of(outside(POSITIVE), st.just("0.25")), p=0.2)
     b.number("--samples", SAMPLES, 100, 200, always=True)
+    b.number("--final-samples", SAMPLES, 100, 300, always=True)
+    b.number("--generations", COUNT, 1, 2, always=True)
+    b.number("--population", POPULATION, 2, 3, always=True)
+    b.case.options.append(("--workers", "1"))  # a pool's start-up would dominate these sub-second budgets
+    b.number("--proofs", COUNT, 1, 1, always=True)
     b.number("--seed", SEED, 0, 2**40, p=0.2)
     b.case.options.append(("--no-rigorous", None))
     b.output("--json", "tuning.json")
-    b.lyapunov()
+    b.choice("--families", ["hong", "synthesised", "both"], p=0.2)
+    b.number("--synthesis-fresh", COUNT, 1, 200, always=True)
+    b.number("--synthesis-bound", POSITIVE, 1, 1e4, p=0.15)
 
 
 def _simulate(b: Builder) -> None:

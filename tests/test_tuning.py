@@ -156,3 +156,12 @@ def test_a_candidate_whose_proof_fails_is_never_returned(monkeypatch):
     assert len(calls) >= 2 and t.tried[0]["reason"] == "made to fail"
     first = calls[0]
     assert t.found and (t.gains, t.kP, t.kI) != (first.gains, first.kP, first.kI)
+
+
+def test_no_candidate_beats_the_necessary_bound_on_delta0_prime(tuned):
+    from certify.tuning.findings import prop1_bound
+
+    # the bound is the ratio's value at z = 0, xi = +-1, which the samples only approach: a sampled minimum
+    # may exceed it by the ratio's change over the sample spacing (1e-4 relative seen at 1500 samples)
+    scored = [e for e in tuned.evaluations if e.delta0_prime is not None]
+    assert scored and all(e.delta0_prime <= prop1_bound(e) * (1 + 1e-3) for e in scored)

@@ -24,6 +24,11 @@ from .prover import Prover
 __all__ = ["certify_prop1", "certify_theorem2", "certify_theorem3"]
 
 
+def _at(decay: float, t1: Theorem1) -> str:
+    """What a refutation refutes: this ``d'`` alone (the check's decay sweep covers the others)."""
+    return f"at d' = {decay / t1.d_certified:.3g} d (this d' only): "
+
+
 def _objective(constant: Constant, problem: Problem, t1: Theorem1, decay: float = 0.0, **kw) -> ConstantObjective:
     return ConstantObjective(constant, problem.controller, problem.gains, A=t1.A, decay=decay, **kw)
 
@@ -97,7 +102,7 @@ def certify_theorem3(
     proofs, delta0 = [rec], m.lower if np.isfinite(m.lower) else None
     common = dict(decay=decay, delta0_sampled=t3.delta0, lambda0_sampled=t3.lambda0)
     if m.outcome is Outcome.REFUTED:
-        reason = f"the plant's rho = {rho:.4g} is not below delta0: a point has delta0 <= {m.upper:.4g}"
+        reason = f"{_at(decay, t1)}the plant's rho = {rho:.4g} is not below delta0: a point has delta0 <= {m.upper:.4g}"
         return replace(t3, status=Status.REFUTED, reason=reason, proofs=tuple(proofs), **common)
     if not m.lower > rho:
         return replace(
@@ -118,7 +123,9 @@ def certify_theorem3(
         status, reason = Status.CERTIFIED, ""
     elif best_margin is not None and best_margin <= 0:
         status = Status.REFUTED
-        reason = f"reset condition (R) fails: m_R <= {best_margin:.4g} with c2 and v1 attained at points"
+        reason = (
+            f"{_at(decay, t1)}reset condition (R) fails: m_R <= {best_margin:.4g} with c2 and v1 attained at points"
+        )
     else:
         status, reason = Status.UNCERTIFIED, "the certified bounds do not decide (R) or lambda0"
     ok = status is Status.CERTIFIED
@@ -150,7 +157,9 @@ def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2:
     )
     common = dict(decay=decay, delta0_sampled=pr.delta0, lambda0_sampled=pr.lambda0)
     if m.outcome is Outcome.REFUTED:
-        reason = f"the plant's rho = {rho:.4g} is not below delta0': a point has delta0' <= {m.upper:.4g}"
+        reason = (
+            f"{_at(decay, t1)}the plant's rho = {rho:.4g} is not below delta0': a point has delta0' <= {m.upper:.4g}"
+        )
         return replace(pr, status=Status.REFUTED, reason=reason, proofs=(rec,), **common)
     if not m.lower > rho:
         return replace(pr, status=Status.UNCERTIFIED, reason="rho < delta0' was not proved", proofs=(rec,), **common)

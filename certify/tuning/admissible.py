@@ -217,17 +217,19 @@ def admissible_tuning(
         )
         evaluations += first.evaluations
         target = _target(evaluations, plant)
-        best = min(evaluations, key=lambda e: score(e, target, options.objective)).candidate
-        second = search(
-            space,
-            target,
-            options.objective,
-            generations=options.generations,
-            deadline=clock + budget,
-            **{**common, "start": best},
-        )
-        evaluations += second.evaluations
-        runs = {"theorem3": first, target: second} if target != "theorem3" else {"theorem3": second}
+        runs = {"theorem3": first}
+        if time.perf_counter() < clock + budget:  # else the first run's candidates are all there is
+            best = min(evaluations, key=lambda e: score(e, target, options.objective)).candidate
+            second = search(
+                space,
+                target,
+                options.objective,
+                generations=options.generations,
+                deadline=clock + budget,
+                **{**common, "start": best},
+            )
+            evaluations += second.evaluations
+            runs[target if target != "theorem3" else "theorem3 (objective)"] = second
         if family == "hong" and "synthesised" in options.families:
             evaluations += _synthesised(evaluations, target, options, mapper)
     finally:
@@ -266,12 +268,7 @@ def _certify(evaluations, runs, levels, plant, options, clock) -> Tuning:
             break
     theorem = found[0] if found else None
     stronger = why_not(evaluations, tried, theorems, theorem, plant)
-    search_record = {
-        name: dict(
-            evaluations=len(run.evaluations), generations=run.generations, seconds=run.seconds, stopped=run.stopped
-        )
-        for name, run in runs.items()
-    }
+    search_record = {name: _run_record(run) for name, run in runs.items()}
     search_record["evaluations"] = len(evaluations)
     if found:
         c = found[1]

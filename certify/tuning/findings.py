@@ -9,7 +9,7 @@ from controllers.plants import PlantBounds
 
 from .candidates import Evaluation
 
-__all__ = ["pareto_front", "reset_finding", "why_not"]
+__all__ = ["pareto_front", "prop1_bound", "reset_finding", "why_not"]
 
 
 def _describe(e: Evaluation) -> str:
@@ -70,12 +70,28 @@ def why_not(evaluations, tried, theorems, found: str | None, plant: PlantBounds)
             finding = reset_finding(evaluations, plant)
             out.append((theorem, f"no candidate satisfies it on the samples: {finding['text']}"))
         elif theorem == "prop1":
-            best = max((e.delta0_prime for e in evaluations if e.delta0_prime is not None), default=None)
-            text = "no candidate satisfies Theorem 1" if best is None else f"the best delta0' is {best:.4g}"
-            out.append((theorem, f"no candidate satisfies it on the samples: {text}, against rho = {plant.rho:.4g}"))
+            out.append((theorem, f"no candidate satisfies it on the samples: {_prop1_text(evaluations, plant)}"))
         else:
             out.append((theorem, "no candidate satisfies Theorem 1 on the samples"))
     return out
+
+
+def prop1_bound(e: Evaluation) -> float:
+    """The bound ``delta0' <= 1 / (1 + (3/2) A v1 / sqrt(2 kI))`` at ``z = 0``, ``xi = +-1`` (docs/theory.md §5.1)."""
+    return 1 / (1 + 1.5 * e.A * e.v1 / np.sqrt(2 * e.candidate.kI))
+
+
+def _prop1_text(evaluations, plant: PlantBounds) -> str:
+    found = [e for e in evaluations if e.delta0_prime is not None]
+    if not found:
+        return "no candidate satisfies Theorem 1"
+    best = max(found, key=lambda e: e.delta0_prime)
+    return (
+        f"the best delta0' is {best.delta0_prime:.4g} ({_describe(best)}), against rho = {plant.rho:.4g}; at z = 0, "
+        f"xi = +-1 every tuning has delta0' <= 1 / (1 + (3/2) A v1 / sqrt(2 kI)) = {prop1_bound(best):.4g} there "
+        f"(A = {best.A:.4g}, v1 = {best.v1:.4g}), so Proposition 1 needs (3/2) A v1 / sqrt(2 kI) < 1/rho - 1 = "
+        f"{1 / plant.rho - 1:.4g}"
+    )
 
 
 def pareto_front(evaluations) -> dict:
