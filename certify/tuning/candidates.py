@@ -27,7 +27,8 @@ INFEASIBLE = 1e3  # the score of a candidate whose H1-H3 or Theorem 1 fail on th
 
 @dataclass(frozen=True)
 class Candidate:
-    """A tuning to evaluate: ``l``, ``kP``, ``kI`` and the Lyapunov family, for ``plant``, on ``samples``."""
+    """A tuning to evaluate: ``l``, ``kP``, ``kI`` and the Lyapunov family, for ``plant``, on ``samples``
+    (``synthesis``: how the synthesised family's ``V1`` is synthesised; unused with Hong's)."""
 
     order: int
     controller: str
@@ -115,7 +116,7 @@ def evaluate(candidate: Candidate) -> Evaluation:
             candidate.plant,
             options,
             candidate.lyapunov,
-            candidate.synthesis,
+            candidate.synthesis if candidate.lyapunov == "synthesised" else None,
         )
     return reduce(candidate, result)
 

@@ -120,7 +120,8 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
         samples=options.final_samples, seed=options.seed, decay_fraction=fraction, initial_state=c.initial_state
     )
     with np.errstate(all="ignore"):
-        result = check_tuning(c.order, c.controller, c.gains, c.kP, c.kI, c.plant, check, c.lyapunov, options.synthesis)
+        synthesis = options.synthesis if c.lyapunov == "synthesised" else None
+        result = check_tuning(c.order, c.controller, c.gains, c.kP, c.kI, c.plant, check, c.lyapunov, synthesis)
     sampled = getattr(result, theorem)
     lam_sampled = sampled.lambda0
 
