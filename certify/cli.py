@@ -208,6 +208,8 @@ def _run_tune(args) -> int:
     for theorem, why in tuning.stronger:
         print(f"[not reached] {theorem}: {why}")
     data = tuning_to_dict(tuning)
+    if args.confirm and tuning.found:
+        data["confirmation"] = _confirm(tuning, args)
     if args.json is not None:
         write_json(args.json, dict(format=1, **data), "--json")
     if not tuning.found:
@@ -221,6 +223,22 @@ def _run_tune(args) -> int:
     )
     print(_summary(tuning.certificate))
     return EXIT_OK if c.status == "certified" else EXIT_REFUTED
+
+
+def _confirm(tuning, args) -> dict:
+    """Simulate the tuning's loop on the actual perturbed plant (docs/theory.md §8) and print the outcome."""
+    from certify.simulation.tuned import confirm_tuning
+
+    c = tuning.certified
+    z0 = None if args.z0 is None else tuple(args.z0)
+    kw = dict(initial_state=z0, seed=args.seed, workers=args.workers)
+    out = confirm_tuning(c.result, c.theorem, c.lambda0, tuning.plant, **kw)
+    print(
+        f"simulated on the perturbed plant: {out['converged_count']}/{out['trajectories']} trajectories converged, "
+        f"inside the envelope: {'yes' if out['envelope_ok'] else 'no'}, settled before the bound: "
+        f"{'yes' if out['settling_ok'] else 'no'}, max |u| = {_num(out['max_abs_u'])}"
+    )
+    return out
 
 
 def _run_simulate(args) -> int:

@@ -254,6 +254,12 @@ def _add_tune(sub, common) -> None:
     _number(g, "--workers", COUNT, 2, "processes evaluating candidates and boxes", "N")
     _number(g, "--seed", SEED, 0, "seed of the search and of the sphere samples", "N")
     tune.add_argument("--no-rigorous", action="store_true", help="return the sampled result only (not certified)")
+    tune.add_argument(
+        "--confirm",
+        action="store_true",
+        help="simulate the tuning on the actual perturbed plant (varying gamma and phi at their bounds; Monte-Carlo "
+        "over initial states, with --z0, and perturbation phases): converges, stays in the envelope, settles in time",
+    )
     tune.add_argument("--json", type=Path, metavar="FILE", help="write the tuning and its certificate to this file")
     _number(
         tune, "--synthesis-fresh", COUNT, 1_000_000, "fresh samples that must show no violation of a synthesised V", "N"

@@ -90,8 +90,9 @@ def test_the_perturbation_scenario_reaches_and_respects_every_bound_of_the_plant
 
 @pytest.fixture(scope="module")
 def tuned():
-    """The search at r = 2 for the paper's plant, small budgets, proved, one worker."""
-    options = TuningOptions(initial_state=(1.0, -1.0), seconds=90, rigorous_seconds=4.0, workers=1, **SMALL)
+    """The search at r = 2 for the paper's plant, small budgets, proved, one worker (the proofs' share of the
+    budget, 75 s, is what lets them end on a machine shared with other jobs)."""
+    options = TuningOptions(initial_state=(1.0, -1.0), seconds=150, rigorous_seconds=8.0, workers=1, **SMALL)
     return admissible_tuning(2, "hong", PAPER_PLANT, options)
 
 
@@ -165,3 +166,22 @@ def test_no_candidate_beats_the_necessary_bound_on_delta0_prime(tuned):
     # may exceed it by the ratio's change over the sample spacing (1e-4 relative seen at 1500 samples)
     scored = [e for e in tuned.evaluations if e.delta0_prime is not None]
     assert scored and all(e.delta0_prime <= prop1_bound(e) * (1 + 1e-3) for e in scored)
+
+
+def test_tune_confirm_simulates_the_returned_tuning_on_the_perturbed_plant(tuned, monkeypatch, tmp_path, capsys):
+    import functools
+    import json
+
+    import certify.simulation.tuned as sim
+    import certify.tuning
+    from certify.cli import main
+
+    monkeypatch.setattr(certify.tuning, "admissible_tuning", lambda *a, **k: tuned)
+    small = functools.partial(sim.confirm_tuning, per_radius=2, phases=2, horizon=3.0, steps_per_unit=400.0)
+    monkeypatch.setattr(sim, "confirm_tuning", small)
+    path = tmp_path / "t.json"
+    code = main(["tune", "--order", "2", "--z0", "1,-1", "--confirm", "--workers", "1", "--json", str(path)])
+    out = json.loads(path.read_text())["confirmation"]
+    assert code == 0 and out["lam"] == tuned.certified.lambda0
+    assert out["trajectories"] == 2 * out["initial_states"] and out["converged"] and out["envelope_ok"]
+    assert f"{out['converged_count']}/{out['trajectories']} trajectories converged" in capsys.readouterr().out
