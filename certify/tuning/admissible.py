@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 from certify.core.workers import LocalPool, serial_map
-from certify.synthesis.cutting_planes import SynthesisOptions
+from certify.synthesis.options import SynthesisOptions
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_order, check_positive
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from certify.core.results import CheckResult
 from certify.sampled.stage import CheckOptions, check_tuning
-from certify.synthesis.cutting_planes import SynthesisOptions
+from certify.synthesis.options import SynthesisOptions
 from controllers.plants import PlantBounds
 
 __all__ = ["THEOREMS", "OBJECTIVES", "Candidate", "Evaluation", "evaluate", "score"]
