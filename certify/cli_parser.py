@@ -33,6 +33,7 @@ from .cli_arguments import (
     SEED,
     Domain,
     claim,
+    dask_address,
     join_negative_values,
     number,
     number_list,
@@ -117,6 +118,17 @@ def _add_plant(g) -> None:
     _number(g, "--phi-max", NONNEGATIVE, p.phi_M, "phi_M >= |phi| (Proposition 1)")
 
 
+def _add_dask(g, what: str) -> None:
+    g.add_argument(
+        "--dask",
+        type=dask_address,
+        metavar="ADDRESS",
+        help=f"evaluate {what} on Dask: local or local:N (a LocalCluster of one worker process per core, or of N, "
+        "an integer >= 1, started and closed here) or tcp://HOST:PORT (the scheduler of a running cluster); needs "
+        "the dask extra (default: local processes; docs/cluster.md)",
+    )
+
+
 def _add_tuning(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("tuning and plant (defaults: the paper's plant)")
     _number(g, "--order", ORDER, None, "order r of the chain of integrators", "R", required=True)
@@ -185,6 +197,7 @@ def _add_check(sub, common) -> None:
         metavar="FILE",
         help="continue the run a --checkpoint FILE was written for (same tuning and options)",
     )
+    _add_dask(rig, "the boxes")
 
 
 def _add_paper(sub, common) -> None:
@@ -207,6 +220,7 @@ def _add_paper(sub, common) -> None:
         action="store_true",
         help="exit 2 when a statement of the paper is refuted or uncertified (default: 0 once the report is written)",
     )
+    _add_dask(p, "the rigorous checks' boxes and the Monte-Carlo starts")
 
 
 def _add_tune(sub, common) -> None:
@@ -265,6 +279,7 @@ def _add_tune(sub, common) -> None:
         tune, "--synthesis-fresh", COUNT, 1_000_000, "fresh samples that must show no violation of a synthesised V", "N"
     )
     _number(tune, "--synthesis-bound", POSITIVE, 1e3, "bound on |theta_k|")
+    _add_dask(tune, "the search's candidates and the boxes of the rigorous proofs")
 
 
 def _add_simulate(sub, common) -> None:
@@ -302,6 +317,7 @@ def _add_simulate(sub, common) -> None:
     sim.add_argument(
         "--out", type=Path, metavar="DIR", help="folder for the paper's run data and figures (scenario paper)"
     )
+    _add_dask(sim, "chunks of the Monte-Carlo starts (--batch)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -439,6 +455,8 @@ def _check_simulate(args) -> None:
     _count("--z0", args.z0, args.order, "z")
     if args.out is not None and args.scenario != "paper":
         raise UsageError("`--out` writes the paper's runs: it needs `--scenario paper`")
+    if args.dask is not None and args.batch == 0:
+        raise UsageError("`--dask` runs the Monte-Carlo starts: it needs `--batch N` with N >= 1")
 
 
 def check_arguments(args) -> None:
@@ -453,9 +471,9 @@ def check_arguments(args) -> None:
         names = [name for name, _ in args.claim]
         if len(set(names)) < len(names):
             raise UsageError(f"`--claim` names each constant once, got {', '.join(names)}")
-        if args.no_rigorous and (args.claim or args.certificate or args.checkpoint or args.resume):
+        if args.no_rigorous and (args.claim or args.certificate or args.checkpoint or args.resume or args.dask):
             raise UsageError(
-                "`--claim`, `--certificate`, `--checkpoint` and `--resume` need the rigorous stage "
+                "`--claim`, `--certificate`, `--checkpoint`, `--resume` and `--dask` need the rigorous stage "
                 "(drop `--no-rigorous`)"
             )
     elif args.command == "tune":
@@ -466,5 +484,7 @@ def check_arguments(args) -> None:
         lowest = max(args.start or [1.0])
         if args.max_gain < lowest:
             raise UsageError(f"`--max-gain` must be at least every gain of `--start` ({lowest:g}), got {args.max_gain}")
+        if args.no_rigorous and args.dask:
+            raise UsageError("`--dask` runs the final rigorous check: it needs it (drop `--no-rigorous`)")
     elif args.command == "simulate":
         _check_simulate(args)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field, replace
 
-from certify.core.workers import LocalPool, serial_map
+from certify.core.workers import Engine, LocalPool, serial_map
 from certify.synthesis.options import SynthesisOptions
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_order, check_positive
@@ -48,7 +48,9 @@ class TuningOptions:
     ``l_k`` (``k >= 2``) is searched within this factor of the start's; ``samples``: sphere samples per
     candidate; ``final_samples``: for the check before a proof; ``generations``, ``population``: of each
     differential-evolution run; ``families``: the Lyapunov families compared; ``proofs``: candidates the
-    rigorous stage tries per theorem; ``rigorous_seconds``: its budget per constant; ``workers``: processes.
+    rigorous stage tries per theorem; ``rigorous_seconds``: its budget per constant; ``workers``: processes;
+    ``engine``: an open :class:`~certify.core.workers.Engine` (a Dask cluster) for the candidates and the
+    proofs' boxes (default: a local pool of ``workers``).
     """
 
     objective: str = "lambda0"
@@ -68,6 +70,7 @@ class TuningOptions:
     proofs: int = 3
     workers: int | None = None
     synthesis: SynthesisOptions = SynthesisOptions()
+    engine: Engine | None = None
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
@@ -201,10 +204,11 @@ def admissible_tuning(
     )
     ranges = tuple((g / options.spread, min(g * options.spread, options.max_gain)) for g in gains[1:])
     space = SearchSpace(template, ranges)
-    pool = LocalPool(options.workers or 2) if (options.workers or 2) > 1 else None
+    local = options.engine is None and (options.workers or 2) > 1
+    pool = LocalPool(options.workers or 2) if local else None
     runs, evaluations = {}, []
     try:
-        mapper = pool.map if pool else serial_map
+        mapper = options.engine.map if options.engine is not None else pool.map if pool else serial_map
         common = dict(executor_map=mapper, seed=options.seed, population=options.population, start=template)
         budget = options.seconds * (0.5 if options.rigorous else 0.9)
         first = search(

@@ -159,7 +159,7 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
         return outcome(result, "refuted", f"on {options.final_samples} samples: {sampled.reason or sampled.status}")
     if not options.rigorous:
         return outcome(result, "sampled")
-    rigor = RigorOptions(seconds=per_constant, workers=options.workers or 2, progress=False)
+    rigor = RigorOptions(seconds=per_constant, workers=options.workers or 2, progress=False, engine=options.engine)
     proved, _ = prove_sampled(result, c.plant, rigor)
     th = getattr(proved, theorem)
     if proved.holds and th.status is Status.CERTIFIED:
