@@ -165,11 +165,11 @@ def _resume_hint(checkpoint: Path | None) -> str:
     return f"the search so far is in `{checkpoint}`: `--resume {checkpoint}` continues it, with or without `--dask`"
 
 
-def _synthesis_options(args):
-    """The synthesis options of a synthesised ``V1``; ``None`` for Hong's."""
-    if args.lyapunov == "hong":
+def _synthesis_options(args, lyapunov: str | None = None):
+    """The synthesis options of a synthesised ``V1`` (``lyapunov``, default ``--lyapunov``); ``None`` for Hong's."""
+    if (lyapunov or args.lyapunov) == "hong":
         return None
-    from certify.synthesis.cutting_planes import SynthesisOptions
+    from certify.synthesis.options import SynthesisOptions
 
     return SynthesisOptions(fresh=args.synthesis_fresh, bound=args.synthesis_bound, seed=args.seed)
 
@@ -218,39 +218,65 @@ def _paper_exit(report, strict: bool) -> int:
 
 
 def _run_tune(args) -> int:
-    from .tuning import TuningOptions, admissible_tuning
+    from .tuning import TuningOptions, admissible_tuning, tuning_to_dict
 
+    families = ("hong", "synthesised") if args.families == "both" else (args.families,)
     options = TuningOptions(
         objective=args.objective,
+        initial_state=None if args.z0 is None else tuple(args.z0),
         seconds=args.time_budget,
         start=None if args.start is None else tuple(args.start),
         max_gain=args.max_gain,
+        spread=args.spread,
         samples=args.samples,
+        final_samples=args.final_samples,
         seed=args.seed,
+        generations=args.generations,
+        population=args.population,
+        families=families,
         rigorous=not args.no_rigorous,
-        lyapunov=args.lyapunov,
-        synthesis=_synthesis_options(args),
+        rigorous_seconds=args.proof_seconds,
+        proofs=args.proofs,
+        workers=args.workers,
+        synthesis=_synthesis_options(args, "synthesised"),  # for the synthesised family's candidates
     )
     check_file(args.json, "--json")
     with _engine(args) as engine:
         tuning = admissible_tuning(args.order, args.controller, _plant(args), replace(options, engine=engine))
-    if not tuning.found:
-        print(f"no admissible tuning found: {tuning.message}")
-        return EXIT_REFUTED
-    print(f"gains = {tuning.gains}, kP = {tuning.kP}, kI = {tuning.kI}, lambda = {tuning.lam} ({tuning.message})")
-    print(_summary(tuning.certificate))
+    for theorem, why in tuning.stronger:
+        print(f"[not reached] {theorem}: {why}")
+    data = tuning_to_dict(tuning)
+    if args.confirm and tuning.found:
+        data["confirmation"] = _confirm(tuning, args)
     if args.json is not None:
-        data = dict(
-            gains=list(tuning.gains),
-            kP=tuning.kP,
-            kI=tuning.kI,
-            **{"lambda": tuning.lam},
-            message=tuning.message,
-            levels=[list(v) for v in tuning.levels],
-            certificate=tuning.certificate.to_dict(),
-        )
-        write_json(args.json, data, "--json")
-    return EXIT_OK if tuning.certificate.holds and tuning.certificate.rigorous is not None else EXIT_REFUTED
+        write_json(args.json, dict(format=1, **data), "--json")
+    if not tuning.found:
+        print(f"no admissible tuning found: {tuning.message} ({tuning.seconds:.0f} s)")
+        return EXIT_REFUTED
+    c = tuning.certified
+    print(
+        f"{tuning.message}: l = {tuple(c.gains)}, kP = {c.kP:g}, kI = {c.kI:g}, lambda0 = {_num(c.lambda0)} "
+        f"(sampled {_num(c.lambda0_sampled)}), settling bound {_num(c.settling_time_bound)} s, "
+        f"|u| <= {_num(c.control_bound)}; {tuning.seconds:.0f} s"
+    )
+    print(_summary(tuning.certificate))
+    return EXIT_OK if c.status == "certified" else EXIT_REFUTED
+
+
+def _confirm(tuning, args) -> dict:
+    """Simulate the tuning's loop on the actual perturbed plant (docs/theory.md §8) and print the outcome."""
+    from certify.simulation.tuned import confirm_tuning
+
+    c = tuning.certified
+    z0 = None if args.z0 is None else tuple(args.z0)
+    kw = dict(initial_state=z0, seed=args.seed, workers=args.workers)
+    out = confirm_tuning(c.result, c.theorem, c.lambda0, tuning.plant, **kw)
+    print(
+        f"simulated on the perturbed plant: {out['converged_count']}/{out['trajectories']} trajectories converged, "
+        f"inside the envelope: {'yes' if out['envelope_ok'] else 'no'}, settled before the bound: "
+        f"{'yes' if out['settling_ok'] else 'no'}, max |u| = {_num(out['max_abs_u'])}"
+    )
+    return out
 
 
 def _run_simulate(args) -> int:
