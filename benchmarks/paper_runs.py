@@ -14,7 +14,8 @@ import argparse
 import time
 
 from certify.simulation.bundle import simulate_bundle
-from certify.simulation.loops import PAPER_GAINS, PAPER_Z0, scenario_loops, simulate
+from certify.simulation.integrators import simulate
+from certify.simulation.loops import PAPER_GAINS, PAPER_Z0, scenario_loops
 from controllers import make_controller
 
 

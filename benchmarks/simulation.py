@@ -25,7 +25,8 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from certify.simulation.loops import PAPER_GAINS, PAPER_Z0, ClosedLoop, integrate, simulate, sphere_initial_conditions
+from certify.simulation.integrators import integrate, simulate, sphere_initial_conditions
+from certify.simulation.loops import PAPER_GAINS, PAPER_Z0, ClosedLoop
 from controllers import components, make_controller
 
 

@@ -311,7 +311,7 @@ def _run_simulate(args) -> int:
 
 
 def _simulate(args, cert: dict, engine) -> list[dict]:
-    from certify.simulation.loops import simulate_to_json
+    from certify.simulation.runs import simulate_to_json
 
     return simulate_to_json(
         args.scenario,
@@ -382,7 +382,7 @@ def _check_checkpoint_options(args) -> None:
 
 def _paper_data(stage: Path, args) -> list[str]:
     """The paper's runs (data and figures) in ``stage``, and their manifest ``summary.json``."""
-    from certify.simulation.loops import write_paper_data
+    from certify.simulation.runs import write_paper_data
     from reports.output import stamp
     from reports.paper_figures import plot_directory
 

@@ -31,7 +31,8 @@ from certify.core.results import CheckResult, Status
 from certify.core.workers import Engine
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.stage import CheckOptions
-from certify.simulation.loops import PAPER_GAINS, run_outcome, simulate_to_json, write_paper_data
+from certify.simulation.loops import PAPER_GAINS
+from certify.simulation.runs import run_outcome, simulate_to_json, write_paper_data
 from certify.simulation.tuned import confirm_tuning
 from controllers.plants import PAPER_PLANT
 from controllers.validation import InvalidParameterError, check_positive

@@ -10,7 +10,7 @@ floor (or its absence). The main job's report and ``certify simulate --out`` dra
 
 Usage::
 
-    python -c "from certify.simulation.loops import write_paper_data; write_paper_data('build/paper')"
+    python -c "from certify.simulation.runs import write_paper_data; write_paper_data('build/paper')"
     python -m reports.paper_figures build/paper [OUT_DIR]
 """
 

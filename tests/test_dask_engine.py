@@ -28,7 +28,8 @@ from certify.core.dask_engine import check_address, dask_engine  # noqa: E402
 from certify.rigorous.certificate import recheck  # noqa: E402
 from certify.rigorous.stage import RigorOptions  # noqa: E402
 from certify.sampled.stage import CheckOptions  # noqa: E402
-from certify.simulation.loops import scenario_loops, simulate, sphere_initial_conditions  # noqa: E402
+from certify.simulation.integrators import simulate, sphere_initial_conditions  # noqa: E402
+from certify.simulation.loops import scenario_loops
 from controllers import make_controller  # noqa: E402
 from controllers.host import HostGains  # noqa: E402
 

@@ -16,16 +16,9 @@ from certify.simulation.confirmation import (
     converged,
     settling_times,
 )
-from certify.simulation.loops import (
-    LOOPS,
-    METHODS,
-    ClosedLoop,
-    constant_gamma_scenario,
-    integrate,
-    simulate,
-    simulate_to_json,
-    sphere_initial_conditions,
-)
+from certify.simulation.integrators import METHODS, integrate, simulate, sphere_initial_conditions
+from certify.simulation.loops import LOOPS, ClosedLoop, constant_gamma_scenario
+from certify.simulation.runs import simulate_to_json
 from controllers import InvalidParameterError, Weights, components, faces, make_controller
 from controllers.host import HostGains, host_terms
 from controllers.plants import Scenario, paper_scenario
@@ -404,7 +397,7 @@ def test_divergence_is_data():
 @pytest.mark.parametrize("name", CONTROLLERS)
 @pytest.mark.parametrize("r", [1, 2, 4, 6])
 def test_simulation_namespace_is_bit_identical_to_numpy(name, r):
-    from certify.simulation.loops import simulation_namespace
+    from controllers.arith.fast_floats import simulation_namespace
 
     ctrl = make_controller(name, r, np.linspace(1.0, 3.0, r))
     z = np.random.default_rng(r).normal(size=(200, r)) * 3
@@ -415,7 +408,7 @@ def test_simulation_namespace_is_bit_identical_to_numpy(name, r):
 
 
 def test_paper_figures_from_saved_data(tmp_path):
-    from certify.simulation.loops import write_paper_data
+    from certify.simulation.runs import write_paper_data
     from reports.paper_figures import plot_directory
 
     reports = write_paper_data(tmp_path, controllers=("hong",), h=1e-3, horizon=0.2, record_every=5, progress=False)

@@ -21,7 +21,8 @@ from certify.rigorous.optimise import Outcome, SignClaim, minimise
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controller
 from certify.simulation.confirmation import certificate_root, check_envelope, converged
-from certify.simulation.loops import ClosedLoop, simulate, sphere_initial_conditions
+from certify.simulation.integrators import simulate, sphere_initial_conditions
+from certify.simulation.loops import ClosedLoop
 from certify.synthesis import cutting_planes as S
 from certify.synthesis.farkas import check_infeasibility
 from certify.synthesis.lp import flow_constraints, positivity_constraints, solve_margin_lp

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from certify.simulation.integrators import Simulation, Solution, integrate
+from certify.simulation.loops import ClosedLoop
 from controllers import InvalidParameterError, components
-
-from .loops import ClosedLoop, Simulation, Solution, integrate
 
 __all__ = ["LoopBundle", "simulate_bundle"]
 

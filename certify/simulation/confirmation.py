@@ -18,11 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from certify.core.conditions import reset_jump, reset_margin, settling_time_bound
+from certify.simulation.integrators import Simulation, simulate
+from certify.simulation.loops import ClosedLoop
 from controllers import InvalidParameterError, components
 from controllers.host import host_terms
 from controllers.validation import check_positive
-
-from .loops import ClosedLoop, Simulation, simulate
 
 __all__ = [
     "EnvelopeCheck",

@@ -17,10 +17,11 @@ import numpy as np
 from certify.core.results import CheckResult
 from certify.core.workers import fork_map
 from certify.sampled.stage import lyapunov_controller
+from certify.simulation.integrators import simulate, sphere_initial_conditions
+from certify.simulation.loops import ClosedLoop
+from certify.simulation.runs import trajectory_checks
 from controllers.host import HostGains
 from controllers.plants import PlantBounds, Scenario
-
-from .loops import ClosedLoop, simulate, sphere_initial_conditions, trajectory_checks
 
 __all__ = ["LOOP_OF", "confirm_tuning", "perturbation_scenario"]
 

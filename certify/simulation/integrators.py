@@ -1,0 +1,323 @@
+"""Fixed-step batch integrators of the closed loops (docs/theory.md §8).
+
+**Integrators.** Fixed-step explicit Euler (the field's usual check, docs/theory.md §8;
+``sign(0) = 0``), vectorised over a batch of initial conditions, an ``(N, n)``
+array, and implicit Euler as the accurate option. The reason: on these
+homogeneous loops of negative degree the error of a fixed-step explicit scheme
+is dominated not by its order but by its discretisation floor near the origin
+(``|z_i| ~ h^{r+2-i}``, ``W^{1/3} ~ h``) and by the non-Lipschitz points
+(``u0 ~ sig(w_r)^{1/7}`` for r = 4), which bring RK4 down to order ~1.5 (on the
+paper's first second RK4 was less accurate than Euler per right-hand-side
+evaluation). Implicit Euler follows the decay of ``z`` through the floor: on
+the paper's HOST run (Hong, 20 s) with h = 1e-3 the last quarter has
+``max |z_i| <= 1e-11`` where explicit Euler with h = 1e-4 stays at ``3e-6``;
+it slides on the switching surface of the modified controller instead of
+chattering across it, and a too large step cannot make it blow up. What it
+does not remove: ``eta`` still moves by about ``kI lambda v1 h`` per step near
+the origin, as ``d_r V1`` is discontinuous at ``z = 0`` (single-valued here,
+``sign(0) = 0``), so ``W^{1/3}`` keeps a floor ``~ h`` and ``z`` is re-excited now
+and then. The chain reduces each implicit step to one scalar equation per
+trajectory (:meth:`ClosedLoop.implicit_euler_step`), solved on a bracket in
+10-30 evaluations of the feedback (more near the origin): use it for accuracy
+checks, explicit Euler for batches. Jump instants (the resets of Theorem 3)
+are nodes of the time grid, so they are hit exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from certify.core.progress import Progress
+from certify.core.sphere import face_points
+from certify.core.workers import fork_map
+from certify.simulation.loops import ClosedLoop
+from controllers import InvalidParameterError, Weights
+from controllers.validation import check_positive
+
+__all__ = ["METHODS", "Method", "Simulation", "Solution", "integrate", "simulate", "sphere_initial_conditions"]
+
+
+def _euler(system, t, X, dt):
+    return X + dt * system.rhs(t, X)
+
+
+def _implicit_euler(system, t, X, dt):
+    return system.implicit_euler_step(t, X, dt)
+
+
+@dataclass(frozen=True)
+class Method:
+    """A fixed-step scheme: its order on smooth problems and how it steps a system.
+
+    An implicit method needs the system's ``implicit_euler_step`` (a :class:`ClosedLoop`
+    has one); an explicit one only its ``rhs``.
+    """
+
+    name: str
+    order: int
+    implicit: bool
+    step: Callable
+
+
+METHODS = {m.name: m for m in (Method("euler", 1, False, _euler), Method("implicit-euler", 1, True, _implicit_euler))}
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Recorded output of :func:`integrate` (arrays are read-only).
+
+    ``t`` (m,), ``X`` (m, N, n): states at the recorded nodes (every
+    ``record_every``-th step, every jump instant, the horizon); at a jump
+    instant ``X`` is the state after the jump and ``X_before_jump`` (k, N, n)
+    the state before it. A trajectory whose state becomes non-finite or
+    exceeds ``blowup`` in absolute value is stopped (set to NaN) and marked
+    ``diverged`` with its ``divergence_time`` (NaN for the others).
+    """
+
+    t: np.ndarray
+    X: np.ndarray
+    jump_times: np.ndarray
+    X_before_jump: np.ndarray
+    diverged: np.ndarray
+    divergence_time: np.ndarray
+    method: str
+    h: float
+    horizon: float
+    steps: int
+
+
+def _time_grid(horizon: float, h: float, jumps: np.ndarray):
+    """Nodes ``k h`` up to the horizon, with the jump instants inserted exactly; and which nodes are jumps."""
+    k = math.ceil(horizon / h * (1 - 1e-12))
+    nodes = np.minimum(np.arange(k + 1) * h, horizon)
+    if jumps.size:
+        idx = np.searchsorted(nodes, jumps)
+        near = np.concatenate([idx - 1, idx])
+        near = near[(near > 0) & (near < nodes.size)]
+        close = np.abs(nodes[near][:, None] - jumps[None, :]).min(axis=1) < 1e-9 * h
+        nodes = np.union1d(np.delete(nodes, near[close]), jumps)
+    is_jump = np.isin(nodes, jumps)
+    return nodes, is_jump
+
+
+def _run(system, X, nodes, is_jump, record, method, jump, blowup, progress):
+    """Integrate one chunk of the batch over the grid; returns the recorded pieces."""
+    N = X.shape[0]
+    records, before = [X.copy()], []
+    dead_at = np.full(N, np.nan)
+    steps = nodes.size - 1
+    with np.errstate(all="ignore"):
+        for k in range(steps):
+            t = nodes[k]
+            X = method.step(system, t, X, nodes[k + 1] - t)
+            if is_jump[k + 1]:
+                before.append(X.copy())
+                X = np.asfortranarray(jump(nodes[k + 1], X))
+            if record[k + 1] or k % 64 == 63:
+                bad = ~np.all(np.abs(X) <= blowup, axis=1) & np.isnan(dead_at)
+                if bad.any():
+                    dead_at[bad] = nodes[k + 1]
+                    X[bad] = np.nan
+            if record[k + 1]:
+                records.append(X.copy())
+            if progress is not None:
+                progress.update(k + 1)
+    before = np.stack(before) if before else np.empty((0,) + X.shape)
+    return np.stack(records), before, dead_at
+
+
+def _run_chunk(args):
+    """:func:`_run` on one chunk sent to an engine (a module-level function: it travels by name)."""
+    return _run(*args)
+
+
+def _run_chunks(run: tuple, workers: int, engine, bar) -> list:
+    """:func:`_run` on chunks of the initial states ``run[1]``: forked (``workers``, the progress ``bar`` on the
+    first chunk), or one chunk per worker of ``engine`` (pickled: no bar)."""
+    system, x0, *rest = run
+    chunks = np.array_split(x0, max(1, min(workers if engine is None else engine.workers, x0.shape[0])))
+    if engine is not None:
+        return list(engine.map(_run_chunk, [(system, np.asfortranarray(c), *rest, None) for c in chunks]))
+    return fork_map(
+        lambda i: _run(system, np.asfortranarray(chunks[i]), *rest, bar if i == 0 else None), len(chunks), workers
+    )
+
+
+def check_workers(workers) -> int:
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InvalidParameterError(f"`workers` must be a positive integer, got {workers!r}.")
+    if workers > 1 and "fork" not in multiprocessing.get_all_start_methods():
+        raise InvalidParameterError("`workers` > 1 needs the fork start method, unavailable on this platform.")
+    return workers
+
+
+def integrate(
+    system,
+    x0,
+    *,
+    horizon: float,
+    h: float = 1e-4,
+    method: str = "euler",
+    jumps=(),
+    jump=None,
+    record_every: int | None = None,
+    blowup: float = 1e12,
+    workers: int = 1,
+    engine=None,
+    progress: bool = True,
+) -> Solution:
+    """Fixed-step integration of ``X' = system.rhs(t, X)`` from ``X(0) = x0`` over ``[0, horizon]``.
+
+    **Arguments:**
+
+    - ``system``: has ``rhs(t, X)`` for ``X`` of shape ``(N, n)``, elementwise over the batch
+      (``rhs(t, X)[i] == rhs(t, X[i])``), which must not modify ``X``; and, for an implicit
+      method, ``implicit_euler_step(t, X, dt)``. A :class:`ClosedLoop` has both.
+    - ``x0``: ``(N, n)`` batch (or one ``(n,)`` state, recorded as a batch of one).
+    - ``h``: the step; the grid is ``t_k = k h``, the last step ends at ``horizon``.
+    - ``method``: a key of :data:`METHODS`.
+    - ``jumps``, ``jump``: instants in ``(0, horizon]`` inserted as grid nodes, where
+      ``X`` is replaced by ``jump(t, X)`` (Theorem 3's resets).
+    - ``record_every``: record every so many steps (default: about 2000 records).
+    - ``blowup``: a trajectory with a state component above it in absolute value is diverged.
+    - ``workers``: processes integrating disjoint slices of the batch (fork start
+      method: ``rhs`` and ``jump`` need not be picklable). Threads would not help:
+      the step is ~100 small numpy calls and the GIL serialises them. The result
+      does not depend on ``workers``.
+    - ``engine``: an open :class:`~certify.core.workers.Engine` (a Dask cluster) to integrate the batch on
+      instead, one chunk of initial states per worker (``system`` and ``jump`` are pickled with it; the
+      result is the same).
+    - ``progress``: show progress on stderr when stderr is a terminal.
+
+    **Returns:** a :class:`Solution`.
+    """
+    if method not in METHODS:
+        raise InvalidParameterError(f"`method` must be one of {', '.join(METHODS)}, got {method!r}.")
+    if METHODS[method].implicit and not hasattr(system, "implicit_euler_step"):
+        raise InvalidParameterError(f"`method` {method!r} needs a `system` with `implicit_euler_step`.")
+    horizon, h = check_positive("horizon", horizon), check_positive("h", h)
+    x0 = np.array(x0, dtype=float, ndmin=2)
+    if x0.ndim != 2 or not np.all(np.isfinite(x0)):
+        raise InvalidParameterError("`x0` must be a finite (N, n) array or one (n,) state.")
+    jumps = np.sort(np.asarray(jumps, dtype=float))
+    if jumps.size and (jumps[0] <= 0 or jumps[-1] > horizon or jump is None):
+        raise InvalidParameterError("`jumps` must lie in (0, horizon] and come with a `jump` map.")
+    check_workers(workers)
+    nodes, is_jump = _time_grid(horizon, h, jumps)
+    steps = nodes.size - 1
+    every = max(1, math.ceil(steps / 2000)) if record_every is None else record_every
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise InvalidParameterError(f"`record_every` must be a positive integer, got {record_every!r}.")
+    record = (np.arange(steps + 1) % every == 0) | is_jump
+    record[-1] = True
+    if record.sum() * x0.size > 5e8:
+        raise InvalidParameterError("`record_every` is too small: the record would exceed 4 GB.")
+    bar = Progress("simulating", steps, enabled=progress and sys.stderr.isatty(), summary=False)  # terminal only
+    try:
+        parts = _run_chunks((system, x0, nodes, is_jump, record, METHODS[method], jump, blowup), workers, engine, bar)
+    finally:
+        bar.close()
+    fields = dict(
+        t=nodes[record],
+        X=np.concatenate([p[0] for p in parts], axis=1),
+        jump_times=nodes[is_jump],
+        X_before_jump=np.concatenate([p[1] for p in parts], axis=1),
+        divergence_time=np.concatenate([p[2] for p in parts]),
+    )
+    fields["diverged"] = ~np.isnan(fields["divergence_time"])
+    for a in fields.values():
+        a.setflags(write=False)
+    return Solution(**fields, method=method, h=h, horizon=horizon, steps=steps)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """A :class:`ClosedLoop` and its :class:`Solution`, with the signals of the paper's figures."""
+
+    loop: ClosedLoop
+    solution: Solution
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.solution.t
+
+    @property
+    def z(self) -> np.ndarray:
+        """``z`` in original coordinates, ``(m, N, r)``."""
+        return self.solution.X[..., : self.loop.r]
+
+    @property
+    def eta(self) -> np.ndarray | None:
+        """The integral term ``eta = -kI lambda int d_r V1(D_lambda z)`` (reset in Theorem 3), ``(m, N)``."""
+        return None if self.loop.kind == "pure" else self.solution.X[..., self.loop.r]
+
+    def control(self) -> np.ndarray:
+        """The plant input ``u`` at the recorded nodes, ``(m, N)``."""
+        with np.errstate(invalid="ignore"):
+            return self.loop.control(self.t[:, None], self.solution.X)[0]
+
+    def extended_state(self) -> np.ndarray:
+        """``x = (D_lambda z, xi)`` at the recorded nodes (docs/theory.md §2-5), ``(m, N, r+1)``."""
+        return self.loop.extended_state(self.t[:, None], self.solution.X)
+
+    def scaled_time(self) -> np.ndarray:
+        """``tau = lambda t``."""
+        return self.loop.lam * self.t
+
+
+def simulate(
+    loop: ClosedLoop,
+    z0,
+    *,
+    horizon: float,
+    h: float = 1e-4,
+    method: str = "euler",
+    record_every: int | None = None,
+    blowup: float = 1e12,
+    workers: int = 1,
+    engine=None,
+    progress: bool = True,
+) -> Simulation:
+    """Simulate ``loop`` from ``z(0) = z0`` (``(N, r)`` or ``(r,)``) and ``eta(0) = 0``.
+
+    Theorem 3's resets are jumps of the grid (:meth:`ClosedLoop.reset_times`).
+    The other arguments are those of :func:`integrate`.
+    """
+    z0 = np.array(z0, dtype=float, ndmin=2)
+    if z0.ndim != 2 or z0.shape[1] != loop.r:
+        raise InvalidParameterError(f"`z0` must have r = {loop.r} coordinates, got shape {np.shape(z0)}.")
+    x0 = z0 if loop.kind == "pure" else np.concatenate([z0, np.zeros((z0.shape[0], 1))], axis=1)
+    solution = integrate(
+        loop,
+        x0,
+        horizon=horizon,
+        h=h,
+        method=method,
+        jumps=loop.reset_times(horizon),
+        jump=loop.reset,
+        record_every=record_every,
+        blowup=blowup,
+        workers=workers,
+        engine=engine,
+        progress=progress,
+    )
+    return Simulation(loop, solution)
+
+
+def sphere_initial_conditions(r: int, radii, per_radius: int, seed: int = 0) -> np.ndarray:
+    """Seeded points on the homogeneous spheres ``{N(z) = rho}`` of R^r (docs/theory.md §0), ``per_radius``
+    for each ``rho``.
+
+    A face of the cube ``[-1, 1]^r`` is drawn uniformly, then a uniform point on it,
+    then ``delta_rho`` maps it to the sphere of radius ``rho``. Shape ``(len(radii) * per_radius, r)``.
+    """
+    rng = np.random.default_rng(seed)
+    w = Weights(r)
+    out = [w.dilate(face_points(r, per_radius, rng), check_positive("radii", rho)) for rho in radii]
+    return np.concatenate(out)

@@ -1,0 +1,117 @@
+"""The code base stays readable: small modules and functions, layers that import downwards only."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("controllers", "certify", "reports")
+MODULE_LINES, FUNCTION_LINES = 500, 80
+
+
+def _modules() -> dict[str, Path]:
+    modules = {}
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            name = ".".join(path.relative_to(ROOT).with_suffix("").parts)
+            modules[name.removesuffix(".__init__")] = path
+    return modules
+
+
+def _runtime_imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
+    """The modules of the code base that ``name`` imports when it runs (anywhere in it, lazily too), outside
+    ``if TYPE_CHECKING:`` blocks, which only annotate."""
+    tree = ast.parse(path.read_text())
+    typing_only = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            typing_only |= {id(n) for n in ast.walk(node)}
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
+        if isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(parts + ([node.module] if node.module else []))
+            found.add(base)
+            found |= {f"{base}.{alias.name}" for alias in node.names}
+    return {m for m in found if m in modules and m != name}
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one module (Tarjan)."""
+    index, low, stack, on_stack, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                out.append(sorted(component))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_module_is_longer_than_500_lines():
+    long = {name: n for name, path in _modules().items() if (n := len(path.read_text().splitlines())) > MODULE_LINES}
+    assert not long, long
+
+
+def test_no_function_is_longer_than_80_lines():
+    long = {}
+    for name, path in _modules().items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                if n > FUNCTION_LINES:
+                    long[f"{name}.{node.name}"] = n
+    assert not long, long
+
+
+def test_no_import_cycle_even_through_lazy_imports():
+    modules = _modules()
+    graph = {name: _runtime_imports(name, path, modules) for name, path in modules.items()}
+    assert not _cycles(graph), _cycles(graph)
+
+
+def test_the_core_and_the_objects_do_not_import_the_product_or_the_report():
+    """controllers/ (the paper's objects) imports nothing of certify/ or reports/; certify/core/ nothing of
+    the stages above it or of the report."""
+    modules = _modules()
+    above = {"controllers": ("certify", "reports"), "certify.core": ("reports", "certify.cli", "certify.paper")}
+    wrong = []
+    for name, path in modules.items():
+        for layer, forbidden in above.items():
+            if name == layer or name.startswith(layer + "."):
+                wrong += [(name, m) for m in _runtime_imports(name, path, modules) if m.startswith(forbidden)]
+    assert not wrong, wrong
+
+
+@pytest.mark.parametrize(
+    "graph, expected", [({"a": {"b"}, "b": {"a"}, "c": {"a"}}, [["a", "b"]]), ({"a": {"b"}, "b": set()}, [])]
+)
+def test_the_cycle_finder_finds_cycles(graph, expected):
+    assert _cycles(graph) == expected
