@@ -15,8 +15,9 @@ import time
 
 from certify.simulation.bundle import simulate_bundle
 from certify.simulation.integrators import simulate
-from certify.simulation.loops import PAPER_GAINS, PAPER_Z0, scenario_loops
+from certify.simulation.loops import scenario_loops
 from controllers import make_controller
+from controllers.plants import PAPER_EXAMPLE
 
 
 def best_of(fn, repeats):
@@ -36,9 +37,11 @@ def main():
     run = dict(horizon=args.seconds, h=1e-4, record_every=10)
     steps = round(args.seconds / 1e-4)
     for name in ("hong", "modified-hong", "modified-hong-v"):
-        loops = scenario_loops("paper", make_controller(name, 4, PAPER_GAINS))
-        alone = best_of(lambda: [simulate(loop, PAPER_Z0, progress=False, **run) for loop in loops], args.repeats)
-        bundle = best_of(lambda: simulate_bundle(loops, PAPER_Z0, **run), args.repeats)
+        loops = scenario_loops("paper", make_controller(name, PAPER_EXAMPLE.order, PAPER_EXAMPLE.gains))
+        alone = best_of(
+            lambda: [simulate(loop, PAPER_EXAMPLE.z0, progress=False, **run) for loop in loops], args.repeats
+        )
+        bundle = best_of(lambda: simulate_bundle(loops, PAPER_EXAMPLE.z0, **run), args.repeats)
         print(
             f"{name:16} {steps} steps: three runs alone {alone:.2f} s, bundle {bundle:.2f} s, "
             f"ratio {alone / bundle:.2f} ({1e3 * bundle / steps:.3f} ms per bundle step)"

@@ -26,8 +26,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from certify.simulation.integrators import integrate, simulate, sphere_initial_conditions
-from certify.simulation.loops import PAPER_GAINS, PAPER_Z0, ClosedLoop
+from certify.simulation.loops import ClosedLoop
 from controllers import components, make_controller
+from controllers.plants import PAPER_EXAMPLE
 
 
 def best_of(fn, repeats):
@@ -84,7 +85,7 @@ def main(argv=None):
     parser.add_argument("--cap", type=float, default=60.0, help="wall-clock cap of each solve_ivp run (s)")
     args = parser.parse_args(argv)
 
-    ctrl = make_controller("hong", 4, PAPER_GAINS)
+    ctrl = make_controller("hong", PAPER_EXAMPLE.order, PAPER_EXAMPLE.gains)
     loop = ClosedLoop("host", ctrl)
     z0 = sphere_initial_conditions(4, (0.5, 1.0, 2.0), -(-args.batch // 3), seed=0)[: args.batch]
     X = np.asfortranarray(np.concatenate([z0, np.zeros((args.batch, 1))], axis=1))
@@ -122,7 +123,7 @@ def main(argv=None):
         print(f"  {name:40s}{100 * own / total:6.1f}%  {ncalls // 20:4d} calls/rhs")
 
     print("\n3. the paper's HOST trajectory over [0, 1] (z(0) = (-5, 2, 4, 4), eta(0) = 0)")
-    x0 = np.array(PAPER_Z0 + (0.0,))
+    x0 = np.array(PAPER_EXAMPLE.z0 + (0.0,))
     runs = {}
     for name, h, method in (("Euler h=1e-4", 1e-4, "euler"), ("implicit Euler h=1e-3", 1e-3, "implicit-euler")):
         counting = CountingController(ctrl)

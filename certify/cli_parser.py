@@ -13,9 +13,8 @@ import re
 from pathlib import Path
 from types import MappingProxyType
 
-from certify.simulation.loops import PAPER_GAINS
 from controllers import CONTROLLERS
-from controllers.plants import PAPER_PLANT
+from controllers.plants import PAPER_EXAMPLE, PAPER_PLANT
 
 from . import __version__
 from .cli_arguments import (
@@ -448,7 +447,7 @@ def _check_simulate(args) -> None:
     if args.gains is None:
         if args.order != 4:
             raise UsageError("`--gains` is required when `--order` is not 4 (the default is the paper's r = 4 tuning)")
-        args.gains = list(PAPER_GAINS)
+        args.gains = list(PAPER_EXAMPLE.gains)
     _count("--gains", args.gains, args.order, "l")
     if args.z0 is None and args.order != 4:
         raise UsageError("`--z0` is required when `--order` is not 4 (the paper's initial state is for r = 4)")

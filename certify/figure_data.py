@@ -17,10 +17,9 @@ from certify.core.conditions import W23, decay_ratio, h1_ratio, xi_gain_ratio
 from certify.core.results import CheckResult
 from certify.core.sphere import sample_extended, sample_sphere
 from certify.simulation.confirmation import certificate_root
-from certify.simulation.loops import PAPER_GAINS
 from controllers import components, make_controller
 from controllers.host import HostGains, host_terms
-from controllers.plants import PAPER_PLANT
+from controllers.plants import PAPER_EXAMPLE, PAPER_PLANT
 from reports.model import FigureData
 from reports.text import gains as fmt_gains
 from reports.text import number
@@ -55,7 +54,7 @@ def _h1_map(hong: CheckResult) -> FigureData | None:
     ce = hong.hypotheses.H1.counterexample
     if ce is None:
         return None
-    ctrl = make_controller("hong", 4, PAPER_GAINS)
+    ctrl = make_controller("hong", PAPER_EXAMPLE.order, PAPER_EXAMPLE.gains)
 
     def h1(pts):
         return h1_ratio(ctrl.terms(components(pts)))
@@ -65,7 +64,7 @@ def _h1_map(hong: CheckResult) -> FigureData | None:
     return FigureData(
         "h1_refutation",
         "map",
-        f"Where H1 fails: the paper's tuning l = {fmt_gains(PAPER_GAINS)}, Hong's V1",
+        f"Where H1 fails: the paper's tuning l = {fmt_gains(PAPER_EXAMPLE.gains)}, Hong's V1",
         f"V1dot / V1^(1/2) on the slice of the sphere of R^4 through the counterexample (black cross): "
         f"{NAMES[axes[0]]} and {NAMES[axes[1]]} vary, {_fixed(ce.point, axes, NAMES)} are fixed. H1 needs "
         "V1dot / V1^(1/2) <= -c < 0 everywhere: blue is where it holds, white is 0, red violates it.",

@@ -31,10 +31,9 @@ from certify.core.results import CheckResult, Status
 from certify.core.workers import Engine
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.stage import CheckOptions
-from certify.simulation.loops import PAPER_GAINS
 from certify.simulation.runs import run_outcome, simulate_to_json, write_paper_data
 from certify.simulation.tuned import confirm_tuning
-from controllers.plants import PAPER_PLANT
+from controllers.plants import PAPER_EXAMPLE, PAPER_PLANT
 from controllers.validation import InvalidParameterError, check_positive
 from reports.model import Report
 from reports.paper_figures import paper_figure, run_figure
@@ -122,7 +121,9 @@ def _checks(options: PaperOptions, show: bool, engine: Engine | None) -> tuple[d
     rigor = RigorOptions(
         seconds=options.rigorous_seconds, workers=options.workers, progress=bool(options.progress), engine=engine
     )
-    jobs = [(4, name, PAPER_GAINS, "hong") for name in CONTROLLERS] + [(4, "hong", PAPER_GAINS, "synthesised")]
+    jobs = [(PAPER_EXAMPLE.order, name, PAPER_EXAMPLE.gains, "hong") for name in CONTROLLERS] + [
+        (PAPER_EXAMPLE.order, "hong", PAPER_EXAMPLE.gains, "synthesised")
+    ]
     jobs.append((*REFERENCE, "hong"))
     results = []
     with Progress("checking the tunings (sampled, then rigorous)", len(jobs), enabled=show) as bar:

@@ -9,7 +9,7 @@ import numpy as np
 
 from .validation import InvalidParameterError, check_nonnegative, check_positive
 
-__all__ = ["PlantBounds", "Scenario", "PAPER_PLANT", "paper_scenario"]
+__all__ = ["PlantBounds", "Scenario", "Example", "PAPER_PLANT", "PAPER_EXAMPLE", "paper_scenario"]
 
 
 @dataclass(frozen=True)
@@ -61,6 +61,24 @@ class Scenario:
 
 
 PAPER_PLANT = PlantBounds(gamma_m=2.5, gamma_M=3.5, gammabar=0.25, phibar=1.0, phi_M=1.0)
+
+
+@dataclass(frozen=True)
+class Example:
+    """A tuning of the chain of order ``order`` (gains ``l``, ``kP``, ``kI``), an initial state and a plant."""
+
+    order: int
+    gains: tuple[float, ...]
+    kP: float
+    kI: float
+    z0: tuple[float, ...]
+    plant: PlantBounds
+
+
+# The paper's simulations (Section III): r = 4, l = (1, 1, 4, 8), kP = kI = 1, z(0) = (-5, 2, 4, 4).
+PAPER_EXAMPLE = Example(
+    order=4, gains=(1.0, 1.0, 4.0, 8.0), kP=1.0, kI=1.0, z0=(-5.0, 2.0, 4.0, 4.0), plant=PAPER_PLANT
+)
 
 
 def paper_scenario() -> Scenario:

@@ -423,12 +423,14 @@ def test_paper_figures_from_saved_data(tmp_path):
 def test_a_bundle_of_loops_gives_each_loop_its_own_trajectory_bit_for_bit(name):
     """The paper's three runs of a controller in one batch (certify.simulation.bundle) are the runs alone."""
     from certify.simulation.bundle import simulate_bundle
-    from certify.simulation.loops import PAPER_GAINS, PAPER_Z0, scenario_loops
+    from certify.simulation.loops import scenario_loops
+    from controllers.plants import PAPER_EXAMPLE
 
-    loops = scenario_loops("paper", make_controller(name, 4, PAPER_GAINS))
+    loops = scenario_loops("paper", make_controller(name, PAPER_EXAMPLE.order, PAPER_EXAMPLE.gains))
     run = dict(horizon=0.05, h=1e-4, record_every=7)
     for alone, together in zip(
-        (simulate(loop, PAPER_Z0, progress=False, **run) for loop in loops), simulate_bundle(loops, PAPER_Z0, **run)
+        (simulate(loop, PAPER_EXAMPLE.z0, progress=False, **run) for loop in loops),
+        simulate_bundle(loops, PAPER_EXAMPLE.z0, **run),
     ):
         assert together.loop is alone.loop and together.solution.X.shape == alone.solution.X.shape
         assert np.array_equal(together.solution.X, alone.solution.X)

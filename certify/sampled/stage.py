@@ -20,7 +20,7 @@ from certify.core.sphere import sample_sphere
 from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions, synthesise
 from controllers import make_controller
 from controllers.host import HostGains
-from controllers.plants import PAPER_PLANT, PlantBounds
+from controllers.plants import PAPER_EXAMPLE, PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError, check_positive
 
 from .decay_sweep import scoped, sweep_decay
@@ -31,8 +31,6 @@ from .theorem1 import extended_samples, sample_theorem1
 __all__ = ["CheckOptions", "LYAPUNOV", "check_h1", "check_integral_gains", "check_tuning", "lyapunov_controller"]
 
 LYAPUNOV = ("hong", "synthesised")
-
-PAPER_INITIAL_STATE = (-5.0, 2.0, 4.0, 4.0)
 
 
 @dataclass(frozen=True)
@@ -175,7 +173,7 @@ class _Sampled:
 def _sample_hypotheses(order, controller, gains, options, lyapunov, synthesis_options) -> _Sampled:
     ctrl = make_controller(controller, order, gains)
     if options.initial_state is None and order == 4:
-        options = CheckOptions(**{**options.__dict__, "initial_state": PAPER_INITIAL_STATE})
+        options = CheckOptions(**{**options.__dict__, "initial_state": PAPER_EXAMPLE.z0})
     inputs = dict(
         order=order,
         controller=controller,

@@ -1,4 +1,4 @@
-"""Closed loops of the paper and fixed-step batch integrators (docs/theory.md §2-5 and 8).
+"""Closed loops of the paper (docs/theory.md §2-5 and 8); their integration: :mod:`certify.simulation.integrators`.
 
 **Loops.** The state in original time ``t`` is ``X = (z_1, ..., z_r, eta)``,
 ``eta`` the integral term of the control (the pure loop has no ``eta``). With
@@ -37,8 +37,6 @@ from controllers.validation import check_positive
 __all__ = [
     "ClosedLoop",
     "LOOPS",
-    "PAPER_GAINS",
-    "PAPER_Z0",
     "PERTURBED",
     "SCENARIOS",
     "constant_gamma_scenario",
@@ -50,12 +48,6 @@ LOOPS = ("pure", "host", "theorem2", "theorem3", "prop1")
 
 
 PERTURBED = ("theorem2", "theorem3", "prop1")
-
-
-PAPER_GAINS = (1.0, 1.0, 4.0, 8.0)
-
-
-PAPER_Z0 = (-5.0, 2.0, 4.0, 4.0)
 
 
 def constant_gamma_scenario() -> Scenario:

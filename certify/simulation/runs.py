@@ -25,9 +25,10 @@ from certify.simulation.confirmation import (
     settling_times,
 )
 from certify.simulation.integrators import METHODS, Simulation, check_workers, simulate, sphere_initial_conditions
-from certify.simulation.loops import PAPER_GAINS, PAPER_Z0, ClosedLoop, scenario_loops
+from certify.simulation.loops import ClosedLoop, scenario_loops
 from controllers import InvalidParameterError, make_controller
 from controllers.host import HostGains
+from controllers.plants import PAPER_EXAMPLE
 
 __all__ = ["PAPER_RUNS", "loop_report", "run_outcome", "simulate_to_json", "trajectory_checks", "write_paper_data"]
 
@@ -142,7 +143,7 @@ def simulate_to_json(
     *,
     controller: str = "hong",
     r: int = 4,
-    gains=PAPER_GAINS,
+    gains=PAPER_EXAMPLE.gains,
     kP: float = 1.0,
     kI: float = 1.0,
     lam: float = 1.0,
@@ -223,7 +224,7 @@ def _initial_state(r: int, z0):
         return z0
     if r != 4:
         raise InvalidParameterError("`z0` is required when r != 4 (the paper's initial state is for r = 4).")
-    return PAPER_Z0
+    return PAPER_EXAMPLE.z0
 
 
 def _lambda_search(loop, starts, *, lam0, lam_min, measured, horizon, h, tol, iterations, method, workers, engine):
@@ -282,7 +283,14 @@ def write_paper_data(
     directory = Path(directory)
     controllers, loop_options = tuple(controllers), dict(lam=lam, perturbed=perturbed)
     runs = {
-        name: list(zip(PAPER_RUNS, scenario_loops("paper", make_controller(name, 4, PAPER_GAINS), **loop_options)))
+        name: list(
+            zip(
+                PAPER_RUNS,
+                scenario_loops(
+                    "paper", make_controller(name, PAPER_EXAMPLE.order, PAPER_EXAMPLE.gains), **loop_options
+                ),
+            )
+        )
         for name in controllers
     }
     options = dict(horizon=horizon, h=h, method=method, record_every=record_every)
@@ -291,9 +299,9 @@ def write_paper_data(
         name = controllers[i]
         loops = [loop for _, loop in runs[name]]
         if METHODS[method].implicit:
-            sims = [simulate(loop, PAPER_Z0, progress=False, **options) for loop in loops]
+            sims = [simulate(loop, PAPER_EXAMPLE.z0, progress=False, **options) for loop in loops]
         else:
-            sims = simulate_bundle(loops, PAPER_Z0, **options)
+            sims = simulate_bundle(loops, PAPER_EXAMPLE.z0, **options)
         return [_save_run(directory, name, run, sim, lam, h, method, tol) for (run, _), sim in zip(runs[name], sims)]
 
     with Progress("simulating the paper's runs", sum(len(r) for r in runs.values()), enabled=progress) as bar:
@@ -320,8 +328,8 @@ def _save_run(directory: Path, name: str, run: str, sim: Simulation, lam: float,
         run=run,
         loop=loop.kind,
         controller=name,
-        gains=PAPER_GAINS,
-        z0=PAPER_Z0,
+        gains=PAPER_EXAMPLE.gains,
+        z0=PAPER_EXAMPLE.z0,
         lam=lam,
         h=h,
         method=method,
