@@ -18,8 +18,10 @@ from controllers.validation import InvalidParameterError
 from reports.model import Verdict
 from reports.output import check_file, check_folder, write_folder, write_json
 
-from .cli_parser import COMMANDS, UsageError, build_parser, check_arguments, prepare
+from .cli_checks import check_arguments
+from .cli_parser import COMMANDS, UsageError, build_parser, prepare
 from .core.dask_engine import EngineError, EngineLost
+from .core.results import Outcome
 
 EXIT_OK, EXIT_ERROR, EXIT_REFUTED = 0, 1, 2
 
@@ -68,12 +70,12 @@ def _summary(result) -> str:
         )
     for group in (h.H1, h.H2, h.H3, t1, t2, t3, p1):
         for proof in group.proofs:
-            if proof.outcome == "refuted":
+            if proof.outcome == Outcome.REFUTED:
                 lines.append(
                     f"refuted: {proof.statement} fails at {tuple(round(c, 6) for c in proof.point)}"
                     f" ({proof.chart}; value there at most {_num(proof.best)})"
                 )
-            elif proof.outcome in ("budget", "stuck"):
+            elif proof.outcome in (Outcome.BUDGET, Outcome.STUCK):
                 lines.append(
                     f"{proof.outcome}: {proof.statement}: bound {_num(proof.bound)}, best {_num(proof.best)} "
                     f"(gap {_num(proof.gap)}, {proof.open_leaves} leaves open){_worst(proof.worst)}"
@@ -129,11 +131,11 @@ def _run_check(args) -> int:
                 args.order,
                 args.controller,
                 args.gains,
-                args.kp,
-                args.ki,
-                _plant(args),
-                options,
-                None if rigor is None else replace(rigor, engine=engine),
+                kP=args.kp,
+                kI=args.ki,
+                plant=_plant(args),
+                options=options,
+                rigor=None if rigor is None else replace(rigor, engine=engine),
                 lyapunov=args.lyapunov,
                 synthesis=_synthesis_options(args),
             )
@@ -289,7 +291,13 @@ def _run_simulate(args) -> int:
         from certify.sampled.stage import CheckOptions, check_tuning
 
         res = check_tuning(
-            args.order, args.controller, args.gains, args.kp, args.ki, plant, CheckOptions(samples=20_000)
+            args.order,
+            args.controller,
+            args.gains,
+            kP=args.kp,
+            kI=args.ki,
+            plant=plant,
+            options=CheckOptions(samples=20_000),
         )
         if res.theorem1.A is None:
             raise UsageError("`--certificate`: Theorem 1 does not apply to this tuning (H1 refuted on samples)")

@@ -14,7 +14,7 @@ from pathlib import Path
 from types import MappingProxyType
 
 from controllers import CONTROLLERS
-from controllers.plants import PAPER_EXAMPLE, PAPER_PLANT
+from controllers.plants import PAPER_PLANT
 
 from . import __version__
 from .cli_arguments import (
@@ -38,7 +38,7 @@ from .cli_arguments import (
     number_list,
 )
 
-__all__ = ["COMMANDS", "UsageError", "build_parser", "value_options", "prepare", "apply_config", "check_arguments"]
+__all__ = ["COMMANDS", "UsageError", "build_parser", "value_options", "prepare", "apply_config"]
 
 COMMANDS = ("check", "recheck", "paper", "tune", "simulate")
 TUNING_OBJECTIVES = ("lambda0", "settling", "control")
@@ -110,11 +110,11 @@ def _gains(g, option: str, text: str, shown: str, **kw) -> None:
 
 def _add_plant(g) -> None:
     p = PAPER_PLANT
-    _number(g, "--gamma-min", POSITIVE, p.gamma_m, "gamma_m <= gamma, at most --gamma-max")
-    _number(g, "--gamma-max", POSITIVE, p.gamma_M, "gamma <= gamma_M, at least --gamma-min")
-    _number(g, "--gamma-dot-max", NONNEGATIVE, p.gammabar, "gammabar >= |gamma'|")
-    _number(g, "--phi-dot-max", NONNEGATIVE, p.phibar, "phibar >= |phi'|")
-    _number(g, "--phi-max", NONNEGATIVE, p.phi_M, "phi_M >= |phi| (Proposition 1)")
+    _number(g, "--gamma-min", POSITIVE, default=p.gamma_m, text="gamma_m <= gamma, at most --gamma-max")
+    _number(g, "--gamma-max", POSITIVE, default=p.gamma_M, text="gamma <= gamma_M, at least --gamma-min")
+    _number(g, "--gamma-dot-max", NONNEGATIVE, default=p.gammabar, text="gammabar >= |gamma'|")
+    _number(g, "--phi-dot-max", NONNEGATIVE, default=p.phibar, text="phibar >= |phi'|")
+    _number(g, "--phi-max", NONNEGATIVE, default=p.phi_M, text="phi_M >= |phi| (Proposition 1)")
 
 
 def _add_dask(g, what: str) -> None:
@@ -130,11 +130,11 @@ def _add_dask(g, what: str) -> None:
 
 def _add_tuning(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("tuning and plant (defaults: the paper's plant)")
-    _number(g, "--order", ORDER, None, "order r of the chain of integrators", "R", required=True)
+    _number(g, "--order", ORDER, default=None, text="order r of the chain of integrators", metavar="R", required=True)
     g.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
     _gains(g, "--gains", "the gains l_1,...,l_r", "required", required=True)
-    _number(g, "--kp", PROPORTIONAL_GAIN, 1.0, "proportional gain kP")
-    _number(g, "--ki", POSITIVE, 1.0, "integral gain kI")
+    _number(g, "--kp", PROPORTIONAL_GAIN, default=1.0, text="proportional gain kP")
+    _number(g, "--ki", POSITIVE, default=1.0, text="integral gain kI")
     _add_plant(g)
 
 
@@ -147,9 +147,14 @@ def _add_lyapunov(p: argparse.ArgumentParser) -> None:
         help="Hong's V1, or V = F + W_r synthesised by linear programming (default hong)",
     )
     _number(
-        g, "--synthesis-fresh", COUNT, 1_000_000, "fresh samples that must show no violation of the synthesised V", "N"
+        g,
+        "--synthesis-fresh",
+        COUNT,
+        default=1_000_000,
+        text="fresh samples that must show no violation of the synthesised V",
+        metavar="N",
     )
-    _number(g, "--synthesis-bound", POSITIVE, 1e3, "bound on |theta_k|")
+    _number(g, "--synthesis-bound", POSITIVE, default=1e3, text="bound on |theta_k|")
 
 
 def _sub(sub, name: str, common, text: str) -> argparse.ArgumentParser:
@@ -161,17 +166,23 @@ def _sub(sub, name: str, common, text: str) -> argparse.ArgumentParser:
 def _add_check(sub, common) -> None:
     check = _sub(sub, "check", common, "constants of Theorems 1-3 and Proposition 1 for one tuning")
     _add_tuning(check)
-    _number(check, "--decay-fraction", OPEN_UNIT, 0.5, "d' = fraction * d (Theorem 2)")
-    _number(check, "--samples", SAMPLES, 200_000, "points on the sphere of R^(r+1)", "N")
-    _number(check, "--seed", SEED, 0, "seed of the sphere samples", "N")
-    _number(check, "--reset-period", POSITIVE, 1.0, "h of Theorem 3 (resets at n h / lambda)")
+    _number(check, "--decay-fraction", OPEN_UNIT, default=0.5, text="d' = fraction * d (Theorem 2)")
+    _number(check, "--samples", SAMPLES, default=200_000, text="points on the sphere of R^(r+1)", metavar="N")
+    _number(check, "--seed", SEED, default=0, text="seed of the sphere samples", metavar="N")
+    _number(check, "--reset-period", POSITIVE, default=1.0, text="h of Theorem 3 (resets at n h / lambda)")
     check.add_argument("--json", type=Path, metavar="FILE", help="write the result as JSON to this file")
     _add_lyapunov(check)
     rig = check.add_argument_group("rigorous stage (interval branch-and-bound over the whole sphere)")
     rig.add_argument("--no-rigorous", action="store_true", help="stop after sampling (every value stays 'sampled')")
-    _number(rig, "--gap", OPEN_UNIT, 0.01, "relative gap between each certified bound and the best value at a point")
-    _number(rig, "--time-budget", POSITIVE, 120.0, "seconds per constant", "SECONDS")
-    _number(rig, "--max-boxes", COUNT, 5_000_000, "boxes per constant", "N")
+    _number(
+        rig,
+        "--gap",
+        OPEN_UNIT,
+        default=0.01,
+        text="relative gap between each certified bound and the best value at a point",
+    )
+    _number(rig, "--time-budget", POSITIVE, default=120.0, text="seconds per constant", metavar="SECONDS")
+    _number(rig, "--max-boxes", COUNT, default=5_000_000, text="boxes per constant", metavar="N")
     rig.add_argument(
         "--claim",
         action="append",
@@ -208,12 +219,12 @@ def _add_paper(sub, common) -> None:
         metavar="DIR",
         help="report folder: new, empty, or an earlier report (default ./hostcert-report)",
     )
-    _number(p, "--samples", SAMPLES, 200_000, "sphere samples per check", "N")
-    _number(p, "--time-budget", POSITIVE, 20.0, "rigorous seconds per constant", "SECONDS")
-    _number(p, "--tuning-budget", POSITIVE, 240.0, "seconds for the tuning search", "SECONDS")
-    _number(p, "--horizon", POSITIVE, 16.0, "simulated seconds of the paper's runs", "SECONDS")
-    _number(p, "--step", POSITIVE, 1e-4, "Euler step of the paper's runs, in seconds", "SECONDS")
-    _number(p, "--batch", BATCH, 24, "Monte-Carlo initial conditions for the confirmation", "N")
+    _number(p, "--samples", SAMPLES, default=200_000, text="sphere samples per check", metavar="N")
+    _number(p, "--time-budget", POSITIVE, default=20.0, text="rigorous seconds per constant", metavar="SECONDS")
+    _number(p, "--tuning-budget", POSITIVE, default=240.0, text="seconds for the tuning search", metavar="SECONDS")
+    _number(p, "--horizon", POSITIVE, default=16.0, text="simulated seconds of the paper's runs", metavar="SECONDS")
+    _number(p, "--step", POSITIVE, default=1e-4, text="Euler step of the paper's runs, in seconds", metavar="SECONDS")
+    _number(p, "--batch", BATCH, default=24, text="Monte-Carlo initial conditions for the confirmation", metavar="N")
     p.add_argument(
         "--strict",
         action="store_true",
@@ -231,7 +242,7 @@ def _add_tune(sub, common) -> None:
         "returned. The report says why the stronger theorems fail, with the best margins the search found."
     )
     tg = tune.add_argument_group("order, controller and plant (defaults: the paper's plant)")
-    _number(tg, "--order", ORDER, None, "order r of the chain of integrators", "R", required=True)
+    _number(tg, "--order", ORDER, default=None, text="order r of the chain of integrators", metavar="R", required=True)
     tg.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
     _add_plant(tg)
     sg = tune.add_argument_group("what to minimise")
@@ -254,18 +265,28 @@ def _add_tune(sub, common) -> None:
         help="Lyapunov families compared: Hong's V1, a synthesised V1 for the best gains, or both (default both)",
     )
     g = tune.add_argument_group("search and proof budget")
-    _number(g, "--time-budget", POSITIVE, 300.0, "seconds for the whole search and proofs", "SECONDS")
+    _number(
+        g, "--time-budget", POSITIVE, default=300.0, text="seconds for the whole search and proofs", metavar="SECONDS"
+    )
     _gains(g, "--start", "starting gains of the search", "default 1,...,1")
-    _number(g, "--max-gain", POSITIVE, 1e9, "largest gain searched, at least every gain of --start")
-    _number(g, "--spread", ABOVE_ONE, 10.0, "each l_k (k >= 2) is searched within this factor of the start's")
-    _number(g, "--samples", SAMPLES, 4_000, "sphere samples per candidate of the search", "N")
-    _number(g, "--final-samples", SAMPLES, 50_000, "sphere samples of the check before a proof", "N")
-    _number(g, "--generations", COUNT, 12, "generations of differential evolution", "N")
-    _number(g, "--population", POPULATION, 5, "candidates per generation and search variable", "N")
-    _number(g, "--proofs", COUNT, 3, "candidates the rigorous stage tries per theorem, best first", "N")
-    _number(g, "--proof-seconds", POSITIVE, 20.0, "rigorous budget per certified constant", "SECONDS")
-    _number(g, "--workers", COUNT, 2, "processes evaluating candidates and boxes", "N")
-    _number(g, "--seed", SEED, 0, "seed of the search and of the sphere samples", "N")
+    _number(g, "--max-gain", POSITIVE, default=1e9, text="largest gain searched, at least every gain of --start")
+    _number(
+        g, "--spread", ABOVE_ONE, default=10.0, text="each l_k (k >= 2) is searched within this factor of the start's"
+    )
+    _number(g, "--samples", SAMPLES, default=4_000, text="sphere samples per candidate of the search", metavar="N")
+    _number(
+        g, "--final-samples", SAMPLES, default=50_000, text="sphere samples of the check before a proof", metavar="N"
+    )
+    _number(g, "--generations", COUNT, default=12, text="generations of differential evolution", metavar="N")
+    _number(g, "--population", POPULATION, default=5, text="candidates per generation and search variable", metavar="N")
+    _number(
+        g, "--proofs", COUNT, default=3, text="candidates the rigorous stage tries per theorem, best first", metavar="N"
+    )
+    _number(
+        g, "--proof-seconds", POSITIVE, default=20.0, text="rigorous budget per certified constant", metavar="SECONDS"
+    )
+    _number(g, "--workers", COUNT, default=2, text="processes evaluating candidates and boxes", metavar="N")
+    _number(g, "--seed", SEED, default=0, text="seed of the search and of the sphere samples", metavar="N")
     tune.add_argument("--no-rigorous", action="store_true", help="return the sampled result only (not certified)")
     tune.add_argument(
         "--confirm",
@@ -275,9 +296,14 @@ def _add_tune(sub, common) -> None:
     )
     tune.add_argument("--json", type=Path, metavar="FILE", help="write the tuning and its certificate to this file")
     _number(
-        tune, "--synthesis-fresh", COUNT, 1_000_000, "fresh samples that must show no violation of a synthesised V", "N"
+        tune,
+        "--synthesis-fresh",
+        COUNT,
+        default=1_000_000,
+        text="fresh samples that must show no violation of a synthesised V",
+        metavar="N",
     )
-    _number(tune, "--synthesis-bound", POSITIVE, 1e3, "bound on |theta_k|")
+    _number(tune, "--synthesis-bound", POSITIVE, default=1e3, text="bound on |theta_k|")
     _add_dask(tune, "the search's candidates and the boxes of the rigorous proofs")
 
 
@@ -289,18 +315,18 @@ def _add_simulate(sub, common) -> None:
         "so the plant options accept only the paper's bounds (their defaults)."
     )
     sg = sim.add_argument_group("tuning and plant (defaults: the paper's)")
-    _number(sg, "--order", ORDER, 4, "order r of the chain of integrators", "R")
+    _number(sg, "--order", ORDER, default=4, text="order r of the chain of integrators", metavar="R")
     sg.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
     _gains(sg, "--gains", "the gains l_1,...,l_r", "default the paper's 1,1,4,8, for --order 4 only")
-    _number(sg, "--kp", PROPORTIONAL_GAIN, 1.0, "proportional gain kP")
-    _number(sg, "--ki", POSITIVE, 1.0, "integral gain kI")
+    _number(sg, "--kp", PROPORTIONAL_GAIN, default=1.0, text="proportional gain kP")
+    _number(sg, "--ki", POSITIVE, default=1.0, text="integral gain kI")
     _add_plant(sg)
-    _number(sim, "--lambda", POSITIVE, 1.0, "time scale lambda", dest="lam")
-    _number(sim, "--step", POSITIVE, 1e-4, "Euler step h in original time, in seconds", "SECONDS")
-    _number(sim, "--horizon", POSITIVE, 20.0, "simulated seconds", "SECONDS")
-    _number(sim, "--batch", BATCH, 0, "Monte-Carlo initial conditions on spheres", "N")
-    _number(sim, "--seed", SEED, 0, "seed of the Monte-Carlo initial conditions", "N")
-    _number(sim, "--tolerance", POSITIVE, 1e-3, "settling tolerance on max |z_i|")
+    _number(sim, "--lambda", POSITIVE, default=1.0, text="time scale lambda", dest="lam")
+    _number(sim, "--step", POSITIVE, default=1e-4, text="Euler step h in original time, in seconds", metavar="SECONDS")
+    _number(sim, "--horizon", POSITIVE, default=20.0, text="simulated seconds", metavar="SECONDS")
+    _number(sim, "--batch", BATCH, default=0, text="Monte-Carlo initial conditions on spheres", metavar="N")
+    _number(sim, "--seed", SEED, default=0, text="seed of the Monte-Carlo initial conditions", metavar="N")
+    _number(sim, "--tolerance", POSITIVE, default=1e-3, text="settling tolerance on max |z_i|")
     sim.add_argument(
         "--z0",
         type=number_list("--z0", "z", REAL),
@@ -423,67 +449,3 @@ def apply_config(parser, argv: list[str]) -> list[str]:
         if action.dest in defaults:
             action.required = False
     return rest
-
-
-def _count(option: str, values, r: int, symbol: str) -> None:
-    if values is not None and len(values) != r:
-        raise UsageError(f"`{option}` must have --order = {r} entries {symbol}_1,...,{symbol}_{r}, got {len(values)}")
-
-
-def _check_plant(args) -> None:
-    if args.gamma_min > args.gamma_max:
-        raise UsageError(f"`--gamma-min` must not exceed `--gamma-max`, got {args.gamma_min:g} > {args.gamma_max:g}")
-
-
-def _check_simulate(args) -> None:
-    p = PAPER_PLANT
-    paper = dict(gamma_min=p.gamma_m, gamma_max=p.gamma_M, gamma_dot_max=p.gammabar, phi_dot_max=p.phibar)
-    for dest, value in dict(paper, phi_max=p.phi_M).items():
-        if getattr(args, dest) != value:
-            raise UsageError(
-                f"`--{dest.replace('_', '-')}` must be the paper's {value:g} for `simulate`: it runs the paper's "
-                "perturbations phi = sin t, gamma = 3 + sin(t/2)/2"
-            )
-    if args.gains is None:
-        if args.order != 4:
-            raise UsageError("`--gains` is required when `--order` is not 4 (the default is the paper's r = 4 tuning)")
-        args.gains = list(PAPER_EXAMPLE.gains)
-    _count("--gains", args.gains, args.order, "l")
-    if args.z0 is None and args.order != 4:
-        raise UsageError("`--z0` is required when `--order` is not 4 (the paper's initial state is for r = 4)")
-    _count("--z0", args.z0, args.order, "z")
-    if args.out is not None and args.scenario != "paper":
-        raise UsageError("`--out` writes the paper's runs: it needs `--scenario paper`")
-    if args.dask is not None and args.batch == 0:
-        raise UsageError("`--dask` runs the Monte-Carlo starts: it needs `--batch N` with N >= 1")
-
-
-def check_arguments(args) -> None:
-    """The conditions between options (counts of gains, bracketed bounds, exclusive options), in place:
-    fills ``simulate``'s default gains."""
-    if getattr(args, "quiet", False) and getattr(args, "verbose", False):
-        raise UsageError("`--quiet` and `--verbose` exclude each other")
-    if args.command in ("check", "tune"):
-        _check_plant(args)
-    if args.command == "check":
-        _count("--gains", args.gains, args.order, "l")
-        names = [name for name, _ in args.claim]
-        if len(set(names)) < len(names):
-            raise UsageError(f"`--claim` names each constant once, got {', '.join(names)}")
-        if args.no_rigorous and (args.claim or args.certificate or args.checkpoint or args.resume or args.dask):
-            raise UsageError(
-                "`--claim`, `--certificate`, `--checkpoint`, `--resume` and `--dask` need the rigorous stage "
-                "(drop `--no-rigorous`)"
-            )
-    elif args.command == "tune":
-        _count("--start", args.start, args.order, "l")
-        if args.objective != "lambda0" and args.z0 is None:
-            raise UsageError(f"`--z0` is required by `--objective {args.objective}`")
-        _count("--z0", args.z0, args.order, "z")
-        lowest = max(args.start or [1.0])
-        if args.max_gain < lowest:
-            raise UsageError(f"`--max-gain` must be at least every gain of `--start` ({lowest:g}), got {args.max_gain}")
-        if args.no_rigorous and args.dask:
-            raise UsageError("`--dask` runs the final rigorous check: it needs it (drop `--no-rigorous`)")
-    elif args.command == "simulate":
-        _check_simulate(args)

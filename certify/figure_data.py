@@ -65,10 +65,10 @@ def _h1_map(hong: CheckResult) -> FigureData | None:
         "h1_refutation",
         "map",
         f"Where H1 fails: the paper's tuning l = {fmt_gains(PAPER_EXAMPLE.gains)}, Hong's V1",
-        f"V1dot / V1^(1/2) on the slice of the sphere of R^4 through the counterexample (black cross): "
+        caption=f"V1dot / V1^(1/2) on the slice of the sphere of R^4 through the counterexample (black cross): "
         f"{NAMES[axes[0]]} and {NAMES[axes[1]]} vary, {_fixed(ce.point, axes, NAMES)} are fixed. H1 needs "
         "V1dot / V1^(1/2) <= -c < 0 everywhere: blue is where it holds, white is 0, red violates it.",
-        dict(
+        data=dict(
             x=x.tolist(),
             y=x.tolist(),
             values=np.where(np.isfinite(values), values, np.nan).tolist(),
@@ -98,10 +98,11 @@ def _decay_map(reference: CheckResult, ctrl, hg) -> FigureData:
         "decay_tightness",
         "map",
         "Where Wdot <= -d W^(2/3) is tight (r = 2, Hong, l = (1, 2))",
-        f"-Wdot / W^(2/3) at A = {number(t1.A, 4)} on the slice of the sphere of R^3 through the sampled minimiser "
+        caption=f"-Wdot / W^(2/3) at A = {number(t1.A, 4)} on the slice of the sphere of R^3 through the "
+        f"sampled minimiser "
         f"(black cross): {names[axes[0]]} and {names[axes[1]]} vary, {_fixed(mark, axes, names)} fixed. Its minimum "
         f"is d (sampled {number(t1.d_sampled or t1.d, 4)}, status {t1.status.value}).",
-        dict(
+        data=dict(
             x=x.tolist(),
             y=x.tolist(),
             values=values.tolist(),
@@ -140,9 +141,10 @@ def _perturbation_figures(reference: CheckResult, ctrl, hg, seed: int) -> list[F
             "phi_star_tradeoff",
             "curve",
             "Trade-off phi*(d') of Theorem 2 (r = 2, Hong, l = (1, 2))",
-            "Largest admissible bound phi* on |phi'| for a decay d' in (0, d), sampled on 40 000 sphere points; "
+            caption="Largest admissible bound phi* on |phi'| for a decay d' in (0, d), sampled on 40 000 sphere "
+            "points; "
             "lambda0 = phibar / phi*.",
-            dict(
+            data=dict(
                 series=[dict(x=decays.tolist(), y=phi, label="phi*(d') (sampled)")],
                 vlines=[dict(x=t2.decay, label="d' used")],
                 x_label="d'",
@@ -153,10 +155,10 @@ def _perturbation_figures(reference: CheckResult, ctrl, hg, seed: int) -> list[F
             "theorem3_admissible",
             "region",
             "Admissible set of Theorem 3 in (rho, phibar_lambda), g = 0",
-            f"Sampled polygon of the flow condition (F) at d' = {number(t2.decay, 4)} with no gamma drift; the "
+            caption=f"Sampled polygon of the flow condition (F) at d' = {number(t2.decay, 4)} with no gamma drift; the "
             f"paper's plant needs rho = {number(rho, 3)} (red cross), "
             + ("inside the set." if inside else "outside the set for this tuning whatever lambda."),
-            dict(
+            data=dict(
                 polygon=polygon,
                 points=[dict(x=rho, y=0.0, label="paper's plant rho", marker="rx")],
                 x_label="rho",
@@ -191,11 +193,12 @@ def confirmation_figures(reference: CheckResult, sim, runs: list, batch: int) ->
             "reference_envelope",
             "curve",
             "Certified decay envelope and a simulated trajectory (r = 2 reference)",
-            f"W^(1/3) of the scaled extended state along Theorem 2's loop at lambda = lambda0 = {number(lam, 4)} "
+            caption=f"W^(1/3) of the scaled extended state along Theorem 2's loop at lambda = lambda0 = "
+            f"{number(lam, 4)} "
             f"(z0 = {z0}, phi = sin t, gamma = 2.5, explicit Euler h = {number(h, 3)} s) against "
             f"W^(1/3)(0) - d' lambda t / 3 with the {t2.status.value} d' = {number(t2.decay, 4)}; below the "
             "discretisation floor the check stops.",
-            dict(
+            data=dict(
                 series=[
                     dict(x=sim.t[::step].tolist(), y=root[::step].tolist(), label="W^(1/3) simulated"),
                     dict(
@@ -222,9 +225,9 @@ def _lambda_sweep(runs: list, lam: float, batch: int) -> list[FigureData]:
             "reference_lambda_sweep",
             "curve",
             "Fraction of converging trajectories against lambda",
-            f"Bisection on lambda for {batch or 1} initial conditions (seeded, spheres of radii 0.5, 1, 2), "
+            caption=f"Bisection on lambda for {batch or 1} initial conditions (seeded, spheres of radii 0.5, 1, 2), "
             f"{len(lams)} trials; lambda0 / lambda_emp = {number(search.get('ratio'), 3)}.",
-            dict(
+            data=dict(
                 series=[dict(x=list(lams), y=list(fractions), label="fraction converged", style="o-")],
                 vlines=vlines,
                 x_label="lambda",
@@ -257,9 +260,10 @@ def pareto_figure(tuning: dict) -> FigureData | None:
         "tuning_pareto",
         "curve",
         f"Trade-off of the tuning search (r = {r}): robustness margin against time scale",
-        f"Each dot is a candidate of the search at its smallest decay fraction d'/d (where lambda0 is smallest and "
+        caption=f"Each dot is a candidate of the search at its smallest decay fraction d'/d (where lambda0 is "
+        f"smallest and "
         f"delta0' largest): its margin delta0' - rho of Proposition 1 (the plant's rho = {rho}) "
         "and its lambda0, both sampled; the front keeps the candidates that no other beats on both. The star is "
         "the tuning returned, with its proved values.",
-        dict(series=series, x_label="delta0' - rho (Proposition 1)", y_label="lambda0", log_y=True),
+        data=dict(series=series, x_label="delta0' - rho (Proposition 1)", y_label="lambda0", log_y=True),
     )

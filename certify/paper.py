@@ -129,7 +129,9 @@ def _checks(options: PaperOptions, show: bool, engine: Engine | None) -> tuple[d
     with Progress("checking the tunings (sampled, then rigorous)", len(jobs), enabled=show) as bar:
         for r, name, gains, lyapunov in jobs:
             clock = time.perf_counter()
-            res = certify_tuning(r, name, gains, 1.0, 1.0, PAPER_PLANT, check, rigor, lyapunov=lyapunov)
+            res = certify_tuning(
+                r, name, gains, kP=1.0, kI=1.0, plant=PAPER_PLANT, options=check, rigor=rigor, lyapunov=lyapunov
+            )
             results.append(res)
             family = "synthesised V1" if lyapunov == "synthesised" else "V1 of Hong's form"
             bar.advance(
@@ -220,7 +222,7 @@ def run_paper(
         title="hostcert: the paper's example",
         generated=time.strftime("%Y-%m-%d %H:%M:%S"),
         wall_time=time.perf_counter() - start,
-        verdict=verdict(example, reference_dict, paper_runs, confirmation, tuning_dict),
+        verdict=verdict(example, reference_dict, paper_runs, confirmation=confirmation, tuning=tuning_dict),
         options=dict(
             {k: v for k, v in asdict(options).items() if k != "progress"},
             engine=dict(engine="local", workers=options.workers) if engine is None else engine.describe(),
@@ -228,7 +230,9 @@ def run_paper(
         checks=(*example, reference_dict),
         simulations=tuple(paper_runs) + tuple(confirmation),
         tuning=tuning_dict,
-        statements=tuple(statements(checks, synthesised, reference, paper_runs, confirmation, tuning)),
+        statements=tuple(
+            statements(checks, synthesised, reference, paper_runs=paper_runs, confirmation=confirmation, tuning=tuning)
+        ),
         figures=tuple(figures),
         notes=(
             "Sampled values are extrema over finitely many sphere points; only 'certified' values are proved.",

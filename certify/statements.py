@@ -26,55 +26,58 @@ def corrections(reference: CheckResult) -> list[Statement]:
             "Section II-D1 (Hong's controller)",
             "V1 = V0^lambda / lambda with lambda = 2/(2r-1)",
             Verdict.CORRECTED,
-            "the paper's own identity 1 - lambda = beta_{r-1}/(1 + beta_{r-1}) and the degree of V1 require it "
+            evidence="the paper's own identity 1 - lambda = beta_{r-1}/(1 + beta_{r-1}) and the degree of V1 "
+            "require it "
             "(docs/theory.md §9.1)",
-            "lambda = 2/(2r+1) = 1/(1 + beta_{r-1})",
+            correction="lambda = 2/(2r+1) = 1/(1 + beta_{r-1})",
         ),
         Statement(
             "Theorem 1, condition (ii)",
             "z -> d_r V1(z) u0(z) is non negative",
             Verdict.CORRECTED,
-            f"the proof needs (kP - 1) d_r V1 u0 <= 0; H2 for the reference tuning: {h2.status.value} "
+            evidence=f"the proof needs (kP - 1) d_r V1 u0 <= 0; H2 for the reference tuning: {h2.status.value} "
             "(docs/theory.md §9.2)",
-            "d_r V1 u0 <= 0 (non-positive)",
+            correction="d_r V1 u0 <= 0 (non-positive)",
         ),
         Statement(
             "Section II-D2 (Modified Hong's controller)",
             "the power alpha_r/beta_{r-1} inside w_r",
             Verdict.CORRECTED,
-            "with it W_r and d_r V1 lack the degrees Theorem 1 needs; the commented form of the paper's source "
+            evidence="with it W_r and d_r V1 lack the degrees Theorem 1 needs; the commented form of the "
+            "paper's source "
             "is consistent (docs/theory.md §9.3)",
-            "the power belongs to u0 = -l_r sig(w_r)^(alpha_r/beta_{r-1}) only",
+            correction="the power belongs to u0 = -l_r sig(w_r)^(alpha_r/beta_{r-1}) only",
         ),
         Statement(
             "Proof of Theorem 2 (Section II-B, after eq. (7))",
             "Wdot <= -(d/2) W^(1/2)",
             Verdict.CORRECTED,
-            "|d_xi W| and W^(2/3) have the same degree, as eq. (7) uses (docs/theory.md §9.4)",
-            "Wdot <= -(d/2) W^(2/3)",
+            evidence="|d_xi W| and W^(2/3) have the same degree, as eq. (7) uses (docs/theory.md §9.4)",
+            correction="Wdot <= -(d/2) W^(2/3)",
         ),
         Statement(
             "Theorem 3 and its proof (Section II-C)",
             "lambda0 = max(phibar/phi*, 1/(gamma_d gamma~)); the reset jump is bounded by D0 gamma~",
             Verdict.CORRECTED,
-            "the reset jump does not shrink with lambda or gamma~, so the gain condition (R) is tested: reference "
+            evidence="the reset jump does not shrink with lambda or gamma~, so the gain condition (R) is "
+            "tested: reference "
             f"tuning m_R = {number(t3.reset_margin, 4)} ({t3.status.value}) (docs/theory.md §9.5)",
-            "lambda0 = max(phibar/phi*, gammabar/(gamma_d gamma~)); the reset condition (R) "
+            correction="lambda0 = max(phibar/phi*, gammabar/(gamma_d gamma~)); the reset condition (R) "
             "d' - c2 (gamma_M/gamma_d) kI v1 > 0 on the gains",
         ),
         Statement(
             "Proposition 1, eq. (11)",
             "u_st = k_P u0(D_lambda z) - k_I int_0^(lambda t) d_r V1 ds) / gamma_d (a parenthesis missing)",
             Verdict.CORRECTED,
-            "the whole bracket is divided by gamma_d, as the proof uses (docs/theory.md §9.6)",
-            "u_st = (k_P u0(D_lambda z) - k_I int_0^(lambda t) d_r V1(D_lambda z(s)) ds) / gamma_d",
+            evidence="the whole bracket is divided by gamma_d, as the proof uses (docs/theory.md §9.6)",
+            correction="u_st = (k_P u0(D_lambda z) - k_I int_0^(lambda t) d_r V1(D_lambda z(s)) ds) / gamma_d",
         ),
         Statement(
             "Theorem 3 (the integral over [[lambda t], lambda t])",
             "[x], not defined",
             Verdict.CORRECTED,
-            "the integral restarts at the instants n / lambda (docs/theory.md §9.7)",
-            "[x] is the floor: the largest integer not greater than x",
+            evidence="the integral restarts at the instants n / lambda (docs/theory.md §9.7)",
+            correction="[x] is the floor: the largest integer not greater than x",
         ),
         Statement(
             "Theorem 1 (Section II-A), used in Section II-D2",
@@ -211,5 +214,5 @@ def _tuning_claims(tuning: dict) -> list[Statement]:
 def statements(checks, synthesised, reference, paper_runs, confirmation, tuning) -> list[Statement]:
     """Every statement the main job reports: the corrections, the hypotheses for the paper's tuning and the
     reference, the paper's runs, then the confirmation and the tuning search."""
-    claims = _claims(checks, synthesised, reference, confirmation, tuning)
+    claims = _claims(checks, synthesised, reference, confirmation=confirmation, tuning=tuning)
     return corrections(reference) + claims[:5] + _runs(paper_runs) + claims[5:]

@@ -27,6 +27,7 @@ FORMAT = 2
 __all__ = [
     "Status",
     "Counterexample",
+    "Outcome",
     "Proof",
     "Hypotheses",
     "Theorem1",
@@ -63,6 +64,16 @@ class Counterexample:
         object.__setattr__(self, "value", float(self.value))
 
 
+class Outcome(enum.StrEnum):
+    """How a minimisation ended: the gap (or the sign claim) was reached, the budget ran out first, leaves that
+    cannot be halved any more (no float inside a side) kept it from being reached, or a point refuted the sign."""
+
+    CONVERGED = "converged"
+    BUDGET = "budget"
+    STUCK = "stuck"
+    REFUTED = "refuted"
+
+
 @dataclass(frozen=True)
 class Proof:
     """The rigorous stage's record of one certified extremum (:func:`certify.rigorous.optimise.minimise`).
@@ -80,7 +91,7 @@ class Proof:
 
     constant: str
     statement: str
-    outcome: str
+    outcome: Outcome
     bound: float | None
     best: float | None
     gap: float | None
@@ -90,6 +101,9 @@ class Proof:
     chart: str | None = None
     open_leaves: int = 0
     worst: dict | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "outcome", Outcome(self.outcome))  # also from a string read back from JSON
 
 
 @dataclass(frozen=True)

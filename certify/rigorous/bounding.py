@@ -122,7 +122,7 @@ def bounds(
     objective: Objective, chart: Chart, lo, hi, form: str = "natural", target: float | None = None
 ) -> np.ndarray:
     """The lower bounds of :func:`bounds_and_axes`."""
-    return bounds_and_axes(objective, chart, lo, hi, form, target)[0]
+    return bounds_and_axes(objective, chart, lo, hi=hi, form=form, target=target)[0]
 
 
 def split_axes(smear: np.ndarray | None, lo: np.ndarray, hi: np.ndarray, split: str) -> np.ndarray:

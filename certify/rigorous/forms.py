@@ -127,7 +127,7 @@ def _monotone(f, lo, hi, ends, thresholds, decouple: bool):
     smear = _smear(outputs, radius)
     ends = ends if ends is not None else ["both"] * len(outputs)
     thresholds = thresholds if thresholds is not None else [None] * len(outputs)
-    tasks = _face_tasks(enclosures, outputs, ends, thresholds, len(radius))
+    tasks = _face_tasks(enclosures, outputs, ends, thresholds=thresholds, total=len(radius))
     if not tasks:
         return enclosures, smear
     out, upper, rows, glo, ghi = (np.concatenate(x) for x in zip(*tasks))
@@ -187,6 +187,6 @@ def enclose_and_smear(f, lo, hi, *, form: str = "centred", ends=None, thresholds
         enclosures = _natural(f, lo, hi)
         return enclosures, [None] * len(enclosures)
     if form == "monotone":
-        return _monotone(f, lo, hi, ends, thresholds, decouple)
+        return _monotone(f, lo, hi, ends=ends, thresholds=thresholds, decouple=decouple)
     enclosures, outputs, xp = _first_order(f, lo, hi, "derivative" if form == "centred" else form, decouple=decouple)
     return enclosures, _smear(outputs, xp.radius(lo, hi))

@@ -96,7 +96,7 @@ class Search:
         for k, chart in enumerate(charts):
             lo, hi = arrays[f"open_lo_{k}"], arrays[f"open_hi_{k}"]
             axis = arrays[f"open_axis_{k}"] if f"open_axis_{k}" in arrays else np.full(len(lo), -1)
-            x = Leaves(chart, lo, hi, arrays[f"open_lower_{k}"], axis)
+            x = Leaves(chart, lo, hi, lower=arrays[f"open_lower_{k}"], axis=axis)
             if len(arrays[f"closed_lo_{k}"]):
                 x.closed_lo, x.closed_hi = [arrays[f"closed_lo_{k}"]], [arrays[f"closed_hi_{k}"]]
             leaves.append(x)

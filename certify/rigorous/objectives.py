@@ -97,7 +97,7 @@ def terms_on(controller, chart: Chart, params, xp=interval_namespace, switching:
 
 def host_on(controller, gains: HostGains, chart: Chart, params, xp=interval_namespace, switching=True) -> HostTerms:
     """The closed-loop pieces on boxes of a chart of the sphere of ``R^{r+1}`` (polar charts by homogeneity)."""
-    t, extra = terms_on(controller, chart, params, xp, switching)
+    t, extra = terms_on(controller, chart, params, xp=xp, switching=switching)
     chain = t.chain
     if chart.kind is ChartKind.POLAR:
         chain = chain.scaled(extra, xp)
@@ -186,7 +186,7 @@ class ConstantObjective:
         """``(num, den)`` on boxes of ``chart`` over the namespace ``xp`` (``den`` is ``None`` for 1)."""
         k = self.constant
         if k in _ON_R_R:
-            t, _ = terms_on(self.controller, chart, params, xp, switching)
+            t, _ = terms_on(self.controller, chart, params, xp=xp, switching=switching)
             if k is Constant.C:
                 return -t.V1dot, xp.pow_abs(t.V1, Fraction(1, 2))
             if k is Constant.POSITIVITY:
@@ -194,7 +194,7 @@ class ConstantObjective:
             if k is Constant.H2:
                 return -h2_product(self.controller, t, xp), None
             return -xp.abs(t.drV1), None
-        h = host_on(self.controller, self.gains, chart, params, xp, switching)
+        h = host_on(self.controller, self.gains, chart, params=params, xp=xp, switching=switching)
         A = self.A
         if k is Constant.A_POS:
             return -h.Q, h.P
@@ -206,16 +206,18 @@ class ConstantObjective:
             return -xp.abs(h.dxi_W(A, xp)), W23(h, A, xp)
         if k is Constant.CONTROL:
             return -(self.gains.kP * xp.abs(h.chain.u0) + xp.abs(h.xi)), xp.cbrt(h.W(A))
-        slack = -flow_inequality(h, A, self.decay, Perturbation(), xp)
+        slack = -flow_inequality(h, A, self.decay, perturbation=Perturbation(), xp=xp)
         if k is Constant.PHI_STAR:
             return slack, xp.abs(h.dxi_W(A, xp))
         if k is Constant.DELTA0:
             t3 = h.theorem3_terms(A, xp)
             return slack, self.gains.kP * t3.gain + self.gains.kI * t3.integral
         if k is Constant.THEOREM3_SCALE:
-            loaded = -flow_inequality(h, A, self.decay, Perturbation(Theorem.THEOREM3, rho=self.rho), xp)
+            loaded = -flow_inequality(
+                h, A, self.decay, perturbation=Perturbation(Theorem.THEOREM3, rho=self.rho), xp=xp
+            )
             return loaded, self.unit * xp.abs(h.dxi_W(A, xp))
         if k is Constant.PROP1_DELTA0:
             return slack, h.prop1_terms(A, xp).gain
-        loaded = -flow_inequality(h, A, self.decay, Perturbation(Theorem.PROP1, rho=self.rho), xp)
+        loaded = -flow_inequality(h, A, self.decay, perturbation=Perturbation(Theorem.PROP1, rho=self.rho), xp=xp)
         return loaded, xp.abs(h.dxi_W(A, xp))

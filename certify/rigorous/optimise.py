@@ -20,7 +20,6 @@ The batch step (:func:`split_and_bound`) is a pure function of its arguments, so
 from __future__ import annotations
 
 import contextlib
-import enum
 import signal
 import threading
 import time
@@ -29,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from certify.core.results import Outcome
 from controllers.validation import InvalidParameterError
 
 from .bounding import SPLITS, Objective, bounds, bounds_and_axes, lower_bound, point_upper_bound, point_values
@@ -69,16 +69,6 @@ class SignClaim:
         return upper <= self.threshold if self.strict else upper < self.threshold
 
 
-class Outcome(enum.StrEnum):
-    """How a minimisation ended: the gap (or the sign claim) was reached, the budget ran out first, leaves that
-    cannot be halved any more (no float inside a side) kept it from being reached, or a point refuted the sign."""
-
-    CONVERGED = "converged"
-    BUDGET = "budget"
-    STUCK = "stuck"
-    REFUTED = "refuted"
-
-
 @dataclass(frozen=True)
 class Worst:
     """The leaf whose lower bound is the certified one: chart label, box ``lo``/``hi`` (chart parameters) and its
@@ -104,11 +94,11 @@ def _worst(objective: Objective, search: Search, samples: int = 64) -> Worst | N
     corners = np.array(np.meshgrid(*[[0.0, 1.0]] * k)).reshape(k, -1).T if k else np.empty((0, 0))
     u = np.concatenate([[np.full(k, 0.5)], corners, np.random.default_rng(0).random((samples if k else 0, k))])
     pts = lo + (hi - lo) * u
-    values, pts = point_values(objective, chart, pts, np.repeat([lo], len(pts), 0), np.repeat([hi], len(pts), 0))
+    values, pts = point_values(objective, chart, pts, lo=np.repeat([lo], len(pts), 0), hi=np.repeat([hi], len(pts), 0))
     i = int(np.argmin(values)) if len(values) else 0
     point = tuple(float(x) for x in pts[i]) if len(values) else ()
     value = float(values[i]) if len(values) else np.inf
-    return Worst(label, tuple(float(x) for x in lo), tuple(float(x) for x in hi), bound, point, value)
+    return Worst(label, tuple(float(x) for x in lo), tuple(float(x) for x in hi), bound=bound, point=point, value=value)
 
 
 @dataclass(frozen=True)
@@ -194,7 +184,18 @@ def split_and_bound(
     where the natural one is below ``level``) and at their centres and strata."""
     if lo.shape[1] == 0:  # a chart with no free parameter (r = 1): its one point is final
         empty = np.empty((0, 0))
-        return Children(empty, empty, np.empty(0), np.empty(0, int), lo, hi, lower, np.inf, np.empty(0), 0)
+        return Children(
+            empty,
+            empty,
+            np.empty(0),
+            axis=np.empty(0, int),
+            stuck_lo=lo,
+            stuck_hi=hi,
+            stuck_lower=lower,
+            best=np.inf,
+            best_point=np.empty(0),
+            boxes=0,
+        )
     axis, probe = axis.copy(), np.flatnonzero(axis < 0)
     if len(probe):
         axis[probe] = _collapse(objective, chart, lo[probe], hi[probe]) if lo.shape[1] > 1 else 0
@@ -203,18 +204,27 @@ def split_and_bound(
     parent = np.concatenate([lower[~blocked], lower[~blocked]])
     best, best_point = np.inf, np.full(lo.shape[1], np.nan)
     if len(clo):
-        bound, child_axis = bounds_and_axes(objective, chart, clo, chi, form, level, split)
+        bound, child_axis = bounds_and_axes(objective, chart, clo, hi=chi, form=form, target=level, split=split)
         bound = np.maximum(bound, parent)
         # Only a child that stays open can hold a point below the closing level.
         kept = np.flatnonzero(~(bound >= level)) if level is not None else np.arange(len(clo))
-        values, points = point_values(objective, chart, 0.5 * clo[kept] + 0.5 * chi[kept], clo[kept], chi[kept])
+        values, points = point_values(objective, chart, 0.5 * clo[kept] + 0.5 * chi[kept], lo=clo[kept], hi=chi[kept])
         if len(values):
             i = int(np.argmin(values))
             best, best_point = float(values[i]), points[i]
     else:
         bound, child_axis = parent, np.empty(0, int)
     return Children(
-        clo, chi, bound, child_axis, lo[blocked], hi[blocked], lower[blocked], best, best_point, len(clo) + probes
+        clo,
+        chi,
+        bound,
+        axis=child_axis,
+        stuck_lo=lo[blocked],
+        stuck_hi=hi[blocked],
+        stuck_lower=lower[blocked],
+        best=best,
+        best_point=best_point,
+        boxes=len(clo) + probes,
     )
 
 
@@ -245,11 +255,13 @@ def _start(objective: Objective, initial: int, upper, form: str, split: str) -> 
     search = Search([], best=(np.inf, (), "") if upper is None else upper)
     for chart in objective.charts():
         lo, hi = initial_boxes(chart, initial)
-        values, points = point_values(objective, chart, 0.5 * lo + 0.5 * hi, lo, hi)
+        values, points = point_values(objective, chart, 0.5 * lo + 0.5 * hi, lo=lo, hi=hi)
         i = int(np.argmin(values))
         if values[i] < search.best[0]:
             search.best = (float(values[i]), tuple(float(x) for x in points[i]), chart.label)
-        search.leaves.append(Leaves(chart, lo, hi, *bounds_and_axes(objective, chart, lo, hi, form, None, split)))
+        search.leaves.append(
+            Leaves(chart, lo, hi, *bounds_and_axes(objective, chart, lo, hi=hi, form=form, target=None, split=split))
+        )
         search.boxes += len(lo)
     return search
 
@@ -272,7 +284,7 @@ def _round(search: Search, objective: Objective, level: float, options: tuple, k
             owners.append(k)
     results = list(executor_map(_task, tasks))
     with _signals_deferred():
-        _commit(search, masks, owners, results, keep)
+        _commit(search, masks, owners, results=results, keep=keep)
 
 
 @contextlib.contextmanager
@@ -354,7 +366,7 @@ def minimise(
     """
     _check_search_options(split, form, workers)
     start = time.perf_counter()
-    search = _start(objective, initial, upper, form, split) if resume is None else resume
+    search = _start(objective, initial, upper, form=form, split=split) if resume is None else resume
     spent = search.elapsed
     saved = time.monotonic()
     outcome = Outcome.BUDGET
@@ -375,7 +387,9 @@ def minimise(
             if checkpoint is not None and time.monotonic() - saved > checkpoint_every:
                 checkpoint(search)
                 saved = time.monotonic()
-            _round(search, objective, level, (batch, split, form, workers), keep, executor_map)
+            _round(
+                search, objective, level, options=(batch, split, form, workers), keep=keep, executor_map=executor_map
+            )
             if progress is not None:
                 progress(search.lower, search.best[0], search.boxes, search.open_count)
     except BaseException:

@@ -60,7 +60,7 @@ def certify_theorem2(
     bound = None
     if ok and initial_state is not None:
         scale = lam if lam > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
-        bound = initial_settling_bound(problem, t1.A, decay, initial_state, scale)
+        bound = initial_settling_bound(problem, t1.A, decay, z0=initial_state, lam=scale)
     out = replace(
         t2,
         status=status,
@@ -117,8 +117,8 @@ def certify_theorem3(
     )
     proofs.append(rec_l)
     lam = 1 / ml.lower if ml.lower > 0 else None
-    margin = reset_margin(decay, c2[0], plant, gains.kI, v1_cert) if c2[0] is not None else None
-    best_margin = reset_margin(decay, c2[1], plant, gains.kI, v1_lo) if None not in (c2[1], v1_lo) else None
+    margin = reset_margin(decay, c2[0], plant, kI=gains.kI, v1=v1_cert) if c2[0] is not None else None
+    best_margin = reset_margin(decay, c2[1], plant, kI=gains.kI, v1=v1_lo) if None not in (c2[1], v1_lo) else None
     if margin is not None and margin > 0 and lam is not None:
         status, reason = Status.CERTIFIED, ""
     elif best_margin is not None and best_margin <= 0:

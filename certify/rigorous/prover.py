@@ -109,7 +109,7 @@ class Prover:
             bound = claim.threshold if stop else m.lower
             strict = claim.strict if stop else False
             if not stop or claim.holds(m.lower):
-                self.evidence.append(Evidence(objective, bound, strict, m, self.form))
+                self.evidence.append(Evidence(objective, bound, strict, minimum=m, form=self.form))
         return m, proof
 
     def _minimise(self, objective: ConstantObjective, claim: SignClaim | None, seed) -> Minimum:
@@ -158,7 +158,7 @@ class Prover:
         return Proof(
             constant=objective.name,
             statement=statement,
-            outcome=m.outcome.value,
+            outcome=m.outcome,
             bound=bound,
             best=best,
             gap=gap,

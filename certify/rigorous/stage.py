@@ -302,9 +302,19 @@ def _certify(result: CheckResult, prover: Prover, problem: Problem, user: dict) 
             )
         return out
     fraction = result.input["decay_fraction"]
-    t2, c2 = certify_theorem2(result.theorem2, prover, problem, t1, fraction, user, result.input["initial_state"])
+    t2, c2 = certify_theorem2(
+        result.theorem2,
+        prover,
+        problem,
+        t1=t1,
+        fraction=fraction,
+        user=user,
+        initial_state=result.input["initial_state"],
+    )
     v1_lo = hyp.H3.proofs[0].best if hyp.H3.proofs else None  # |d_r V1| at a point, soundly: max >= it
     v1 = (hyp.H3.v1_certified, v1_lo)
-    t3 = certify_theorem3(result.theorem3, prover, problem, t1, t2, c2, v1, result.input["reset_period"])
-    pr1 = certify_prop1(result.prop1, prover, problem, t1, t2)
+    t3 = certify_theorem3(
+        result.theorem3, prover, problem, t1=t1, t2=t2, c2=c2, v1=v1, reset_period=result.input["reset_period"]
+    )
+    pr1 = certify_prop1(result.prop1, prover, problem, t1=t1, t2=t2)
     return replace(out, theorem2=t2, theorem3=t3, prop1=pr1)

@@ -61,7 +61,7 @@ def _at_lambda(problem, A, fractions, d, lam, z0, xi_bound, K, offset, divisor):
     settle, control = [None] * len(lam), [None] * len(lam)
     if z0 is None or not ok.any():
         return tuple(settle), tuple(control)
-    roots = initial_roots(problem, A, z0, lam[ok], xi_bound)
+    roots = initial_roots(problem, A, z0, lams=lam[ok], xi_bound=xi_bound)
     for j, i in enumerate(np.flatnonzero(ok)):
         settle[i] = float(3 * roots[j] / (fractions[i] * d * lam[i]))
         control[i] = None if K is None else float(K * roots[j] / divisor + offset)
@@ -102,53 +102,29 @@ def sweep_decay(
     fractions=DECAY_FRACTIONS,
 ) -> DecaySweep:
     """Theorems 2, 3 and Proposition 1 at every ``d' = f d`` of ``fractions``, from one set of sampled pieces."""
-    A, d, plant, gains = th1.A, th1.d, problem.plant, problem.gains
+    A, d = th1.A, th1.d
     f = np.asarray(fractions, dtype=float)
     w23 = W23(pieces, A)
     D = decay_ratio(pieces, A)
     beta = D[None, :] - (f * d)[:, None]  # (F, N): the slack of each fraction at each sample
     tau = np.abs(h.dxi_W(A)) / w23
     K = float(np.max(control_ratio(h, A)))
-    phi_M = plant.phi_M
-
-    phi_star = np.min(_ratio(beta, tau[None, :]), axis=1)
-    lam2 = np.where(phi_star > 0, plant.phibar / phi_star, np.inf)
-    xi2 = phi_M or 0.0  # xi = eta + phi: |xi(0)| <= phi_M; without phi_M the control has no bound
-    K2 = None if phi_M is None else K
-    bounds2 = _at_lambda(problem, A, f, d, lam2, initial_state, xi2, K2, xi2 / plant.gamma_m, plant.gamma_m)
-    th2 = _theorem("theorem2", f, _span(0.0, 1.0), [None] * len(f), lam2, bounds2, "")
-
-    t3 = h.theorem3_terms(A)
-    alpha = gains.kP * (t3.gain / w23) + gains.kI * (t3.integral / w23)
-    delta3 = np.min(_ratio(beta, alpha[None, :]), axis=1)
-    f_R = c2 * reset_jump(plant, gains.kI, v1) / d
-    rho = plant.rho
-    load3 = theorem3_drift(plant, gains.kI, v1, reset_period) * (t3.drift / w23)
-    inv3 = np.min(_ratio(beta - rho * alpha[None, :], load3[None, :]), axis=1)
-    lam3 = np.where(inv3 > 0, 1 / np.where(inv3 > 0, inv3, 1.0), np.inf)
-    f_F = float(np.min((D - rho * alpha) / d))  # rho < delta0(f) iff f < f_F
-    span3 = _span(f_R, f_F)
-    bounds3 = ((None,) * len(f), (None,) * len(f))  # resets re-excite the state: no W(x0) envelope
-    why3 = "" if span3 else _theorem3_reason(f_F, f_R)
-    th3 = _theorem("theorem3", f, span3, delta3, lam3, bounds3, why3)
-
-    tp = h.prop1_terms(A)
-    t_rho, t_phi = tp.gain / w23, tp.drift / w23
-    delta_p = np.min(_ratio(beta, t_rho[None, :]), axis=1)
-    if phi_M is None:
-        empty = (None,) * len(f)
-        pr1 = TheoremSweep("prop1", None, tuple(map(float, delta_p)), empty, empty, empty, None, "no bound `phi_M`")
-    else:
-        Phi_star = np.min(_ratio(beta - rho * t_rho[None, :], t_phi[None, :]), axis=1)
-        ok = Phi_star > 0
-        lam_p = np.where(ok, prop1_Phi(plant) / np.where(ok, Phi_star, 1.0), np.inf)
-        span = _span(0.0, np.min((D - rho * t_rho) / d))  # rho < delta0'(f) iff f < min (D - rho t_rho) / d
-        xi_p = plant.gamma_d * phi_M / plant.gamma_m
-        bounds_p = _at_lambda(problem, A, f, d, lam_p, initial_state, xi_p, K, phi_M / plant.gamma_m, plant.gamma_d)
-        why = "" if span else f"the plant's rho = {rho:.4g} is not below delta0' for any d' (docs/theory.md §5)"
-        pr1 = _theorem("prop1", f, span, delta_p, lam_p, bounds_p, why)
+    common = dict(problem=problem, h=h, A=A, f=f, d=d, beta=beta, w23=w23, initial_state=initial_state)
+    th2 = _theorem2_sweep(**common, tau=tau, K=K)
+    th3, f_R, f_F = _theorem3_sweep(**common, D=D, c2=c2, v1=v1, reset_period=reset_period)
+    pr1 = _prop1_sweep(**common, D=D, K=K)
     ratio = tuple(float(1 - f_R / x) for x in f)
-    return DecaySweep(tuple(map(float, f)), float(d), float(f_R), f_F, ratio, K, th2, th3, pr1)
+    return DecaySweep(
+        tuple(map(float, f)),
+        float(d),
+        float(f_R),
+        flow_to=f_F,
+        reset_ratio=ratio,
+        control_gain=K,
+        theorem2=th2,
+        theorem3=th3,
+        prop1=pr1,
+    )
 
 
 def _theorem3_reason(f_F: float, f_R: float) -> str:
@@ -172,3 +148,83 @@ def scoped(result: Theorem3 | Prop1, sweep: TheoremSweep, fraction: float) -> Th
     lo, hi = sweep.holds_for
     span = f"{lo:.4g} d < d' < {hi:.4g} d"
     return replace(result, reason=f"at d' = {fraction:g} d only: {result.reason}; on the samples it holds for {span}")
+
+
+def _theorem2_sweep(*, problem, h, A, f, d, beta, w23, initial_state, tau, K):
+    """Theorem 2 at each fraction: ``phi*``, ``lambda0`` and the bounds at ``lambda0``."""
+    plant, phi_M = problem.plant, problem.plant.phi_M
+    phi_star = np.min(_ratio(beta, tau[None, :]), axis=1)
+    lam2 = np.where(phi_star > 0, plant.phibar / phi_star, np.inf)
+    xi2 = phi_M or 0.0  # xi = eta + phi: |xi(0)| <= phi_M; without phi_M the control has no bound
+    K2 = None if phi_M is None else K
+    bounds2 = _at_lambda(
+        problem,
+        A,
+        f,
+        d=d,
+        lam=lam2,
+        z0=initial_state,
+        xi_bound=xi2,
+        K=K2,
+        offset=xi2 / plant.gamma_m,
+        divisor=plant.gamma_m,
+    )
+    return _theorem("theorem2", f, _span(0.0, 1.0), delta0=[None] * len(f), lam=lam2, bounds=bounds2, reason="")
+
+
+def _theorem3_sweep(*, problem, h, A, f, d, beta, w23, initial_state, D, c2, v1, reset_period):
+    """Theorem 3 at each fraction, with the fractions where (R) and (F) hold: ``(sweep, f_R, f_F)``."""
+    plant, gains = problem.plant, problem.gains
+    t3 = h.theorem3_terms(A)
+    alpha = gains.kP * (t3.gain / w23) + gains.kI * (t3.integral / w23)
+    delta3 = np.min(_ratio(beta, alpha[None, :]), axis=1)
+    f_R = c2 * reset_jump(plant, gains.kI, v1) / d
+    rho = plant.rho
+    load3 = theorem3_drift(plant, gains.kI, v1, reset_period) * (t3.drift / w23)
+    inv3 = np.min(_ratio(beta - rho * alpha[None, :], load3[None, :]), axis=1)
+    lam3 = np.where(inv3 > 0, 1 / np.where(inv3 > 0, inv3, 1.0), np.inf)
+    f_F = float(np.min((D - rho * alpha) / d))  # rho < delta0(f) iff f < f_F
+    span3 = _span(f_R, f_F)
+    bounds3 = ((None,) * len(f), (None,) * len(f))  # resets re-excite the state: no W(x0) envelope
+    why3 = "" if span3 else _theorem3_reason(f_F, f_R)
+    return _theorem("theorem3", f, span3, delta0=delta3, lam=lam3, bounds=bounds3, reason=why3), f_R, f_F
+
+
+def _prop1_sweep(*, problem, h, A, f, d, beta, w23, initial_state, D, K):
+    """Proposition 1 at each fraction (none without a bound ``phi_M``)."""
+    plant, phi_M, rho = problem.plant, problem.plant.phi_M, problem.plant.rho
+    tp = h.prop1_terms(A)
+    t_rho, t_phi = tp.gain / w23, tp.drift / w23
+    delta_p = np.min(_ratio(beta, t_rho[None, :]), axis=1)
+    if phi_M is None:
+        empty = (None,) * len(f)
+        return TheoremSweep(
+            "prop1",
+            None,
+            tuple(map(float, delta_p)),
+            lambda0=empty,
+            settling_time_bound=empty,
+            control_bound=empty,
+            best_fraction=None,
+            reason="no bound `phi_M`",
+        )
+    else:
+        Phi_star = np.min(_ratio(beta - rho * t_rho[None, :], t_phi[None, :]), axis=1)
+        ok = Phi_star > 0
+        lam_p = np.where(ok, prop1_Phi(plant) / np.where(ok, Phi_star, 1.0), np.inf)
+        span = _span(0.0, np.min((D - rho * t_rho) / d))  # rho < delta0'(f) iff f < min (D - rho t_rho) / d
+        xi_p = plant.gamma_d * phi_M / plant.gamma_m
+        bounds_p = _at_lambda(
+            problem,
+            A,
+            f,
+            d=d,
+            lam=lam_p,
+            z0=initial_state,
+            xi_bound=xi_p,
+            K=K,
+            offset=phi_M / plant.gamma_m,
+            divisor=plant.gamma_d,
+        )
+        why = "" if span else f"the plant's rho = {rho:.4g} is not below delta0' for any d' (docs/theory.md §5)"
+        return _theorem("prop1", f, span, delta0=delta_p, lam=lam_p, bounds=bounds_p, reason=why)

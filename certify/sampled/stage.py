@@ -77,7 +77,16 @@ def check_tuning(
     **Returns:** a :class:`CheckResult`; hypotheses that fail are ``refuted`` with a counterexample
     confirmed in 50-digit arithmetic, and whatever depends on them is ``not_applicable``.
     """
-    return check_integral_gains(order, controller, gains, ((kP, kI),), plant, options, lyapunov, synthesis)[0]
+    return check_integral_gains(
+        order,
+        controller,
+        gains,
+        integral_gains=((kP, kI),),
+        plant=plant,
+        options=options,
+        lyapunov=lyapunov,
+        synthesis=synthesis,
+    )[0]
 
 
 def check_h1(order: int, controller: str, gains, options: CheckOptions = CheckOptions()) -> H1:
@@ -104,7 +113,9 @@ def check_integral_gains(
     (docs/theory.md §2): they are sampled, refined and confirmed once for all pairs."""
     synthesis = family_synthesis(lyapunov, synthesis)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # singular sets are data here
-        base = _sample_hypotheses(order, controller, gains, options, lyapunov, synthesis)
+        base = _sample_hypotheses(
+            order, controller, gains, options=options, lyapunov=lyapunov, synthesis_options=synthesis
+        )
         return [_check(base, float(kP), float(kI), plant) for kP, kI in integral_gains]
 
 
@@ -145,10 +156,10 @@ def _no_synthesis(inputs, syn) -> CheckResult:
         inputs,
         Hypotheses(h1, na, h3, samples=0),
         Theorem1(Status.NOT_APPLICABLE, reason=why),
-        Theorem2(Status.NOT_APPLICABLE, reason=why),
-        Theorem3(Status.NOT_APPLICABLE, reason=why),
-        Prop1(Status.NOT_APPLICABLE, reason=why),
-        {"synthesis": syn.seconds},
+        theorem2=Theorem2(Status.NOT_APPLICABLE, reason=why),
+        theorem3=Theorem3(Status.NOT_APPLICABLE, reason=why),
+        prop1=Prop1(Status.NOT_APPLICABLE, reason=why),
+        timings={"synthesis": syn.seconds},
         synthesis=syn.to_dict(),
     )
 
@@ -195,14 +206,35 @@ def _sample_hypotheses(order, controller, gains, options, lyapunov, synthesis_op
             syn = synthesise(ctrl, synthesis_options)
         timings["synthesis"] = syn.seconds
         if syn.lyapunov is None:
-            return _Sampled(inputs, ctrl, options, None, None, None, None, timings, None, no_synthesis=syn)
+            return _Sampled(
+                inputs,
+                ctrl,
+                options,
+                z=None,
+                terms=None,
+                hypotheses=None,
+                rng_state=None,
+                timings=timings,
+                record=None,
+                no_synthesis=syn,
+            )
         ctrl, record = syn.lyapunov, syn.to_dict()
     rng = np.random.default_rng(options.seed)
     clock = time.perf_counter()
     z = sample_sphere(ctrl, max(options.samples // 2, 50), rng).z
     hyp, t = sample_hypotheses(Problem(ctrl, HostGains(), PAPER_PLANT), z, options.refine_starts)
     timings["hypotheses"] = time.perf_counter() - clock
-    return _Sampled(inputs, ctrl, options, z, t, hyp, rng.bit_generator.state, timings, record)
+    return _Sampled(
+        inputs,
+        ctrl,
+        options,
+        z=z,
+        terms=t,
+        hypotheses=hyp,
+        rng_state=rng.bit_generator.state,
+        timings=timings,
+        record=record,
+    )
 
 
 def _inputs(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> dict:
@@ -214,7 +246,14 @@ def _inputs(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> dict:
 def _not_applicable(inputs, hyp, th1, why, timings, record) -> CheckResult:
     na = dict(status=Status.NOT_APPLICABLE, reason=why)
     return CheckResult(
-        inputs, hyp, th1 or Theorem1(**na), Theorem2(**na), Theorem3(**na), Prop1(**na), timings, synthesis=record
+        inputs,
+        hyp,
+        th1 or Theorem1(**na),
+        theorem2=Theorem2(**na),
+        theorem3=Theorem3(**na),
+        prop1=Prop1(**na),
+        timings=timings,
+        synthesis=record,
     )
 
 
@@ -224,23 +263,44 @@ def _check(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> CheckRes
         return _no_synthesis(inputs, base.no_synthesis)
     timings = dict(base.timings)
     if not hyp.hold:
-        return _not_applicable(inputs, hyp, None, "a hypothesis of Theorem 1 is refuted", timings, record)
+        return _not_applicable(
+            inputs, hyp, None, why="a hypothesis of Theorem 1 is refuted", timings=timings, record=record
+        )
     problem = Problem(base.controller, HostGains(kP, kI), plant)
     rng = np.random.default_rng(options.seed)
     rng.bit_generator.state = base.rng_state
     clock = time.perf_counter()
-    pts, h = extended_samples(problem, base.z, base.terms, options.samples, rng)
-    th1, pts, h, pieces = sample_theorem1(problem, pts, h, options.samples, options.refine_starts)
+    pts, h = extended_samples(problem, base.z, base.terms, n=options.samples, rng=rng)
+    th1, pts, h, pieces = sample_theorem1(problem, pts, h, samples=options.samples, starts=options.refine_starts)
     timings["theorem1"] = time.perf_counter() - clock
     if th1.status is Status.REFUTED:
-        return _not_applicable(inputs, hyp, th1, "Theorem 1 is refuted", timings, record)
+        return _not_applicable(inputs, hyp, th1, why="Theorem 1 is refuted", timings=timings, record=record)
     clock = time.perf_counter()
     v1 = hyp.H3.v1
-    th2 = sample_theorem2(problem, pts, h, pieces, th1, options.decay_fraction, options.initial_state)
-    th3 = sample_theorem3(problem, h, pieces, th1, th2, v1, options.reset_period)
-    pr1 = sample_prop1(problem, h, pieces, th1, th2)
-    sweep = sweep_decay(problem, h, pieces, th1, th2.c2, v1, options.reset_period, options.initial_state)
+    th2 = sample_theorem2(
+        problem,
+        pts,
+        h,
+        pieces=pieces,
+        th1=th1,
+        decay_fraction=options.decay_fraction,
+        initial_state=options.initial_state,
+    )
+    th3 = sample_theorem3(problem, h, pieces, th1=th1, th2=th2, v1=v1, reset_period=options.reset_period)
+    pr1 = sample_prop1(problem, h, pieces, th1=th1, th2=th2)
+    sweep = sweep_decay(
+        problem,
+        h,
+        pieces,
+        th1=th1,
+        c2=th2.c2,
+        v1=v1,
+        reset_period=options.reset_period,
+        initial_state=options.initial_state,
+    )
     th3 = scoped(th3, sweep.theorem3, options.decay_fraction)
     pr1 = scoped(pr1, sweep.prop1, options.decay_fraction)
     timings["theorems2_3_prop1"] = time.perf_counter() - clock
-    return CheckResult(inputs, hyp, th1, th2, th3, pr1, timings, synthesis=record, decay_sweep=sweep)
+    return CheckResult(
+        inputs, hyp, th1, theorem2=th2, theorem3=th3, prop1=pr1, timings=timings, synthesis=record, decay_sweep=sweep
+    )

@@ -219,7 +219,7 @@ def check_resets(sim: Simulation, *, A: float, d_prime: float, c2: float, v1: fl
         else np.empty((0, root.shape[1]))
     )
     ok = (xi_jump <= xi_bound * (1 + 1e-12)) & (excursion <= root_before + root_bound + slack)
-    m_R = reset_margin(d_prime, c2, bounds, kI, v1)
+    m_R = reset_margin(d_prime, c2, bounds, kI=kI, v1=v1)
     arrays = _readonly(
         times=sol.jump_times.copy(),
         xi_jump=xi_jump,
@@ -299,14 +299,14 @@ def bisect_lambda(
 
     at_lam0 = fraction(lam0) == 1.0
     if not at_lam0:
-        return LambdaSearch(lam0, False, None, None, None, tuple(trials))
+        return LambdaSearch(lam0, False, None, lam_fail=None, ratio=None, trials=tuple(trials))
     good, bad = lam0, lam_min
     if fraction(lam_min) == 1.0:
-        return LambdaSearch(lam0, True, lam_min, None, lam0 / lam_min, tuple(trials))
+        return LambdaSearch(lam0, True, lam_min, lam_fail=None, ratio=lam0 / lam_min, trials=tuple(trials))
     for _ in range(iterations):
         mid = float(np.sqrt(good * bad))
         if fraction(mid) == 1.0:
             good = mid
         else:
             bad = mid
-    return LambdaSearch(lam0, True, good, bad, lam0 / good, tuple(trials))
+    return LambdaSearch(lam0, True, good, lam_fail=bad, ratio=lam0 / good, trials=tuple(trials))

@@ -301,6 +301,8 @@ def scenario_loops(
 
     def loop(kind):
         plant = constant_gamma_scenario() if kind == "theorem2" else paper_scenario() if kind in PERTURBED else None
-        return ClosedLoop(kind, controller, gains, lam, plant, reset_period if kind == "theorem3" else None)
+        return ClosedLoop(
+            kind, controller, gains, lam=lam, scenario=plant, reset_period=reset_period if kind == "theorem3" else None
+        )
 
     return [loop(kind) for kind in kinds]

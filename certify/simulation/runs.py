@@ -302,7 +302,10 @@ def write_paper_data(
             sims = [simulate(loop, PAPER_EXAMPLE.z0, progress=False, **options) for loop in loops]
         else:
             sims = simulate_bundle(loops, PAPER_EXAMPLE.z0, **options)
-        return [_save_run(directory, name, run, sim, lam, h, method, tol) for (run, _), sim in zip(runs[name], sims)]
+        return [
+            _save_run(directory, name, run, sim=sim, lam=lam, h=h, method=method, tol=tol)
+            for (run, _), sim in zip(runs[name], sims)
+        ]
 
     with Progress("simulating the paper's runs", sum(len(r) for r in runs.values()), enabled=progress) as bar:
 

@@ -80,7 +80,9 @@ def confirm_tuning(
     T = horizon
 
     def task(i):
-        loop = ClosedLoop(LOOP_OF[theorem], controller, gains, lam, perturbation_scenario(plant, *angles[i]))
+        loop = ClosedLoop(
+            LOOP_OF[theorem], controller, gains, lam=lam, scenario=perturbation_scenario(plant, *angles[i])
+        )
         sim = simulate(loop, z0, horizon=T, h=h, progress=False)
         checks = trajectory_checks(sim, tol=tol, A=A, d_prime=d_prime)
         return {k: np.asarray(v) for k, v in checks.items()}

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from certify.core.results import CheckResult, Status
+from certify.core.results import CheckResult, Outcome, Status
 from controllers import Weights
 
 __all__ = ["findings", "proof_closed"]
@@ -53,6 +53,6 @@ def findings(result: CheckResult) -> tuple[list, list]:
     if h1.counterexample is not None:  # confirmed in 50 digits, by the sampled or the rigorous stage
         add(h1.counterexample.point, h1.counterexample.claim == "V > 0")
     for proof in h1.proofs:
-        if proof.point is not None and proof.outcome != "converged":
+        if proof.point is not None and proof.outcome != Outcome.CONVERGED:
             add(proof.point, proof.constant == "V")
     return cuts, positivity

@@ -193,14 +193,14 @@ def admissible_tuning(
         r,
         controller,
         tuple(gains),
-        1.0,
-        1.0,
-        plant,
-        options.samples,
-        options.seed,
-        family,
-        options.initial_state,
-        SEARCH_SYNTHESIS,
+        kP=1.0,
+        kI=1.0,
+        plant=plant,
+        samples=options.samples,
+        seed=options.seed,
+        lyapunov=family,
+        initial_state=options.initial_state,
+        synthesis=SEARCH_SYNTHESIS,
     )
     ranges = tuple((g / options.spread, min(g * options.spread, options.max_gain)) for g in gains[1:])
     space = SearchSpace(template, ranges)
@@ -271,7 +271,7 @@ def _certify(evaluations, runs, levels, plant, options, clock) -> Tuning:
         if found is not None:
             break
     theorem = found[0] if found else None
-    stronger = why_not(evaluations, tried, theorems, theorem, plant)
+    stronger = why_not(evaluations, tried, theorems, found=theorem, plant=plant)
     search_record = {name: _run_record(run) for name, run in runs.items()}
     search_record["evaluations"] = len(evaluations)
     if found:

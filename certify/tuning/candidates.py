@@ -82,7 +82,19 @@ def reduce(candidate: Candidate, result: CheckResult) -> Evaluation:
     sweep = result.decay_sweep
     if sweep is None:
         why = result.theorem1.reason or result.hypotheses.H1.reason or "a hypothesis of Theorem 1 fails"
-        return Evaluation(candidate, False, {}, None, None, None, None, None, None, (), why)
+        return Evaluation(
+            candidate,
+            False,
+            {},
+            delta0_prime=None,
+            reset_ratio=None,
+            reset_from=None,
+            flow_to=None,
+            A=None,
+            v1=None,
+            trade=(),
+            reason=why,
+        )
     rho = candidate.plant.rho
     best = {t: b for t in THEOREMS if (b := _best(sweep, t))}
     p = sweep.prop1
@@ -91,13 +103,13 @@ def reduce(candidate: Candidate, result: CheckResult) -> Evaluation:
         candidate,
         True,
         best,
-        p.delta0[0],
-        1 - sweep.reset_from,
-        sweep.reset_from,
-        sweep.flow_to,
-        result.theorem1.A,
-        result.hypotheses.H3.v1,
-        trade,
+        delta0_prime=p.delta0[0],
+        reset_ratio=1 - sweep.reset_from,
+        reset_from=sweep.reset_from,
+        flow_to=sweep.flow_to,
+        A=result.theorem1.A,
+        v1=result.hypotheses.H3.v1,
+        trade=trade,
     )
 
 
@@ -111,12 +123,12 @@ def evaluate(candidate: Candidate) -> Evaluation:
             candidate.order,
             candidate.controller,
             candidate.gains,
-            candidate.kP,
-            candidate.kI,
-            candidate.plant,
-            options,
-            candidate.lyapunov,
-            candidate.synthesis if candidate.lyapunov == "synthesised" else None,
+            kP=candidate.kP,
+            kI=candidate.kI,
+            plant=candidate.plant,
+            options=options,
+            lyapunov=candidate.lyapunov,
+            synthesis=candidate.synthesis if candidate.lyapunov == "synthesised" else None,
         )
     return reduce(candidate, result)
 

@@ -105,7 +105,7 @@ def _bounds(result: CheckResult, theorem: str, lam, z0, plant, K) -> tuple[float
         phi_M = plant.phi_M or 0.0
         xi, divisor, offset = phi_M, plant.gamma_m, phi_M / plant.gamma_m
     problem = Problem(lyapunov_controller(result), HostGains(result.input["kP"], result.input["kI"]), plant)
-    root = float(initial_roots(problem, A, z0, np.array([lam]), xi)[0])
+    root = float(initial_roots(problem, A, z0, lams=np.array([lam]), xi_bound=xi)[0])
     control = None if theorem == "theorem2" and plant.phi_M is None else K * root / divisor + offset
     return 3 * root / (decay * lam), control
 
@@ -121,7 +121,17 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
     )
     with np.errstate(all="ignore"):
         synthesis = options.synthesis if c.lyapunov == "synthesised" else None
-        result = check_tuning(c.order, c.controller, c.gains, c.kP, c.kI, c.plant, check, c.lyapunov, synthesis)
+        result = check_tuning(
+            c.order,
+            c.controller,
+            c.gains,
+            kP=c.kP,
+            kI=c.kI,
+            plant=c.plant,
+            options=check,
+            lyapunov=c.lyapunov,
+            synthesis=synthesis,
+        )
     sampled = getattr(result, theorem)
     lam_sampled = sampled.lambda0
 
@@ -133,25 +143,25 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
         if ok and status == "certified" and c.initial_state is not None and theorem != "theorem3":
             proved_K = control_gain(result, c.plant, per_constant, options.workers or 2)
             K, how = (proved_K, "certified") if proved_K is not None else (K, "sampled (its proof gave no bound)")
-        settle, control = _bounds(result, theorem, lam, c.initial_state, c.plant, K) if ok else (None, None)
+        settle, control = _bounds(result, theorem, lam, z0=c.initial_state, plant=c.plant, K=K) if ok else (None, None)
         return Certified(
             theorem,
             c.gains,
             c.kP,
-            c.kI,
-            c.lyapunov,
-            fraction,
-            ok,
-            status,
-            lam,
-            lam_sampled,
-            th.delta0 if theorem != "theorem2" else None,
-            settle,
-            control,
-            how,
-            result,
-            time.perf_counter() - clock,
-            reason,
+            kI=c.kI,
+            lyapunov=c.lyapunov,
+            decay_fraction=fraction,
+            holds=ok,
+            status=status,
+            lambda0=lam,
+            lambda0_sampled=lam_sampled,
+            delta0=th.delta0 if theorem != "theorem2" else None,
+            settling_time_bound=settle,
+            control_bound=control,
+            control_status=how,
+            result=result,
+            seconds=time.perf_counter() - clock,
+            reason=reason,
         )
 
     per_constant = max(1.0, min(options.rigorous_seconds, seconds_left / CONSTANTS))

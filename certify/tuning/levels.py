@@ -85,7 +85,7 @@ def level_gains(
         def margin_of(g, k=k, zk=zk):
             if time.perf_counter() > deadline:
                 raise TimeoutError
-            return truncated_margin(truncated_ratio(controller, r, gains[: k - 1] + [g] + gains[k:], k, zk))
+            return truncated_margin(truncated_ratio(controller, r, gains[: k - 1] + [g] + gains[k:], k=k, zk=zk))
 
         try:
             found = _smallest_gain(margin_of, gains[k - 1], max_gain, fraction)
