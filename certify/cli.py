@@ -328,7 +328,7 @@ def _simulate(args, cert: dict, engine) -> list[dict]:
         gains=args.gains,
         kP=args.kp,
         kI=args.ki,
-        lam=args.lam,
+        time_scale=args.time_scale,
         h=args.step,
         horizon=args.horizon,
         z0=args.z0,

@@ -321,7 +321,7 @@ def _add_simulate(sub, common) -> None:
     _number(sg, "--kp", PROPORTIONAL_GAIN, default=1.0, text="proportional gain kP")
     _number(sg, "--ki", POSITIVE, default=1.0, text="integral gain kI")
     _add_plant(sg)
-    _number(sim, "--lambda", POSITIVE, default=1.0, text="time scale lambda", dest="lam")
+    _number(sim, "--lambda", POSITIVE, default=1.0, text="time scale lambda", dest="time_scale")
     _number(sim, "--step", POSITIVE, default=1e-4, text="Euler step h in original time, in seconds", metavar="SECONDS")
     _number(sim, "--horizon", POSITIVE, default=20.0, text="simulated seconds", metavar="SECONDS")
     _number(sim, "--batch", BATCH, default=0, text="Monte-Carlo initial conditions on spheres", metavar="N")

@@ -183,10 +183,10 @@ def confirmation_figures(reference: CheckResult, sim, runs: list, batch: int) ->
     """The certified decay envelope against the simulated ``sim`` (Theorem 2's loop from ``z0`` at
     ``lambda0``), and the bisection on ``lambda`` recorded in ``runs`` (the confirmation's reports)."""
     t1, t2 = reference.theorem1, reference.theorem2
-    lam, h = sim.loop.lam, sim.solution.h
+    time_scale, h = sim.loop.time_scale, sim.solution.h
     root = certificate_root(sim, t1.A)[:, 0]
     step = max(1, len(sim.t) // 2000)
-    envelope = np.maximum(root[0] - t2.decay * lam / 3 * sim.t, 0.0)
+    envelope = np.maximum(root[0] - t2.decay * time_scale / 3 * sim.t, 0.0)
     z0 = tuple(float(c) for c in sim.z[0, 0])
     return [
         FigureData(
@@ -194,7 +194,7 @@ def confirmation_figures(reference: CheckResult, sim, runs: list, batch: int) ->
             "curve",
             "Certified decay envelope and a simulated trajectory (r = 2 reference)",
             caption=f"W^(1/3) of the scaled extended state along Theorem 2's loop at lambda = lambda0 = "
-            f"{number(lam, 4)} "
+            f"{number(time_scale, 4)} "
             f"(z0 = {z0}, phi = sin t, gamma = 2.5, explicit Euler h = {number(h, 3)} s) against "
             f"W^(1/3)(0) - d' lambda t / 3 with the {t2.status.value} d' = {number(t2.decay, 4)}; below the "
             "discretisation floor the check stops.",
@@ -209,15 +209,15 @@ def confirmation_figures(reference: CheckResult, sim, runs: list, batch: int) ->
                 y_label="W^(1/3)",
             ),
         )
-    ] + _lambda_sweep(runs, lam, batch)
+    ] + _lambda_sweep(runs, time_scale, batch)
 
 
-def _lambda_sweep(runs: list, lam: float, batch: int) -> list[FigureData]:
+def _lambda_sweep(runs: list, time_scale: float, batch: int) -> list[FigureData]:
     search = runs[0].get("lambda_search") if runs else None
     if not search or not search.get("trials"):
         return []
     lams, fractions = zip(*sorted(search["trials"]))
-    vlines = [dict(x=lam, label="lambda0 (certificate)", color="green")]
+    vlines = [dict(x=time_scale, label="lambda0 (certificate)", color="green")]
     if search.get("lam_emp"):
         vlines.append(dict(x=search["lam_emp"], label="lambda_emp (simulation)", color="red"))
     return [

@@ -147,8 +147,8 @@ def _confirm(reference: CheckResult, options: PaperOptions, show: bool, engine: 
     if t2.status not in (Status.CERTIFIED, Status.SAMPLED):
         return [], []
     r, name, gains = REFERENCE
-    lam, z0 = t2.lambda0, (1.0, -1.0)
-    h, horizon = 1e-3 / lam, min(options.horizon, 60.0 / lam)  # the same step and horizon in scaled time
+    time_scale, z0 = t2.lambda0, (1.0, -1.0)
+    h, horizon = 1e-3 / time_scale, min(options.horizon, 60.0 / time_scale)  # the same step and horizon in scaled time
     trajectories = []
     with Progress("simulating the reference against its certificate", 1, enabled=show) as bar:
         runs = simulate_to_json(
@@ -156,7 +156,7 @@ def _confirm(reference: CheckResult, options: PaperOptions, show: bool, engine: 
             controller=name,
             r=r,
             gains=gains,
-            lam=lam,
+            time_scale=time_scale,
             h=h,
             horizon=horizon,
             z0=z0,
@@ -164,7 +164,7 @@ def _confirm(reference: CheckResult, options: PaperOptions, show: bool, engine: 
             d_prime=t2.decay,
             batch=options.batch,
             seed=options.seed,
-            lam0=lam,
+            lam0=time_scale,
             lambda_iterations=options.lambda_iterations,
             workers=options.workers,
             engine=engine,

@@ -66,11 +66,11 @@ class Weights:
             raise InvalidParameterError("`x` must be nonzero to be projected onto the sphere.")
         return self.dilate(x, 1.0 / n)
 
-    def time_scaling(self, lam: float) -> np.ndarray:
+    def time_scaling(self, time_scale: float) -> np.ndarray:
         """Diagonal of ``D_lambda = diag(lambda^r, ..., lambda)``."""
-        if not (np.isfinite(lam) and lam > 0):
+        if not (np.isfinite(time_scale) and time_scale > 0):
             raise InvalidParameterError("`lambda` must be a positive finite number.")
-        return float(lam) ** np.arange(self.r, 0, -1, dtype=float)
+        return float(time_scale) ** np.arange(self.r, 0, -1, dtype=float)
 
     def _weights_for(self, n: int) -> np.ndarray:
         if n not in (self.r, self.r + 1):

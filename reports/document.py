@@ -225,7 +225,7 @@ def _batch(s: dict) -> list[Block]:
             )
         )
     if search:
-        trials = ", ".join(f"{number(lam, 4)}: {number(f, 3)}" for lam, f in search["trials"])
+        trials = ", ".join(f"{number(time_scale, 4)}: {number(f, 3)}" for time_scale, f in search["trials"])
         out.append(
             Paragraph(
                 f"Bisection on lambda from lambda0 = {number(search['lam0'], 4)}: every start converges down to "

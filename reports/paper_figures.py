@@ -89,7 +89,8 @@ def run_figure(data_file, outcome: str = "") -> FigureData:
     figure = paper_figure(controller, run)
     caption = (
         f"{NAMES.get(controller, controller)}, {CAPTIONS[run]} (the paper's Figure {figure}): r = 4, "
-        f"l = {fmt_gains(d['gains'])}, kP = kI = 1, z(0) = {point(d['z0'])}, lambda = {number(float(d['lam']))}, "
+        f"l = {fmt_gains(d['gains'])}, kP = kI = 1, z(0) = {point(d['z0'])}, "
+        f"lambda = {number(float(d['time_scale']))}, "
         f"{str(d['method'])} h = {number(float(d['h']))}, {number(float(t[-1]))} s; values clipped at 1e6."
         + (f" Outcome: {outcome}." if outcome else "")
     )

@@ -211,7 +211,7 @@ def test_config_values_meet_the_domains_of_their_options(command, toml, named, c
 
 
 def test_config_keys_are_option_names_even_where_the_python_name_differs(capfd, tmp_path):
-    """``lambda`` (stored as ``lam``) and a list of claims are accepted from a file."""
+    """``lambda`` (stored as ``time_scale``) and a list of claims are accepted from a file."""
     folder = tmp_path / "input"
     folder.mkdir()
     (folder / "run.toml").write_text("lambda = 2\nhorizon = 0.05\nstep = 0.01\nz0 = [1, -1]\n")

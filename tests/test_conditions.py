@@ -87,7 +87,7 @@ def test_conditions_enclose_their_float_and_50_digit_values(name, r, seed, log_w
 def test_plant_numbers_by_hand():
     """Theorem 3's drift, Proposition 1's Phi, the reset jump and (R) for the paper's plant, by hand."""
     plant = PAPER_PLANT  # gamma in [2.5, 3.5], |gamma'| <= 0.25, |phi'| <= 1, |phi| <= 1
-    assert C.theorem3_drift(plant, kI=2.0, v1=3.0, reset_period=1.0, lam=4.0) == pytest.approx(
+    assert C.theorem3_drift(plant, kI=2.0, v1=3.0, reset_period=1.0, time_scale=4.0) == pytest.approx(
         (1 + 2 * 3 * 0.25 / 3.0) / 4
     )
     assert C.prop1_Phi(plant) == pytest.approx(3.0 * (1 * 3.5 + 1 * 0.25) / 2.5**2)

@@ -113,7 +113,7 @@ def test_a_local_cluster_of_two_processes_proves_theorem1_r2_as_the_local_pool_d
 @pytest.mark.parametrize("scenario", ["theorem2", "theorem3"])
 def test_monte_carlo_chunks_on_the_cluster_integrate_as_one_process_does(local_cluster, scenario):
     """Chunks of initial states (with Theorem 3's resets) give the trajectories of the batch in one process."""
-    loop = scenario_loops(scenario, make_controller("hong", 2, [1, 2]), gains=HostGains(1, 1), lam=2.0)[0]
+    loop = scenario_loops(scenario, make_controller("hong", 2, [1, 2]), gains=HostGains(1, 1), time_scale=2.0)[0]
     z0 = sphere_initial_conditions(2, (0.5, 1.0), 5, seed=3)
     run = dict(horizon=1.0, h=1e-3, progress=False)
     alone, spread = simulate(loop, z0, **run).solution, simulate(loop, z0, engine=local_cluster, **run).solution

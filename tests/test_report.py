@@ -145,7 +145,7 @@ def test_the_verdict_follows_the_statuses_of_the_data(paper_report):
     assert verdict(example, unproved, paper_runs, confirmation, data["tuning"])[2].status == "uncertified"
 
 
-def _tuning(gains, lam):
+def _tuning(gains, time_scale):
     cert = {
         "input": {"controller": "hong", "order": 4},
         "hypotheses": {h: {"status": "certified"} for h in ("H1", "H2", "H3")},
@@ -157,7 +157,7 @@ def _tuning(gains, lam):
         gains=gains,
         kP=1.0,
         kI=1.0,
-        **{"lambda": lam},
+        **{"lambda": time_scale},
         message="certified",
         certificate=cert,
     )

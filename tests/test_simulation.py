@@ -27,9 +27,9 @@ CONTROLLERS = ("hong", "modified-hong", "modified-hong-v")
 GAINS = HostGains(1.0, 1.0)
 
 
-def make_loop(kind, controller, lam=1.0, reset_period=None):
+def make_loop(kind, controller, time_scale=1.0, reset_period=None):
     plant = {"theorem2": constant_gamma_scenario(), "theorem3": paper_scenario(), "prop1": paper_scenario()}.get(kind)
-    return ClosedLoop(kind, controller, GAINS, lam, plant, reset_period)
+    return ClosedLoop(kind, controller, GAINS, time_scale, plant, reset_period)
 
 
 # ------------------------------------------------------------------ a sampled certificate, for these tests only
@@ -76,10 +76,10 @@ class LinearFeedback:
 @pytest.mark.parametrize("method", METHODS)
 def test_order_on_a_smooth_problem(method):
     """Error at t = 2 on a linear HOST loop (lambda = 1.3) against h: the slope is the scheme's declared order."""
-    lam = 1.3
-    loop = ClosedLoop("host", LinearFeedback((1.0, 2.0)), GAINS, lam)
-    D = Weights(2).time_scaling(lam)
-    M = np.array([[0.0, 1.0, 0.0], [-D[0], -2.0 * D[1], 1.0], [0.0, -lam * D[1], 0.0]])  # X' = M X
+    time_scale = 1.3
+    loop = ClosedLoop("host", LinearFeedback((1.0, 2.0)), GAINS, time_scale)
+    D = Weights(2).time_scaling(time_scale)
+    M = np.array([[0.0, 1.0, 0.0], [-D[0], -2.0 * D[1], 1.0], [0.0, -time_scale * D[1], 0.0]])  # X' = M X
     x0 = np.array([1.0, -0.5, 0.0])
     exact = expm(2.0 * M) @ x0
     hs = 2.0 / np.array([200, 400, 800, 1600])
@@ -98,7 +98,7 @@ def test_order_on_a_smooth_problem(method):
 @pytest.mark.parametrize("r", [1, 4])
 def test_implicit_step_solves_the_implicit_equation(kind, name, r):
     """X+ = X + dt rhs(t + dt, X+), except where the step slides on modified Hong's switching surface."""
-    loop = make_loop(kind, make_controller(name, r, (1.0, 1.0, 4.0, 8.0)[-r:]), lam=1.5)
+    loop = make_loop(kind, make_controller(name, r, (1.0, 1.0, 4.0, 8.0)[-r:]), time_scale=1.5)
     X = np.random.default_rng(1).normal(size=(100, loop.n)) * 2
     dt = 1e-2
     Xn = loop.implicit_euler_step(0.4, X, dt)
@@ -125,7 +125,7 @@ def test_implicit_euler_goes_below_the_explicit_floor():
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_batch_and_single_agree_exactly(kind, name):
     """rhs(t, X)[i] == rhs(t, X[i]) bit for bit, for every loop and controller."""
-    loop = make_loop(kind, make_controller(name, 3, (1.0, 2.0, 3.0)), lam=1.7)
+    loop = make_loop(kind, make_controller(name, 3, (1.0, 2.0, 3.0)), time_scale=1.7)
     X = np.random.default_rng(0).normal(size=(64, loop.n)) * 2
     F = loop.rhs(0.3, X)
     assert F.shape == X.shape
@@ -138,7 +138,7 @@ def test_the_origin_is_an_equilibrium_of_the_pure_and_host_loops(name):
     """At z = 0 the formulas of u0 and d_r V1 give 0 * inf; the loop uses their limits (0), so a start at
     the origin stays there (it was once reported diverged), and a start beside it is unaffected."""
     for kind in ("pure", "host"):
-        loop = make_loop(kind, make_controller(name, 3, (1.0, 2.0, 3.0)), lam=1.0)
+        loop = make_loop(kind, make_controller(name, 3, (1.0, 2.0, 3.0)), time_scale=1.0)
         X = np.zeros((2, loop.n))
         X[1, 0] = 1e-3
         F = loop.rhs(0.0, X)
@@ -150,7 +150,7 @@ def test_the_origin_is_an_equilibrium_of_the_pure_and_host_loops(name):
 
 
 def test_batch_single_and_workers_give_the_same_trajectories():
-    loop = make_loop("theorem3", make_controller("hong", 2, (1.0, 2.0)), lam=1.3)
+    loop = make_loop("theorem3", make_controller("hong", 2, (1.0, 2.0)), time_scale=1.3)
     z0 = sphere_initial_conditions(2, (0.5, 2.0), 3, seed=4)
     for method in METHODS:
         run = dict(horizon=2.0, h=1e-2, record_every=7, method=method, progress=False)
@@ -163,7 +163,7 @@ def test_batch_single_and_workers_give_the_same_trajectories():
 
 
 def test_resets_are_hit_exactly_and_zero_the_integral():
-    loop = make_loop("theorem3", make_controller("hong", 2, (1.0, 2.0)), lam=3.0, reset_period=0.7)
+    loop = make_loop("theorem3", make_controller("hong", 2, (1.0, 2.0)), time_scale=3.0, reset_period=0.7)
     sim = simulate(loop, (1.0, -0.5), horizon=3.0, h=1e-3, record_every=100, progress=False)
     sol = sim.solution
     expected = np.arange(1, 13) * (0.7 / 3.0)
@@ -179,17 +179,17 @@ def test_resets_are_hit_exactly_and_zero_the_integral():
 
 def test_time_scaling_is_the_scaled_system_mapped_back():
     """Simulating with lambda == simulating y = D_lambda z in tau = lambda t with phi(tau/lambda), gamma(tau/lambda)."""
-    lam, h, T = 2.5, 1e-3, 1.5
+    time_scale, h, T = 2.5, 1e-3, 1.5
     ctrl = make_controller("hong", 3, (1.0, 2.0, 3.0))
     plant = paper_scenario()
     scaled_plant = Scenario(
-        "scaled", lambda tau: plant.phi(tau / lam), lambda tau: plant.gamma(tau / lam), plant.bounds
+        "scaled", lambda tau: plant.phi(tau / time_scale), lambda tau: plant.gamma(tau / time_scale), plant.bounds
     )
     z0 = sphere_initial_conditions(3, (1.0,), 4, seed=2)
-    D = Weights(3).time_scaling(lam)
+    D = Weights(3).time_scaling(time_scale)
     for kind in ("pure", "host", "prop1"):
         original = simulate(
-            ClosedLoop(kind, ctrl, GAINS, lam, plant if kind == "prop1" else None),
+            ClosedLoop(kind, ctrl, GAINS, time_scale, plant if kind == "prop1" else None),
             z0,
             horizon=T,
             h=h,
@@ -199,12 +199,12 @@ def test_time_scaling_is_the_scaled_system_mapped_back():
         scaled = simulate(
             ClosedLoop(kind, ctrl, GAINS, 1.0, scaled_plant if kind == "prop1" else None),
             z0 * D,
-            horizon=lam * T,
-            h=lam * h,
+            horizon=time_scale * T,
+            h=time_scale * h,
             record_every=10,
             progress=False,
         )
-        np.testing.assert_allclose(scaled.t, lam * original.t, rtol=1e-12)
+        np.testing.assert_allclose(scaled.t, time_scale * original.t, rtol=1e-12)
         np.testing.assert_allclose(scaled.z / D, original.z, rtol=1e-9, atol=1e-10)
         if kind != "pure":
             np.testing.assert_allclose(scaled.eta, original.eta, rtol=1e-9, atol=1e-10)
@@ -215,27 +215,27 @@ def test_time_scaling_is_the_scaled_system_mapped_back():
 
 
 @pytest.mark.parametrize("r, gains, per_axis, horizon", [(1, (1.0,), 4000, 8.0), (2, (1.0, 2.0), 200, 12.0)])
-@pytest.mark.parametrize("lam", [1.0, 2.0])
-def test_envelope_and_settling_bound(r, gains, per_axis, horizon, lam):
+@pytest.mark.parametrize("time_scale", [1.0, 2.0])
+def test_envelope_and_settling_bound(r, gains, per_axis, horizon, time_scale):
     """r = 1 (super-twisting) and r = 2 (Hong): every trajectory of a seeded batch on spheres of three radii
     stays below the decay envelope until the Euler floor, and settles before 3 W(x0)^{1/3} / (d' lambda)."""
     ctrl = make_controller("hong", r, gains)
     A, d_prime, _, _ = sampled_certificate(ctrl, GAINS, per_axis)
-    h = 2e-3 / lam
+    h = 2e-3 / time_scale
     sim = simulate(
-        ClosedLoop("host", ctrl, GAINS, lam),
+        ClosedLoop("host", ctrl, GAINS, time_scale),
         sphere_initial_conditions(r, (0.3, 1.0, 3.0), 12, seed=r),
-        horizon=horizon / lam,
+        horizon=horizon / time_scale,
         h=h,
         record_every=1,
         progress=False,
     )
     root = certificate_root(sim, A)
     assert np.all(root[0] > 0)
-    envelope = check_envelope(sim.t, root, d_prime=d_prime, lam=lam, floor=20 * lam * h)
+    envelope = check_envelope(sim.t, root, d_prime=d_prime, time_scale=time_scale, floor=20 * time_scale * h)
     assert envelope.ok.all(), envelope.worst
     assert np.all(envelope.checked_until < sim.t[-1])  # the floor is reached: the check covered the transient
-    settling = check_settling(sim.t, sim.z, root[0], d_prime=d_prime, lam=lam, tol=1e-3)
+    settling = check_settling(sim.t, sim.z, root[0], d_prime=d_prime, time_scale=time_scale, tol=1e-3)
     assert settling.ok.all(), (settling.observed, settling.bound)
     assert converged(sim, tol=1e-3).all()
 
@@ -243,7 +243,7 @@ def test_envelope_and_settling_bound(r, gains, per_axis, horizon, lam):
 def test_envelope_reports_its_largest_violation():
     t = np.linspace(0, 1, 5)
     root = np.array([[1.0, 1.0], [0.9, 1.0], [0.8, 0.9], [0.01, 0.9], [0.5, 0.9]])
-    check = check_envelope(t, root, d_prime=0.6, lam=1.0, floor=0.05)  # envelope 1 - 0.2 t
+    check = check_envelope(t, root, d_prime=0.6, time_scale=1.0, floor=0.05)  # envelope 1 - 0.2 t
     np.testing.assert_allclose(check.max_violation, [0.0, 0.1])
     np.testing.assert_array_equal(check.ok, [True, False])
     np.testing.assert_array_equal(check.checked_until, [0.75, 1.0])  # the first record stops at the floor
@@ -260,7 +260,7 @@ def test_perturbed_loop_compensates_the_perturbation():
     ctrl = make_controller("hong", 2, (1.0, 2.0))
     for kind in ("prop1", "theorem2"):
         sim = simulate(
-            make_loop(kind, ctrl, lam=2.0),
+            make_loop(kind, ctrl, time_scale=2.0),
             sphere_initial_conditions(2, (1.0,), 4, seed=0),
             horizon=8.0,
             h=1e-3,
@@ -278,7 +278,7 @@ def test_reset_excursions_within_the_bound():
     ctrl = make_controller("hong", 2, (1.0, 2.0))
     A, d_prime, c2, v1 = sampled_certificate(ctrl, GAINS, 200)
     sim = simulate(
-        make_loop("theorem3", ctrl, lam=3.0),
+        make_loop("theorem3", ctrl, time_scale=3.0),
         sphere_initial_conditions(2, (0.5, 2.0), 3, seed=9),
         horizon=4.0,
         h=1e-3,
@@ -295,7 +295,7 @@ def test_lambda_bisection_brackets_the_empirical_scale():
     ctrl = make_controller("hong", 1, (1.5,))
     z0 = sphere_initial_conditions(1, (0.5, 2.0), 3, seed=3)
     search = bisect_lambda(
-        lambda lam: make_loop("prop1", ctrl, lam),
+        lambda time_scale: make_loop("prop1", ctrl, time_scale),
         z0,
         lam0=4.0,
         lam_min=0.01,
@@ -357,7 +357,7 @@ def test_simulate_to_json_reports_every_loop():
         (dict(kind="prop1"), "`scenario` is required"),
         (dict(kind="host", scenario=paper_scenario()), "`scenario` must be None"),
         (dict(kind="host", reset_period=1.0), "`reset_period`"),
-        (dict(kind="host", lam=0.0), "`lam`"),
+        (dict(kind="host", time_scale=0.0), "`time_scale`"),
     ],
 )
 def test_bad_loops(kwargs, match):

@@ -256,7 +256,7 @@ def test_host_loop_with_the_synthesised_V1_respects_its_certified_envelope(order
         progress=False,
     )
     root = certificate_root(sim, t1.A)
-    envelope = check_envelope(sim.t, root, d_prime=t1.d_certified, lam=1.0, floor=20 * h)
+    envelope = check_envelope(sim.t, root, d_prime=t1.d_certified, time_scale=1.0, floor=20 * h)
     assert np.all(root[0] > 0) and envelope.ok.all(), envelope.worst
     assert converged(sim, tol=1e-3).all()
 

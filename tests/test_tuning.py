@@ -39,7 +39,7 @@ def test_the_sweeps_lambda0_at_a_decay_is_the_checks_lambda0_there():
     for f in (0.05, 0.2):
         i = sweep.fractions.index(f)
         assert sweep.prop1.lambda0[i] == pytest.approx(_check(*GOOD, fraction=f).prop1.lambda0, rel=1e-9)
-    finite = [lam for lam in sweep.prop1.lambda0 if lam is not None]
+    finite = [time_scale for time_scale in sweep.prop1.lambda0 if time_scale is not None]
     assert finite == sorted(finite)  # lambda0 grows with d'
     assert sweep.prop1.best_fraction == sweep.fractions[0]
 
@@ -120,8 +120,8 @@ def test_the_pareto_front_is_not_dominated(tuned):
     front = tuned.pareto["front"]
     points = tuned.pareto["points"]
     assert front and set(map(tuple, front)) <= set(map(tuple, points))
-    for m, lam in front:
-        assert not any(pm > m and pl < lam for pm, pl in points)
+    for m, time_scale in front:
+        assert not any(pm > m and pl < time_scale for pm, pl in points)
 
 
 def test_the_simulated_perturbed_plant_stays_within_the_certificate(tuned):
@@ -182,6 +182,6 @@ def test_tune_confirm_simulates_the_returned_tuning_on_the_perturbed_plant(tuned
     path = tmp_path / "t.json"
     code = main(["tune", "--order", "2", "--z0", "1,-1", "--confirm", "--workers", "1", "--json", str(path)])
     out = json.loads(path.read_text())["confirmation"]
-    assert code == 0 and out["lam"] == tuned.certified.lambda0
+    assert code == 0 and out["time_scale"] == tuned.certified.lambda0
     assert out["trajectories"] == 2 * out["initial_states"] and out["converged"] and out["envelope_ok"]
     assert f"{out['converged_count']}/{out['trajectories']} trajectories converged" in capsys.readouterr().out

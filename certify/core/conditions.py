@@ -162,10 +162,10 @@ def flow_inequality(h, A: float, decay: float, perturbation: Perturbation = Pert
 # -- plant-level numbers (docs/theory.md §3-5) ------------------------------------------------------------
 
 
-def theorem3_drift(plant: PlantBounds, kI: float, v1: float, reset_period: float, lam: float = 1.0) -> float:
+def theorem3_drift(plant: PlantBounds, kI: float, v1: float, reset_period: float, time_scale: float = 1.0) -> float:
     """``(phibar + kI v1 h gammabar / gamma_d) / lambda``: the coefficient of ``|d_xi W|`` in (F) at scale
     ``lambda`` (paper (9) with ``gammabar``, which the paper's ``lambda0`` omits, docs/theory.md §9.5)."""
-    return (plant.phibar + kI * v1 * reset_period * plant.gammabar / plant.gamma_d) / lam
+    return (plant.phibar + kI * v1 * reset_period * plant.gammabar / plant.gamma_d) / time_scale
 
 
 def prop1_Phi(plant: PlantBounds) -> float:
@@ -186,7 +186,7 @@ def reset_margin(decay: float, c2: float, plant: PlantBounds, kI: float, v1: flo
     return share * decay - c2 * reset_jump(plant, kI, v1)
 
 
-def settling_time_bound(root0, decay: float, lam: float = 1.0):
+def settling_time_bound(root0, decay: float, time_scale: float = 1.0):
     """``T <= 3 W(x0)^{1/3} / (d' lambda)`` from ``root0 = W(x0)^{1/3}`` of the scaled initial extended state
     (integrating ``Wdot <= -d' W^{2/3}`` in scaled time, docs/theory.md §2-3); elementwise on arrays."""
-    return 3 * root0 / (decay * lam)
+    return 3 * root0 / (decay * time_scale)

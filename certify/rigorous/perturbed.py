@@ -56,11 +56,11 @@ def certify_theorem2(
         holds, phi_cert = m.lower > 0, m.lower
     status = Status.CERTIFIED if holds else Status.REFUTED if m.outcome is Outcome.REFUTED else Status.UNCERTIFIED
     ok = status is Status.CERTIFIED
-    lam = plant.phibar / phi_cert if ok else None
+    time_scale = plant.phibar / phi_cert if ok else None
     bound = None
     if ok and initial_state is not None:
-        scale = lam if lam > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
-        bound = initial_settling_bound(problem, t1.A, decay, z0=initial_state, lam=scale)
+        scale = time_scale if time_scale > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
+        bound = initial_settling_bound(problem, t1.A, decay, z0=initial_state, time_scale=scale)
     out = replace(
         t2,
         status=status,
@@ -68,13 +68,15 @@ def certify_theorem2(
         phi_star_sampled=t2.phi_star,
         lambda0_sampled=t2.lambda0,
         phi_star_certified=phi_cert if ok else None,
-        lambda0_certified=lam,
+        lambda0_certified=time_scale,
         phi_star=phi_cert if ok else t2.phi_star,
-        lambda0=lam if ok else t2.lambda0,
+        lambda0=time_scale if ok else t2.lambda0,
         c2=c2[0] if c2[0] is not None else t2.c2,
         phi_star_paper=(t1.d_certified - decay) / c2[0] if ok and c2[0] else t2.phi_star_paper,
         settling_time_bound=bound if ok else t2.settling_time_bound,
-        settling_time_lambda=(lam if lam and lam > 0 else 1.0) if ok and bound is not None else t2.settling_time_lambda,
+        settling_time_lambda=(time_scale if time_scale and time_scale > 0 else 1.0)
+        if ok and bound is not None
+        else t2.settling_time_lambda,
         proofs=(rec, rec_c2),
     )
     return out, c2
@@ -116,10 +118,10 @@ def certify_theorem3(
         SignClaim(0.0),
     )
     proofs.append(rec_l)
-    lam = 1 / ml.lower if ml.lower > 0 else None
+    time_scale = 1 / ml.lower if ml.lower > 0 else None
     margin = reset_margin(decay, c2[0], plant, kI=gains.kI, v1=v1_cert) if c2[0] is not None else None
     best_margin = reset_margin(decay, c2[1], plant, kI=gains.kI, v1=v1_lo) if None not in (c2[1], v1_lo) else None
-    if margin is not None and margin > 0 and lam is not None:
+    if margin is not None and margin > 0 and time_scale is not None:
         status, reason = Status.CERTIFIED, ""
     elif best_margin is not None and best_margin <= 0:
         status = Status.REFUTED
@@ -135,8 +137,8 @@ def certify_theorem3(
         delta0=delta0,
         delta0_certified=delta0,
         delta_gamma=2 * delta0 / (1 + delta0),
-        lambda0_certified=lam if ok else None,
-        lambda0=lam if lam is not None else t3.lambda0,
+        lambda0_certified=time_scale if ok else None,
+        lambda0=time_scale if time_scale is not None else t3.lambda0,
         reset_margin=margin if margin is not None else t3.reset_margin,
         reason=reason,
         proofs=tuple(proofs),
@@ -169,15 +171,15 @@ def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2:
         SignClaim(0.0),
     )
     ok = mp.lower > 0
-    lam = prop1_Phi(plant) / mp.lower if ok else None
+    time_scale = prop1_Phi(plant) / mp.lower if ok else None
     return replace(
         pr,
         status=Status.CERTIFIED if ok else Status.UNCERTIFIED,
         delta0=m.lower,
         delta0_certified=m.lower,
         Phi_star=mp.lower if ok else pr.Phi_star,
-        lambda0_certified=lam,
-        lambda0=lam if ok else pr.lambda0,
+        lambda0_certified=time_scale,
+        lambda0=time_scale if ok else pr.lambda0,
         reason="" if ok else "Phi* > 0 was not proved",
         proofs=(rec, rec_p),
         **common,

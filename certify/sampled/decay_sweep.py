@@ -46,7 +46,7 @@ def _ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
 def initial_roots(problem: Problem, A: float, z0, lams: np.ndarray, xi_bound: float) -> np.ndarray:
     """``max W(D_lambda z0, xi0)^{1/3}`` over ``|xi0| <= xi_bound`` for each ``lambda`` of ``lams`` (``W`` is
     convex in ``xi``: the maximum is at an end)."""
-    scale = np.array([problem.controller.weights.time_scaling(lam) for lam in lams])
+    scale = np.array([problem.controller.weights.time_scaling(time_scale) for time_scale in lams])
     y = np.asarray(z0, dtype=float)[None, :] * scale
     roots = []
     for xi0 in (-xi_bound, xi_bound):
@@ -55,15 +55,15 @@ def initial_roots(problem: Problem, A: float, z0, lams: np.ndarray, xi_bound: fl
     return np.maximum(*roots)
 
 
-def _at_lambda(problem, A, fractions, d, lam, z0, xi_bound, K, offset, divisor):
+def _at_lambda(problem, A, fractions, d, time_scale, z0, xi_bound, K, offset, divisor):
     """Settling-time and control bounds at each fraction's ``lambda0`` (``None`` where it is undefined)."""
-    ok = np.isfinite(lam) & (lam > 0)
-    settle, control = [None] * len(lam), [None] * len(lam)
+    ok = np.isfinite(time_scale) & (time_scale > 0)
+    settle, control = [None] * len(time_scale), [None] * len(time_scale)
     if z0 is None or not ok.any():
         return tuple(settle), tuple(control)
-    roots = initial_roots(problem, A, z0, lams=lam[ok], xi_bound=xi_bound)
+    roots = initial_roots(problem, A, z0, lams=time_scale[ok], xi_bound=xi_bound)
     for j, i in enumerate(np.flatnonzero(ok)):
-        settle[i] = float(3 * roots[j] / (fractions[i] * d * lam[i]))
+        settle[i] = float(3 * roots[j] / (fractions[i] * d * time_scale[i]))
         control[i] = None if K is None else float(K * roots[j] / divisor + offset)
     return tuple(settle), tuple(control)
 
@@ -74,15 +74,15 @@ def _span(low: float, high: float) -> tuple | None:
     return (max(float(low), 0.0), high) if high > low else None
 
 
-def _theorem(name, fractions, span, delta0, lam, bounds, reason) -> TheoremSweep:
+def _theorem(name, fractions, span, delta0, time_scale, bounds, reason) -> TheoremSweep:
     holds = np.zeros(len(fractions), bool) if span is None else (fractions > span[0]) & (fractions < span[1])
-    lam = np.where(holds, lam, np.inf)
-    best = float(fractions[int(np.argmin(lam))]) if np.isfinite(lam).any() else None
+    time_scale = np.where(holds, time_scale, np.inf)
+    best = float(fractions[int(np.argmin(time_scale))]) if np.isfinite(time_scale).any() else None
     return TheoremSweep(
         name,
         holds_for=span,
         delta0=tuple(None if x is None else float(x) for x in delta0),
-        lambda0=tuple(float(x) if np.isfinite(x) else None for x in lam),
+        lambda0=tuple(float(x) if np.isfinite(x) else None for x in time_scale),
         settling_time_bound=bounds[0],
         control_bound=bounds[1],
         best_fraction=best,
@@ -162,14 +162,14 @@ def _theorem2_sweep(*, problem, h, A, f, d, beta, w23, initial_state, tau, K):
         A,
         f,
         d=d,
-        lam=lam2,
+        time_scale=lam2,
         z0=initial_state,
         xi_bound=xi2,
         K=K2,
         offset=xi2 / plant.gamma_m,
         divisor=plant.gamma_m,
     )
-    return _theorem("theorem2", f, _span(0.0, 1.0), delta0=[None] * len(f), lam=lam2, bounds=bounds2, reason="")
+    return _theorem("theorem2", f, _span(0.0, 1.0), delta0=[None] * len(f), time_scale=lam2, bounds=bounds2, reason="")
 
 
 def _theorem3_sweep(*, problem, h, A, f, d, beta, w23, initial_state, D, c2, v1, reset_period):
@@ -187,7 +187,7 @@ def _theorem3_sweep(*, problem, h, A, f, d, beta, w23, initial_state, D, c2, v1,
     span3 = _span(f_R, f_F)
     bounds3 = ((None,) * len(f), (None,) * len(f))  # resets re-excite the state: no W(x0) envelope
     why3 = "" if span3 else _theorem3_reason(f_F, f_R)
-    return _theorem("theorem3", f, span3, delta0=delta3, lam=lam3, bounds=bounds3, reason=why3), f_R, f_F
+    return _theorem("theorem3", f, span3, delta0=delta3, time_scale=lam3, bounds=bounds3, reason=why3), f_R, f_F
 
 
 def _prop1_sweep(*, problem, h, A, f, d, beta, w23, initial_state, D, K):
@@ -219,7 +219,7 @@ def _prop1_sweep(*, problem, h, A, f, d, beta, w23, initial_state, D, K):
             A,
             f,
             d=d,
-            lam=lam_p,
+            time_scale=lam_p,
             z0=initial_state,
             xi_bound=xi_p,
             K=K,
@@ -227,4 +227,4 @@ def _prop1_sweep(*, problem, h, A, f, d, beta, w23, initial_state, D, K):
             divisor=plant.gamma_d,
         )
         why = "" if span else f"the plant's rho = {rho:.4g} is not below delta0' for any d' (docs/theory.md §5)"
-        return _theorem("prop1", f, span, delta0=delta_p, lam=lam_p, bounds=bounds_p, reason=why)
+        return _theorem("prop1", f, span, delta0=delta_p, time_scale=lam_p, bounds=bounds_p, reason=why)

@@ -42,11 +42,11 @@ def _min_ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
         return np.where(den > 0, num / den, np.inf)
 
 
-def initial_settling_bound(problem: Problem, A: float, decay: float, z0, lam: float, xi0: float = 0.0) -> float:
+def initial_settling_bound(problem: Problem, A: float, decay: float, z0, time_scale: float, xi0: float = 0.0) -> float:
     """``T <= 3 W(D_lambda z0, xi0)^{1/3} / (d' lambda)`` from the initial state ``z0`` (docs/theory.md §3)."""
-    y = np.asarray(z0, dtype=float) * problem.controller.weights.time_scaling(lam)
+    y = np.asarray(z0, dtype=float) * problem.controller.weights.time_scaling(time_scale)
     W = problem.host_at(np.append(y, xi0)[None, :]).W(A)[0]
-    return float(settling_time_bound(np.cbrt(W), decay, lam))
+    return float(settling_time_bound(np.cbrt(W), decay, time_scale))
 
 
 def sample_theorem2(
@@ -66,10 +66,10 @@ def sample_theorem2(
     i = int(np.argmin(phi))
     phi_star, c2 = float(phi[i]), float(tau.max())
     lambda0 = problem.plant.phibar / phi_star
-    bound, lam = None, None
+    bound, time_scale = None, None
     if initial_state is not None:
-        lam = lambda0 if lambda0 > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
-        bound = initial_settling_bound(problem, A, decay, z0=initial_state, lam=lam)
+        time_scale = lambda0 if lambda0 > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
+        bound = initial_settling_bound(problem, A, decay, z0=initial_state, time_scale=time_scale)
     return Theorem2(
         Status.SAMPLED,
         decay=decay,
@@ -78,7 +78,7 @@ def sample_theorem2(
         c2=c2,
         lambda0=lambda0,
         settling_time_bound=bound,
-        settling_time_lambda=lam,
+        settling_time_lambda=time_scale,
         argmin=tuple(float(x) for x in pts[i]),
     )
 

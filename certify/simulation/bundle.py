@@ -35,8 +35,8 @@ class LoopBundle:
         if first is None:
             raise InvalidParameterError("`loops` must hold at least one loop.")
         for loop in self.loops:
-            if (loop.controller, loop.lam, loop.gains) != (first.controller, first.lam, first.gains):
-                raise InvalidParameterError("`loops` must share their controller, `lam` and gains.")
+            if (loop.controller, loop.time_scale, loop.gains) != (first.controller, first.time_scale, first.gains):
+                raise InvalidParameterError("`loops` must share their controller, `time_scale` and gains.")
             if loop.kind == "theorem3":
                 raise InvalidParameterError("`loops` cannot hold the theorem3 loop (its resets are per loop).")
 

@@ -2,7 +2,7 @@
 
 The certificate's constants enter as plain numbers: ``A`` (of ``W``),
 ``d_prime`` (the decay ``Wdot <= -d' W^{2/3}`` of the perturbed loop; ``d``
-itself for the pure chain), ``lam`` (the time scale the loop runs at), and for
+itself for the pure chain), ``time_scale`` (the time scale the loop runs at), and for
 Theorem 3 ``c2 = max_S |d_xi W| / W^{2/3}`` and ``v1 = sup_S |d_r V1|``.
 
 In scaled time ``tau = lambda t``, ``Wdot <= -d' W^{2/3}`` integrates to
@@ -115,13 +115,15 @@ class EnvelopeCheck:
         return float(np.max(self.max_violation))
 
 
-def check_envelope(t: np.ndarray, root: np.ndarray, *, d_prime: float, lam: float, floor: float) -> EnvelopeCheck:
+def check_envelope(
+    t: np.ndarray, root: np.ndarray, *, d_prime: float, time_scale: float, floor: float
+) -> EnvelopeCheck:
     """The decay envelope (docs/theory.md §8 (i)) for ``root = W^{1/3}`` at times ``t`` (``(m,)``, ``(m, N)``).
 
     ``floor`` is the discretisation floor (``W^{1/3}`` of order ``lambda h`` for Euler,
     docs/theory.md §8): records from the first one at or below it are not checked.
     """
-    rate = check_positive("d_prime", d_prime) * check_positive("lam", lam) / 3
+    rate = check_positive("d_prime", d_prime) * check_positive("time_scale", time_scale) / 3
     envelope = root[0] - rate * t[:, None]
     reached = root <= floor
     first = np.where(reached.any(axis=0), np.argmax(reached, axis=0), t.size)
@@ -144,11 +146,11 @@ class SettlingCheck:
 
 
 def check_settling(
-    t: np.ndarray, z: np.ndarray, root0: np.ndarray, *, d_prime: float, lam: float, tol: float
+    t: np.ndarray, z: np.ndarray, root0: np.ndarray, *, d_prime: float, time_scale: float, tol: float
 ) -> SettlingCheck:
     """``z`` (m, N, r) in original coordinates, ``root0 = W^{1/3}`` of the scaled initial extended state (N,)."""
     observed = settling_times(t, z, tol=tol)
-    bound = settling_time_bound(root0, check_positive("d_prime", d_prime), check_positive("lam", lam))
+    bound = settling_time_bound(root0, check_positive("d_prime", d_prime), check_positive("time_scale", time_scale))
     return SettlingCheck(tol=tol, **_readonly(observed=observed, bound=bound, ok=observed <= bound))
 
 
@@ -279,22 +281,22 @@ def bisect_lambda(
         raise InvalidParameterError(f"`lam_min` must be below `lam0`, got {lam_min} >= {lam0}.")
     trials = []
 
-    def fraction(lam):
-        if measured and lam in measured:
-            trials.append((lam, float(measured[lam])))
+    def fraction(time_scale):
+        if measured and time_scale in measured:
+            trials.append((time_scale, float(measured[time_scale])))
             return trials[-1][1]
         sim = simulate(
-            make_loop(lam),
+            make_loop(time_scale),
             z0,
-            horizon=tau_horizon / lam,
-            h=tau_step / lam,
+            horizon=tau_horizon / time_scale,
+            h=tau_step / time_scale,
             method=method,
             workers=workers,
             engine=engine,
             progress=False,
         )
         f = float(np.mean(converged(sim, tol=tol)))
-        trials.append((lam, f))
+        trials.append((time_scale, f))
         return f
 
     at_lam0 = fraction(lam0) == 1.0

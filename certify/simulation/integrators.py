@@ -268,7 +268,7 @@ class Simulation:
 
     def scaled_time(self) -> np.ndarray:
         """``tau = lambda t``."""
-        return self.loop.lam * self.t
+        return self.loop.time_scale * self.t
 
 
 def simulate(

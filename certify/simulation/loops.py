@@ -73,14 +73,14 @@ class ClosedLoop:
     kind: str
     controller: object
     gains: HostGains = HostGains()
-    lam: float = 1.0
+    time_scale: float = 1.0
     scenario: Scenario | None = None
     reset_period: float | None = None
 
     def __post_init__(self):
         if self.kind not in LOOPS:
             raise InvalidParameterError(f"`kind` must be one of {', '.join(LOOPS)}, got {self.kind!r}.")
-        object.__setattr__(self, "lam", check_positive("lam", self.lam))
+        object.__setattr__(self, "time_scale", check_positive("time_scale", self.time_scale))
         if self.kind in PERTURBED and self.scenario is None:
             raise InvalidParameterError(f"`scenario` is required by the {self.kind} loop.")
         if self.kind not in PERTURBED and self.scenario is not None:
@@ -93,7 +93,7 @@ class ClosedLoop:
 
     @cached_property
     def _scale(self) -> np.ndarray:
-        return Weights(self.r).time_scaling(self.lam)
+        return Weights(self.r).time_scaling(self.time_scale)
 
     @property
     def r(self) -> int:
@@ -117,7 +117,7 @@ class ClosedLoop:
         """The instants ``n h_R / lambda`` (``n >= 1``) in ``(0, horizon]`` where ``eta`` is reset to 0."""
         if self.kind != "theorem3":
             return np.empty(0)
-        period = self.reset_period / self.lam
+        period = self.reset_period / self.time_scale
         return np.minimum(np.arange(1, math.floor(horizon / period * (1 + 1e-12)) + 1) * period, horizon)
 
     def reset(self, t, X):
@@ -142,7 +142,7 @@ class ClosedLoop:
         origin = np.logical_and.reduce([zi == 0 for zi in y])
         if np.any(origin):
             u0, drV1 = np.where(origin, 0.0, u0), np.where(origin, 0.0, drV1)
-        return u0, (-self.gains.kI * self.lam) * drV1
+        return u0, (-self.gains.kI * self.time_scale) * drV1
 
     def _input(self, u0, eta):
         """The plant input ``u`` from ``u0`` and the integral term."""
@@ -281,7 +281,7 @@ def scenario_loops(
     controller,
     *,
     gains: HostGains = HostGains(),
-    lam: float = 1.0,
+    time_scale: float = 1.0,
     perturbed: str = "prop1",
     reset_period: float | None = None,
 ) -> list[ClosedLoop]:
@@ -302,7 +302,12 @@ def scenario_loops(
     def loop(kind):
         plant = constant_gamma_scenario() if kind == "theorem2" else paper_scenario() if kind in PERTURBED else None
         return ClosedLoop(
-            kind, controller, gains, lam=lam, scenario=plant, reset_period=reset_period if kind == "theorem3" else None
+            kind,
+            controller,
+            gains,
+            time_scale=time_scale,
+            scenario=plant,
+            reset_period=reset_period if kind == "theorem3" else None,
         )
 
     return [loop(kind) for kind in kinds]

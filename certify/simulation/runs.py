@@ -58,8 +58,10 @@ def trajectory_checks(sim: Simulation, *, tol: float, A=None, d_prime=None, floo
     certified = A is not None and d_prime is not None and loop.kind not in ("pure", "theorem3")
     if certified:
         root = certificate_root(sim, A)
-        env = check_envelope(sol.t, root, d_prime=d_prime, lam=loop.lam, floor=floor_factor * loop.lam * sol.h)
-        bound = check_settling(sol.t, sim.z, root[0], d_prime=d_prime, lam=loop.lam, tol=tol)
+        env = check_envelope(
+            sol.t, root, d_prime=d_prime, time_scale=loop.time_scale, floor=floor_factor * loop.time_scale * sol.h
+        )
+        bound = check_settling(sol.t, sim.z, root[0], d_prime=d_prime, time_scale=loop.time_scale, tol=tol)
         out.update(
             settling_time_bound=bound.bound,
             settling_ok=bound.ok,
@@ -87,7 +89,7 @@ def _describe(loop: ClosedLoop, sim: Simulation, scenario: str) -> dict:
         gain_divisor=loop.gain,
         reset_period=loop.reset_period,
         method=sim.solution.method,
-        **{"lambda": loop.lam},
+        **{"lambda": loop.time_scale},
         h=sim.solution.h,
         T=sim.solution.horizon,
     )
@@ -104,7 +106,7 @@ def loop_report(
     report.update(z0=sim.z[0, 0], tol=tol, settling_time_bound=None, envelope_ok=None, max_envelope_violation=None)
     report.update({k: v[0] for k, v in checks.items()})
     if sim.loop.kind == "theorem3" and None not in (A, d_prime, c2, v1):
-        slack = floor_factor * sim.loop.lam * sim.solution.h
+        slack = floor_factor * sim.loop.time_scale * sim.solution.h
         resets = check_resets(sim, A=A, d_prime=d_prime, c2=c2, v1=v1, slack=slack)
         report["resets"] = dict(
             count=resets.times.size,
@@ -146,7 +148,7 @@ def simulate_to_json(
     gains=PAPER_EXAMPLE.gains,
     kP: float = 1.0,
     kI: float = 1.0,
-    lam: float = 1.0,
+    time_scale: float = 1.0,
     h: float = 1e-4,
     horizon: float = 20.0,
     z0=None,
@@ -176,13 +178,13 @@ def simulate_to_json(
     settling_time_bound`` (None without a certificate ``A``, ``d_prime``), ``envelope_ok``,
     ``max_envelope_violation``, ``final_abs_z``, ``max_abs_u`` and, for perturbed loops,
     ``final_u_plus_phi_over_gamma``, all for the single initial state ``z0`` (default:
-    the paper's ``(-5, 2, 4, 4)``, ``r = 4`` only). ``lam`` defaults to 1, the scale of the
+    the paper's ``(-5, 2, 4, 4)``, ``r = 4`` only). ``time_scale`` defaults to 1, the scale of the
     paper's own runs (they use the HOST feedback with no time scaling). With ``batch > 0``,
     ``monte_carlo`` summarises a seeded batch on the homogeneous spheres ``radii``
     (:func:`sphere_initial_conditions`); with ``lam0`` (perturbed loops),
     ``lambda_search`` is :func:`certify.simulation.confirmation.bisect_lambda` on that batch (or on
     ``z0``) down to ``lam_min`` (default ``lam0 / 100``), ``lambda_iterations`` bisection steps (the run
-    at ``lam`` is not repeated when ``lam0 = lam``). ``trajectories``, a list, receives the
+    at ``time_scale`` is not repeated when ``lam0 = time_scale``). ``trajectories``, a list, receives the
     :class:`Simulation` from ``z0`` of each loop (for a figure, without simulating it again). Theorem 3 runs also report
     ``resets`` when ``c2`` and ``v1`` are given. ``engine`` (see :func:`integrate`) runs the batch and the bisection's
     trials in chunks of starts.
@@ -190,7 +192,7 @@ def simulate_to_json(
     ctrl = make_controller(controller, r, gains)
     z0 = _initial_state(r, z0)
     loops = scenario_loops(
-        scenario, ctrl, gains=HostGains(kP, kI), lam=lam, perturbed=perturbed, reset_period=reset_period
+        scenario, ctrl, gains=HostGains(kP, kI), time_scale=time_scale, perturbed=perturbed, reset_period=reset_period
     )
     run = dict(horizon=horizon, h=h, method=method, progress=progress)
     cert = dict(tol=tol, A=A, d_prime=d_prime, floor_factor=floor_factor)
@@ -204,11 +206,13 @@ def simulate_to_json(
         if trajectories is not None:
             trajectories.append(sim)
         report = loop_report(sim, scenario=scenario, c2=c2, v1=v1, **cert)
-        measured = {lam: float(bool(report["converged"]))}  # the fraction converged at lam, on the search's batch
+        measured = {
+            time_scale: float(bool(report["converged"]))
+        }  # the fraction converged at time_scale, on the search's batch
         if mc is not None:
             checks = trajectory_checks(simulate(loop, mc, workers=workers, engine=engine, **run), **cert)
             report["monte_carlo"] = dict(radii=list(radii), seed=seed, **_batch_summary(checks))
-            measured = {lam: float(np.mean(checks["converged"]))}
+            measured = {time_scale: float(np.mean(checks["converged"]))}
         if lam0 is not None and loop.scenario is not None:
             starts = z0 if mc is None else mc
             report["lambda_search"] = _lambda_search(
@@ -231,12 +235,12 @@ def _lambda_search(loop, starts, *, lam0, lam_min, measured, horizon, h, tol, it
     """:func:`~certify.simulation.confirmation.bisect_lambda` from ``lam0`` down to ``lam_min`` (default
     ``lam0 / 100``) on ``starts``, in the loop's scaled time; its JSON record."""
     search = bisect_lambda(
-        lambda s: replace(loop, lam=s),
+        lambda s: replace(loop, time_scale=s),
         starts,
         lam0=lam0,
         lam_min=lam0 / 100 if lam_min is None else lam_min,
-        tau_horizon=horizon * loop.lam,
-        tau_step=h * loop.lam,
+        tau_horizon=horizon * loop.time_scale,
+        tau_step=h * loop.time_scale,
         tol=tol,
         iterations=iterations,
         method=method,
@@ -264,7 +268,7 @@ def write_paper_data(
     *,
     controllers=("hong", "modified-hong", "modified-hong-v"),
     perturbed: str = "prop1",
-    lam: float = 1.0,
+    time_scale: float = 1.0,
     h: float = 1e-4,
     horizon: float = 20.0,
     record_every: int = 10,
@@ -281,7 +285,7 @@ def write_paper_data(
     controllers; with ``progress``, one line per finished controller on stderr (a bar on a terminal).
     """
     directory = Path(directory)
-    controllers, loop_options = tuple(controllers), dict(lam=lam, perturbed=perturbed)
+    controllers, loop_options = tuple(controllers), dict(time_scale=time_scale, perturbed=perturbed)
     runs = {
         name: list(
             zip(
@@ -303,7 +307,7 @@ def write_paper_data(
         else:
             sims = simulate_bundle(loops, PAPER_EXAMPLE.z0, **options)
         return [
-            _save_run(directory, name, run, sim=sim, lam=lam, h=h, method=method, tol=tol)
+            _save_run(directory, name, run, sim=sim, time_scale=time_scale, h=h, method=method, tol=tol)
             for (run, _), sim in zip(runs[name], sims)
         ]
 
@@ -316,7 +320,9 @@ def write_paper_data(
         return [rep for reps in fork_map(task, len(controllers), check_workers(workers), done) for rep in reps]
 
 
-def _save_run(directory: Path, name: str, run: str, sim: Simulation, lam: float, h: float, method: str, tol: float):
+def _save_run(
+    directory: Path, name: str, run: str, sim: Simulation, time_scale: float, h: float, method: str, tol: float
+):
     """Write one paper run to ``<name>_<run>.npz`` and return its :func:`loop_report`."""
     loop = sim.loop
     nan = np.full(sim.t.shape, np.nan)
@@ -333,7 +339,7 @@ def _save_run(directory: Path, name: str, run: str, sim: Simulation, lam: float,
         controller=name,
         gains=PAPER_EXAMPLE.gains,
         z0=PAPER_EXAMPLE.z0,
-        lam=lam,
+        time_scale=time_scale,
         h=h,
         method=method,
     )

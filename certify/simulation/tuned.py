@@ -48,7 +48,7 @@ def perturbation_scenario(plant: PlantBounds, theta_gamma: float, theta_phi: flo
 def confirm_tuning(
     result: CheckResult,
     theorem: str,
-    lam: float,
+    time_scale: float,
     plant: PlantBounds,
     *,
     initial_state=None,
@@ -61,7 +61,7 @@ def confirm_tuning(
     seed: int = 0,
     workers: int = 2,
 ) -> dict:
-    """Simulate the loop of ``theorem`` with the tuning of ``result`` at scale ``lam`` on ``plant``.
+    """Simulate the loop of ``theorem`` with the tuning of ``result`` at scale ``time_scale`` on ``plant``.
 
     ``phases``: phase pairs drawn with ``seed``; ``steps_per_unit``: Euler steps per unit of scaled time
     (``h = 1 / (steps_per_unit lambda)``); ``horizon``: in original time. **Returns:** a JSON-ready summary
@@ -76,22 +76,26 @@ def confirm_tuning(
         z0 = np.vstack([np.asarray(initial_state, dtype=float), z0])
     rng = np.random.default_rng(seed)
     angles = rng.uniform(0, 2 * np.pi, size=(phases, 2))
-    h = 1.0 / (steps_per_unit * lam)
+    h = 1.0 / (steps_per_unit * time_scale)
     T = horizon
 
     def task(i):
         loop = ClosedLoop(
-            LOOP_OF[theorem], controller, gains, lam=lam, scenario=perturbation_scenario(plant, *angles[i])
+            LOOP_OF[theorem],
+            controller,
+            gains,
+            time_scale=time_scale,
+            scenario=perturbation_scenario(plant, *angles[i]),
         )
         sim = simulate(loop, z0, horizon=T, h=h, progress=False)
         checks = trajectory_checks(sim, tol=tol, A=A, d_prime=d_prime)
         return {k: np.asarray(v) for k, v in checks.items()}
 
     runs = fork_map(task, phases, workers)
-    return _summary(runs, angles, lam, h, T, tol, z0, initial_state is not None)
+    return _summary(runs, angles, time_scale, h, T, tol, z0, initial_state is not None)
 
 
-def _summary(runs, angles, lam, h, T, tol, z0, with_initial) -> dict:
+def _summary(runs, angles, time_scale, h, T, tol, z0, with_initial) -> dict:
     def all_of(key):
         return bool(all(np.all(run[key]) for run in runs if key in run))
 
@@ -104,7 +108,7 @@ def _summary(runs, angles, lam, h, T, tol, z0, with_initial) -> dict:
         trajectories=int(len(z0) * len(runs)),
         initial_states=int(len(z0)),
         phases=[list(map(float, a)) for a in angles],
-        lam=float(lam),
+        time_scale=float(time_scale),
         h=float(h),
         horizon=float(T),
         tolerance=tol,

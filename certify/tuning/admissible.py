@@ -140,7 +140,7 @@ class Tuning:
         return None if self.certified is None else self.certified.kI
 
     @property
-    def lam(self):
+    def time_scale(self):
         return None if self.certified is None else self.certified.lambda0
 
     @property

@@ -98,7 +98,11 @@ def reduce(candidate: Candidate, result: CheckResult) -> Evaluation:
     rho = candidate.plant.rho
     best = {t: b for t in THEOREMS if (b := _best(sweep, t))}
     p = sweep.prop1
-    trade = tuple((dp - rho, lam) for dp, lam in zip(p.delta0, p.lambda0) if lam is not None and dp is not None)
+    trade = tuple(
+        (dp - rho, time_scale)
+        for dp, time_scale in zip(p.delta0, p.lambda0)
+        if time_scale is not None and dp is not None
+    )
     return Evaluation(
         candidate,
         True,

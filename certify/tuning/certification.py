@@ -92,11 +92,11 @@ def control_gain(result: CheckResult, plant, seconds: float, workers: int) -> fl
     return float(-m.lower) if np.isfinite(m.lower) else None
 
 
-def _bounds(result: CheckResult, theorem: str, lam, z0, plant, K) -> tuple[float | None, float | None]:
+def _bounds(result: CheckResult, theorem: str, time_scale, z0, plant, K) -> tuple[float | None, float | None]:
     """The settling-time bound ``3 W0^{1/3} / (d' lambda)`` and the bound ``K W0^{1/3} / g + offset`` on
     ``|u|`` at ``lambda``, with ``W0`` the largest ``W`` over the initial ``xi`` the plant allows."""
     sweep = result.decay_sweep
-    if z0 is None or lam is None or theorem == "theorem3" or sweep is None:
+    if z0 is None or time_scale is None or theorem == "theorem3" or sweep is None:
         return None, None
     A, decay = result.theorem1.A, getattr(result, theorem).decay
     if theorem == "prop1":
@@ -105,9 +105,9 @@ def _bounds(result: CheckResult, theorem: str, lam, z0, plant, K) -> tuple[float
         phi_M = plant.phi_M or 0.0
         xi, divisor, offset = phi_M, plant.gamma_m, phi_M / plant.gamma_m
     problem = Problem(lyapunov_controller(result), HostGains(result.input["kP"], result.input["kI"]), plant)
-    root = float(initial_roots(problem, A, z0, lams=np.array([lam]), xi_bound=xi)[0])
+    root = float(initial_roots(problem, A, z0, lams=np.array([time_scale]), xi_bound=xi)[0])
     control = None if theorem == "theorem2" and plant.phi_M is None else K * root / divisor + offset
-    return 3 * root / (decay * lam), control
+    return 3 * root / (decay * time_scale), control
 
 
 def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_left: float) -> Certified:
@@ -138,12 +138,14 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
     def outcome(result, status, reason=""):
         th = getattr(result, theorem)
         ok = status in ("certified", "sampled")
-        lam = (th.lambda0_certified if status == "certified" else th.lambda0) if ok else None
+        time_scale = (th.lambda0_certified if status == "certified" else th.lambda0) if ok else None
         K, how = (result.decay_sweep.control_gain, "sampled") if result.decay_sweep else (None, "")
         if ok and status == "certified" and c.initial_state is not None and theorem != "theorem3":
             proved_K = control_gain(result, c.plant, per_constant, options.workers or 2)
             K, how = (proved_K, "certified") if proved_K is not None else (K, "sampled (its proof gave no bound)")
-        settle, control = _bounds(result, theorem, lam, z0=c.initial_state, plant=c.plant, K=K) if ok else (None, None)
+        settle, control = (
+            _bounds(result, theorem, time_scale, z0=c.initial_state, plant=c.plant, K=K) if ok else (None, None)
+        )
         return Certified(
             theorem,
             c.gains,
@@ -153,7 +155,7 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
             decay_fraction=fraction,
             holds=ok,
             status=status,
-            lambda0=lam,
+            lambda0=time_scale,
             lambda0_sampled=lam_sampled,
             delta0=th.delta0 if theorem != "theorem2" else None,
             settling_time_bound=settle,

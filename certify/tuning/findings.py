@@ -100,8 +100,8 @@ def pareto_front(evaluations) -> dict:
     robustness margin, a smaller time scale."""
     points = sorted({e.trade[0] for e in evaluations if e.trade}, key=lambda p: (-p[0], p[1]))
     front, best = [], np.inf
-    for margin, lam in points:  # by decreasing margin: a point is on the front if its lambda0 is a new low
-        if lam < best:
-            front.append((margin, lam))
-            best = lam
+    for margin, time_scale in points:  # by decreasing margin: a point is on the front if its lambda0 is a new low
+        if time_scale < best:
+            front.append((margin, time_scale))
+            best = time_scale
     return dict(points=[list(p) for p in points], front=[list(p) for p in front], theorem="prop1")
