@@ -28,11 +28,11 @@ EXIT_OK, EXIT_ERROR, EXIT_REFUTED = 0, 1, 2
 
 def _plant(args) -> PlantBounds:
     return PlantBounds(
-        gamma_m=args.gamma_min,
-        gamma_M=args.gamma_max,
-        gammabar=args.gamma_dot_max,
-        phibar=args.phi_dot_max,
-        phi_M=args.phi_max,
+        gamma_m=args.gamma_m,
+        gamma_M=args.gamma_M,
+        gammabar=args.gammabar,
+        phibar=args.phibar,
+        phi_M=args.phi_M,
     )
 
 

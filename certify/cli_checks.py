@@ -16,17 +16,18 @@ def _count(option: str, values, r: int, symbol: str) -> None:
 
 
 def _check_plant(args) -> None:
-    if args.gamma_min > args.gamma_max:
-        raise UsageError(f"`--gamma-min` must not exceed `--gamma-max`, got {args.gamma_min:g} > {args.gamma_max:g}")
+    if args.gamma_m > args.gamma_M:
+        raise UsageError(f"`--gamma-min` must not exceed `--gamma-max`, got {args.gamma_m:g} > {args.gamma_M:g}")
 
 
 def _check_simulate(args) -> None:
-    p = PAPER_PLANT
-    paper = dict(gamma_min=p.gamma_m, gamma_max=p.gamma_M, gamma_dot_max=p.gammabar, phi_dot_max=p.phibar)
-    for dest, value in dict(paper, phi_max=p.phi_M).items():
-        if getattr(args, dest) != value:
+    options = {"--gamma-min": "gamma_m", "--gamma-max": "gamma_M", "--gamma-dot-max": "gammabar"}
+    options |= {"--phi-dot-max": "phibar", "--phi-max": "phi_M"}
+    for option, field in options.items():
+        value = getattr(PAPER_PLANT, field)
+        if getattr(args, field) != value:
             raise UsageError(
-                f"`--{dest.replace('_', '-')}` must be the paper's {value:g} for `simulate`: it runs the paper's "
+                f"`{option}` must be the paper's {value:g} for `simulate`: it runs the paper's "
                 "perturbations phi = sin t, gamma = 3 + sin(t/2)/2"
             )
     if args.gains is None:

@@ -109,12 +109,15 @@ def _gains(g, option: str, text: str, shown: str, **kw) -> None:
 
 
 def _add_plant(g) -> None:
+    """The plant's bounds, stored under :class:`~controllers.plants.PlantBounds`' own names."""
     p = PAPER_PLANT
-    _number(g, "--gamma-min", POSITIVE, default=p.gamma_m, text="gamma_m <= gamma, at most --gamma-max")
-    _number(g, "--gamma-max", POSITIVE, default=p.gamma_M, text="gamma <= gamma_M, at least --gamma-min")
-    _number(g, "--gamma-dot-max", NONNEGATIVE, default=p.gammabar, text="gammabar >= |gamma'|")
-    _number(g, "--phi-dot-max", NONNEGATIVE, default=p.phibar, text="phibar >= |phi'|")
-    _number(g, "--phi-max", NONNEGATIVE, default=p.phi_M, text="phi_M >= |phi| (Proposition 1)")
+    _number(g, "--gamma-min", POSITIVE, default=p.gamma_m, text="gamma_m <= gamma, at most --gamma-max", dest="gamma_m")
+    _number(
+        g, "--gamma-max", POSITIVE, default=p.gamma_M, text="gamma <= gamma_M, at least --gamma-min", dest="gamma_M"
+    )
+    _number(g, "--gamma-dot-max", NONNEGATIVE, default=p.gammabar, text="gammabar >= |gamma'|", dest="gammabar")
+    _number(g, "--phi-dot-max", NONNEGATIVE, default=p.phibar, text="phibar >= |phi'|", dest="phibar")
+    _number(g, "--phi-max", NONNEGATIVE, default=p.phi_M, text="phi_M >= |phi| (Proposition 1)", dest="phi_M")
 
 
 def _add_dask(g, what: str) -> None:

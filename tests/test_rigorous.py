@@ -142,3 +142,19 @@ def test_certified_constants_do_not_depend_on_an_optimistic_sampled_estimate():
     assert t1.status is Status.CERTIFIED and t1.d_certified == honest.theorem1.d_certified <= sampled.theorem1.d
     for proof in (h1.proofs[-1], t1.proofs[-1]):
         assert proof.bound <= proof.best and proof.gap <= options.gap + 1e-12
+
+
+def test_a_refutation_at_order_one_names_its_point():
+    """At r = 1 the sphere is two points, each a chart of no parameters: a refuted claim still says where
+    (the summary once failed with a point of None)."""
+    res = certify_tuning(
+        1,
+        "hong",
+        [0.5],
+        kI=0.72,
+        options=CheckOptions(samples=200, seed=1),
+        rigor=RigorOptions(seconds=5.0, claims=(("c", 2.18),)),
+    )
+    refuted = [p for p in res.hypotheses.H1.proofs if p.outcome == "refuted"]
+    assert res.hypotheses.H1.status == Status.REFUTED and refuted
+    assert all(p.point is not None and len(p.point) == 1 and abs(p.point[0]) == 1.0 for p in refuted)

@@ -144,8 +144,9 @@ class Prover:
         return m
 
     def point_of(self, objective: ConstantObjective, m: Minimum) -> tuple | None:
-        """The point of ``R^r`` or ``R^{r+1}`` where ``m``'s best value was attained."""
-        if not m.point:
+        """The point of ``R^r`` or ``R^{r+1}`` where ``m``'s best value was attained (a chart of no parameters,
+        as at ``r = 1``, is one point)."""
+        if not m.chart:
             return None
         chart = next(c for c in objective.charts() if c.label == m.chart)
         return tuple(float(x) for x in chart.point(np.asarray(m.point)))

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from reports.model import plain
+from dataclasses import asdict
+
+from certify.core.results import plain
 
 from .admissible import Tuning
 
@@ -58,14 +60,7 @@ def tuning_to_dict(t: Tuning) -> dict:
             theorem_name=THEOREM_NAMES.get(t.theorem),
             message=t.message,
             objective=t.objective,
-            plant=dict(
-                gamma_m=plant.gamma_m,
-                gamma_M=plant.gamma_M,
-                gamma_dot_max=plant.gammabar,
-                phi_dot_max=plant.phibar,
-                phi_max=plant.phi_M,
-                rho=plant.rho,
-            ),
+            plant=dict(asdict(plant), rho=plant.rho),  # PlantBounds' own names, as in a check's input
             **found,
             stronger=[dict(theorem=name, name=THEOREM_NAMES[name], reason=why) for name, why in t.stronger],
             reset_condition=t.reset,
