@@ -91,6 +91,15 @@ def test_no_function_is_longer_than_80_lines():
     assert not long, long
 
 
+def test_no_call_passes_more_than_four_positional_arguments():
+    many = []
+    for name, path in _modules().items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and sum(not isinstance(a, ast.Starred) for a in node.args) > 4:
+                many.append(f"{name}:{node.lineno} {ast.unparse(node.func)}")
+    assert not many, many
+
+
 def test_no_import_cycle_even_through_lazy_imports():
     modules = _modules()
     graph = {name: _runtime_imports(name, path, modules) for name, path in modules.items()}

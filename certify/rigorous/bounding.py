@@ -113,7 +113,9 @@ def bounds_and_axes(
     rows = np.arange(n) if target is None else np.flatnonzero(~(natural >= target))
     if len(rows):
         low = natural.copy()
-        low[rows], smear[rows] = _first_order(objective, chart, lo[rows], hi[rows], form, target, den is not None)
+        low[rows], smear[rows] = _first_order(
+            objective, chart, lo[rows], hi[rows], form=form, target=target, quotient=den is not None
+        )
         low[rows] = np.maximum(low[rows], natural[rows])
     return low, split_axes(smear, lo, hi, split)
 

@@ -103,7 +103,14 @@ class Search:
         best = (float(meta["best"][0]), tuple(meta["best"][1]), meta["best"][2])
         worst = meta.get("closed_worst") or ()
         worst = (worst[0], np.array(worst[1]), np.array(worst[2])) if worst else ()
-        return cls(leaves, float(meta["closed_min"]), best, int(meta["boxes"]), float(meta["elapsed"]), worst)
+        return cls(
+            leaves,
+            closed_min=float(meta["closed_min"]),
+            best=best,
+            boxes=int(meta["boxes"]),
+            elapsed=float(meta["elapsed"]),
+            closed_worst=worst,
+        )
 
     def close(self, level: float, keep: bool) -> None:
         """Close every open leaf whose lower bound reaches ``level``."""

@@ -92,7 +92,9 @@ def confirm_tuning(
         return {k: np.asarray(v) for k, v in checks.items()}
 
     runs = fork_map(task, phases, workers)
-    return _summary(runs, angles, time_scale, h, T, tol, z0, initial_state is not None)
+    return _summary(
+        runs, angles, time_scale=time_scale, h=h, T=T, tol=tol, z0=z0, with_initial=initial_state is not None
+    )
 
 
 def _summary(runs, angles, time_scale, h, T, tol, z0, with_initial) -> dict:

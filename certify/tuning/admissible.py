@@ -239,7 +239,7 @@ def admissible_tuning(
     finally:
         if pool is not None:
             pool.close()
-    return _certify(evaluations, runs, levels, plant, options, clock)
+    return _certify(evaluations, runs, levels, plant=plant, options=options, clock=clock)
 
 
 def _synthesised(evaluations, target: str, options: TuningOptions, mapper) -> list[Evaluation]:
