@@ -324,12 +324,13 @@ def _simulate(b: Builder) -> None:
 
 def _paper(b: Builder) -> None:
     b.output("--out", "report", p=0.9)
-    b.number("--samples", SAMPLES, 100, 300)
-    b.number("--time-budget", POSITIVE, 0.1, 1)
-    b.number("--tuning-budget", POSITIVE, 0.1, 1)
-    b.number("--horizon", POSITIVE, 0.01, 0.2)
-    b.number("--step", POSITIVE, 0.005, 0.05)
-    b.number("--batch", BATCH, 0, 3)
+    # Every budget is given: with one left at its default, an example is the whole main job (minutes).
+    b.number("--samples", SAMPLES, 100, 300, always=True)
+    b.number("--time-budget", POSITIVE, 0.1, 1, always=True)
+    b.number("--tuning-budget", POSITIVE, 0.1, 1, always=True)
+    b.number("--horizon", POSITIVE, 0.01, 0.2, always=True)
+    b.number("--step", POSITIVE, 0.005, 0.05, always=True)
+    b.number("--batch", BATCH, 0, 3, always=True)
     b.flag("--strict")
     b.case.omit_command = b.chance(0.3)
 
