@@ -186,6 +186,19 @@ def _positive_part_slope(a: Interval, b: Interval, e: Fraction, positive: np.nda
 # -- |x|^a -----------------------------------------------------------------------------------------
 
 
+def _one_sided(a: Interval, b: Interval, e: Fraction, *, odd: bool):
+    """``(shape, H, finite, cases)`` for the slopes of ``|x|^e`` (``odd``: ``sig(x)^e``) from ``A`` to ``B``,
+    ``H = hull(A, B)``: the cases where ``H`` lies on one side of 0, the slopes of ``t^e`` there and at
+    ``(-A, -B)`` (mirrored: negated for the even ``|x|^e``, as they are for the odd ``sig``)."""
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    h = Interval.hull(a, b)
+    finite = _finite(h)
+    pos = finite & ((h.lo > 0) if e < 0 else (h.lo >= 0))
+    neg = finite & ((h.hi < 0) if e < 0 else (h.hi <= 0))
+    mirrored = _positive_part_slope(-a, -b, e, neg)
+    return shape, h, finite, [(pos, _positive_part_slope(a, b, e, pos)), (neg, mirrored if odd else -mirrored)]
+
+
 def pow_abs_derivative(u: Interval, e: Fraction) -> Interval:
     """Slopes of ``|x|^e`` (``e != 0``) on ``U``.
 
@@ -224,15 +237,7 @@ def pow_abs_slope(a: Interval, b: Interval, e: Fraction) -> Interval:
         return _polynomial_slope(a, b, int(e))
     if e == 1:
         return abs_slope(a, b)
-    shape = np.broadcast_shapes(a.shape, b.shape)
-    h = Interval.hull(a, b)
-    finite = _finite(h)
-    pos = finite & ((h.lo > 0) if e < 0 else (h.lo >= 0))
-    neg = finite & ((h.hi < 0) if e < 0 else (h.hi <= 0))
-    cases = [
-        (pos, _positive_part_slope(a, b, e, pos)),
-        (neg, -_positive_part_slope(-a, -b, e, neg)),
-    ]
+    shape, h, finite, cases = _one_sided(a, b, e, odd=False)
     if e > 1:
         cases.append((finite, const(e) * _safe(h, finite, 0.0).sig(e - 1)))
     elif e > 0:
@@ -275,15 +280,7 @@ def sig_slope(a: Interval, b: Interval, e: Fraction) -> Interval:
     e = Fraction(e)
     if e.denominator == 1 and e % 2 == 1:
         return _polynomial_slope(a, b, int(e))
-    shape = np.broadcast_shapes(a.shape, b.shape)
-    h = Interval.hull(a, b)
-    finite = _finite(h)
-    pos = finite & ((h.lo > 0) if e < 0 else (h.lo >= 0))
-    neg = finite & ((h.hi < 0) if e < 0 else (h.hi <= 0))
-    cases = [
-        (pos, _positive_part_slope(a, b, e, pos)),
-        (neg, _positive_part_slope(-a, -b, e, neg)),
-    ]
+    shape, h, finite, cases = _one_sided(a, b, e, odd=True)
     if e < 0:
         return _choose(shape, cases, _full((), -np.inf, np.inf))
     across = sig_derivative(h, e)
