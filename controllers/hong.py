@@ -146,6 +146,7 @@ class Levels:
     name = "hong"
     lyapunov = "hong"
     switching = False  # whether u0 jumps across z_r = v_{r-1} (docs/theory.md §7)
+    mirror_symmetric = True  # V1(-z) = V1(z), u0(-z) = -u0(z) (docs/theory.md §6.6)
 
     def __init__(self, r: int, gains):
         self.weights = Weights(r)

@@ -48,6 +48,8 @@ class LevelTerm:
     def name(self) -> str:
         return f"W_{self.k}" + (f"(l' = {', '.join(f'{g:g}' for g in self.gains)})" if self.gains else "")
 
+    even = True  # Hong's W_k, whatever its gains, is even (docs/theory.md §6.6)
+
     def spec(self) -> dict:
         return {"kind": "level", "k": self.k, "gains": list(self.gains)}
 
@@ -71,6 +73,11 @@ class Monomial:
             f"{'sig' if o else 'abs'}(z{i + 1})^{a}" for i, (a, o) in enumerate(zip(self.exponents, self.odd)) if a != 0
         ]
         return " ".join(parts)
+
+    @property
+    def even(self) -> bool:
+        """``phi(-z) = phi(z)``: an even number of ``sig`` factors (otherwise ``phi(-z) = -phi(z)``)."""
+        return sum(o for a, o in zip(self.exponents, self.odd) if a != 0) % 2 == 0
 
     def spec(self) -> dict:
         return {"kind": "monomial", "exponents": [str(a) for a in self.exponents], "odd": list(self.odd)}
@@ -197,6 +204,12 @@ class Synthesised:
 
     def __repr__(self):
         return f"Synthesised({self.base!r}, {len(self.basis)} basis functions)"
+
+    @property
+    def mirror_symmetric(self) -> bool:
+        """``V(-z) = V(z)``: the base controller's symmetry and only even basis functions with a nonzero
+        coefficient (docs/theory.md §6.6)."""
+        return self.base.mirror_symmetric and all(phi.even for phi, t in zip(self.basis, self.theta) if t != 0)
 
     def spec(self) -> dict:
         return {

@@ -136,3 +136,19 @@ def test_resume_refuses_a_file_of_another_run_or_not_a_checkpoint(tmp_path, caps
     assert main([*CHECK, "--resume", str(other)]) == 1
     assert main([*CHECK, "--checkpoint", str(other)]) == 1
     assert other.read_text() == "mine"
+
+
+def test_resume_refuses_a_checkpoint_of_another_format(tmp_path, capsys):
+    """A checkpoint of an earlier format (other charts: before the mirror half) is not resumed."""
+    ck = tmp_path / "ck.npz"
+    assert main([*CHECK, "--checkpoint", str(ck)]) == 0
+    with np.load(ck, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(str(arrays["meta"]))
+    meta["format"] = 1
+    arrays["meta"] = np.array(json.dumps(meta))
+    old = tmp_path / "old.npz"
+    np.savez(old, **arrays)
+    capsys.readouterr()
+    assert main([*CHECK, "--resume", str(old)]) == 1
+    assert "checkpoint format 1" in capsys.readouterr().err

@@ -81,7 +81,7 @@ def check_chart(task) -> dict:
     """All forms on the clusters' boxes of one chart, against 50-digit values (every point in every box of
     its cluster) and float values (more points)."""
     claim, chart_index, seed, clusters = task
-    chart = claim.charts()[chart_index]
+    chart = claim.every_chart()[chart_index]
     rng = np.random.default_rng(seed)
     f = outputs(claim, chart)
     parts = [cluster(rng, claim.controller, chart) for _ in range(clusters)]
@@ -147,8 +147,8 @@ def test_every_form_encloses_the_exact_inequalities_of_every_claim(synthesised_r
     for ctrl in controllers:
         hypotheses, (theorem1, *others) = _claims(ctrl)[:3], _claims(ctrl)[3:]
         for claim in hypotheses:
-            tasks += [(claim, k) for k in range(len(claim.charts()))]
-        charts = len(theorem1.charts())
+            tasks += [(claim, k) for k in range(len(claim.every_chart()))]
+        charts = len(theorem1.every_chart())
         tasks += [(theorem1, k) for k in range(charts)]
         # The other constants of the sphere of R^{r+1} share Theorem 1's charts, round-robin.
         tasks += [(others[k % len(others)], k) for k in range(charts)]

@@ -214,7 +214,7 @@ def test_gradient_enclosures_contain_exact_difference_quotients(mode, synthesise
     rng = np.random.default_rng(3)
     bad, count = [], 0
     for claim in _gradient_cases(synthesised_r3):
-        for chart in claim.charts()[:: 1 if claim.constant is Constant.C else 3]:
+        for chart in claim.every_chart()[:: 1 if claim.constant is Constant.C else 3]:
             f = _outputs(claim, chart)
             parts = [cluster(rng, claim.controller, chart) for _ in range(2)]
             lo, hi = (
@@ -256,7 +256,7 @@ def test_gradient_of_v1dot_stays_bounded_across_the_last_switching_surface():
     form ``-l_r |w_r|^(1 + a)``; the product ``w_r u0`` would give ``0 * inf`` gradients there."""
     ctrl = make_controller("hong", 3, [1.0, 2.0, 40.0])
     claim = ConstantObjective(Constant.C, ctrl)
-    chart = next(c for c in claim.charts() if c.axis == 0 and c.side == 1)  # zhat_1 = 1
+    chart = next(c for c in claim.every_chart() if c.axis == 0 and c.side == 1)  # zhat_1 = 1
     zhat2 = np.linspace(-0.9, 0.9, 7)
     v2 = ctrl.lower_levels((np.ones(7), zhat2, np.zeros(7)), numpy_namespace)[0][1]
     centre = np.stack([zhat2, v2], axis=1)[np.abs(v2) < 0.99]

@@ -190,7 +190,7 @@ def test_objective_lower_bounds_lie_below_the_float_values_on_chart_boxes(r, nam
     gains = HostGains(1.0 + rng.random(), 0.5 + rng.random())
     obj = ConstantObjective(constant, ctrl, gains, A=A, decay=decay)
     problem = Problem(ctrl, gains, PAPER_PLANT)
-    for chart in obj.charts():
+    for chart in obj.every_chart():
         lo, hi = _sub_box(rng, chart)
         low = lower_bound(*obj.ratio(chart, box_params(lo[None, :], hi[None, :])))[0]
         x = np.array([chart.point(p) for p in _points_in(rng, lo, hi, n=8)])

@@ -24,7 +24,8 @@ from .optimise import bounds
 
 __all__ = ["CERTIFICATE_FORMAT", "RecheckResult", "certificate_data", "recheck"]
 
-CERTIFICATE_FORMAT = 3  # 3: statements f >= bound of certified extrema (objectives), their form, leaves per chart
+CERTIFICATE_FORMAT = 4  # 4: as 3 (statements f >= bound, their form, leaves per chart), one chart of each mirror pair
+#                         for a mirror-symmetric controller (docs/theory.md §6.6)
 _BATCH = 8192
 
 

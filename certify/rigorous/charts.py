@@ -31,6 +31,9 @@ __all__ = [
     "extended_charts",
     "initial_boxes",
     "locate",
+    "mirror",
+    "mirror_params",
+    "one_of_each_mirror_pair",
     "point_params",
     "sphere_charts",
 ]
@@ -104,6 +107,28 @@ def extended_charts(r: int, switching: bool) -> list[Chart]:
     charts = [Chart(r, a, s, ChartKind.ZFACE, switching=switching) for a, s in faces]
     charts += [Chart(r, a, s, ChartKind.POLAR, side_xi=sx, switching=switching) for sx in (1, -1) for a, s in faces]
     return charts
+
+
+def mirror(chart: Chart) -> Chart:
+    """The chart of the mirror image ``x -> -x`` of ``chart``'s points: the opposite ``zhat`` face, and for a
+    polar chart the opposite ``xi`` face too (docs/theory.md §6.6)."""
+    side_xi = -chart.side_xi if chart.kind is ChartKind.POLAR else 0
+    return Chart(chart.r, chart.axis, -chart.side, chart.kind, side_xi=side_xi, switching=chart.switching)
+
+
+def mirror_params(chart: Chart, params: np.ndarray) -> np.ndarray:
+    """The parameters on :func:`mirror` ``(chart)`` of the mirror images of the points at ``params`` (rows):
+    every parameter changes sign (free ``zhat``, ``xi``, the switching parameter) except a polar chart's ``e``."""
+    out = -np.asarray(params, dtype=float)
+    if chart.kind is ChartKind.POLAR:
+        out[..., chart.r - 1] = -out[..., chart.r - 1]
+    return out + 0.0
+
+
+def one_of_each_mirror_pair(charts: list[Chart]) -> list[Chart]:
+    """The charts of ``charts`` that keep, of each pair ``chart, mirror(chart)``, the one with ``zhat`` face side
+    ``+1`` (``z`` faces) or ``xi = +1`` (polar): enough for a function with ``f(-x) = f(x)`` (§6.6)."""
+    return [c for c in charts if (c.side_xi if c.kind is ChartKind.POLAR else c.side) > 0]
 
 
 def locate(charts: list[Chart], point) -> tuple[Chart, np.ndarray] | None:

@@ -28,7 +28,7 @@ from .optimise import Minimum, Outcome, Search
 
 __all__ = ["CHECKPOINT_FORMAT", "Checkpoint", "is_checkpoint"]
 
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2  # 2: one chart of each mirror pair for a mirror-symmetric controller
 
 
 def _meta(path: Path) -> dict | None:
@@ -69,6 +69,11 @@ class Checkpoint:
         meta = _meta(path)
         if meta is None:
             raise OutputError(f"`--resume`: `{path}` is not a checkpoint written by {GENERATOR}")
+        if meta.get("format") != CHECKPOINT_FORMAT:
+            raise OutputError(
+                f"`--resume`: `{path}` has checkpoint format {meta.get('format')!r}, this version reads "
+                f"{CHECKPOINT_FORMAT}; run again without `--resume`"
+            )
         if meta.get("run") != self.run:
             raise OutputError(f"`--resume`: `{path}` was written for another run (other tuning or options)")
         with np.load(path, allow_pickle=False) as data:

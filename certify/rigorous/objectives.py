@@ -36,7 +36,7 @@ from controllers.arith.floats import mpmath_namespace
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import HostGains, HostTerms, host_terms
 
-from .charts import Chart, ChartKind, extended_charts, sphere_charts
+from .charts import Chart, ChartKind, extended_charts, one_of_each_mirror_pair, sphere_charts
 
 __all__ = ["Constant", "ConstantObjective", "Sense", "host_on", "terms_on"]
 
@@ -170,9 +170,16 @@ class ConstantObjective:
     def sense(self) -> Sense:
         return Sense.MAX if self.constant in _MAXIMA else Sense.MIN
 
-    def charts(self) -> list[Chart]:
+    def every_chart(self) -> list[Chart]:
+        """Every chart of the constant's sphere (``R^r`` or ``R^{r+1}``)."""
         r, switching = self.controller.r, self.controller.switching
         return sphere_charts(r, switching) if self.constant in _ON_R_R else extended_charts(r, switching)
+
+    def charts(self) -> list[Chart]:
+        """The charts the extremum is taken over: :meth:`every_chart`, or one of each mirror pair when the
+        controller is mirror-symmetric, since then every constant's ``f`` is even (docs/theory.md §6.6)."""
+        charts = self.every_chart()
+        return one_of_each_mirror_pair(charts) if self.controller.mirror_symmetric else charts
 
     def exact(self, chart: Chart, params) -> mpmath.mpf:
         """The minimised ``f`` at one point of ``chart`` (float parameters) in 50-digit arithmetic, with the

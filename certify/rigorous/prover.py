@@ -83,7 +83,8 @@ class Prover:
         """The sampled extremum ``point``, located on a chart and evaluated soundly: a start for ``U``."""
         if point is None:
             return None
-        found = locate(objective.charts(), point)
+        charts = objective.charts()  # one of each mirror pair for a symmetric f: the point or its image is there
+        found = locate(charts, point) or locate(charts, -np.asarray(point, dtype=float))
         if found is None:
             return None
         chart, params = found
