@@ -123,8 +123,10 @@ def default_basis(
     base: Levels, scales=(Fraction(1, 4), Fraction(1, 2), 1, 2, 4), grid=(Fraction(0), Fraction(1, 2), Fraction(1))
 ) -> tuple:
     """The default family for ``base`` (docs/theory.md §1.3): Hong's ``W_k`` with the controller's gains and
-    with virtual gains ``s l_{k-1}`` (``s`` in ``scales``), and every C^1 monomial of degree ``m`` in one or two of
-    ``z_1..z_{r-1}`` whose exponents sit on ``grid`` (fractions of their admissible range)."""
+    with virtual gains ``s l_{k-1}`` (``s`` in ``scales``), and every even C^1 monomial of degree ``m`` in one or
+    two of ``z_1..z_{r-1}`` whose exponents sit on ``grid`` (fractions of their admissible range). Odd monomials
+    are left out: the closed loop commutes with ``z -> -z``, so the even part of any ``V`` of the family keeps its
+    margin, and an even ``V`` lets the proofs cover half the sphere (docs/theory.md §1.3, §6.6)."""
     r, p, m = base.r, base.weights.p, base.exponents.degree
     n = r - 1
     if n == 0:
@@ -140,7 +142,7 @@ def default_basis(
         if any((a == 1 and not o) for a, o in zip(exps, odd) if a != 0):
             return  # |z|^1 is not C^1
         key = (exps, odd)
-        if key not in seen:
+        if Monomial(exps, odd).even and key not in seen:
             seen.add(key)
             terms.append(Monomial(exps, odd))
 

@@ -28,10 +28,12 @@ def _even_synthesised(r: int, rng) -> Synthesised:
 
 
 def _odd_synthesised(r: int) -> Synthesised:
+    """``V = W_1 + 0.5 sig(z_1)^m + W_r``: a basis with an odd monomial (the default one holds none)."""
     base = make_controller("hong", r, [1.0, 2.0, 8.0][:r])
-    basis = default_basis(base)
-    odd = next(phi for phi in basis if isinstance(phi, Monomial) and not phi.even)
-    return Synthesised(base, basis, [0.5 if phi is odd else 0.0 for phi in basis])
+    m = base.exponents.degree
+    odd = Monomial((m / base.weights.p[0],) + (0,) * (r - 2), (True,) + (False,) * (r - 2))
+    basis = (*default_basis(base)[:1], odd)
+    return Synthesised(base, basis, [1.0, 0.5])
 
 
 def _controllers(rng):
@@ -73,6 +75,12 @@ def test_mirror_params_map_chart_points_to_their_negatives():
     for chart in extended_charts(3, True) + sphere_charts(3, True):
         p = chart.lo + (chart.hi - chart.lo) * rng.random(len(chart.lo))
         assert np.allclose(mirror(chart).point(mirror_params(chart, p)), -chart.point(p), rtol=0, atol=1e-15)
+
+
+def test_the_default_synthesis_basis_is_even():
+    for r in (2, 3, 4):
+        basis = default_basis(make_controller("hong", r, [1.0, 2.0, 8.0, 40.0][:r]))
+        assert basis and all(phi.even for phi in basis)
 
 
 def test_a_synthesised_V_with_an_odd_term_is_not_even_and_keeps_every_chart():
