@@ -329,7 +329,7 @@ def minimise(
     upper: tuple[float, tuple, str] | None = None,
     max_boxes: int = 2_000_000,
     seconds: float = 120.0,
-    batch: int = 4096,
+    batch: int = 16384,
     initial: int = 64,
     split: str = "smear",
     form: str = "monotone",
