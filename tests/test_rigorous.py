@@ -158,3 +158,20 @@ def test_a_refutation_at_order_one_names_its_point():
     refuted = [p for p in res.hypotheses.H1.proofs if p.outcome == "refuted"]
     assert res.hypotheses.H1.status == Status.REFUTED and refuted
     assert all(p.point is not None and len(p.point) == 1 and abs(p.point[0]) == 1.0 for p in refuted)
+
+
+def test_no_minimisation_runs_past_the_deadline():
+    """With the deadline already passed, each proof stops after bounding its starting boxes (64 per chart, the
+    start's soundly evaluated centres): no constant is certified that needs a search, none is refuted."""
+    import time
+
+    from certify.rigorous.optimise import Outcome
+
+    result = certify_tuning(
+        2, "hong", [1.0, 2.0], options=CheckOptions(samples=5_000), rigor=RigorOptions(deadline=time.perf_counter())
+    )
+    proofs = [p for group in (result.hypotheses.H1, result.theorem1) for p in group.proofs]
+    assert proofs and all(p.boxes <= 64 * 12 for p in proofs)
+    assert all(p.outcome in (Outcome.BUDGET, Outcome.CONVERGED) for p in proofs)
+    assert result.theorem1.status is not Status.REFUTED
+    assert any(p.outcome is Outcome.BUDGET for p in proofs)

@@ -23,7 +23,7 @@ from certify.core.results import Counterexample, Proof
 from .charts import locate, point_params
 from .checkpoint import Checkpoint
 from .objectives import ConstantObjective, Sense
-from .optimise import Minimum, Outcome, SignClaim, minimise, point_upper_bound
+from .optimise import Minimum, Outcome, Search, SignClaim, minimise, point_upper_bound
 
 __all__ = ["Evidence", "Prover", "counterexample_at"]
 
@@ -55,8 +55,9 @@ def counterexample_at(problem: Problem, point, what: str, claim: str) -> Counter
 
 
 class Prover:
-    """Minimisations under one budget (``seconds``, ``max_boxes`` per constant) and relative ``gap``, their tasks
-    run by ``executor_map`` on ``workers`` processes."""
+    """Minimisations under one budget (``seconds``, ``max_boxes`` per constant, none past ``deadline``, a
+    ``time.perf_counter()`` reading) and relative ``gap``, their tasks run by ``executor_map`` on ``workers``
+    processes."""
 
     def __init__(
         self,
@@ -65,6 +66,7 @@ class Prover:
         gap: float,
         seconds: float,
         max_boxes: int,
+        deadline: float | None = None,
         keep: bool,
         executor_map: Callable,
         progress: bool,
@@ -74,6 +76,7 @@ class Prover:
     ):
         self.problem = problem
         self.gap, self.seconds, self.max_boxes, self.keep = gap, seconds, max_boxes, keep
+        self.deadline = deadline
         self.executor_map, self.workers, self.progress, self.checkpoint = executor_map, workers, progress, checkpoint
         self.evidence: list[Evidence] = []
         self.calls = 0
@@ -131,7 +134,7 @@ class Prover:
                 claim=claim,
                 upper=self._seed(objective, seed),
                 max_boxes=self.max_boxes,
-                seconds=self.seconds,
+                seconds=self._seconds(saved),
                 keep=self.keep,
                 form=self.form,
                 executor_map=self.executor_map,
@@ -143,6 +146,14 @@ class Prover:
         if cp is not None:
             cp.finished(index, key, m)
         return m
+
+    def _seconds(self, resumed: Search | None) -> float:
+        """This minimisation's budget (counted over a ``resumed`` search's earlier runs): ``seconds``, and no more
+        than is left before the deadline."""
+        if self.deadline is None:
+            return self.seconds
+        spent = resumed.elapsed if resumed is not None else 0.0
+        return max(0.0, min(self.seconds, spent + self.deadline - time.perf_counter()))
 
     def point_of(self, objective: ConstantObjective, m: Minimum) -> tuple | None:
         """The point of ``R^r`` or ``R^{r+1}`` where ``m``'s best value was attained (a chart of no parameters,

@@ -44,7 +44,8 @@ class RigorOptions:
     per constant; ``workers``: processes evaluating boxes (default: the cores); ``engine``: an open
     :class:`~certify.core.workers.Engine` to evaluate them on instead (a Dask cluster; its opener closes it);
     ``claims``: ``(name, value)`` pairs to prove instead of computing those constants; ``keep_boxes``: keep every
-    leaf, for a certificate."""
+    leaf, for a certificate; ``deadline``: a ``time.perf_counter()`` reading no minimisation runs past (each gets
+    at most ``seconds`` and what is left before it: a whole run's hard budget)."""
 
     gap: float = 0.01
     seconds: float = 120.0
@@ -58,6 +59,7 @@ class RigorOptions:
     checkpoint_every: float = 5.0
     form: str = "monotone"  # the interval enclosure of each box (certify/rigorous/forms.py)
     engine: Engine | None = None
+    deadline: float | None = None
 
     def __post_init__(self):
         if not (0 < self.gap < 1):
@@ -239,6 +241,7 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
             problem,
             gap=options.gap,
             seconds=options.seconds,
+            deadline=options.deadline,
             max_boxes=options.max_boxes,
             keep=options.keep_boxes,
             executor_map=pool.map if pool else serial_map,

@@ -69,7 +69,9 @@ class Certified:
         )
 
 
-def control_gain(result: CheckResult, plant, seconds: float, workers: int) -> float | None:
+def control_gain(
+    result: CheckResult, plant, seconds: float, workers: int, deadline: float | None = None
+) -> float | None:
     """The certified ``K = max (kP |u0| + |xi|) / W^{1/3}`` at the result's ``A`` (an upper bound, proved on
     the whole sphere by the rigorous engine), or ``None`` when the budget gives no finite bound."""
     problem = Problem(lyapunov_controller(result), HostGains(result.input["kP"], result.input["kI"]), plant)
@@ -80,6 +82,7 @@ def control_gain(result: CheckResult, plant, seconds: float, workers: int) -> fl
             problem,
             gap=0.01,
             seconds=seconds,
+            deadline=deadline,
             max_boxes=5_000_000,
             keep=False,
             executor_map=pool.map if pool else serial_map,
@@ -112,8 +115,10 @@ def _bounds(result: CheckResult, theorem: str, time_scale, z0, plant, K) -> tupl
 
 def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_left: float) -> Certified:
     """Check ``evaluation``'s candidate on ``options.final_samples`` at the decay fraction that is best for
-    ``options.objective``, then prove it (unless ``options.rigorous`` is off) within ``seconds_left``."""
+    ``options.objective``, then prove it (unless ``options.rigorous`` is off) within ``seconds_left``: no
+    minimisation runs past that (a constant left without time ends uncertified)."""
     clock = time.perf_counter()
+    deadline = clock + seconds_left
     c = evaluation.candidate
     fraction = evaluation.best[theorem][options.objective][1]
     check = CheckOptions(
@@ -141,7 +146,7 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
         time_scale = (th.lambda0_certified if status == "certified" else th.lambda0) if ok else None
         K, how = (result.decay_sweep.control_gain, "sampled") if result.decay_sweep else (None, "")
         if ok and status == "certified" and c.initial_state is not None and theorem != "theorem3":
-            proved_K = control_gain(result, c.plant, per_constant, options.workers or 2)
+            proved_K = control_gain(result, c.plant, per_constant, options.workers or 2, deadline=deadline)
             K, how = (proved_K, "certified") if proved_K is not None else (K, "sampled (its proof gave no bound)")
         settle, control = (
             _bounds(result, theorem, time_scale, z0=c.initial_state, plant=c.plant, K=K) if ok else (None, None)
@@ -171,7 +176,9 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
         return outcome(result, "refuted", f"on {options.final_samples} samples: {sampled.reason or sampled.status}")
     if not options.rigorous:
         return outcome(result, "sampled")
-    rigor = RigorOptions(seconds=per_constant, workers=options.workers or 2, progress=False, engine=options.engine)
+    rigor = RigorOptions(
+        seconds=per_constant, workers=options.workers or 2, progress=False, engine=options.engine, deadline=deadline
+    )
     proved, _ = prove_sampled(result, c.plant, rigor)
     th = getattr(proved, theorem)
     if proved.holds and th.status is Status.CERTIFIED:
