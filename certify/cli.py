@@ -276,7 +276,8 @@ def _confirm(tuning, args) -> dict:
     print(
         f"simulated on the perturbed plant: {out['converged_count']}/{out['trajectories']} trajectories converged, "
         f"inside the envelope: {'yes' if out['envelope_ok'] else 'no'}, settled before the bound: "
-        f"{'yes' if out['settling_ok'] else 'no'}, max |u| = {_num(out['max_abs_u'])}"
+        f"{'yes' if out['settling_ok'] else 'no'}, max |u| = {_num(out['max_abs_u'])} (simulated up to "
+        f"{_num(out['horizon'])} s, step {_num(out['h'])} s)"
     )
     return out
 

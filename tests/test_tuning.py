@@ -143,6 +143,21 @@ def test_the_simulated_perturbed_plant_stays_within_the_certificate(tuned):
     assert start["settling_time"] <= c.settling_time_bound and start["max_abs_u"] <= c.control_bound
 
 
+def test_the_confirmation_simulates_just_past_the_largest_settling_bound(tuned):
+    """With no cap to speak of, each phase stops BEYOND times past its starts' largest certified bound, and
+    every trajectory has settled by its own bound."""
+    from certify.simulation.tuned import BEYOND
+
+    c = tuned.certified
+    sim = confirm_tuning(
+        c.result, c.theorem, c.lambda0, PAPER_PLANT, per_radius=2, radii=(0.02,), phases=2, horizon=1e9,
+        steps_per_unit=400.0, workers=1,
+    )  # fmt: skip
+    assert all(0 < h < 1e9 for h in sim["horizons"]) and sim["horizon"] == max(sim["horizons"])
+    assert sim["converged"] and sim["settling_ok"] and sim["min_settling_slack"] > 0
+    assert sim["max_settling_time"] <= sim["horizon"] / BEYOND
+
+
 def test_a_candidate_whose_proof_fails_is_never_returned(monkeypatch):
     real, calls = admissible.certify_candidate, []
 

@@ -38,6 +38,7 @@ __all__ = [
     "check_compensation",
     "check_resets",
     "bisect_lambda",
+    "loop_root",
 ]
 
 HOLD = 0.1  # a converged trajectory stays below the tolerance over at least this fraction of the horizon
@@ -63,11 +64,16 @@ def certificate_root(sim: Simulation, A: float, X=None, t=None) -> np.ndarray:
     _require_extended_state(sim)
     if X is None:
         X, t = sim.solution.X, sim.t[:, None]
-    x = sim.loop.extended_state(t, X)
-    r = sim.loop.r
+    return loop_root(sim.loop, A, X, t)
+
+
+def loop_root(loop, A: float, X, t) -> np.ndarray:
+    """``W^{1/3}`` of ``loop``'s scaled extended state at its states ``X`` (``(..., r + 1)``) and times ``t``."""
+    x = loop.extended_state(t, X)
+    r = loop.r
     with np.errstate(all="ignore"):
-        chain = sim.loop.controller.terms(components(x[..., :r])).chain
-        return np.cbrt(host_terms(chain, x[..., r], sim.loop.gains).W(check_positive("A", A)))
+        chain = loop.controller.terms(components(x[..., :r])).chain
+        return np.cbrt(host_terms(chain, x[..., r], loop.gains).W(check_positive("A", A)))
 
 
 def settling_times(t: np.ndarray, z: np.ndarray, *, tol: float) -> np.ndarray:

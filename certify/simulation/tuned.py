@@ -8,15 +8,19 @@ bound reached: ``gamma = gamma_d + a sin(w_g t + theta_g)``, ``a = (gamma_M - ga
 over initial states (on homogeneous spheres of several radii, and the user's) and over the phases
 ``(theta_g, theta_phi)``: each trajectory must converge, stay inside the certified envelope
 ``W^{1/3}(x0) - (d' lambda / 3) t`` and settle before the certified bound ``3 W^{1/3}(x0) / (d' lambda)``.
+Each phase is simulated up to the largest of its starts' bounds (times :data:`BEYOND`), at most ``horizon``:
+a trajectory has settled by then or has broken its bound.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from certify.core.conditions import settling_time_bound
 from certify.core.results import CheckResult
 from certify.core.workers import fork_map
 from certify.sampled.stage import lyapunov_controller
+from certify.simulation.confirmation import loop_root
 from certify.simulation.integrators import simulate, sphere_initial_conditions
 from certify.simulation.loops import ClosedLoop
 from certify.simulation.runs import trajectory_checks
@@ -26,6 +30,7 @@ from controllers.plants import PlantBounds, Scenario
 __all__ = ["LOOP_OF", "confirm_tuning", "perturbation_scenario"]
 
 LOOP_OF = {"theorem2": "theorem2", "theorem3": "theorem3", "prop1": "prop1"}
+BEYOND = 1.2  # the simulated horizon past the largest certified settling bound of the starts
 
 
 def perturbation_scenario(plant: PlantBounds, theta_gamma: float, theta_phi: float) -> Scenario:
@@ -64,8 +69,9 @@ def confirm_tuning(
     """Simulate the loop of ``theorem`` with the tuning of ``result`` at scale ``time_scale`` on ``plant``.
 
     ``phases``: phase pairs drawn with ``seed``; ``steps_per_unit``: Euler steps per unit of scaled time
-    (``h = 1 / (steps_per_unit lambda)``); ``horizon``: in original time. **Returns:** a JSON-ready summary
-    (counts, worst margins).
+    (``h = 1 / (steps_per_unit lambda)``); ``horizon``: the longest simulated time (original time; each phase
+    stops :data:`BEYOND` times past its starts' largest settling bound). **Returns:** a JSON-ready summary
+    (counts, worst margins, the horizons simulated).
     """
     controller = lyapunov_controller(result)
     gains = HostGains(result.input["kP"], result.input["kI"])
@@ -77,7 +83,6 @@ def confirm_tuning(
     rng = np.random.default_rng(seed)
     angles = rng.uniform(0, 2 * np.pi, size=(phases, 2))
     h = 1.0 / (steps_per_unit * time_scale)
-    T = horizon
 
     def task(i):
         loop = ClosedLoop(
@@ -87,17 +92,18 @@ def confirm_tuning(
             time_scale=time_scale,
             scenario=perturbation_scenario(plant, *angles[i]),
         )
+        x0 = np.concatenate([z0, np.zeros((len(z0), 1))], axis=1)
+        bounds = settling_time_bound(loop_root(loop, A, x0, np.zeros(len(z0))), d_prime, time_scale)
+        T = min(horizon, BEYOND * float(np.max(bounds))) if np.all(np.isfinite(bounds)) else horizon
         sim = simulate(loop, z0, horizon=T, h=h, progress=False)
         checks = trajectory_checks(sim, tol=tol, A=A, d_prime=d_prime)
-        return {k: np.asarray(v) for k, v in checks.items()}
+        return {"horizon": np.asarray(T), **{k: np.asarray(v) for k, v in checks.items()}}
 
     runs = fork_map(task, phases, workers)
-    return _summary(
-        runs, angles, time_scale=time_scale, h=h, T=T, tol=tol, z0=z0, with_initial=initial_state is not None
-    )
+    return _summary(runs, angles, time_scale=time_scale, h=h, tol=tol, z0=z0, with_initial=initial_state is not None)
 
 
-def _summary(runs, angles, time_scale, h, T, tol, z0, with_initial) -> dict:
+def _summary(runs, angles, time_scale, h, tol, z0, with_initial) -> dict:
     def all_of(key):
         return bool(all(np.all(run[key]) for run in runs if key in run))
 
@@ -112,7 +118,8 @@ def _summary(runs, angles, time_scale, h, T, tol, z0, with_initial) -> dict:
         phases=[list(map(float, a)) for a in angles],
         time_scale=float(time_scale),
         h=float(h),
-        horizon=float(T),
+        horizon=max(float(run["horizon"]) for run in runs),
+        horizons=[float(run["horizon"]) for run in runs],
         tolerance=tol,
         converged=all_of("converged"),
         converged_count=int(sum(np.sum(run["converged"]) for run in runs)),
