@@ -108,7 +108,11 @@ def _run_check(args) -> int:
     from .api import certify_tuning
 
     options = CheckOptions(
-        samples=args.samples, seed=args.seed, decay_fraction=args.decay_fraction, reset_period=args.reset_period
+        samples=args.samples,
+        seed=args.seed,
+        decay_fraction=args.decay_fraction,
+        reset_period=args.reset_period,
+        A=args.A,
     )
     rigor = None
     if not args.no_rigorous:

@@ -170,6 +170,15 @@ def _add_check(sub, common) -> None:
     check = _sub(sub, "check", common, "constants of Theorems 1-3 and Proposition 1 for one tuning")
     _add_tuning(check)
     _number(check, "--decay-fraction", OPEN_UNIT, default=0.5, text="d' = fraction * d (Theorem 2)")
+    check.add_argument(
+        "--A",
+        type=number("--A", POSITIVE),
+        default=None,
+        metavar="X",
+        dest="A",
+        help="A of W = A V^(3/2) - z_r xi: > 0 (default: the A that maximises d; a plant's theorem may need an A "
+        "near max(A_pos, A_dec), as `certify tune` chooses)",
+    )
     _number(check, "--samples", SAMPLES, default=200_000, text="points on the sphere of R^(r+1)", metavar="N")
     _number(check, "--seed", SEED, default=0, text="seed of the sphere samples", metavar="N")
     _number(check, "--reset-period", POSITIVE, default=1.0, text="h of Theorem 3 (resets at n h / lambda)")

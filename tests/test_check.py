@@ -231,3 +231,35 @@ def test_a_grid_of_integral_gains_gives_the_results_of_separate_checks():
         alone.pop("timings"), grouped.pop("timings")
         assert grouped == alone and grouped["input"]["kI"] == kI
     assert together[0].theorem1.A != together[1].theorem1.A
+
+
+def _theorem1_at(**choice):
+    options = CheckOptions(samples=20_000, decay_fraction=0.05, **choice)
+    return check_tuning(3, "hong", [1.0, 2.0, 40.0], kP=1.0, kI=1000.0, options=options)
+
+
+def test_a_chosen_A_is_the_one_the_theorems_use_and_one_too_small_is_refuted():
+    free = _theorem1_at()
+    low = max(free.theorem1.A_pos, free.theorem1.A_dec)
+    above = _theorem1_at(A_above=0.1)
+    assert above.theorem1.A == pytest.approx(1.1 * max(above.theorem1.A_pos, above.theorem1.A_dec), rel=1e-12)
+    fixed = _theorem1_at(A=2 * low)
+    assert fixed.theorem1.A == 2 * low and fixed.input["A"] == 2 * low and 0 < fixed.theorem1.d < free.theorem1.d
+    small = _theorem1_at(A=0.5 * low)
+    assert small.theorem1.status is Status.REFUTED and "chosen A" in small.theorem1.reason
+
+
+def test_an_A_near_its_lower_limit_gives_proposition_1_more_room_than_the_fastest_decay():
+    """docs/theory.md §5.1: delta0' <= 1 / (1 + (3/2) A v1 / sqrt(2 kI)) falls with A, and the A that maximises
+    d is far above max(A_pos, A_dec) at a large kI (r = 3, l = (1, 2, 40), kI = 1000)."""
+    free, near = _theorem1_at(), _theorem1_at(A_above=0.1)
+    assert near.theorem1.A < free.theorem1.A / 10
+    assert near.decay_sweep.prop1.delta0[0] > 10 * free.decay_sweep.prop1.delta0[0]
+
+
+def test_check_takes_A_from_the_command_line(tmp_path):
+    path = tmp_path / "r.json"
+    args = ["check", "--order", "2", "--gains", "1,2", "--samples", "5000", "--no-rigorous", "--quiet"]
+    assert main([*args, "--A", "7.5", "--json", str(path)]) in (0, 2)
+    assert json.loads(path.read_text())["theorem1"]["A"] == 7.5
+    assert main([*args, "--A", "-1"]) == 1

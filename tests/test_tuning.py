@@ -134,8 +134,7 @@ def test_the_simulated_perturbed_plant_stays_within_the_certificate(tuned):
         initial_state=(1.0, -1.0),
         per_radius=2,
         phases=2,
-        horizon=3.0,
-        steps_per_unit=400.0,
+        horizon=200.0,  # the search's smallest lambda0 makes the loop slow in original time
         workers=1,
     )
     assert sim["converged"] and sim["envelope_ok"] and sim["settling_ok"]
@@ -150,8 +149,7 @@ def test_the_confirmation_simulates_just_past_the_largest_settling_bound(tuned):
 
     c = tuned.certified
     sim = confirm_tuning(
-        c.result, c.theorem, c.lambda0, PAPER_PLANT, per_radius=2, radii=(0.02,), phases=2, horizon=1e9,
-        steps_per_unit=400.0, workers=1,
+        c.result, c.theorem, c.lambda0, PAPER_PLANT, per_radius=2, radii=(0.02,), phases=2, horizon=1e9, workers=1,
     )  # fmt: skip
     assert all(0 < h < 1e9 for h in sim["horizons"]) and sim["horizon"] == max(sim["horizons"])
     assert sim["converged"] and sim["settling_ok"] and sim["min_settling_slack"] > 0
@@ -192,7 +190,7 @@ def test_tune_confirm_simulates_the_returned_tuning_on_the_perturbed_plant(tuned
     from certify.cli import main
 
     monkeypatch.setattr(certify.tuning, "admissible_tuning", lambda *a, **k: tuned)
-    small = functools.partial(sim.confirm_tuning, per_radius=2, phases=2, horizon=3.0, steps_per_unit=400.0)
+    small = functools.partial(sim.confirm_tuning, per_radius=2, phases=2, horizon=200.0)
     monkeypatch.setattr(sim, "confirm_tuning", small)
     path = tmp_path / "t.json"
     code = main(["tune", "--order", "2", "--z0", "1,-1", "--confirm", "--workers", "1", "--json", str(path)])

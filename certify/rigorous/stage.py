@@ -228,6 +228,8 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
     import sys
 
     user = dict(options.claims)
+    if result.input.get("A") is not None:  # an A the user chose is proved as given, never raised
+        user.setdefault("A", result.input["A"])
     progress = sys.stderr.isatty() if options.progress is None else options.progress
     pool = options.engine if options.engine is not None else _executor(options.workers)
     try:

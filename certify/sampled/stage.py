@@ -26,7 +26,7 @@ from controllers.validation import InvalidParameterError, check_positive
 from .decay_sweep import scoped, sweep_decay
 from .hypotheses import sample_h1, sample_hypotheses
 from .perturbed import sample_prop1, sample_theorem2, sample_theorem3
-from .theorem1 import extended_samples, sample_theorem1
+from .theorem1 import AChoice, extended_samples, sample_theorem1
 
 __all__ = ["CheckOptions", "LYAPUNOV", "check_h1", "check_integral_gains", "check_tuning", "lyapunov_controller"]
 
@@ -35,7 +35,10 @@ LYAPUNOV = ("hong", "synthesised")
 
 @dataclass(frozen=True)
 class CheckOptions:
-    """How hard to look. ``samples`` points on the sphere of ``R^{r+1}``, half as many on that of ``R^r``."""
+    """How hard to look. ``samples`` points on the sphere of ``R^{r+1}``, half as many on that of ``R^r``.
+
+    ``A``: the ``A`` of ``W = A V^{3/2} - z_r xi``; or ``A_above``: ``A = (1 + A_above) max(A_pos, A_dec)``
+    on the samples; by default the ``A`` that maximises ``d`` (docs/theory.md §2, §5.1)."""
 
     samples: int = 200_000
     seed: int = 0
@@ -43,6 +46,8 @@ class CheckOptions:
     reset_period: float = 1.0
     refine_starts: int = 6
     initial_state: tuple | None = None
+    A: float | None = None
+    A_above: float | None = None
 
     def __post_init__(self):
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 100:
@@ -54,6 +59,11 @@ class CheckOptions:
         if not (0 < self.decay_fraction < 1):
             raise InvalidParameterError(f"`decay_fraction` must lie in (0, 1), got {self.decay_fraction}.")
         check_positive("reset_period", self.reset_period)
+        for name in ("A", "A_above"):
+            if getattr(self, name) is not None:
+                check_positive(name, getattr(self, name))
+        if self.A is not None and self.A_above is not None:
+            raise InvalidParameterError("give `A` or `A_above`, not both.")
 
 
 def check_tuning(
@@ -196,6 +206,7 @@ def _sample_hypotheses(order, controller, gains, options, lyapunov, synthesis_op
         lyapunov=lyapunov,
         initial_state=None if options.initial_state is None else list(options.initial_state),
     )
+    inputs.update({k: getattr(options, k) for k in ("A", "A_above") if getattr(options, k) is not None})
     timings, record = {}, None
     if lyapunov == "synthesised":
         if isinstance(synthesis_options, Synthesis):
@@ -271,7 +282,10 @@ def _check(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> CheckRes
     rng.bit_generator.state = base.rng_state
     clock = time.perf_counter()
     pts, h = extended_samples(problem, base.z, base.terms, n=options.samples, rng=rng)
-    th1, pts, h, pieces = sample_theorem1(problem, pts, h, samples=options.samples, starts=options.refine_starts)
+    choice = AChoice(options.A, options.A_above)
+    th1, pts, h, pieces = sample_theorem1(
+        problem, pts, h, samples=options.samples, starts=options.refine_starts, choice=choice
+    )
     timings["theorem1"] = time.perf_counter() - clock
     if th1.status is Status.REFUTED:
         return _not_applicable(inputs, hyp, th1, why="Theorem 1 is refuted", timings=timings, record=record)

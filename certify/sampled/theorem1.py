@@ -10,6 +10,8 @@ rigorous stage covers them.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from certify.core.conditions import decay_ratio, decrease_ratio, positivity_ratio
@@ -23,7 +25,7 @@ from controllers.host import HostTerms, host_terms
 from . import extrema as K
 from .hypotheses import best, finite
 
-__all__ = ["extended_samples", "sample_theorem1", "select_host", "concat_host", "refine_A_bounds"]
+__all__ = ["AChoice", "extended_samples", "sample_theorem1", "select_host", "concat_host", "refine_A_bounds"]
 
 
 def extended_samples(problem: Problem, z: np.ndarray, t, n: int, rng) -> tuple[np.ndarray, HostTerms]:
@@ -59,25 +61,47 @@ def _off_surface(problem: Problem, points: np.ndarray) -> np.ndarray:
     return points[~problem.controller.near_switching(components(points[:, : problem.r]))] if len(points) else points
 
 
-def _optimal(pieces: K.LyapunovPieces):
-    """``(A_pos, A_dec, blocked, A*, d(A*), argmin index)``; ``A*`` is ``None`` when ``blocked``: the
-    indices of points where no ``A`` works, or of the point whose ``A_up`` is below ``max(A_pos, A_dec)``."""
-    A_pos, _ = K.positivity_bound(pieces)
-    A_dec, _, blocked = K.decrease_bound(pieces)
+@dataclass(frozen=True)
+class AChoice:
+    """How ``A`` is chosen: ``A`` itself, or ``(1 + above) max(A_pos, A_dec)`` (on the samples), or by default
+    ``A* = argmax d(A)``. ``A*`` gives the fastest decay; a plant's theorem may want ``A`` near its lower limit
+    (docs/theory.md §5.1: ``delta0'`` is at most ``1 / (1 + (3/2) A v1 / sqrt(2 kI))``)."""
+
+    A: float | None = None
+    above: float | None = None
+
+
+def _optimal(pieces: K.LyapunovPieces, choice: AChoice = AChoice()):
+    """``(A_pos, A_dec, blocked, A, d(A), argmin index)`` with ``A`` by ``choice``; ``A`` is ``None`` when
+    ``blocked``: the indices of points where no ``A`` works, or of the point whose ``A_up`` is below
+    ``max(A_pos, A_dec)`` (or below the chosen ``A``); a chosen ``A`` at most ``max(A_pos, A_dec)`` blocks at
+    the point that needs more."""
+    A_pos, i_pos = K.positivity_bound(pieces)
+    A_dec, i_dec, blocked = K.decrease_bound(pieces)
     A_up, i_up = K.increase_limit(pieces)
     if len(blocked):
         return A_pos, A_dec, blocked, None, None, None
-    if A_up <= max(A_pos, A_dec):
+    low = max(A_pos, A_dec)
+    if A_up <= low:
         return A_pos, A_dec, np.array([i_up]), None, None, None
-    return (A_pos, A_dec, blocked, *K.optimal_A(pieces, max(A_pos, A_dec), A_up))
+    if choice.A is None and choice.above is None:
+        return (A_pos, A_dec, blocked, *K.optimal_A(pieces, low, A_up))
+    A = choice.A if choice.A is not None else (1 + choice.above) * low
+    if A <= low or A >= A_up:
+        return A_pos, A_dec, np.array([i_up if A >= A_up else (i_pos if A_pos >= A_dec else i_dec)]), A, None, None
+    return (A_pos, A_dec, blocked, A, *K.decay_rate(pieces, A))
 
 
-def _no_A(pts, pieces, A_pos, blocked) -> Theorem1:
+def _no_A(pts, pieces, A_pos, blocked, A=None) -> Theorem1:
     """Theorem 1 refuted on the samples: at a point ``a >= 0`` and ``b >= 0``, so no ``A`` gives
-    ``Wdot < 0``; or ``a > 0`` there, so ``Wdot < 0`` needs an ``A`` below what other points need."""
+    ``Wdot < 0``; or ``a > 0`` there, so ``Wdot < 0`` needs an ``A`` below what other points need; or, for a
+    chosen ``A``, a point where ``W > 0`` or ``Wdot < 0`` fails at that ``A``."""
     i = int(blocked[0])
     a, b = pieces.a[i], pieces.b[i]
     point = tuple(float(x) for x in pts[i])
+    if A is not None:
+        why = f"with the chosen A = {A:.6g}, W > 0 or Wdot < 0 fails on the samples at {point}"
+        return Theorem1(Status.REFUTED, A_pos=A_pos, A=A, reason=why)
     if b >= 0:
         why = f"no A makes Wdot < 0 at {point}: a = {a:.3g} >= 0 and b = {b:.3g} >= 0"
     else:
@@ -110,8 +134,8 @@ def refine_A_bounds(problem: Problem, pts, h: HostTerms, starts: int) -> np.ndar
     return np.concatenate(found) if found else np.empty((0, pts.shape[1]))
 
 
-def sample_theorem1(problem: Problem, pts: np.ndarray, h: HostTerms, samples: int, starts: int):
-    """Theorem 1 on the extended samples ``pts`` with pieces ``h``.
+def sample_theorem1(problem: Problem, pts: np.ndarray, h: HostTerms, samples: int, starts: int, choice=AChoice()):
+    """Theorem 1 on the extended samples ``pts`` with pieces ``h``, ``A`` by ``choice`` (:class:`AChoice`).
 
     **Returns:** ``(Theorem1, points, closed-loop pieces at them, LyapunovPieces of those)``; the points
     include the refined ones.
@@ -123,9 +147,9 @@ def sample_theorem1(problem: Problem, pts: np.ndarray, h: HostTerms, samples: in
     if len(extra):
         pts, h = np.concatenate([pts, extra]), concat_host(h, problem.host_at(extra))
     pieces = K.LyapunovPieces.of(h)
-    A_pos, A_dec, blocked, A, d, imin = _optimal(pieces)
+    A_pos, A_dec, blocked, A, d, imin = _optimal(pieces, choice)
     if len(blocked):
-        return _no_A(pts, pieces, A_pos, blocked), pts, h, pieces
+        return _no_A(pts, pieces, A_pos, blocked, A), pts, h, pieces
 
     def ratio_at(points, A=A):
         return decay_ratio(problem.host_at(points), A)
@@ -136,10 +160,10 @@ def sample_theorem1(problem: Problem, pts: np.ndarray, h: HostTerms, samples: in
         refined = _off_surface(problem, refine_minimum(ratio_at, x0))
         pts, h = np.concatenate([pts, refined]), concat_host(h, problem.host_at(refined))
         pieces = K.LyapunovPieces.of(h)
-        A_pos, A_dec, blocked, A, d, imin = _optimal(pieces)
+        A_pos, A_dec, blocked, A, d, imin = _optimal(pieces, choice)
         if len(blocked):
-            return _no_A(pts, pieces, A_pos, blocked), pts, h, pieces
-    history = tuple((m, _optimal(pieces.head(m))[4]) for m in (samples // 10, samples // 3)) + ((samples, d),)
+            return _no_A(pts, pieces, A_pos, blocked, A), pts, h, pieces
+    history = tuple((m, _optimal(pieces.head(m), choice)[4]) for m in (samples // 10, samples // 3)) + ((samples, d),)
     th1 = Theorem1(
         Status.SAMPLED,
         A_pos=A_pos,

@@ -27,8 +27,9 @@ INFEASIBLE = 1e3  # the score of a candidate whose H1-H3 or Theorem 1 fail on th
 
 @dataclass(frozen=True)
 class Candidate:
-    """A tuning to evaluate: ``l``, ``kP``, ``kI`` and the Lyapunov family, for ``plant``, on ``samples``
-    (``synthesis``: how the synthesised family's ``V1`` is synthesised; unused with Hong's)."""
+    """A tuning to evaluate: ``l``, ``kP``, ``kI``, ``A = (1 + A_above) max(A_pos, A_dec)`` (``None``: the ``A``
+    that maximises ``d``) and the Lyapunov family, for ``plant``, on ``samples`` (``synthesis``: how the
+    synthesised family's ``V1`` is synthesised; unused with Hong's)."""
 
     order: int
     controller: str
@@ -41,6 +42,7 @@ class Candidate:
     lyapunov: str = "hong"
     initial_state: tuple | None = None
     synthesis: SynthesisOptions = SynthesisOptions()
+    A_above: float | None = None
 
 
 @dataclass(frozen=True)
@@ -120,7 +122,11 @@ def reduce(candidate: Candidate, result: CheckResult) -> Evaluation:
 def evaluate(candidate: Candidate) -> Evaluation:
     """The sampled check of ``candidate`` (at ``d' = d/2``; the sweep covers every ``d'``), reduced."""
     options = CheckOptions(
-        samples=candidate.samples, seed=candidate.seed, refine_starts=2, initial_state=candidate.initial_state
+        samples=candidate.samples,
+        seed=candidate.seed,
+        refine_starts=2,
+        initial_state=candidate.initial_state,
+        A_above=candidate.A_above,
     )
     with np.errstate(all="ignore"):
         result = check_tuning(

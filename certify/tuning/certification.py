@@ -122,7 +122,11 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
     c = evaluation.candidate
     fraction = evaluation.best[theorem][options.objective][1]
     check = CheckOptions(
-        samples=options.final_samples, seed=options.seed, decay_fraction=fraction, initial_state=c.initial_state
+        samples=options.final_samples,
+        seed=options.seed,
+        decay_fraction=fraction,
+        initial_state=c.initial_state,
+        A_above=c.A_above,
     )
     with np.errstate(all="ignore"):
         synthesis = options.synthesis if c.lyapunov == "synthesised" else None

@@ -1,7 +1,9 @@
 """The optimiser of the tuning search: differential evolution over log-gains (scipy.optimize).
 
 The search variables are ``log l_2, ..., log l_r, log kP, log kI`` (``l_1`` stays the start's: the time
-scale ``lambda`` already absorbs one degree of freedom of the gains, paper Theorem 2). Each generation is
+scale ``lambda`` already absorbs one degree of freedom of the gains, paper Theorem 2) and ``log a``, with
+``A = (1 + a) max(A_pos, A_dec)``: the ``A`` that maximises ``d`` is rarely the one a plant's theorem needs
+(docs/theory.md §5.1, §5.3). Each generation is
 one batch of independent candidates, evaluated through ``executor_map(evaluate, candidates)``
 (:mod:`.candidates`): a local process pool by default, any engine with a ``map``. Differential evolution is
 seeded and its population is evaluated in deferred mode, so a search with the same seed, samples and
@@ -25,26 +27,29 @@ __all__ = ["SearchSpace", "SearchRun", "search"]
 @dataclass(frozen=True)
 class SearchSpace:
     """The box of the search in the original variables: ``gains[k]`` in ``[low, high]`` for ``k >= 1``,
-    ``kP`` in ``kP_range`` (``>= 1``, Theorem 1), ``kI`` in ``kI_range``; the template gives the rest."""
+    ``kP`` in ``kP_range`` (``>= 1``, Theorem 1), ``kI`` in ``kI_range``, ``A_above`` (``a`` of the module
+    docstring) in ``A_range``; the template gives the rest."""
 
     template: Candidate
     gain_ranges: tuple
     kP_range: tuple = (1.0, 10.0)
-    kI_range: tuple = (1e-3, 10.0)
+    kI_range: tuple = (1e-3, 1e4)
+    A_range: tuple = (1e-2, 1e2)
 
     def bounds(self) -> list[tuple[float, float]]:
-        ranges = [*self.gain_ranges, self.kP_range, self.kI_range]
+        ranges = [*self.gain_ranges, self.kP_range, self.kI_range, self.A_range]
         return [(float(np.log(lo)), float(np.log(hi))) for lo, hi in ranges]
 
     def candidate(self, x) -> Candidate:
-        """The candidate at the point ``x`` of log-variables (gains rounded to 4 significant digits)."""
+        """The candidate at the point ``x`` of log-variables (rounded to 4 significant digits)."""
         values = [float(f"{v:.4g}") for v in np.exp(np.asarray(x, dtype=float))]
-        gains = (self.template.gains[0], *values[:-2])
-        return replace(self.template, gains=gains, kP=max(values[-2], 1.0), kI=values[-1])
+        gains = (self.template.gains[0], *values[:-3])
+        return replace(self.template, gains=gains, kP=max(values[-3], 1.0), kI=values[-2], A_above=values[-1])
 
     def point(self, candidate: Candidate) -> np.ndarray:
-        """The log-variables of ``candidate``, clipped into the box."""
-        x = np.log([*candidate.gains[1:], candidate.kP, candidate.kI])
+        """The log-variables of ``candidate``, clipped into the box (``A_above`` unset: the box's top)."""
+        above = candidate.A_above if candidate.A_above is not None else self.A_range[1]
+        x = np.log([*candidate.gains[1:], candidate.kP, candidate.kI, above])
         lo, hi = np.array(self.bounds()).T
         return np.clip(x, lo, hi)
 
