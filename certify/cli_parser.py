@@ -176,8 +176,8 @@ def _add_check(sub, common) -> None:
         default=None,
         metavar="X",
         dest="A",
-        help="A of W = A V^(3/2) - z_r xi: > 0 (default: the A that maximises d; a plant's theorem may need an A "
-        "near max(A_pos, A_dec), as `certify tune` chooses)",
+        help=f"A of W = A V^(3/2) - z_r xi: {POSITIVE} (default: the A that maximises d; a plant's theorem may "
+        "need an A near max(A_pos, A_dec), as `certify tune` chooses)",
     )
     _number(check, "--samples", SAMPLES, default=200_000, text="points on the sphere of R^(r+1)", metavar="N")
     _number(check, "--seed", SEED, default=0, text="seed of the sphere samples", metavar="N")

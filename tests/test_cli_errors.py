@@ -317,6 +317,7 @@ NUMERIC = {
         "--ki": POS,
         **PLANT,
         "--decay-fraction": (0, True, 1, True, False),
+        "--A": POS,
         "--samples": SAMPLES,
         "--seed": SEED,
         "--reset-period": POS,
