@@ -18,9 +18,9 @@ and every point ``x`` of the input boxes where ``f`` is defined,
 ``f(x) in F(X)``. The contract's extended values ``|0|^a = +inf`` (``a < 0``)
 are enclosed by an upper endpoint ``+inf``.
 
-**Rounding.** All rounding goes through :func:`controllers.arith.powers.round_out`, which moves ``lo``
-one float down and ``hi`` one float up (``np.nextafter``), or through
-``np.nextafter`` directly in the float-only error terms of ``pow``.
+**Rounding.** All rounding goes through :func:`controllers.arith.rounding.round_out`, which moves ``lo``
+one float down and ``hi`` one float up (``np.nextafter``, bit for bit, computed on the float encoding), or
+through its one-float steps directly in the float-only error terms of ``pow``.
 
 - ``+ - * /`` are correctly rounded in IEEE 754, so the exact result lies
   strictly between the two neighbours of the computed one: one step suffices,
@@ -45,7 +45,7 @@ from fractions import Fraction
 import numpy as np
 
 from .powers import pow_point
-from .powers import round_out as _round_out
+from .rounding import round_out as _round_out
 
 __all__ = [
     "AmbiguousComparisonError",
@@ -225,16 +225,7 @@ class Interval:
             return self._scale(float(other.lo))
         if self.ndim == 0 and self.lo == self.hi:
             return other._scale(float(self.lo))
-        a_lo, a_hi, b_lo, b_hi = np.broadcast_arrays(self.lo, self.hi, other.lo, other.hi)
-        x, y = np.stack((a_lo, a_lo, a_hi, a_hi)), np.stack((b_lo, b_hi, b_lo, b_hi))
-        p = x * y
-        nan = np.isnan(p)  # only from 0 * inf, which is 0 in the set-based model
-        if nan.any():
-            p = np.where(nan, 0.0, p)
-        lo, hi = p.min(axis=0), p.max(axis=0)
-        # A zero bound is exact unless some endpoint product underflowed to 0 from nonzero factors.
-        underflow = ((p == 0) & (x != 0) & (y != 0)).any(axis=0)
-        return Interval._new(*_round_out(lo, hi, (lo == 0) & ~underflow, (hi == 0) & ~underflow))
+        return _product(self, other)
 
     @np.errstate(over="ignore", under="ignore")
     def _scale(self, c: float) -> Interval:
@@ -319,6 +310,34 @@ class Interval:
     # -- no ambiguous comparisons -------------------------------------------
 
     __lt__ = __le__ = __gt__ = __ge__ = __eq__ = __ne__ = __bool__ = _ambiguous
+
+
+def _product(a: Interval, b: Interval) -> Interval:
+    """``a b`` from the four endpoint products (module docstring), rounded out.
+
+    A product ``0 * inf`` is NaN in IEEE 754 and ``0`` in the set-based model. ``fmin``/``fmax`` skip NaNs,
+    which loses nothing unless all four products are NaN: a NaN corner has a zero endpoint ``a_j = 0`` and an
+    infinite ``b_k``; then the corner ``a_j b_l`` of the other end ``b_l`` is ``0`` if ``b_l`` is finite, and if
+    it is infinite too (``b = [-inf, inf]``), ``a``'s other end gives ``-inf`` and ``+inf`` unless it is ``0``
+    as well (``a = [0, 0]``, product ``[0, 0]``): so only where every corner is NaN is the product exactly 0.
+    A zero bound is exact unless some corner underflowed to 0 from nonzero factors; that is looked for only on
+    the elements with a zero bound.
+    """
+    p = (a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi)
+    lo, hi = np.fmin(np.fmin(p[0], p[1]), np.fmin(p[2], p[3])), np.fmax(np.fmax(p[0], p[1]), np.fmax(p[2], p[3]))
+    if np.isnan(lo).any():  # every corner is 0 * inf: exactly 0
+        lo, hi = np.where(np.isnan(lo), 0.0, lo), np.where(np.isnan(hi), 0.0, hi)
+    exact_lo, exact_hi = lo == 0, hi == 0
+    zero = exact_lo | exact_hi
+    if zero.any():
+        exact_lo, exact_hi = np.array(exact_lo), np.array(exact_hi)  # writable, also for 0-d products
+        a_lo, a_hi, b_lo, b_hi = (np.broadcast_to(e, lo.shape)[zero] for e in (a.lo, a.hi, b.lo, b.hi))
+        underflow = np.zeros(a_lo.shape, dtype=bool)
+        for x, y in ((a_lo, b_lo), (a_lo, b_hi), (a_hi, b_lo), (a_hi, b_hi)):
+            underflow |= (x * y == 0) & (x != 0) & (y != 0)
+        exact_lo[zero] &= ~underflow
+        exact_hi[zero] &= ~underflow
+    return Interval._new(*_round_out(lo, hi, exact_lo, exact_hi))
 
 
 def const(c: int | float | Fraction) -> Interval:

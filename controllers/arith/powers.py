@@ -1,8 +1,9 @@
 """Outward-rounded float enclosures of powers ``t^a`` for exact rational ``a`` (the rounding of
 :mod:`controllers.arith.interval`'s ``pow_abs`` and ``sig``).
 
-All rounding goes through :func:`round_out`, which moves ``lo`` one float down and ``hi`` one float up
-(``np.nextafter``), or through ``np.nextafter`` directly in the float-only error terms below.
+All rounding goes through :func:`controllers.arith.rounding.round_out`, which moves ``lo`` one float down and
+``hi`` one float up, or through its one-float steps ``next_down``/``next_up`` (``np.nextafter`` towards ``-inf``
+and ``+inf``, bit for bit) directly in the float-only error terms below.
 
 - ``pow_abs``/``sig`` with an integer exponent: square-and-multiply on the
   endpoint pairs of nonnegative factors, ``[a, b] [c, d] = [a c, b d]``, each
@@ -25,7 +26,7 @@ All rounding goes through :func:`round_out`, which moves ``lo`` one float down a
   is evaluated in floats rounded upward, as ``rho = c_rho (|e| + 1)`` with
   ``c_rho = 1.001 |a - float(a)| ln 2``: ``c_rho``, ``r1``, ``1 + 2 r1`` and
   ``2 alpha`` are replaced by the least floats above them, and after each
-  ``+`` or ``*`` the result moves one float up (``np.nextafter``). Every
+  ``+`` or ``*`` the result moves one float up (``next_up``). Every
   operand is nonnegative and ``+``, ``*`` are monotone and correctly rounded,
   so each step bounds the exact value of the previous ones from above (also on
   underflow, and on overflow, where it stays ``+inf``): the computed ``err``
@@ -45,7 +46,9 @@ from fractions import Fraction
 
 import numpy as np
 
-__all__ = ["nonneg", "pow_point", "round_out", "up_float"]
+from .rounding import next_down, next_up, round_out
+
+__all__ = ["nonneg", "pow_point", "up_float"]
 
 _MAX = np.finfo(np.float64).max
 _LIBM_ULPS = 16
@@ -56,12 +59,6 @@ _EXP_Z_UP = Fraction(1001, 1000)  # >= e^z for z <= 1/1024
 _FREXP_BOUND = 1075  # |e| + 1 <= 1075 for every positive finite t = m 2^e
 
 
-def round_out(lo, hi, exact_lo=False, exact_hi=False):
-    """Move ``lo`` one float towards ``-inf`` and ``hi`` one towards ``+inf``, except where the
-    bound is known to be exact (``exact_lo``/``exact_hi`` masks)."""
-    return (np.where(exact_lo, lo, np.nextafter(lo, -np.inf)), np.where(exact_hi, hi, np.nextafter(hi, np.inf)))
-
-
 def nonneg(x):
     """``x`` with negative entries (and ``-0.0``) replaced by ``+0.0``."""
     return np.where(x > 0, x, 0.0)
@@ -70,7 +67,7 @@ def nonneg(x):
 def up_float(q: Fraction) -> float:
     """The least float ``>= q`` (``q`` a rational in the float range)."""
     f = float(q)
-    return f if Fraction(f) >= q else float(np.nextafter(f, np.inf))
+    return f if Fraction(f) >= q else float(next_up(f))
 
 
 @np.errstate(divide="ignore", over="ignore", under="ignore")
@@ -102,10 +99,10 @@ def _pow_int(t: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
             if rlo is None:
                 rlo, rhi = lo, hi
             else:
-                rlo, rhi = nonneg(np.nextafter(rlo * lo, -np.inf)), np.nextafter(rhi * hi, np.inf)
+                rlo, rhi = nonneg(next_down(rlo * lo)), next_up(rhi * hi)
         n >>= 1
         if n:
-            lo, hi = nonneg(np.nextafter(lo * lo, -np.inf)), np.nextafter(hi * hi, np.inf)
+            lo, hi = nonneg(next_down(lo * lo)), next_up(hi * hi)
     return rlo, rhi
 
 
@@ -120,10 +117,6 @@ def _libm_constants(a: Fraction) -> tuple[float, float, float, float, float]:
     return (af, up_float(_EXP_Z_UP * delta * _LN2_UP), up_float(_R1), up_float(1 + 2 * _R1), up_float(2 * _ALPHA))
 
 
-def _up(x):
-    return np.nextafter(x, np.inf)
-
-
 @np.errstate(over="ignore", under="ignore")
 def _pow_libm(t: np.ndarray, a: Fraction) -> tuple[np.ndarray, np.ndarray]:
     """``t^a`` for finite ``t > 0`` and non-integer ``a > 0`` (module docstring)."""
@@ -133,9 +126,9 @@ def _pow_libm(t: np.ndarray, a: Fraction) -> tuple[np.ndarray, np.ndarray]:
     y = np.where(overflow, _MAX, y)
     # The error term in floats, each operation rounded up by one float: all operands are >= 0 and
     # upper bounds of the exact ones, and + and * are monotone and correctly rounded.
-    rho = _up((np.abs(np.frexp(t)[1]) + 1.0) * c_rho)
-    s = _up(_up(r1 + rho) * k)
-    err = _up(_up(s * y) + alpha2)
-    lo = np.nextafter(y - err, -np.inf)
-    hi = np.where(overflow, np.inf, np.nextafter(y + err, np.inf))
+    rho = next_up((np.abs(np.frexp(t)[1]) + 1.0) * c_rho)
+    s = next_up(next_up(r1 + rho) * k)
+    err = next_up(next_up(s * y) + alpha2)
+    lo = next_down(y - err)
+    hi = np.where(overflow, np.inf, next_up(y + err))
     return lo, hi
