@@ -283,29 +283,34 @@ class Interval:
         """``|x|^a`` for rational ``a``: ``1`` if ``a == 0``; upper bound
         ``+inf`` where ``a < 0`` and ``0 in x``. Monotone in ``|x|``."""
         a = _exponent(a)
-        if a == 0:
+        if a.numerator == 0:
             return Interval._new(np.ones(self.shape), np.ones(self.shape))
-        m = self.abs()
-        p = Interval._new(*pow_point(np.stack((m.lo, m.hi)), a))  # both endpoints in one pass
-        if a > 0:
-            return Interval._new(p.lo[0], p.hi[1])
-        return Interval._new(p.lo[1], p.hi[0])
+        # Both ends of |x| in one array, one pass: min |x| = max(lo, -hi, 0), max |x| = max(-lo, hi).
+        t = np.empty((2,) + self.shape)
+        np.maximum(self.lo, -self.hi, out=t[0, ...])
+        np.maximum(t[0, ...], 0.0, out=t[0, ...])
+        np.maximum(-self.lo, self.hi, out=t[1, ...])
+        lo, hi = pow_point(t, a)
+        return Interval._new(lo[0], hi[1]) if a.numerator > 0 else Interval._new(lo[1], hi[0])
 
     def sig(self, a: int | Fraction) -> Interval:
         """``|x|^a sign(x)`` for rational ``a``: ``sign(x)`` if ``a == 0``;
         for ``a > 0`` increasing, so bounded by its endpoint values; for
         ``a < 0`` ``[-inf, inf]`` where ``0 in x``."""
         a = _exponent(a)
-        if a == 0:
+        if a.numerator == 0:
             return self.sign()
-        if a < 0:
+        if a.numerator < 0:
             p = self.pow_abs(a)
             pos, neg = self.lo > 0, self.hi < 0
             return Interval._new(
                 np.where(pos, p.lo, np.where(neg, -p.hi, -np.inf)), np.where(pos, p.hi, np.where(neg, -p.lo, np.inf))
             )
-        p = Interval._new(*pow_point(np.abs(np.stack((self.lo, self.hi))), a))
-        return Interval._new(np.where(self.lo >= 0, p.lo[0], -p.hi[0]), np.where(self.hi >= 0, p.hi[1], -p.lo[1]))
+        t = np.empty((2,) + self.shape)  # |lo| and |hi|, one pass
+        np.abs(self.lo, out=t[0, ...])
+        np.abs(self.hi, out=t[1, ...])
+        lo, hi = pow_point(t, a)
+        return Interval._new(np.where(self.lo >= 0, lo[0], -hi[0]), np.where(self.hi >= 0, hi[1], -lo[1]))
 
     # -- no ambiguous comparisons -------------------------------------------
 
@@ -381,6 +386,8 @@ def _as_interval(x) -> Interval:
 
 
 def _exponent(a) -> Fraction:
+    if type(a) is Fraction:  # the common case, without the abstract-class check
+        return a
     if not isinstance(a, numbers.Rational):
         raise TypeError(f"The exponent `a` must be an int or Fraction, not {type(a).__name__}.")
     return Fraction(a)

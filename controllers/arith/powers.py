@@ -73,19 +73,31 @@ def up_float(q: Fraction) -> float:
 @np.errstate(divide="ignore", over="ignore", under="ignore")
 def pow_point(t: np.ndarray, a: Fraction) -> tuple[np.ndarray, np.ndarray]:
     """``(lo, hi)``: elementwise enclosure of ``t^a`` for ``t in [0, inf]`` and ``a != 0``."""
+    negative, n = _plan(a)
     zero, inf = t == 0, t == np.inf
-    t = np.where(zero | inf, 1.0, t)
-    n = abs(a)
-    p = _pow_int(t, int(n)) if n.denominator == 1 else _pow_libm(t, n)
-    lo, hi = nonneg(p[0]), p[1]
-    if a < 0:
+    special = (zero | inf).any()  # the ends 0 and inf are exact; the rest is computed at 1 there
+    if special:
+        t = np.where(zero | inf, 1.0, t)
+    lo, hi = _pow_int(t, n) if isinstance(n, int) else _pow_libm(t, n)
+    lo = nonneg(lo)
+    if negative:
         lo, hi = round_out(1.0 / hi, 1.0 / lo)
         lo = nonneg(lo)
-    vanishes, blows_up = (zero, inf) if a > 0 else (inf, zero)
+    if not special:
+        return lo, hi
+    vanishes, blows_up = (inf, zero) if negative else (zero, inf)
     return (
         np.where(vanishes, 0.0, np.where(blows_up, _MAX, lo)),
         np.where(vanishes, 0.0, np.where(blows_up, np.inf, hi)),
     )
+
+
+@functools.lru_cache(maxsize=256)
+def _plan(a: Fraction) -> tuple[bool, int | Fraction]:
+    """``(a < 0, |a|)``, ``|a|`` as an ``int`` if it is one: what :func:`pow_point` branches on, once per
+    exponent (rational arithmetic costs more than the numpy call it selects)."""
+    n = abs(a)
+    return a < 0, int(n) if n.denominator == 1 else n
 
 
 def _pow_int(t: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -107,28 +119,34 @@ def _pow_int(t: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @functools.lru_cache(maxsize=256)
-def _libm_constants(a: Fraction) -> tuple[float, float, float, float, float]:
-    """``(float(a), c_rho, r1, k, alpha2)``: floats ``>=`` the exact ``1.001 |a - float(a)| ln 2``,
-    ``r1 = K 2^-52``, ``1 + 2 r1`` and ``2 alpha`` of the module docstring."""
+def _libm_constants(a: Fraction) -> tuple[float, np.ndarray, float]:
+    """``(float(a), S, alpha2)``: ``S[j]`` the upper bound of ``s`` of the module docstring for ``|e| = j``
+    (``j <= 1074``, every finite ``t > 0``), computed as the docstring says from floats ``>=`` the exact
+    ``c_rho = 1.001 |a - float(a)| ln 2``, ``r1 = K 2^-52``, ``1 + 2 r1``; ``alpha2 >= 2 alpha``. A table
+    lookup per element gives the same floats as that evaluation on each element, at one numpy call."""
     af = float(a)
     delta = abs(a - Fraction(af))
     if delta * _LN2_UP * _FREXP_BOUND > Fraction(1, 1024):
         raise ValueError(f"The exponent {a} is too large for `pow_abs`.")
-    return (af, up_float(_EXP_Z_UP * delta * _LN2_UP), up_float(_R1), up_float(1 + 2 * _R1), up_float(2 * _ALPHA))
+    c_rho, r1, k = up_float(_EXP_Z_UP * delta * _LN2_UP), up_float(_R1), up_float(1 + 2 * _R1)
+    rho = next_up((np.arange(_FREXP_BOUND) + 1.0) * c_rho)
+    s = next_up(next_up(r1 + rho) * k)
+    s.flags.writeable = False
+    return af, s, up_float(2 * _ALPHA)
 
 
 @np.errstate(over="ignore", under="ignore")
 def _pow_libm(t: np.ndarray, a: Fraction) -> tuple[np.ndarray, np.ndarray]:
     """``t^a`` for finite ``t > 0`` and non-integer ``a > 0`` (module docstring)."""
-    af, c_rho, r1, k, alpha2 = _libm_constants(a)
+    af, s_of_exponent, alpha2 = _libm_constants(a)
     y = t**af
     overflow = y == np.inf
-    y = np.where(overflow, _MAX, y)
+    overflowed = overflow.any()
+    if overflowed:
+        y = np.where(overflow, _MAX, y)
     # The error term in floats, each operation rounded up by one float: all operands are >= 0 and
     # upper bounds of the exact ones, and + and * are monotone and correctly rounded.
-    rho = next_up((np.abs(np.frexp(t)[1]) + 1.0) * c_rho)
-    s = next_up(next_up(r1 + rho) * k)
+    s = s_of_exponent[np.abs(np.frexp(t)[1])]
     err = next_up(next_up(s * y) + alpha2)
-    lo = next_down(y - err)
-    hi = np.where(overflow, np.inf, next_up(y + err))
-    return lo, hi
+    lo, hi = next_down(y - err), next_up(y + err)
+    return lo, np.where(overflow, np.inf, hi) if overflowed else hi
