@@ -28,7 +28,11 @@ through its one-float steps directly in the float-only error terms of ``pow``.
   float) and underflow.
 - ``-x``, ``abs``, ``sign``, ``maximum``, ``hull`` are exact.
 - Products of endpoints take ``0 * (+-inf) = 0`` (0 times any real is 0), so no
-  NaN arises. Division by an interval containing 0 returns ``[-inf, inf]``.
+  NaN arises. A product's bound computed as ``0`` is kept unrounded where it
+  bounds every exact endpoint product: for a lower bound, where no two
+  endpoints of strictly opposite signs meet (their product may have underflowed
+  to ``-0.0``); for an upper bound, where no two of one strict sign meet.
+  Division by an interval containing 0 returns ``[-inf, inf]``.
 - Multiplication by a point (a 0-d interval ``[c, c]``, e.g. a constant or a
   gain) orders the two endpoint products by the sign of ``c``; a zero product
   is exact only where the endpoint itself is zero. Same rounding as above.
@@ -325,24 +329,23 @@ def _product(a: Interval, b: Interval) -> Interval:
     infinite ``b_k``; then the corner ``a_j b_l`` of the other end ``b_l`` is ``0`` if ``b_l`` is finite, and if
     it is infinite too (``b = [-inf, inf]``), ``a``'s other end gives ``-inf`` and ``+inf`` unless it is ``0``
     as well (``a = [0, 0]``, product ``[0, 0]``): so only where every corner is NaN is the product exactly 0.
-    A zero bound is exact unless some corner underflowed to 0 from nonzero factors; that is looked for only on
-    the elements with a zero bound.
+
+    A computed bound ``0`` needs no rounding where it bounds every exact corner: a lower bound ``0`` fails only
+    if some corner's exact product is negative, i.e. has factors of strictly opposite signs (then it underflowed
+    to ``-0.0``, being computed ``>= 0``); an upper bound ``0`` fails only if some corner has factors of strictly
+    one sign. Corners with a zero factor are exactly 0.
     """
     p = (a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi)
     lo, hi = np.fmin(np.fmin(p[0], p[1]), np.fmin(p[2], p[3])), np.fmax(np.fmax(p[0], p[1]), np.fmax(p[2], p[3]))
     if np.isnan(lo).any():  # every corner is 0 * inf: exactly 0
         lo, hi = np.where(np.isnan(lo), 0.0, lo), np.where(np.isnan(hi), 0.0, hi)
     exact_lo, exact_hi = lo == 0, hi == 0
-    zero = exact_lo | exact_hi
-    if zero.any():
-        exact_lo, exact_hi = np.array(exact_lo), np.array(exact_hi)  # writable, also for 0-d products
-        a_lo, a_hi, b_lo, b_hi = (np.broadcast_to(e, lo.shape)[zero] for e in (a.lo, a.hi, b.lo, b.hi))
-        underflow = np.zeros(a_lo.shape, dtype=bool)
-        for x, y in ((a_lo, b_lo), (a_lo, b_hi), (a_hi, b_lo), (a_hi, b_hi)):
-            underflow |= (x * y == 0) & (x != 0) & (y != 0)
-        exact_lo[zero] &= ~underflow
-        exact_hi[zero] &= ~underflow
-    return Interval._new(*_round_out(lo, hi, exact_lo, exact_hi))
+    if not (exact_lo.any() or exact_hi.any()):
+        return Interval._new(*_round_out(lo, hi))
+    a_neg, a_pos, b_neg, b_pos = a.lo < 0, a.hi > 0, b.lo < 0, b.hi > 0
+    opposite = (a_neg & b_pos) | (a_pos & b_neg)  # some corner's exact product is < 0
+    same = (a_pos & b_pos) | (a_neg & b_neg)  # some corner's exact product is > 0
+    return Interval._new(*_round_out(lo, hi, exact_lo & ~opposite, exact_hi & ~same))
 
 
 def const(c: int | float | Fraction) -> Interval:

@@ -36,6 +36,8 @@ def next_up(x) -> np.ndarray:
 
 def next_down(x) -> np.ndarray:
     """The greatest float below each element of ``x`` (``-inf`` stays ``-inf``); a fresh float64 array."""
+    if np.size(x) < _SMALL:
+        return np.nextafter(x, -np.inf, out=np.empty(np.shape(x)))
     y = next_up(np.negative(x))
     np.negative(y, out=y)
     return y
