@@ -8,7 +8,8 @@ numpy's cost: on the IEEE 754 binary64 encoding, viewed as a sign-magnitude inte
 ends that leave the encoding's order are mapped first: ``-0.0`` becomes ``+0.0`` (its successor is the least
 positive subnormal, as from ``+0.0``) and ``+inf`` becomes the largest float (whose successor is ``+inf``, as
 ``+inf``'s own). A NaN stays a NaN (the interval constructors reject it). ``next_down(x) = -next_up(-x)``.
-Arrays of fewer than 512 elements go to ``np.nextafter`` itself, whose one call costs less there.
+Arrays of fewer than 512 elements go to ``np.nextafter`` itself, whose one call costs less there (and which,
+stepping from ``+-max float`` to ``+-inf``, sets numpy's overflow flag: callers silence it as before).
 """
 
 from __future__ import annotations
