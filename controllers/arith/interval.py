@@ -98,7 +98,13 @@ class Interval:
     __hash__ = None
 
     def __init__(self, lo, hi):
-        lo, hi = (np.array(b, dtype=np.float64) for b in np.broadcast_arrays(lo, hi))
+        lo, hi = np.array(lo, dtype=np.float64), np.array(hi, dtype=np.float64)  # copies: the caller keeps its own
+        if lo.shape != hi.shape:
+            lo, hi = (np.array(b) for b in np.broadcast_arrays(lo, hi))
+        if ((lo <= hi) & (lo < np.inf) & (hi > -np.inf)).all():  # the invariant at once; else say which part fails
+            lo.flags.writeable = hi.flags.writeable = False
+            self.lo, self.hi = lo, hi
+            return
         if np.isnan(lo).any() or np.isnan(hi).any():
             raise ValueError("Interval bounds must not be NaN.")
         if not (lo <= hi).all():
@@ -231,10 +237,10 @@ class Interval:
             return other._scale(float(self.lo))
         return _product(self, other)
 
-    @np.errstate(over="ignore", under="ignore")
     def _scale(self, c: float) -> Interval:
         """``c x`` for a finite float ``c``: the endpoint products, ordered by the sign of ``c``; a zero
-        product is exact iff its endpoint is zero (otherwise it underflowed)."""
+        product is exact iff its endpoint is zero (otherwise it underflowed). Runs inside ``__mul__``'s
+        floating-point error state."""
         if c == 0:
             return Interval._new(np.zeros(self.shape), np.zeros(self.shape))
         src_lo, src_hi = (self.lo, self.hi) if c > 0 else (self.hi, self.lo)
@@ -355,13 +361,15 @@ def const(c: int | float | Fraction) -> Interval:
         return Interval.point(np.float64(c))
     if not isinstance(c, numbers.Rational):
         raise TypeError(f"`c` must be an int, float or Fraction, not {type(c).__name__}.")
-    return _rational_const(Fraction(c))
+    return _rational_const(c)
 
 
 @functools.lru_cache(maxsize=4096)
-def _rational_const(c: Fraction) -> Interval:
-    """:func:`const` of a rational; cached, as the formulas ask for the same exponents and gains on
-    every batch (an Interval is immutable: its bounds are read-only)."""
+def _rational_const(c: numbers.Rational) -> Interval:
+    """:func:`const` of a rational; cached (on ``c`` itself: equal ints and Fractions hash alike and share an
+    entry), as the formulas ask for the same exponents and gains on every batch (an Interval is immutable: its
+    bounds are read-only)."""
+    c = Fraction(c)
     f = float(c)  # correctly rounded
     lo, hi = _round_out(f, f)
     return Interval._new(f if Fraction(f) <= c else lo, f if Fraction(f) >= c else hi)
