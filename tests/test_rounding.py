@@ -56,9 +56,10 @@ def test_next_up_and_next_down_leave_their_argument_unchanged_and_take_scalars()
     assert next_up(1.0) == np.nextafter(1.0, INF) and next_down(-0.0) == -TINY and next_up(-0.0) == TINY
 
 
-def test_round_out_keeps_exactly_the_masked_bounds():
-    lo, hi = np.zeros(600), np.ones(600)
-    mask = np.arange(600) % 3 == 0
+@pytest.mark.parametrize("n", [100, 600])  # both sides of the size switch
+def test_round_out_keeps_exactly_the_masked_bounds(n):
+    lo, hi = np.zeros(n), np.ones(n)
+    mask = np.arange(n) % 3 == 0
     down, up = round_out(lo, hi, mask, ~mask)
     assert np.array_equal(down, np.where(mask, 0.0, -TINY))
     assert np.array_equal(up, np.where(~mask, 1.0, np.nextafter(1.0, INF)))

@@ -135,9 +135,9 @@ def _libm_constants(a: Fraction) -> tuple[float, np.ndarray, float]:
     return af, s, up_float(2 * _ALPHA)
 
 
-@np.errstate(over="ignore", under="ignore")
 def _pow_libm(t: np.ndarray, a: Fraction) -> tuple[np.ndarray, np.ndarray]:
-    """``t^a`` for finite ``t > 0`` and non-integer ``a > 0`` (module docstring)."""
+    """``t^a`` for finite ``t > 0`` and non-integer ``a > 0`` (module docstring); runs inside
+    :func:`pow_point`'s floating-point error state (overflow and underflow are expected)."""
     af, s_of_exponent, alpha2 = _libm_constants(a)
     y = t**af
     overflow = y == np.inf

@@ -23,9 +23,10 @@ _SMALL = 512  # below this many elements numpy's nextafter (one call) is cheaper
 
 
 def next_up(x) -> np.ndarray:
-    """The least float above each element of ``x`` (``+inf`` stays ``+inf``); a fresh float64 array."""
+    """The least float above each element of ``x`` (``+inf`` stays ``+inf``): a fresh float64 array (a numpy
+    float for a 0-d ``x``, as numpy returns)."""
     if np.size(x) < _SMALL:
-        return np.nextafter(x, np.inf, out=np.empty(np.shape(x)))
+        return np.nextafter(x, np.inf)
     y = np.minimum(x, _MAX, out=np.empty(np.shape(x)))
     y += 0.0  # -0.0 + 0.0 = +0.0 in round-to-nearest; every other float is unchanged
     bits = y.view(np.int64)
@@ -36,9 +37,9 @@ def next_up(x) -> np.ndarray:
 
 
 def next_down(x) -> np.ndarray:
-    """The greatest float below each element of ``x`` (``-inf`` stays ``-inf``); a fresh float64 array."""
+    """The greatest float below each element of ``x`` (``-inf`` stays ``-inf``), as :func:`next_up`."""
     if np.size(x) < _SMALL:
-        return np.nextafter(x, -np.inf, out=np.empty(np.shape(x)))
+        return np.nextafter(x, -np.inf)
     y = next_up(np.negative(x))
     np.negative(y, out=y)
     return y
@@ -47,6 +48,13 @@ def next_down(x) -> np.ndarray:
 def round_out(lo, hi, exact_lo=False, exact_hi=False) -> tuple[np.ndarray, np.ndarray]:
     """Move ``lo`` one float towards ``-inf`` and ``hi`` one towards ``+inf``, except where the
     bound is known to be exact (``exact_lo``/``exact_hi`` masks, or ``False``: nowhere)."""
+    if np.size(lo) < _SMALL:  # numpy's nextafter and where: fewest calls
+        down, up = np.nextafter(lo, -np.inf), np.nextafter(hi, np.inf)
+        if exact_lo is not False:
+            down = np.where(exact_lo, lo, down)
+        if exact_hi is not False:
+            up = np.where(exact_hi, hi, up)
+        return down, up
     down, up = next_down(lo), next_up(hi)
     if exact_lo is not False:
         np.copyto(down, lo, where=exact_lo)
