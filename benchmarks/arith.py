@@ -126,12 +126,13 @@ def float_rate(objective, repeats: int, batch: int = 16384) -> float:
 
 
 def proof(args) -> None:
+    """Section 2: each repetition measures the float rate just before its minimisation (the load of a shared
+    machine changes between them); the best of each is reported."""
     objective = r3_objective()
-    rate = float_rate(objective, args.repeats)
     print(f"\nr = 3 Theorem 1 proof (Hong 1, 2, 40; A = 22.3774; gap 1%), best of {args.repeats}")
-    print(f"  float64 evaluations of the objective: {rate:,.0f} per second")
-    best = None
+    best, rate = None, 0.0
     for _ in range(args.repeats):
+        rate = max(rate, float_rate(objective, 1))
         m = minimise(objective, gap=0.01, claim=SignClaim(0.0), seconds=args.seconds, batch=16384)
         print(
             f"  {m.outcome.value}: bound {m.lower!r}, best {m.upper!r}, {m.boxes} boxes, {m.seconds:.2f} s",
@@ -139,7 +140,8 @@ def proof(args) -> None:
         )
         best = m if best is None or m.seconds < best.seconds else best
     box_rate = best.boxes / best.seconds
-    print(f"  best: {box_rate:,.0f} boxes per second; box rate / float rate = 1 / {rate / box_rate:.1f}")
+    print(f"  float64 evaluations of the objective: {rate:,.0f} per second (best)")
+    print(f"  boxes: {box_rate:,.0f} per second (best); box rate / float rate = 1 / {rate / box_rate:.1f}")
 
 
 def main():

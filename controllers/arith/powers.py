@@ -73,12 +73,12 @@ def up_float(q: Fraction) -> float:
 @np.errstate(divide="ignore", over="ignore", under="ignore")
 def pow_point(t: np.ndarray, a: Fraction) -> tuple[np.ndarray, np.ndarray]:
     """``(lo, hi)``: elementwise enclosure of ``t^a`` for ``t in [0, inf]`` and ``a != 0``."""
-    negative, n = _plan(a)
-    zero, inf = t == 0, t == np.inf
-    special = (zero | inf).any()  # the ends 0 and inf are exact; the rest is computed at 1 there
+    negative, n, libm = _plan(a.numerator, a.denominator)
+    special = t.size > 0 and not (t.min() > 0 and t.max() < np.inf)  # the ends 0 and inf are exact
     if special:
-        t = np.where(zero | inf, 1.0, t)
-    lo, hi = _pow_int(t, n) if isinstance(n, int) else _pow_libm(t, n)
+        zero, inf = t == 0, t == np.inf
+        t = np.where(zero | inf, 1.0, t)  # computed at 1 there, then replaced
+    lo, hi = _pow_int(t, n) if libm is None else _pow_libm(t, libm)
     lo = nonneg(lo)
     if negative:
         lo, hi = round_out(1.0 / hi, 1.0 / lo)
@@ -93,11 +93,14 @@ def pow_point(t: np.ndarray, a: Fraction) -> tuple[np.ndarray, np.ndarray]:
 
 
 @functools.lru_cache(maxsize=256)
-def _plan(a: Fraction) -> tuple[bool, int | Fraction]:
-    """``(a < 0, |a|)``, ``|a|`` as an ``int`` if it is one: what :func:`pow_point` branches on, once per
-    exponent (rational arithmetic costs more than the numpy call it selects)."""
-    n = abs(a)
-    return a < 0, int(n) if n.denominator == 1 else n
+def _plan(numerator: int, denominator: int) -> tuple[bool, int, tuple | None]:
+    """``(a < 0, |a|, None)`` for an integer ``a = numerator / denominator``, ``(a < 0, 0, constants)`` with the
+    :func:`_libm_constants` of ``|a|`` otherwise: what :func:`pow_point` branches on, once per exponent (keyed on
+    two ints, which hash faster than a Fraction; rational arithmetic costs more than the numpy calls it selects)."""
+    n = abs(Fraction(numerator, denominator))
+    if n.denominator == 1:
+        return numerator < 0, int(n), None
+    return numerator < 0, 0, _libm_constants(n)
 
 
 def _pow_int(t: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -135,10 +138,10 @@ def _libm_constants(a: Fraction) -> tuple[float, np.ndarray, float]:
     return af, s, up_float(2 * _ALPHA)
 
 
-def _pow_libm(t: np.ndarray, a: Fraction) -> tuple[np.ndarray, np.ndarray]:
-    """``t^a`` for finite ``t > 0`` and non-integer ``a > 0`` (module docstring); runs inside
-    :func:`pow_point`'s floating-point error state (overflow and underflow are expected)."""
-    af, s_of_exponent, alpha2 = _libm_constants(a)
+def _pow_libm(t: np.ndarray, constants: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """``t^a`` for finite ``t > 0`` and non-integer ``a > 0`` given by its :func:`_libm_constants` (module
+    docstring); runs inside :func:`pow_point`'s floating-point error state (overflow and underflow are expected)."""
+    af, s_of_exponent, alpha2 = constants
     y = t**af
     overflow = y == np.inf
     overflowed = overflow.any()
