@@ -12,9 +12,9 @@
    boxes per second, and the float rate of the same objective (evaluations of ``num, den`` per second in float64
    at random points of every chart, batches of 16384); the ratio box rate / float rate.
 
-Every timing is the best of ``--repeats`` runs (the machine is shared). The engine's batches reach the
-primitives as arrays of 64-8192 elements mostly (the first-order form runs on the boxes left below the
-target), so ``--size 512`` is measured too by default.
+Every timing is the best of ``--repeats`` runs (the machine is shared). In that proof the primitives see
+arrays of 32-2048 elements mostly (per chart, and the first-order form only on the boxes left below the target),
+where the cost per numpy call dominates, so ``--sizes`` includes 512 by default.
 
     .venv/bin/python benchmarks/arith.py [--sections 1,2] [--sizes 16384,512] [--repeats 3] [--seconds 600]
 """
