@@ -18,9 +18,9 @@ and every point ``x`` of the input boxes where ``f`` is defined,
 ``f(x) in F(X)``. The contract's extended values ``|0|^a = +inf`` (``a < 0``)
 are enclosed by an upper endpoint ``+inf``.
 
-**Rounding.** All rounding goes through :func:`controllers.arith.powers.round_out`, which moves ``lo``
-one float down and ``hi`` one float up (``np.nextafter``), or through
-``np.nextafter`` directly in the float-only error terms of ``pow``.
+**Rounding.** All rounding goes through :func:`controllers.arith.rounding.round_out`, which moves ``lo``
+one float down and ``hi`` one float up (``np.nextafter``, bit for bit, computed on the float encoding), or
+through its one-float steps directly in the float-only error terms of ``pow``.
 
 - ``+ - * /`` are correctly rounded in IEEE 754, so the exact result lies
   strictly between the two neighbours of the computed one: one step suffices,
@@ -28,7 +28,11 @@ one float down and ``hi`` one float up (``np.nextafter``), or through
   float) and underflow.
 - ``-x``, ``abs``, ``sign``, ``maximum``, ``hull`` are exact.
 - Products of endpoints take ``0 * (+-inf) = 0`` (0 times any real is 0), so no
-  NaN arises. Division by an interval containing 0 returns ``[-inf, inf]``.
+  NaN arises. A product's bound computed as ``0`` is kept unrounded where it
+  bounds every exact endpoint product: for a lower bound, where no two
+  endpoints of strictly opposite signs meet (their product may have underflowed
+  to ``-0.0``); for an upper bound, where no two of one strict sign meet.
+  Division by an interval containing 0 returns ``[-inf, inf]``.
 - Multiplication by a point (a 0-d interval ``[c, c]``, e.g. a constant or a
   gain) orders the two endpoint products by the sign of ``c``; a zero product
   is exact only where the endpoint itself is zero. Same rounding as above.
@@ -45,7 +49,7 @@ from fractions import Fraction
 import numpy as np
 
 from .powers import pow_point
-from .powers import round_out as _round_out
+from .rounding import round_out as _round_out
 
 __all__ = [
     "AmbiguousComparisonError",
@@ -94,7 +98,13 @@ class Interval:
     __hash__ = None
 
     def __init__(self, lo, hi):
-        lo, hi = (np.array(b, dtype=np.float64) for b in np.broadcast_arrays(lo, hi))
+        lo, hi = np.array(lo, dtype=np.float64), np.array(hi, dtype=np.float64)  # copies: the caller keeps its own
+        if lo.shape != hi.shape:
+            lo, hi = (np.array(b) for b in np.broadcast_arrays(lo, hi))
+        if ((lo <= hi) & (lo < np.inf) & (hi > -np.inf)).all():  # the invariant at once; else say which part fails
+            lo.flags.writeable = hi.flags.writeable = False
+            self.lo, self.hi = lo, hi
+            return
         if np.isnan(lo).any() or np.isnan(hi).any():
             raise ValueError("Interval bounds must not be NaN.")
         if not (lo <= hi).all():
@@ -225,21 +235,12 @@ class Interval:
             return self._scale(float(other.lo))
         if self.ndim == 0 and self.lo == self.hi:
             return other._scale(float(self.lo))
-        a_lo, a_hi, b_lo, b_hi = np.broadcast_arrays(self.lo, self.hi, other.lo, other.hi)
-        x, y = np.stack((a_lo, a_lo, a_hi, a_hi)), np.stack((b_lo, b_hi, b_lo, b_hi))
-        p = x * y
-        nan = np.isnan(p)  # only from 0 * inf, which is 0 in the set-based model
-        if nan.any():
-            p = np.where(nan, 0.0, p)
-        lo, hi = p.min(axis=0), p.max(axis=0)
-        # A zero bound is exact unless some endpoint product underflowed to 0 from nonzero factors.
-        underflow = ((p == 0) & (x != 0) & (y != 0)).any(axis=0)
-        return Interval._new(*_round_out(lo, hi, (lo == 0) & ~underflow, (hi == 0) & ~underflow))
+        return _product(self, other)
 
-    @np.errstate(over="ignore", under="ignore")
     def _scale(self, c: float) -> Interval:
         """``c x`` for a finite float ``c``: the endpoint products, ordered by the sign of ``c``; a zero
-        product is exact iff its endpoint is zero (otherwise it underflowed)."""
+        product is exact iff its endpoint is zero (otherwise it underflowed). Runs inside ``__mul__``'s
+        floating-point error state."""
         if c == 0:
             return Interval._new(np.zeros(self.shape), np.zeros(self.shape))
         src_lo, src_hi = (self.lo, self.hi) if c > 0 else (self.hi, self.lo)
@@ -292,33 +293,65 @@ class Interval:
         """``|x|^a`` for rational ``a``: ``1`` if ``a == 0``; upper bound
         ``+inf`` where ``a < 0`` and ``0 in x``. Monotone in ``|x|``."""
         a = _exponent(a)
-        if a == 0:
+        if a.numerator == 0:
             return Interval._new(np.ones(self.shape), np.ones(self.shape))
-        m = self.abs()
-        p = Interval._new(*pow_point(np.stack((m.lo, m.hi)), a))  # both endpoints in one pass
-        if a > 0:
-            return Interval._new(p.lo[0], p.hi[1])
-        return Interval._new(p.lo[1], p.hi[0])
+        # Both ends of |x| in one array, one pass: min |x| = max(lo, -hi, 0), max |x| = max(-lo, hi).
+        t = np.empty((2,) + self.shape)
+        np.maximum(self.lo, -self.hi, out=t[0, ...])
+        np.maximum(t[0, ...], 0.0, out=t[0, ...])
+        np.maximum(-self.lo, self.hi, out=t[1, ...])
+        lo, hi = pow_point(t, a)
+        return Interval._new(lo[0], hi[1]) if a.numerator > 0 else Interval._new(lo[1], hi[0])
 
     def sig(self, a: int | Fraction) -> Interval:
         """``|x|^a sign(x)`` for rational ``a``: ``sign(x)`` if ``a == 0``;
         for ``a > 0`` increasing, so bounded by its endpoint values; for
         ``a < 0`` ``[-inf, inf]`` where ``0 in x``."""
         a = _exponent(a)
-        if a == 0:
+        if a.numerator == 0:
             return self.sign()
-        if a < 0:
+        if a.numerator < 0:
             p = self.pow_abs(a)
             pos, neg = self.lo > 0, self.hi < 0
             return Interval._new(
                 np.where(pos, p.lo, np.where(neg, -p.hi, -np.inf)), np.where(pos, p.hi, np.where(neg, -p.lo, np.inf))
             )
-        p = Interval._new(*pow_point(np.abs(np.stack((self.lo, self.hi))), a))
-        return Interval._new(np.where(self.lo >= 0, p.lo[0], -p.hi[0]), np.where(self.hi >= 0, p.hi[1], -p.lo[1]))
+        t = np.empty((2,) + self.shape)  # |lo| and |hi|, one pass
+        np.abs(self.lo, out=t[0, ...])
+        np.abs(self.hi, out=t[1, ...])
+        lo, hi = pow_point(t, a)
+        return Interval._new(np.where(self.lo >= 0, lo[0], -hi[0]), np.where(self.hi >= 0, hi[1], -lo[1]))
 
     # -- no ambiguous comparisons -------------------------------------------
 
     __lt__ = __le__ = __gt__ = __ge__ = __eq__ = __ne__ = __bool__ = _ambiguous
+
+
+def _product(a: Interval, b: Interval) -> Interval:
+    """``a b`` from the four endpoint products (module docstring), rounded out.
+
+    A product ``0 * inf`` is NaN in IEEE 754 and ``0`` in the set-based model. ``fmin``/``fmax`` skip NaNs,
+    which loses nothing unless all four products are NaN: a NaN corner has a zero endpoint ``a_j = 0`` and an
+    infinite ``b_k``; then the corner ``a_j b_l`` of the other end ``b_l`` is ``0`` if ``b_l`` is finite, and if
+    it is infinite too (``b = [-inf, inf]``), ``a``'s other end gives ``-inf`` and ``+inf`` unless it is ``0``
+    as well (``a = [0, 0]``, product ``[0, 0]``): so only where every corner is NaN is the product exactly 0.
+
+    A computed bound ``0`` needs no rounding where it bounds every exact corner: a lower bound ``0`` fails only
+    if some corner's exact product is negative, i.e. has factors of strictly opposite signs (then it underflowed
+    to ``-0.0``, being computed ``>= 0``); an upper bound ``0`` fails only if some corner has factors of strictly
+    one sign. Corners with a zero factor are exactly 0.
+    """
+    p = (a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi)
+    lo, hi = np.fmin(np.fmin(p[0], p[1]), np.fmin(p[2], p[3])), np.fmax(np.fmax(p[0], p[1]), np.fmax(p[2], p[3]))
+    if np.isnan(lo).any():  # every corner is 0 * inf: exactly 0
+        lo, hi = np.where(np.isnan(lo), 0.0, lo), np.where(np.isnan(hi), 0.0, hi)
+    exact_lo, exact_hi = lo == 0, hi == 0
+    if not (exact_lo.any() or exact_hi.any()):
+        return Interval._new(*_round_out(lo, hi))
+    a_neg, a_pos, b_neg, b_pos = a.lo < 0, a.hi > 0, b.lo < 0, b.hi > 0
+    opposite = (a_neg & b_pos) | (a_pos & b_neg)  # some corner's exact product is < 0
+    same = (a_pos & b_pos) | (a_neg & b_neg)  # some corner's exact product is > 0
+    return Interval._new(*_round_out(lo, hi, exact_lo & ~opposite, exact_hi & ~same))
 
 
 def const(c: int | float | Fraction) -> Interval:
@@ -328,13 +361,15 @@ def const(c: int | float | Fraction) -> Interval:
         return Interval.point(np.float64(c))
     if not isinstance(c, numbers.Rational):
         raise TypeError(f"`c` must be an int, float or Fraction, not {type(c).__name__}.")
-    return _rational_const(Fraction(c))
+    return _rational_const(c)
 
 
 @functools.lru_cache(maxsize=4096)
-def _rational_const(c: Fraction) -> Interval:
-    """:func:`const` of a rational; cached, as the formulas ask for the same exponents and gains on
-    every batch (an Interval is immutable: its bounds are read-only)."""
+def _rational_const(c: numbers.Rational) -> Interval:
+    """:func:`const` of a rational; cached (on ``c`` itself: equal ints and Fractions hash alike and share an
+    entry), as the formulas ask for the same exponents and gains on every batch (an Interval is immutable: its
+    bounds are read-only)."""
+    c = Fraction(c)
     f = float(c)  # correctly rounded
     lo, hi = _round_out(f, f)
     return Interval._new(f if Fraction(f) <= c else lo, f if Fraction(f) >= c else hi)
@@ -362,6 +397,8 @@ def _as_interval(x) -> Interval:
 
 
 def _exponent(a) -> Fraction:
+    if type(a) is Fraction:  # the common case, without the abstract-class check
+        return a
     if not isinstance(a, numbers.Rational):
         raise TypeError(f"The exponent `a` must be an int or Fraction, not {type(a).__name__}.")
     return Fraction(a)
