@@ -149,7 +149,7 @@ def sample_theorem1(problem: Problem, pts: np.ndarray, h: HostTerms, samples: in
     pieces = K.LyapunovPieces.of(h)
     A_pos, A_dec, blocked, A, d, imin = _optimal(pieces, choice)
     if len(blocked):
-        return _no_A(pts, pieces, A_pos, blocked, A), pts, h, pieces
+        return _no_A(pts, pieces, A_pos, blocked, A=A), pts, h, pieces
 
     def ratio_at(points, A=A):
         return decay_ratio(problem.host_at(points), A)
@@ -162,7 +162,7 @@ def sample_theorem1(problem: Problem, pts: np.ndarray, h: HostTerms, samples: in
         pieces = K.LyapunovPieces.of(h)
         A_pos, A_dec, blocked, A, d, imin = _optimal(pieces, choice)
         if len(blocked):
-            return _no_A(pts, pieces, A_pos, blocked, A), pts, h, pieces
+            return _no_A(pts, pieces, A_pos, blocked, A=A), pts, h, pieces
     history = tuple((m, _optimal(pieces.head(m), choice)[4]) for m in (samples // 10, samples // 3)) + ((samples, d),)
     th1 = Theorem1(
         Status.SAMPLED,
