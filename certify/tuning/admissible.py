@@ -280,6 +280,11 @@ def _certify(evaluations, runs, levels, plant, options, clock) -> Tuning:
         message = f"{_NAMES[theorem]} {status} ({c.lyapunov_name}), d' = {c.decay_fraction:g} d"
         if theorem == "theorem2" and plant.gamma_m < plant.gamma_M:
             message += " (Theorem 2 covers a constant, known gamma = gamma_m, not this plant's varying gamma)"
+        if options.objective == "lambda0" and c.kI >= 0.99 * SearchSpace.kI_range[1]:
+            message += (
+                f" (kI at the search's upper limit {SearchSpace.kI_range[1]:g}: lambda0 falls about as 1/kI, "
+                "so it ranks tunings only at equal kI; --objective settling or control with --z0 compares them)"
+            )
     else:
         message = f"no candidate's proof holds ({len(tried)} tried)" if tried else "no candidate satisfies a theorem"
     return Tuning(
