@@ -60,6 +60,7 @@ class Certified:
         return dict(
             theorem=self.theorem,
             candidate=f"l = ({gains}), kP = {self.kP:.4g}, kI = {self.kI:.4g}, {self.lyapunov_name}",
+            A=self.result.theorem1.A if self.result is not None else None,  # `certify check --A` reproduces it
             decay_fraction=self.decay_fraction,
             status=self.status,
             lambda0=self.lambda0,
