@@ -98,12 +98,16 @@ CHECK = [
 ]
 
 
+# long enough (about 20 s) for the kill 2 s after the rigorous stage starts to land mid-proof (r = 2 ends first)
+LONG_CHECK = ["check", "--order", "3", "--gains", "1,2,40", "--samples", "5000", "--time-budget", "600", "--quiet"]
+
+
 def test_a_killed_check_resumes_to_the_same_certified_constants(tmp_path):
-    assert main([*CHECK, "--json", str(tmp_path / "full.json")]) == 0
+    assert main([*LONG_CHECK, "--json", str(tmp_path / "full.json")]) in (0, 2)
     full = json.loads((tmp_path / "full.json").read_text())
     ck = tmp_path / "ck.npz"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "certify.cli", *CHECK, "--checkpoint", str(ck)],
+        [sys.executable, "-m", "certify.cli", *LONG_CHECK, "--checkpoint", str(ck)],
         cwd=tmp_path,
         stderr=subprocess.PIPE,
         stdout=subprocess.DEVNULL,
@@ -118,7 +122,7 @@ def test_a_killed_check_resumes_to_the_same_certified_constants(tmp_path):
     assert proc.returncode != 0 and "Traceback" not in proc.stderr.read()
     assert ck.exists()
     out = tmp_path / "resumed.json"
-    assert main([*CHECK, "--resume", str(ck), "--checkpoint", str(ck), "--json", str(out)]) == 0
+    assert main([*LONG_CHECK, "--resume", str(ck), "--checkpoint", str(ck), "--json", str(out)]) in (0, 2)
     resumed = json.loads(out.read_text())
     for group, key in (("hypotheses", "H1"), ("hypotheses", "H3"), ("theorem1", None), ("theorem2", None)):
         a, b = (full[group][key], resumed[group][key]) if key else (full[group], resumed[group])
