@@ -233,6 +233,7 @@ def _run_tune(args) -> int:
         seconds=args.time_budget,
         start=None if args.start is None else tuple(args.start),
         max_gain=args.max_gain,
+        kI_max=args.kI_max,
         spread=args.spread,
         samples=args.samples,
         final_samples=args.final_samples,

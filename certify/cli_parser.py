@@ -283,6 +283,14 @@ def _add_tune(sub, common) -> None:
     _gains(g, "--start", "starting gains of the search", "default 1,...,1")
     _number(g, "--max-gain", POSITIVE, default=1e9, text="largest gain searched, at least every gain of --start")
     _number(
+        g,
+        "--ki-max",
+        Domain(1e-3, low_open=True),
+        default=1e4,
+        text="largest kI searched (lambda0 falls about as 1/kI)",
+        dest="kI_max",
+    )
+    _number(
         g, "--spread", ABOVE_ONE, default=10.0, text="each l_k (k >= 2) is searched within this factor of the start's"
     )
     _number(g, "--samples", SAMPLES, default=4_000, text="sphere samples per candidate of the search", metavar="N")

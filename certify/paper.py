@@ -51,6 +51,7 @@ __all__ = ["PaperOptions", "run_paper", "CONTROLLERS", "REFERENCE"]
 CONTROLLERS = ("hong", "modified-hong", "modified-hong-v")
 REFERENCE = (2, "hong", (1.0, 2.0))
 TUNING_INITIAL_STATE = (1.0, -1.0)
+TUNING_KI_MAX = 10.0  # the recommended tuning's integral gains stay moderate
 
 
 @dataclass(frozen=True)
@@ -81,8 +82,13 @@ class PaperOptions:
 
 def _tuning_search(options: PaperOptions) -> dict:
     """The plant's strongest theorem at r = 2 (Hong's controller, the paper's plant), searched and proved in
-    this one process, then confirmed by simulating the actual perturbed plant (``certify.simulation.tuned``)."""
+    this one process for the smallest certified settling-time bound from ``TUNING_INITIAL_STATE``, with
+    ``kI <= TUNING_KI_MAX`` (the smallest ``lambda0`` gives a loop that takes minutes to settle: ``lambda0``
+    falls about as ``1/kI``, docs/theory.md §5.3), then confirmed by simulating the actual perturbed plant
+    (``certify.simulation.tuned``)."""
     search = TuningOptions(
+        objective="settling",
+        kI_max=TUNING_KI_MAX,
         initial_state=TUNING_INITIAL_STATE,
         seconds=options.tuning_seconds,
         samples=4_000,

@@ -26,6 +26,13 @@ _CONSTANT_NAMES = {
 }
 
 
+_OBJECTIVES = {
+    "lambda0": "lambda0",
+    "settling": "settling-time bound from the initial state",
+    "control": "bound on |u| from the initial state",
+}
+
+
 def _found(t: dict, check) -> list[Block]:
     status = t["status"]
     lyap = "a synthesised V1" if t["lyapunov"] == "synthesised" else "Hong's V1"
@@ -34,7 +41,7 @@ def _found(t: dict, check) -> list[Block]:
             f"{t['theorem_name']} is {status} for the plant (rho = {number(t['plant']['rho'], 4)}) with l = "
             f"{fmt_gains(t['gains'], 6)}, kP = {number(t['kP'])}, kI = {number(t['kI'])}, {lyap}, decay d' = "
             f"{number(t['decay_fraction'])} d and lambda = lambda0 = {number(t['lambda0'], 5)} "
-            f"(sampled {number(t['lambda0_sampled'], 5)}); objective: smallest {t['objective']}."
+            f"(sampled {number(t['lambda0_sampled'], 5)}); objective: smallest {_OBJECTIVES[t['objective']]}."
         )
     ]
     rows = tuple((_CONSTANT_NAMES.get(k, k), status, number(v, 5)) for k, v in t["constants"].items())

@@ -327,6 +327,7 @@ NUMERIC = {
         "--max-boxes": COUNT,
     },
     "tune": {"--order": ORDER, **PLANT, "--time-budget": POS, "--max-gain": POS, "--samples": SAMPLES, "--seed": SEED}
+    | {"--ki-max": (1e-3, True, None, False, False)}
     | {"--spread": (1, True, None, False, False), "--final-samples": SAMPLES, "--generations": COUNT}
     | {"--population": (2, False, None, False, True), "--proofs": COUNT, "--proof-seconds": POS, "--workers": COUNT}
     | LYAPUNOV,

@@ -48,7 +48,8 @@ class TuningOptions:
     ``l_k`` (``k >= 2``) is searched within this factor of the start's; ``samples``: sphere samples per
     candidate; ``final_samples``: for the check before a proof; ``generations``, ``population``: of each
     differential-evolution run; ``families``: the Lyapunov families compared; ``proofs``: candidates the
-    rigorous stage tries per theorem; ``rigorous_seconds``: its budget per constant; ``workers``: processes;
+    rigorous stage tries per theorem; ``rigorous_seconds``: its budget per constant; ``kI_max``: the largest
+    ``kI`` searched (``lambda0`` falls about as ``1/kI``, docs/theory.md §5.3); ``workers``: processes;
     ``engine``: an open :class:`~certify.core.workers.Engine` (a Dask cluster) for the candidates and the
     proofs' boxes (default: a local pool of ``workers``).
     """
@@ -68,6 +69,7 @@ class TuningOptions:
     rigorous: bool = True
     rigorous_seconds: float = 20.0
     proofs: int = 3
+    kI_max: float = 1e4
     workers: int | None = None
     synthesis: SynthesisOptions = SynthesisOptions()
     engine: Engine | None = None
@@ -82,6 +84,8 @@ class TuningOptions:
             raise InvalidParameterError(f"`families` must be a non-empty subset of {', '.join(FAMILIES)}, got {bad}.")
         for name in ("seconds", "max_gain", "rigorous_seconds"):
             check_positive(name, getattr(self, name))
+        if not self.kI_max > SearchSpace.kI_range[0]:
+            raise InvalidParameterError(f"`kI_max` must exceed {SearchSpace.kI_range[0]:g}, got {self.kI_max!r}.")
         if not self.spread > 1:
             raise InvalidParameterError(f"`spread` must exceed 1, got {self.spread!r}.")
         for name, low in (("samples", 100), ("final_samples", 100), ("seed", 0), ("generations", 1)):
@@ -203,7 +207,7 @@ def admissible_tuning(
         synthesis=SEARCH_SYNTHESIS,
     )
     ranges = tuple((g / options.spread, min(g * options.spread, options.max_gain)) for g in gains[1:])
-    space = SearchSpace(template, ranges)
+    space = SearchSpace(template, ranges, kI_range=(SearchSpace.kI_range[0], options.kI_max))
     local = options.engine is None and (options.workers or 2) > 1
     pool = LocalPool(options.workers or 2) if local else None
     runs, evaluations = {}, []
@@ -280,9 +284,9 @@ def _certify(evaluations, runs, levels, plant, options, clock) -> Tuning:
         message = f"{_NAMES[theorem]} {status} ({c.lyapunov_name}), d' = {c.decay_fraction:g} d"
         if theorem == "theorem2" and plant.gamma_m < plant.gamma_M:
             message += " (Theorem 2 covers a constant, known gamma = gamma_m, not this plant's varying gamma)"
-        if options.objective == "lambda0" and c.kI >= 0.99 * SearchSpace.kI_range[1]:
+        if options.objective == "lambda0" and c.kI >= 0.99 * options.kI_max:
             message += (
-                f" (kI at the search's upper limit {SearchSpace.kI_range[1]:g}: lambda0 falls about as 1/kI, "
+                f" (kI at the search's upper limit {options.kI_max:g}: lambda0 falls about as 1/kI, "
                 "so it ranks tunings only at equal kI; --objective settling or control with --z0 compares them)"
             )
     else:
