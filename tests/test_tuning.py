@@ -199,3 +199,12 @@ def test_tune_confirm_simulates_the_returned_tuning_on_the_perturbed_plant(tuned
     assert code == 0 and out["time_scale"] == tuned.certified.lambda0
     assert out["trajectories"] == 2 * out["initial_states"] and out["converged"] and out["envelope_ok"]
     assert f"{out['converged_count']}/{out['trajectories']} trajectories converged" in capsys.readouterr().out
+
+
+def test_the_search_keeps_kI_within_its_limit():
+    options = TuningOptions(seconds=30, rigorous=False, workers=1, kI_max=0.5, **SMALL)
+    t = admissible_tuning(2, "hong", PAPER_PLANT, options)
+    assert t.evaluations and all(e.candidate.kI <= 0.5 for e in t.evaluations)
+    assert max(e.candidate.kI for e in t.evaluations) > 0.05  # the limit is reached for, not the old default
+    with pytest.raises(InvalidParameterError):
+        TuningOptions(kI_max=1e-4)
