@@ -9,7 +9,8 @@ over initial states (on homogeneous spheres of several radii, and the user's) an
 ``(theta_g, theta_phi)``: each trajectory must converge, stay inside the certified envelope
 ``W^{1/3}(x0) - (d' lambda / 3) t`` and settle before the certified bound ``3 W^{1/3}(x0) / (d' lambda)``.
 Each phase is simulated up to the largest of its starts' bounds (times :data:`BEYOND`), at most ``horizon``:
-a trajectory has settled by then or has broken its bound.
+a trajectory has settled by then or has broken its bound (or, when ``horizon`` cut the run shorter, is counted
+as not converged: the confirmation never passes on a trajectory it did not see settle).
 """
 
 from __future__ import annotations
