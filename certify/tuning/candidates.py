@@ -17,7 +17,7 @@ from certify.sampled.stage import CheckOptions, check_tuning
 from certify.synthesis.options import SynthesisOptions
 from controllers.plants import PlantBounds
 
-__all__ = ["THEOREMS", "OBJECTIVES", "Candidate", "Evaluation", "evaluate", "score"]
+__all__ = ["THEOREMS", "OBJECTIVES", "Candidate", "Evaluation", "check_candidate", "evaluate", "score"]
 
 THEOREMS = ("theorem3", "prop1", "theorem2")  # strongest first
 OBJECTIVES = ("lambda0", "settling", "control")
@@ -119,28 +119,28 @@ def reduce(candidate: Candidate, result: CheckResult) -> Evaluation:
     )
 
 
-def evaluate(candidate: Candidate) -> Evaluation:
-    """The sampled check of ``candidate`` (at ``d' = d/2``; the sweep covers every ``d'``), reduced."""
-    options = CheckOptions(
-        samples=candidate.samples,
-        seed=candidate.seed,
-        refine_starts=2,
-        initial_state=candidate.initial_state,
-        A_above=candidate.A_above,
-    )
+def check_candidate(candidate: Candidate, synthesis: SynthesisOptions, **options) -> CheckResult:
+    """The sampled check of ``candidate``'s tuning (its samples and seed unless ``options`` say otherwise;
+    ``synthesis``: how a synthesised ``V1`` is synthesised)."""
+    options = {"samples": candidate.samples, "seed": candidate.seed, **options}
+    check = CheckOptions(initial_state=candidate.initial_state, A_above=candidate.A_above, **options)
     with np.errstate(all="ignore"):
-        result = check_tuning(
+        return check_tuning(
             candidate.order,
             candidate.controller,
             candidate.gains,
             kP=candidate.kP,
             kI=candidate.kI,
             plant=candidate.plant,
-            options=options,
+            options=check,
             lyapunov=candidate.lyapunov,
-            synthesis=candidate.synthesis if candidate.lyapunov == "synthesised" else None,
+            synthesis=synthesis if candidate.lyapunov == "synthesised" else None,
         )
-    return reduce(candidate, result)
+
+
+def evaluate(candidate: Candidate) -> Evaluation:
+    """The sampled check of ``candidate`` (at ``d' = d/2``; the sweep covers every ``d'``), reduced."""
+    return reduce(candidate, check_candidate(candidate, candidate.synthesis, refine_starts=2))
 
 
 def score(evaluation: Evaluation, theorem: str, objective: str) -> float:

@@ -16,10 +16,10 @@ from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.rigorous.prover import Prover
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.decay_sweep import initial_roots
-from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controller
+from certify.sampled.stage import lyapunov_controller
 from controllers.host import HostGains
 
-from .candidates import Evaluation
+from .candidates import Evaluation, check_candidate
 
 __all__ = ["Certified", "certify_candidate"]
 
@@ -122,26 +122,9 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
     deadline = clock + seconds_left
     c = evaluation.candidate
     fraction = evaluation.best[theorem][options.objective][1]
-    check = CheckOptions(
-        samples=options.final_samples,
-        seed=options.seed,
-        decay_fraction=fraction,
-        initial_state=c.initial_state,
-        A_above=c.A_above,
+    result = check_candidate(
+        c, options.synthesis, samples=options.final_samples, seed=options.seed, decay_fraction=fraction
     )
-    with np.errstate(all="ignore"):
-        synthesis = options.synthesis if c.lyapunov == "synthesised" else None
-        result = check_tuning(
-            c.order,
-            c.controller,
-            c.gains,
-            kP=c.kP,
-            kI=c.kI,
-            plant=c.plant,
-            options=check,
-            lyapunov=c.lyapunov,
-            synthesis=synthesis,
-        )
     sampled = getattr(result, theorem)
     lam_sampled = sampled.lambda0
 
