@@ -7,6 +7,7 @@ from __future__ import annotations
 import mpmath
 import numpy as np
 
+from certify.rigorous.charts import parameter
 from controllers.arith.floats import mpmath_namespace, numpy_namespace
 from controllers.arith.forward import ForwardNamespace
 
@@ -87,7 +88,7 @@ def on_switching(ctrl, chart, x: np.ndarray) -> np.ndarray:
     v = _base_controller(ctrl).lower_levels(tuple(np.array([float(c)]) for c in zhat), numpy_namespace)[0][r - 2][0]
     y = x.copy()
     if abs(v) <= 1:
-        y[r - 2] = v
+        y[r - 2] = parameter(v, chart.power(r - 1))
     return y
 
 

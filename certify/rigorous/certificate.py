@@ -24,7 +24,7 @@ from .optimise import bounds
 
 __all__ = ["CERTIFICATE_FORMAT", "RecheckResult", "certificate_data", "recheck"]
 
-CERTIFICATE_FORMAT = 4  # 4: as 3 (statements f >= bound, their form, leaves per chart), one chart of each mirror pair
+CERTIFICATE_FORMAT = 5  # 5: as 4 (one chart of each mirror pair), boxes of power charts' parameters
 #                         for a mirror-symmetric controller (docs/theory.md §6.6)
 _BATCH = 8192
 

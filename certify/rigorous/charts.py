@@ -15,25 +15,29 @@ refinement tile the chart as the leaves of a midpoint-bisection tree (what a cer
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from certify.core.sphere import polar_to_points
 from controllers import Weights
 from controllers.arith.interval import Interval
+from controllers.hong import Exponents
 
 __all__ = [
     "Chart",
     "ChartKind",
     "bisect",
     "box_params",
+    "coordinate_powers",
     "extended_charts",
     "initial_boxes",
     "locate",
     "mirror",
     "mirror_params",
     "one_of_each_mirror_pair",
+    "parameter",
     "point_params",
     "sphere_charts",
 ]
@@ -59,6 +63,7 @@ class Chart:
     kind: ChartKind
     side_xi: int = 0
     switching: bool = False
+    powers: tuple[int, ...] = ()  # per coordinate of zhat: z_j = sig(t_j)^k_j of the free parameter t_j (1: z_j)
 
     @property
     def lo(self) -> np.ndarray:
@@ -70,16 +75,26 @@ class Chart:
         extra = {ChartKind.Z: [], ChartKind.ZFACE: [1.0], ChartKind.POLAR: [1.0]}[self.kind]
         return np.array([1.0] * (self.r - 1) + extra + ([1.0] if self.switching else []))
 
+    def power(self, j: int) -> int:
+        """The power ``k`` of the map ``zhat_j = sig(t)^k`` from the parameter ``t`` of a free coordinate."""
+        return self.powers[j] if self.powers else 1
+
     @property
     def label(self) -> str:
         face = f"zhat{self.axis + 1}={'+' if self.side > 0 else '-'}1"
+        maps = [f"zhat{j + 1}=sig(t)^{self.power(j)}" for j in range(self.r) if j != self.axis and self.power(j) > 1]
+        face = face + "".join(f", {m}" for m in maps)
         if self.kind is ChartKind.POLAR:
             return f"xi={'+' if self.side_xi > 0 else '-'}1 (polar, {face})"
         return face if self.kind is ChartKind.Z else f"{face}, |xi|<=1"
 
-    def split(self, params):
-        """``(zhat components, extra, s)`` from parameter components (Intervals or floats)."""
+    def split(self, params, power=None):
+        """``(zhat components, extra, s)`` from parameter components (Intervals or floats); ``power(t, k)``
+        maps the parameter of a free coordinate of power ``k > 1`` to the coordinate (default ``sig(t)^k``)."""
         free = list(params[: self.r - 1])
+        for i, j in enumerate(j for j in range(self.r) if j != self.axis):
+            if self.power(j) > 1:
+                free[i] = (power or _odd_power)(free[i], self.power(j))
         zhat = free[: self.axis] + [float(self.side)] + free[self.axis :]
         extra = params[self.r - 1] if self.kind is not ChartKind.Z else None
         s = params[-1] if self.switching else None
@@ -96,16 +111,36 @@ class Chart:
         return polar_to_points(Weights(self.r), zhat, float(extra), float(self.side_xi))
 
 
-def sphere_charts(r: int, switching: bool) -> list[Chart]:
+def _odd_power(t, k: int):
+    """``sig(t)^k`` of a float."""
+    return float(np.sign(t) * abs(t) ** k)
+
+
+def coordinate_powers(r: int) -> tuple[int, ...]:
+    """The power ``k_j`` of each coordinate's map ``z_j = sig(t_j)^k_j`` (docs/theory.md §6.5, power charts):
+    ``ceil(1 / (beta_{j-1} - 1))`` where Hong's exponent ``beta_{j-1}`` lies in ``(1, 2)``, else 1. The
+    energies' derivatives hold ``|z_j|^(beta_{j-1} - 1)``, so a function of them is only Hoelder in ``z_j`` at
+    ``z_j = 0``; in ``t_j`` that power becomes ``|t_j|^(k_j (beta_{j-1} - 1))``, with a bounded derivative."""
+    beta = Exponents(Weights(r)).beta
+    return tuple(math.ceil(1 / (b - 1)) if 1 < b < 2 else 1 for b in beta)
+
+
+def sphere_charts(r: int, switching: bool, powers: tuple[int, ...] = ()) -> list[Chart]:
     """The ``2r`` charts of the sphere of ``R^r``."""
-    return [Chart(r, axis, side, ChartKind.Z, switching=switching) for axis in range(r) for side in (1, -1)]
+    return [
+        Chart(r, axis, side, ChartKind.Z, switching=switching, powers=powers) for axis in range(r) for side in (1, -1)
+    ]
 
 
-def extended_charts(r: int, switching: bool) -> list[Chart]:
+def extended_charts(r: int, switching: bool, powers: tuple[int, ...] = ()) -> list[Chart]:
     """The ``2r`` ``z``-face charts and the ``4r`` polar charts of the sphere of ``R^{r+1}``."""
     faces = [(axis, side) for axis in range(r) for side in (1, -1)]
-    charts = [Chart(r, a, s, ChartKind.ZFACE, switching=switching) for a, s in faces]
-    charts += [Chart(r, a, s, ChartKind.POLAR, side_xi=sx, switching=switching) for sx in (1, -1) for a, s in faces]
+    charts = [Chart(r, a, s, ChartKind.ZFACE, switching=switching, powers=powers) for a, s in faces]
+    charts += [
+        Chart(r, a, s, ChartKind.POLAR, side_xi=sx, switching=switching, powers=powers)
+        for sx in (1, -1)
+        for a, s in faces
+    ]
     return charts
 
 
@@ -113,7 +148,7 @@ def mirror(chart: Chart) -> Chart:
     """The chart of the mirror image ``x -> -x`` of ``chart``'s points: the opposite ``zhat`` face, and for a
     polar chart the opposite ``xi`` face too (docs/theory.md §6.6)."""
     side_xi = -chart.side_xi if chart.kind is ChartKind.POLAR else 0
-    return Chart(chart.r, chart.axis, -chart.side, chart.kind, side_xi=side_xi, switching=chart.switching)
+    return replace(chart, side=-chart.side, side_xi=side_xi)
 
 
 def mirror_params(chart: Chart, params: np.ndarray) -> np.ndarray:
@@ -137,29 +172,41 @@ def locate(charts: list[Chart], point) -> tuple[Chart, np.ndarray] | None:
     x = np.asarray(point, dtype=float)
     r = charts[0].r
     z = x[:r]
-    switching = charts[0].switching
+    switching, powers = charts[0].switching, charts[0].powers
     on_face = np.flatnonzero(np.abs(z) == 1.0)
     if len(on_face):
         axis = int(on_face[0])
         kind = ChartKind.Z if len(x) == r else ChartKind.ZFACE
-        free = list(np.delete(z, axis)) + ([] if kind is ChartKind.Z else [float(x[r])])
-        chart = Chart(r, axis, int(np.sign(z[axis])), kind, switching=switching)
+        zhat, tail = z, [] if kind is ChartKind.Z else [float(x[r])]
+        chart = Chart(r, axis, int(np.sign(z[axis])), kind, switching=switching, powers=powers)
     elif len(x) == r + 1 and abs(x[r]) == 1.0:
         w = Weights(r)
         eps = float(w.norm(z)) if np.any(z) else 0.0
         zhat = w.dilate(z, 1 / eps) if eps > 0 else np.eye(r)[0]
         axis = int(np.argmax(np.abs(zhat)))
         e = eps ** float(w.q)
-        free = list(np.clip(np.delete(zhat, axis), -1.0, 1.0)) + [min(e, 1.0)]
+        zhat, tail = np.clip(zhat, -1.0, 1.0), [min(e, 1.0)]
         chart = Chart(
-            r, axis, int(np.sign(zhat[axis])), ChartKind.POLAR, side_xi=int(np.sign(x[r])), switching=switching
+            r,
+            axis,
+            int(np.sign(zhat[axis])),
+            ChartKind.POLAR,
+            side_xi=int(np.sign(x[r])),
+            switching=switching,
+            powers=powers,
         )
     else:
         return None
     if chart not in charts:
         return None
-    params = np.array(free + ([0.0] if switching else []), dtype=float)
+    free = [parameter(float(zhat[j]), chart.power(j)) for j in range(r) if j != axis]
+    params = np.array(free + tail + ([0.0] if switching else []), dtype=float)
     return chart, params
+
+
+def parameter(z: float, k: int) -> float:
+    """The parameter ``t = sig(z)^(1/k)`` of a coordinate ``z = sig(t)^k`` (up to rounding)."""
+    return float(np.sign(z) * abs(z) ** (1.0 / k)) if k > 1 else z
 
 
 def box_params(lo: np.ndarray, hi: np.ndarray) -> list[Interval]:

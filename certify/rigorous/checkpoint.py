@@ -28,7 +28,7 @@ from .optimise import Minimum, Outcome, Search
 
 __all__ = ["CHECKPOINT_FORMAT", "Checkpoint", "is_checkpoint"]
 
-CHECKPOINT_FORMAT = 2  # 2: one chart of each mirror pair for a mirror-symmetric controller
+CHECKPOINT_FORMAT = 3  # 3: as 2 (one chart of each mirror pair), boxes of power charts' parameters
 
 
 def _meta(path: Path) -> dict | None:

@@ -36,7 +36,7 @@ from controllers.arith.floats import mpmath_namespace
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import HostGains, HostTerms, host_terms
 
-from .charts import Chart, ChartKind, extended_charts, one_of_each_mirror_pair, sphere_charts
+from .charts import Chart, ChartKind, coordinate_powers, extended_charts, one_of_each_mirror_pair, sphere_charts
 
 __all__ = ["Constant", "ConstantObjective", "Sense", "host_on", "terms_on"]
 
@@ -87,7 +87,8 @@ def terms_on(controller, chart: Chart, params, xp=interval_namespace, switching:
     ``xp``: intervals, or the first-order namespace of :mod:`certify.rigorous.forms` (which needs
     ``possibly_zero`` and ``where`` for the switching parameter); ``switching=False``: the controller's own
     ``sign(z_r - v_{r-1})`` in place of the switching parameter (at points, in 50 digits)."""
-    zhat, extra, s = chart.split(params)
+    # The forward namespace marks a power chart's coordinates, to take their powers of the parameter (§6.5).
+    zhat, extra, s = chart.split(params, getattr(xp, "odd_power", xp.sig))
     if params:  # the face's coordinate, of the parameters' shape
         zhat[chart.axis] = xp.const(chart.side) * xp.pow_abs(params[0], 0)
     else:  # a chart of r = 1 has no free parameter
@@ -173,7 +174,8 @@ class ConstantObjective:
     def every_chart(self) -> list[Chart]:
         """Every chart of the constant's sphere (``R^r`` or ``R^{r+1}``)."""
         r, switching = self.controller.r, self.controller.switching
-        return sphere_charts(r, switching) if self.constant in _ON_R_R else extended_charts(r, switching)
+        powers = coordinate_powers(r)
+        return (sphere_charts if self.constant in _ON_R_R else extended_charts)(r, switching, powers)
 
     def charts(self) -> list[Chart]:
         """The charts the extremum is taken over: :meth:`every_chart`, or one of each mirror pair when the

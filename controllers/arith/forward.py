@@ -65,6 +65,26 @@ def _constant(x) -> Interval | None:
     return None
 
 
+@dataclass(frozen=True)
+class Power:
+    """A :class:`Forward` known to equal ``coef * sig(t)^m`` (``odd``) or ``coef * |t|^m`` of one box parameter
+    ``t`` (index ``param``, ``coef`` a constant interval of one sign): powers of it are then taken of ``t``
+    directly (``|u|^a = |coef|^a |t|^(m a)``), whose derivative stays bounded where ``m a >= 1`` although that
+    of ``|u|^a`` does not (docs/theory.md §6.5, the power charts)."""
+
+    param: int
+    m: Fraction
+    coef: Interval
+    odd: bool
+
+    def scaled(self, c: Interval) -> Power | None:
+        """The power of ``c * u`` for a constant ``c`` of one sign (``None`` otherwise)."""
+        c = _constant(c)
+        if c is None or c.shape != () or not (c.lo > 0 or c.hi < 0):
+            return None
+        return Power(self.param, self.m, self.coef * c, self.odd)
+
+
 class Forward:
     """``(value, centre, grad)`` of a function of the box parameters (module docstring).
 
@@ -75,12 +95,12 @@ class Forward:
     raise :class:`AmbiguousComparisonError`.
     """
 
-    __slots__ = ("pair", "grad", "mode")
+    __slots__ = ("pair", "grad", "mode", "power")
     __array_ufunc__ = None  # numpy scalars defer to the reflected operators
     __hash__ = None
 
-    def __init__(self, pair: Interval, grad: Interval, mode: str):
-        self.pair, self.grad, self.mode = pair, grad, mode
+    def __init__(self, pair: Interval, grad: Interval, mode: str, power: Power | None = None):
+        self.pair, self.grad, self.mode, self.power = pair, grad, mode, power
 
     @classmethod
     def of(cls, value: Interval, centre: Interval, grad: Interval, mode: str) -> Forward:
@@ -152,7 +172,7 @@ class Forward:
         return _padded(self.grad, len(other_grad)), _padded(other_grad, len(self.grad))
 
     def __neg__(self) -> Forward:
-        return self._new(-self.pair, -self.grad)
+        return Forward(-self.pair, -self.grad, self.mode, self.power and self.power.scaled(const(-1)))
 
     def __pos__(self) -> Forward:
         return self
@@ -193,7 +213,7 @@ class Forward:
             return NotImplemented
         v, gv = p
         if gv is None:
-            return self._new(self.pair * v, self.grad * v)
+            return Forward(self.pair * v, self.grad * v, self.mode, self.power and self.power.scaled(v))
         # grad(u v) = grad u V + U grad v (module docstring).
         gu, gv = self._grads(gv)
         return self._new(self.pair * v, gu * other.value + self._factor() * gv)
@@ -271,6 +291,7 @@ class ForwardNamespace:
         self.decoupled: list[tuple[np.ndarray, Interval]] = []  # per operation: (rows decoupled, their Y)
         self.extra: list[tuple[int, Interval]] = []  # per decoupled variable: (its operation, its radius Y - y_c)
         self.parameters = 0
+        self._params: list[Forward] = []
 
     def variables(self, lo: np.ndarray, hi: np.ndarray) -> list[Forward]:
         """The ``k`` parameters of the boxes ``[lo, hi]`` (arrays of shape ``(N, k)``), centred at the
@@ -280,9 +301,37 @@ class ForwardNamespace:
         self.parameters = k
         mid = midpoints(lo, hi)
         units = _unit_gradients(k, n)
-        return [
+        self._params = [
             Forward.of(Interval(lo[:, i], hi[:, i]), Interval.point(mid[:, i]), units[i], self.mode) for i in range(k)
         ]
+        return list(self._params)
+
+    def odd_power(self, t, k: int):
+        """``sig(t)^k`` of a box parameter ``t`` (a power chart's coordinate, docs/theory.md §6.5), marked as
+        such, so that powers of it are taken of ``t`` directly (:class:`Power`)."""
+        out = self.sig(t, k)
+        i = next((i for i, p in enumerate(self._params) if p is t), None)
+        if i is not None and isinstance(out, Forward):
+            out.power = Power(i, Fraction(k), const(1), True)
+        return out
+
+    def _of_power(self, x, a: Fraction, odd: bool):
+        """``sig(x)^a`` (``odd``) or ``|x|^a`` for ``x`` with a :class:`Power`, from its parameter."""
+        pw = x.power
+        t, m = self._params[pw.param], pw.m * a
+        odd_t = pw.odd and odd  # sig(c sig(t)^m)^a is odd in t; |.|^a, or of an even power, is even
+        base = self._unary(
+            t,
+            lambda u: interval_namespace.sig(u, m) if odd_t else interval_namespace.pow_abs(u, m),
+            lambda u: slopes.sig_derivative(u, m) if odd_t else slopes.pow_abs_derivative(u, m),
+            lambda c, u: slopes.sig_slope(c, u, m) if odd_t else slopes.pow_abs_slope(c, u, m),
+        )
+        coef = pw.coef.abs().pow_abs(a)
+        if odd and pw.coef.hi < 0:
+            coef = -coef
+        out = base * coef
+        out.power = Power(pw.param, m, coef, odd_t)
+        return out
 
     def radius(self, lo: np.ndarray, hi: np.ndarray) -> Interval:
         """``X - c`` for the boxes' parameters and ``Y - y_c`` for the decoupled variables, shape
@@ -335,6 +384,8 @@ class ForwardNamespace:
         return Forward.of(value, centre, grad, self.mode)
 
     def abs(self, x):
+        if isinstance(x, Forward) and x.power is not None:
+            return self._of_power(x, Fraction(1), odd=False)
         return self._unary(x, interval_namespace.abs, slopes.abs_derivative, slopes.abs_slope)
 
     def sign(self, x):
@@ -344,6 +395,8 @@ class ForwardNamespace:
         a = Fraction(a)
         if a == 0:  # the constant 1, of the shape of x
             return interval_namespace.pow_abs(x.value if isinstance(x, Forward) else x, 0)
+        if isinstance(x, Forward) and x.power is not None:
+            return self._of_power(x, a, odd=False)
         return self._unary(
             x,
             lambda u: interval_namespace.pow_abs(u, a),
@@ -355,6 +408,8 @@ class ForwardNamespace:
         a = Fraction(a)
         if a == 0:
             return self.sign(x)
+        if isinstance(x, Forward) and x.power is not None:
+            return self._of_power(x, a, odd=True)
         return self._unary(
             x,
             lambda u: interval_namespace.sig(u, a),
