@@ -147,7 +147,9 @@ class Perturbation:
             return self.drift * xp.abs(h.dxi_W(A, xp))
         if self.theorem is Theorem.THEOREM3:
             t = h.theorem3_terms(A, xp)
-            return (self.rho * gains.kP) * t.gain + (self.rho * gains.kI) * t.integral + self.drift * t.drift
+            # rho times the sum, not (rho kP) and (rho kI): over intervals, a float product of the coefficients
+            # would be rounded, not enclosed
+            return self.rho * (gains.kP * t.gain + gains.kI * t.integral) + self.drift * t.drift
         t = h.prop1_terms(A, xp)
         return self.rho * t.gain + self.drift * t.drift
 
