@@ -7,6 +7,7 @@ The parser, the domain of every option and the checks across options are in
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import os
 import sys
@@ -21,7 +22,7 @@ from reports.output import check_file, check_folder, write_folder, write_json
 from .cli_checks import check_arguments
 from .cli_parser import COMMANDS, UsageError, build_parser, prepare
 from .core.dask_engine import EngineError, EngineLost
-from .core.results import Outcome
+from .core.results import Outcome, plain
 
 EXIT_OK, EXIT_ERROR, EXIT_REFUTED = 0, 1, 2
 
@@ -48,16 +49,21 @@ def _summary(result) -> str:
         ("Th2 phi*", t2, "phi_star"),
         ("Th2 lambda0", t2, "lambda0"),
         ("Th3 delta0", t3, "delta0"),
+        ("Th3 flow margin m", t3, "flow_margin"),
         ("Th3 reset margin", t3, "reset_margin"),
         ("Th3 lambda0", t3, "lambda0"),
         ("Prop1 delta0'", p1, "delta0"),
+        ("Prop1 flow margin m'", p1, "flow_margin"),
         ("Prop1 lambda0", p1, "lambda0"),
     ]
+    from reports.document import value_status
+    from reports.render import lyapunov_lines
+
     lines = [f"{'constant':<20} {'status':<15} {'value':>12} {'sampled':>12}"]
     for name, group, key in rows:
         value, sampled = getattr(group, key), getattr(group, f"{key}_sampled", None)
-        lines.append(f"{name:<20} {group.status.value:<15} {_num(value):>12} {_num(sampled):>12}")
-    from reports.render import lyapunov_lines
+        status = value_status(plain(dataclasses.asdict(group)), key)
+        lines.append(f"{name:<20} {status:<15} {_num(value):>12} {_num(sampled):>12}")
 
     lines += lyapunov_lines(result.to_dict())
     if h.H1.reason:
@@ -83,6 +89,13 @@ def _summary(result) -> str:
     for group, label in ((t3, "Th3"), (p1, "Prop1"), (t1, "Th1")):
         if group.reason:
             lines.append(f"{label}: {group.reason}")
+    for group, label, m, name in ((t3, "Th3", "m", "delta0"), (p1, "Prop1", "m'", "delta0'")):
+        if group.flow_margin_certified is not None:
+            rho = PlantBounds(**result.input["plant"]).rho
+            lines.append(
+                f"{label}: certified rho = {rho:.6g} < {name}: the flow margin {m} at rho is "
+                f">= {group.flow_margin_certified:.6g} on the whole sphere; {name} itself is sampled"
+            )
     return "\n".join(lines)
 
 

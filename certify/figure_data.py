@@ -251,8 +251,8 @@ def pareto_figure(tuning: dict) -> FigureData | None:
         dict(x=[p[0] for p in front], y=[p[1] for p in front], label="Pareto front (sampled)", style="o-"),
     ]
     c = tuning.get("constants") or {}
-    if tuning.get("theorem") == "prop1" and c.get("delta0_prime") is not None and c.get("lambda0") is not None:
-        margin = c["delta0_prime"] - tuning["plant"]["rho"]
+    if tuning.get("theorem") == "prop1" and c.get("delta0_prime_sampled") is not None and c.get("lambda0") is not None:
+        margin = c["delta0_prime_sampled"] - tuning["plant"]["rho"]
         series.append(dict(x=[margin], y=[c["lambda0"]], label=f"tuning returned ({tuning['status']})", style="*"))
     r = tuning.get("order")
     rho = number(tuning["plant"]["rho"], 4)
@@ -264,6 +264,6 @@ def pareto_figure(tuning: dict) -> FigureData | None:
         f"smallest and "
         f"delta0' largest): its margin delta0' - rho of Proposition 1 (the plant's rho = {rho}) "
         "and its lambda0, both sampled; the front keeps the candidates that no other beats on both. The star is "
-        "the tuning returned, with its proved values.",
+        "the tuning returned: its delta0' sampled, its lambda0 with the tuning's status.",
         data=dict(series=series, x_label="delta0' - rho (Proposition 1)", y_label="lambda0", log_y=True),
     )

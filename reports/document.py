@@ -16,7 +16,7 @@ from .text import number, point, yes_no
 from .tuning_section import tuning_blocks
 from .verdict import controller_name, lyapunov_name
 
-__all__ = ["document", "summary_rows", "lyapunov_lines", "CONSTANTS", "LOOP_NAMES", "STATUS_LEGEND"]
+__all__ = ["document", "summary_rows", "value_status", "lyapunov_lines", "CONSTANTS", "LOOP_NAMES", "STATUS_LEGEND"]
 
 CONSTANTS = (
     ("H1 c", "hypotheses", "H1", "c"),
@@ -27,9 +27,11 @@ CONSTANTS = (
     ("Theorem 2 phi*", "theorem2", None, "phi_star"),
     ("Theorem 2 lambda0", "theorem2", None, "lambda0"),
     ("Theorem 3 delta0", "theorem3", None, "delta0"),
+    ("Theorem 3 flow margin m at rho", "theorem3", None, "flow_margin"),
     ("Theorem 3 reset margin m_R", "theorem3", None, "reset_margin"),
     ("Theorem 3 lambda0", "theorem3", None, "lambda0"),
     ("Proposition 1 delta0'", "prop1", None, "delta0"),
+    ("Proposition 1 flow margin m' at rho", "prop1", None, "flow_margin"),
     ("Proposition 1 lambda0", "prop1", None, "lambda0"),
 )
 
@@ -59,13 +61,29 @@ STATUS_LEGEND = (
 )
 
 
+def value_status(group: dict, key: str) -> str:
+    """The status of the value shown for ``key``: its group's, except ``sampled`` in a certified group for a
+    value with a sampled counterpart and no certified one (Theorem 3's ``delta0`` and Proposition 1's
+    ``delta0'``, of which only ``rho < delta0`` is proved, by the flow margin; docs/theory.md §4, §5)."""
+    if group["status"] == "certified" and f"{key}_sampled" in group and f"{key}_certified" not in group:
+        return "sampled"
+    return group["status"]
+
+
 def summary_rows(check: dict) -> list[tuple[str, str, str, str, str]]:
-    """``(constant, status, value, sampled, certified)`` for one check."""
+    """``(constant, status, value, sampled, certified)`` for one check (the status of the value shown:
+    :func:`value_status`)."""
     rows = []
     for label, group, sub, key in CONSTANTS:
         g = check[group][sub] if sub else check[group]
         rows.append(
-            (label, g["status"], number(g.get(key)), number(g.get(f"{key}_sampled")), number(g.get(f"{key}_certified")))
+            (
+                label,
+                value_status(g, key),
+                number(g.get(key)),
+                number(g.get(f"{key}_sampled")),
+                number(g.get(f"{key}_certified")),
+            )
         )
     return rows
 

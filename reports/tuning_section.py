@@ -17,9 +17,10 @@ _CONSTANT_NAMES = {
     "d": "Theorem 1 d",
     "d_prime": "decay d'",
     "lambda0": "lambda0",
-    "delta0_prime": "Proposition 1 delta0'",
+    "flow_margin": "flow margin at rho (rho < delta0 iff > 0)",
+    "delta0_prime_sampled": "Proposition 1 delta0'",
     "Phi_star": "Proposition 1 Phi*",
-    "delta0": "Theorem 3 delta0",
+    "delta0_sampled": "Theorem 3 delta0",
     "reset_margin": "Theorem 3 m_R",
     "phi_star": "Theorem 2 phi*",
     "c2": "c2",
@@ -44,7 +45,10 @@ def _found(t: dict, check) -> list[Block]:
             f"(sampled {number(t['lambda0_sampled'], 5)}); objective: smallest {_OBJECTIVES[t['objective']]}."
         )
     ]
-    rows = tuple((_CONSTANT_NAMES.get(k, k), status, number(v, 5)) for k, v in t["constants"].items())
+    rows = tuple(
+        (_CONSTANT_NAMES.get(k, k), "sampled" if k.endswith("_sampled") else status, number(v, 5))
+        for k, v in t["constants"].items()
+    )
     out.append(Table(("constant", "status", "value"), rows, status=(1,)))
     bounds = []
     if t.get("settling_time_bound") is not None:

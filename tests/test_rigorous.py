@@ -175,3 +175,39 @@ def test_no_minimisation_runs_past_the_deadline():
     assert all(p.outcome in (Outcome.BUDGET, Outcome.CONVERGED) for p in proofs)
     assert result.theorem1.status is not Status.REFUTED
     assert any(p.outcome is Outcome.BUDGET for p in proofs)
+
+
+def test_proposition_1_with_rho_above_delta0_prime_is_refuted_at_a_point_of_negative_flow_margin(order_two):
+    """r = 2, Hong, l = (1, 2), kP = kI = 1 at d' = d/2: delta0' = 0.069 < rho = 1/6 (docs/theory.md §5.1). The
+    flow margin's sign claim is refuted by a point, where, recomputed here in 50 digits from the closed-loop
+    terms, -Wdot - d' W^(2/3) < rho |d_r W (kP u0 + xi)|, and the reason gives delta0' there."""
+    import re
+
+    import mpmath
+
+    from certify.core.conditions import W23
+    from certify.core.results import Outcome
+    from certify.rigorous.charts import locate
+    from certify.rigorous.objectives import Constant, ConstantObjective, host_on
+    from controllers import make_controller
+    from controllers.arith.floats import mpmath_namespace
+    from controllers.host import HostGains
+    from controllers.plants import PAPER_PLANT
+
+    result, _, _ = order_two
+    p1, rho = result.prop1, PAPER_PLANT.rho
+    assert p1.status is Status.REFUTED and p1.delta0_sampled < rho
+    proof = p1.proofs[0]
+    assert proof.constant == "prop1_flow_margin" and proof.outcome is Outcome.REFUTED and proof.best <= 0
+    assert p1.flow_margin_certified is None
+    gains, A = HostGains(1.0, 1.0), result.theorem1.A
+    objective = ConstantObjective(Constant.PROP1_MARGIN, make_controller("hong", 2, [1.0, 2.0]), gains, A, p1.decay)
+    chart, params = locate(objective.charts(), proof.point)
+    with mpmath.workdps(50):
+        xp = mpmath_namespace
+        h = host_on(objective.controller, gains, chart, [mpmath.mpf(float(x)) for x in params], xp=xp)
+        slack = -h.Wdot(A) - p1.decay * W23(h, A, xp)
+        gain = h.prop1_terms(A, xp).gain
+        assert gain > 0 and slack < rho * gain
+        stated = float(re.search(r"delta0' = (\S+) there \(50 digits\)", p1.reason).group(1))
+        assert stated == pytest.approx(float(slack / gain), rel=1e-4) and stated < rho

@@ -11,6 +11,9 @@ Changelog of ``format``:
   2. ``input.plant`` under the names of :class:`controllers.plants.PlantBounds` (``gammabar``, ``phibar``,
      ``phi_M``); each rigorous proof is a :class:`Proof` (outcome, certified bound, best point value, gap,
      boxes, open leaves); the guided synthesis records its rounds and cuts.
+  3. ``theorem3`` and ``prop1`` gain ``flow_margin`` (``_sampled``, ``_certified``): the rigorous stage proves
+     ``rho < delta0`` (``delta0'``) by the flow margin at ``rho``; their ``delta0_certified`` is gone
+     (``delta0`` stays the sampled value).
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-FORMAT = 2
+FORMAT = 3
 
 __all__ = [
     "Status",
@@ -192,6 +195,11 @@ class Theorem2:
 
 @dataclass(frozen=True)
 class Theorem3:
+    """Theorem 3 at ``d' = decay`` (docs/theory.md §4). ``delta0`` (and ``delta_gamma``) is sampled, also after
+    the rigorous stage, which proves ``rho < delta0`` as ``flow_margin > 0`` instead: ``flow_margin`` is
+    ``min (-Wdot - d' W^{2/3} - rho (kP |d_r W u0| + kI |d_xi W d_r V1|)) / W^{2/3}`` over the sphere at the
+    plant's ``rho`` (``flow_margin_certified``: its certified lower bound, set once it is proved positive)."""
+
     status: Status
     decay: float | None = None
     delta0: float | None = None
@@ -208,14 +216,21 @@ class Theorem3:
     convergence: str = ""
     reason: str = ""
     delta0_sampled: float | None = None
-    delta0_certified: float | None = None
     lambda0_sampled: float | None = None
     lambda0_certified: float | None = None
+    flow_margin: float | None = None
+    flow_margin_sampled: float | None = None
+    flow_margin_certified: float | None = None
     proofs: tuple = ()
 
 
 @dataclass(frozen=True)
 class Prop1:
+    """Proposition 1 at ``d' = decay`` (docs/theory.md §5). ``delta0`` (``delta0'``) is sampled, also after the
+    rigorous stage, which proves ``rho < delta0'`` as ``flow_margin > 0`` instead: ``flow_margin`` is
+    ``min (-Wdot - d' W^{2/3} - rho |d_r W (kP u0 + xi)|) / W^{2/3}`` over the sphere at the plant's ``rho``
+    (``flow_margin_certified``: its certified lower bound, set once it is proved positive)."""
+
     status: Status
     decay: float | None = None
     delta0: float | None = None
@@ -223,9 +238,11 @@ class Prop1:
     lambda0: float | None = None
     reason: str = ""
     delta0_sampled: float | None = None
-    delta0_certified: float | None = None
     lambda0_sampled: float | None = None
     lambda0_certified: float | None = None
+    flow_margin: float | None = None
+    flow_margin_sampled: float | None = None
+    flow_margin_certified: float | None = None
     proofs: tuple = ()
 
 

@@ -24,8 +24,9 @@ from .optimise import bounds
 
 __all__ = ["CERTIFICATE_FORMAT", "RecheckResult", "certificate_data", "recheck"]
 
-CERTIFICATE_FORMAT = 4  # 4: as 3 (statements f >= bound, their form, leaves per chart), one chart of each mirror pair
-#                         for a mirror-symmetric controller (docs/theory.md §6.6)
+CERTIFICATE_FORMAT = 5  # 4: as 3 (statements f >= bound, their form, leaves per chart), one chart of each mirror pair
+#                         for a mirror-symmetric controller (docs/theory.md §6.6); 5: the flow margins of Theorem 3
+#                         and Proposition 1 in place of their ratios delta0, delta0' (docs/theory.md §4, §5)
 _BATCH = 8192
 
 

@@ -2,24 +2,28 @@
 takes: ``f = num / den`` to minimise on the charts (a maximum is the minimum of ``-f``), each built from the
 conditions of :mod:`certify.core.conditions` (docs/theory.md §2-5).
 
-====================  =====  ==============================================================  =========
-constant              sense  f                                                               sphere
-====================  =====  ==============================================================  =========
-``c`` (H1)            min    ``-V1dot / V1^{1/2}``                                           ``R^r``
-``V`` (positivity)    min    ``V`` (a synthesised ``V`` is positive only if proved)          ``R^r``
-``H2``                max    ``d_r V1 u0`` (factored, ``<= 0``)                              ``R^r``
-``v1`` (H3)           max    ``|d_r V1|``                                                    ``R^r``
-``A_pos``             max    ``z_r xi / V^{3/2}``                                            ``R^{r+1}``
-``A_dec``             max    ``b / (-a)``                                                    ``R^{r+1}``
-``d`` (Theorem 1)     min    ``-Wdot / W^{2/3}``                                             ``R^{r+1}``
-``phi*`` (Theorem 2)  min    ``(-Wdot - d' W^{2/3}) / |d_xi W|``                             ``R^{r+1}``
-``c2``                max    ``|d_xi W| / W^{2/3}``                                          ``R^{r+1}``
-``delta0`` (Thm 3)    min    ``(-Wdot - d' W^{2/3}) / (kP |d_r W u0| + kI |d_xi W d_r V1|)``  ``R^{r+1}``
-``1/lambda0`` (Th 3)  min    ``(-Wdot - d' W^{2/3} - rho (...)) / (unit |d_xi W|)``          ``R^{r+1}``
-``delta0'`` (Prop 1)  min    ``(-Wdot - d' W^{2/3}) / |d_r W (kP u0 + xi)|``                 ``R^{r+1}``
-``Phi*`` (Prop 1)     min    ``(-Wdot - d' W^{2/3} - rho |d_r W (kP u0 + xi)|) / |d_xi W|``  ``R^{r+1}``
-``K`` (control)       max    ``(kP |u0| + |xi|) / W^{1/3}``                                  ``R^{r+1}``
-====================  =====  ==============================================================  =========
+====================  =====  =============================================================================  ===========
+constant              sense  f                                                                              sphere
+====================  =====  =============================================================================  ===========
+``c`` (H1)            min    ``-V1dot / V1^{1/2}``                                                          ``R^r``
+``V`` (positivity)    min    ``V`` (a synthesised ``V`` is positive only if proved)                         ``R^r``
+``H2``                max    ``d_r V1 u0`` (factored, ``<= 0``)                                             ``R^r``
+``v1`` (H3)           max    ``|d_r V1|``                                                                   ``R^r``
+``A_pos``             max    ``z_r xi / V^{3/2}``                                                           ``R^{r+1}``
+``A_dec``             max    ``b / (-a)``                                                                   ``R^{r+1}``
+``d`` (Theorem 1)     min    ``-Wdot / W^{2/3}``                                                            ``R^{r+1}``
+``phi*`` (Theorem 2)  min    ``(-Wdot - d' W^{2/3}) / |d_xi W|``                                            ``R^{r+1}``
+``c2``                max    ``|d_xi W| / W^{2/3}``                                                         ``R^{r+1}``
+``m`` (Th 3, (F))     min    ``(-Wdot - d' W^{2/3} - rho (kP |d_r W u0| + kI |d_xi W d_r V1|)) / W^{2/3}``  ``R^{r+1}``
+``1/lambda0`` (Th 3)  min    ``(-Wdot - d' W^{2/3} - rho (...)) / (unit |d_xi W|)``                         ``R^{r+1}``
+``m'`` (Prop 1)       min    ``(-Wdot - d' W^{2/3} - rho |d_r W (kP u0 + xi)|) / W^{2/3}``                  ``R^{r+1}``
+``Phi*`` (Prop 1)     min    ``(-Wdot - d' W^{2/3} - rho |d_r W (kP u0 + xi)|) / |d_xi W|``                 ``R^{r+1}``
+``K`` (control)       max    ``(kP |u0| + |xi|) / W^{1/3}``                                                 ``R^{r+1}``
+====================  =====  =============================================================================  ===========
+
+``m`` and ``m'`` are the flow margins at the plant's ``rho``: ``rho < delta0`` (``delta0'``) iff ``m > 0``
+(``m' > 0``) on the whole sphere; their denominator ``W^{2/3}`` never vanishes, unlike the ratio's
+(docs/theory.md §4, §5).
 """
 
 from __future__ import annotations
@@ -58,15 +62,16 @@ class Constant(enum.StrEnum):
     DECAY = "d"
     PHI_STAR = "phi_star"
     C2 = "c2"
-    DELTA0 = "delta0"
+    THEOREM3_MARGIN = "theorem3_flow_margin"
     THEOREM3_SCALE = "inverse_lambda0"
-    PROP1_DELTA0 = "prop1_delta0"
+    PROP1_MARGIN = "prop1_flow_margin"
     PROP1_PHI_STAR = "Phi_star"
     CONTROL = "control_gain"
 
 
 _MAXIMA = {Constant.H2, Constant.V1, Constant.A_POS, Constant.A_DEC, Constant.C2, Constant.CONTROL}
 _ON_R_R = {Constant.C, Constant.POSITIVITY, Constant.H2, Constant.V1}
+_MARGINS = {Constant.THEOREM3_MARGIN: Theorem.THEOREM3, Constant.PROP1_MARGIN: Theorem.PROP1}
 
 
 def _switch(s, xp):
@@ -112,8 +117,8 @@ class ConstantObjective:
     """One constant of the table as an objective of :func:`~certify.rigorous.optimise.minimise`.
 
     ``A`` (Theorem 1 and after), ``decay`` (``d'``, Theorems 2-3 and Proposition 1), ``rho`` (the plant's, for
-    ``1/lambda0`` and ``Phi*``) and ``unit`` (Theorem 3's drift coefficient at ``lambda = 1``) parametrise it.
-    The minimised ``f`` is the constant's function for a minimum and its negation for a maximum.
+    the flow margins, ``1/lambda0`` and ``Phi*``) and ``unit`` (Theorem 3's drift coefficient at ``lambda = 1``)
+    parametrise it. The minimised ``f`` is the constant's function for a minimum and its negation for a maximum.
     """
 
     constant: Constant
@@ -213,18 +218,27 @@ class ConstantObjective:
             return -xp.abs(h.dxi_W(A, xp)), W23(h, A, xp)
         if k is Constant.CONTROL:
             return -(self.gains.kP * xp.abs(h.chain.u0) + xp.abs(h.xi)), xp.cbrt(h.W(A))
-        slack = -flow_inequality(h, A, self.decay, perturbation=Perturbation(), xp=xp)
         if k is Constant.PHI_STAR:
-            return slack, xp.abs(h.dxi_W(A, xp))
-        if k is Constant.DELTA0:
-            t3 = h.theorem3_terms(A, xp)
-            return slack, self.gains.kP * t3.gain + self.gains.kI * t3.integral
+            return -flow_inequality(h, A, self.decay, perturbation=Perturbation(), xp=xp), xp.abs(h.dxi_W(A, xp))
+        if k in _MARGINS:
+            loaded = -flow_inequality(h, A, self.decay, perturbation=Perturbation(_MARGINS[k], rho=self.rho), xp=xp)
+            return loaded, W23(h, A, xp)
         if k is Constant.THEOREM3_SCALE:
             loaded = -flow_inequality(
                 h, A, self.decay, perturbation=Perturbation(Theorem.THEOREM3, rho=self.rho), xp=xp
             )
             return loaded, self.unit * xp.abs(h.dxi_W(A, xp))
-        if k is Constant.PROP1_DELTA0:
-            return slack, h.prop1_terms(A, xp).gain
         loaded = -flow_inequality(h, A, self.decay, perturbation=Perturbation(Theorem.PROP1, rho=self.rho), xp=xp)
         return loaded, xp.abs(h.dxi_W(A, xp))
+
+    def delta0_at(self, chart: Chart, params) -> mpmath.mpf:
+        """For a flow margin (``m`` or ``m'``): the ratio ``delta0`` (``delta0'``) of the same flow condition,
+        ``(-Wdot - d' W^{2/3}) / gain`` with ``gain`` its load at ``rho = 1``, at one point of ``chart`` in 50
+        digits (``nan`` where ``gain = 0``): what a point with ``m <= 0`` says of ``delta0`` (docs/theory.md §4, §5)."""
+        with mpmath.workdps(50):
+            xp = mpmath_namespace
+            values = [mpmath.mpf(float(x)) for x in params]
+            h = host_on(self.controller, self.gains, chart, params=values, xp=xp, switching=False)
+            slack = -flow_inequality(h, self.A, self.decay, perturbation=Perturbation(), xp=xp)
+            gain = Perturbation(_MARGINS[self.constant], rho=1.0).load(h, self.A, self.gains, xp)
+            return slack / gain if gain != 0 else mpmath.nan

@@ -1,24 +1,27 @@
 """The rigorous perturbed theorems: Theorem 2, Theorem 3 and Proposition 1 at the decay ``d' = fraction d``,
 with ``d`` Theorem 1's certified decay (paper Theorems 2-3, Proposition 1; docs/theory.md §3-5).
 
-Each constant is a certified extremum (:mod:`.objectives`); the plant's ``rho`` refutes Theorem 3 (or
-Proposition 1) at this ``d'`` when a point shows ``delta0 <= rho``; condition (R) is certified with the
-certified upper bounds of ``c2`` and ``v1`` and refuted with lower bounds from points.
+Each constant is a certified extremum (:mod:`.objectives`). The plant's ``rho < delta0`` (``delta0'``) is proved
+as the sign of the flow margin ``m(rho) = (slack - rho gain) / W^{2/3} > 0``, whose denominator never vanishes
+(the ratio ``slack / gain`` has no finite bound where ``gain`` may vanish), and refuted at this ``d'`` by a
+point where ``m <= 0``; ``delta0`` itself stays sampled. Condition (R) is certified with the certified upper
+bounds of ``c2`` and ``v1`` and refuted with lower bounds from points (docs/theory.md §4, §5).
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
 
+import mpmath
 import numpy as np
 
 from certify.core.conditions import prop1_Phi, reset_margin, theorem3_drift
 from certify.core.problem import Problem
-from certify.core.results import Prop1, Status, Theorem1, Theorem2, Theorem3
+from certify.core.results import Proof, Prop1, Status, Theorem1, Theorem2, Theorem3
 from certify.sampled.perturbed import initial_settling_bound
 
 from .objectives import Constant, ConstantObjective
-from .optimise import Outcome, SignClaim
+from .optimise import Minimum, Outcome, SignClaim
 from .prover import Prover
 
 __all__ = ["certify_prop1", "certify_theorem2", "certify_theorem3"]
@@ -82,6 +85,30 @@ def certify_theorem2(
     return out, c2
 
 
+def _flow_margin(
+    constant: Constant, problem: Problem, t1: Theorem1, decay: float, prover: Prover, what: str, name: str
+) -> tuple[Minimum, Proof, str]:
+    """Prove ``rho < delta0`` (``name``) for the plant as ``min m(rho) > 0`` over the sphere (``what``: the
+    theorem's gain in words). **Returns:** the minimisation, its proof, and the refutation's reason if a point
+    has ``m <= 0`` (empty otherwise)."""
+    rho = problem.plant.rho
+    obj = _objective(constant, problem, t1, decay, rho=rho)
+    statement = (
+        f"{name} > rho = {rho:.6g}: m = min (-Wdot - d' W^(2/3) - rho {what}) / W^(2/3) > 0 with d' = {decay:.6g}"
+    )
+    m, rec = prover(obj, statement, SignClaim(0.0))
+    if m.outcome is not Outcome.REFUTED:
+        return m, rec, ""
+    chart = next(c for c in obj.charts() if c.label == m.chart)
+    ratio = obj.delta0_at(chart, m.point)
+    there = f"{name} = {mpmath.nstr(ratio, 6)} there (50 digits)" if mpmath.isfinite(ratio) else f"{what} = 0 there"
+    reason = (
+        f"{_at(decay, t1)}the plant's rho = {rho:.4g} is not below {name}: a point has -Wdot - d' W^(2/3) <= rho "
+        f"{what} (m <= {m.upper:.4g} there, interval arithmetic; {there})"
+    )
+    return m, rec, reason
+
+
 def certify_theorem3(
     t3: Theorem3,
     prover: Prover,
@@ -92,21 +119,20 @@ def certify_theorem3(
     v1: tuple,
     reset_period: float,
 ) -> Theorem3:
-    """``delta0`` against the plant's ``rho``, the plant's ``lambda0`` and condition (R) at Theorem 2's ``d'``."""
+    """``rho < delta0`` (the flow margin of (F) at the plant's ``rho``), the plant's ``lambda0`` and condition
+    (R) at Theorem 2's ``d'``."""
     if t3.status is Status.NOT_APPLICABLE or t2.status is not Status.CERTIFIED:
         return t3
     plant, gains, decay = problem.plant, problem.gains, t2.decay
     rho = plant.rho
-    obj = _objective(Constant.DELTA0, problem, t1, decay)
-    m, rec = prover(
-        obj, f"flow condition (F) at rho = delta0 = min (...) with d' = {decay:.6g}", SignClaim(rho, strict=True)
+    m, rec, refuted = _flow_margin(
+        Constant.THEOREM3_MARGIN, problem, t1, decay, prover, "(kP |d_r W u0| + kI |d_xi W d_r V1|)", "delta0"
     )
-    proofs, delta0 = [rec], m.lower if np.isfinite(m.lower) else None
-    common = dict(decay=decay, delta0_sampled=t3.delta0, lambda0_sampled=t3.lambda0)
-    if m.outcome is Outcome.REFUTED:
-        reason = f"{_at(decay, t1)}the plant's rho = {rho:.4g} is not below delta0: a point has delta0 <= {m.upper:.4g}"
-        return replace(t3, status=Status.REFUTED, reason=reason, proofs=tuple(proofs), **common)
-    if not m.lower > rho:
+    proofs = [rec]
+    common = dict(decay=decay, delta0_sampled=t3.delta0, lambda0_sampled=t3.lambda0, flow_margin_sampled=t3.flow_margin)
+    if refuted:
+        return replace(t3, status=Status.REFUTED, reason=refuted, proofs=tuple(proofs), **common)
+    if not m.lower > 0:
         return replace(
             t3, status=Status.UNCERTIFIED, reason="rho < delta0 was not proved", proofs=tuple(proofs), **common
         )
@@ -134,9 +160,8 @@ def certify_theorem3(
     return replace(
         t3,
         status=status,
-        delta0=delta0,
-        delta0_certified=delta0,
-        delta_gamma=2 * delta0 / (1 + delta0),
+        flow_margin=m.lower,
+        flow_margin_certified=m.lower,
         lambda0_certified=time_scale if ok else None,
         lambda0=time_scale if time_scale is not None else t3.lambda0,
         reset_margin=margin if margin is not None else t3.reset_margin,
@@ -147,23 +172,17 @@ def certify_theorem3(
 
 
 def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2: Theorem2) -> Prop1:
-    """``delta0'`` against the plant's ``rho`` and ``lambda0 = Phi / Phi*`` at Theorem 2's ``d'``."""
+    """``rho < delta0'`` (the flow margin at the plant's ``rho``) and ``lambda0 = Phi / Phi*`` at Theorem 2's
+    ``d'``."""
     if pr.status is Status.NOT_APPLICABLE or t2.status is not Status.CERTIFIED:
         return pr
     plant, decay = problem.plant, t2.decay
     rho = plant.rho
-    m, rec = prover(
-        _objective(Constant.PROP1_DELTA0, problem, t1, decay),
-        f"Proposition 1's flow condition at rho = delta0' with d' = {decay:.6g}",
-        SignClaim(rho),
-    )
-    common = dict(decay=decay, delta0_sampled=pr.delta0, lambda0_sampled=pr.lambda0)
-    if m.outcome is Outcome.REFUTED:
-        reason = (
-            f"{_at(decay, t1)}the plant's rho = {rho:.4g} is not below delta0': a point has delta0' <= {m.upper:.4g}"
-        )
-        return replace(pr, status=Status.REFUTED, reason=reason, proofs=(rec,), **common)
-    if not m.lower > rho:
+    m, rec, refuted = _flow_margin(Constant.PROP1_MARGIN, problem, t1, decay, prover, "|d_r W (kP u0 + xi)|", "delta0'")
+    common = dict(decay=decay, delta0_sampled=pr.delta0, lambda0_sampled=pr.lambda0, flow_margin_sampled=pr.flow_margin)
+    if refuted:
+        return replace(pr, status=Status.REFUTED, reason=refuted, proofs=(rec,), **common)
+    if not m.lower > 0:
         return replace(pr, status=Status.UNCERTIFIED, reason="rho < delta0' was not proved", proofs=(rec,), **common)
     mp, rec_p = prover(
         _objective(Constant.PROP1_PHI_STAR, problem, t1, decay, rho=rho),
@@ -175,8 +194,8 @@ def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2:
     return replace(
         pr,
         status=Status.CERTIFIED if ok else Status.UNCERTIFIED,
-        delta0=m.lower,
-        delta0_certified=m.lower,
+        flow_margin=m.lower,
+        flow_margin_certified=m.lower,
         Phi_star=mp.lower if ok else pr.Phi_star,
         lambda0_certified=time_scale,
         lambda0=time_scale if ok else pr.lambda0,

@@ -92,8 +92,9 @@ def sample_theorem3(
     v1: float,
     reset_period: float,
 ) -> Theorem3:
-    """``delta0``, the box corner ``(delta0, phi*, gamma~)`` of the admissible set, the plant's ``lambda0`` and
-    the reset condition (R), with ``d'`` of Theorem 2."""
+    """``delta0``, the flow margin ``min (beta - rho alpha)`` at the plant's ``rho``, the box corner
+    ``(delta0, phi*, gamma~)`` of the admissible set, the plant's ``lambda0`` and the reset condition (R), with
+    ``d'`` of Theorem 2."""
     A, decay, plant, gains = th1.A, th2.decay, problem.plant, problem.gains
     beta, w23 = flow_margin(pieces, A, decay), W23(pieces, A)
     terms = h.theorem3_terms(A)
@@ -105,9 +106,11 @@ def sample_theorem3(
     except SolverError as exc:  # delta0 and the plant's lambda0 are explicit; only the box corner is lost
         box, box_reason = None, f"no box corner: {exc}"
     margin = reset_margin(decay, th2.c2, plant, kI=gains.kI, v1=v1)
+    rho = plant.rho
     common = dict(
         decay=decay,
         delta0=delta0,
+        flow_margin=float(np.min(beta - rho * alpha)),
         delta_gamma=2 * delta0 / (1 + delta0),
         phi_star=box and box.phl,
         gamma_tilde=box and box.g,
@@ -119,7 +122,6 @@ def sample_theorem3(
         convergence=CONVERGENCE,
     )
     suffix = f"; {box_reason}" if box_reason else ""
-    rho = plant.rho
     if rho >= delta0:
         reason = f"the plant's rho = {rho:.4g} is not below delta0 = {delta0:.4g}{suffix}"
         return Theorem3(Status.REFUTED, reason=reason, **common)
@@ -135,7 +137,8 @@ def sample_theorem3(
 
 
 def sample_prop1(problem: Problem, h: HostTerms, pieces: LyapunovPieces, th1: Theorem1, th2: Theorem2) -> Prop1:
-    """``delta0'``, ``Phi* = min (beta - rho t_rho) / t_Phi`` and ``lambda0 = Phi / Phi*``, with ``d'`` of Theorem 2."""
+    """``delta0'``, the flow margin ``min (beta - rho t_rho)`` at the plant's ``rho``,
+    ``Phi* = min (beta - rho t_rho) / t_Phi`` and ``lambda0 = Phi / Phi*``, with ``d'`` of Theorem 2."""
     A, decay, plant = th1.A, th2.decay, problem.plant
     beta, w23 = flow_margin(pieces, A, decay), W23(pieces, A)
     terms = h.prop1_terms(A)
@@ -144,8 +147,9 @@ def sample_prop1(problem: Problem, h: HostTerms, pieces: LyapunovPieces, th1: Th
     if plant.phi_M is None:
         return Prop1(Status.NOT_APPLICABLE, decay=decay, delta0=delta0, reason="the plant has no bound `phi_M`")
     rho = plant.rho
+    common = dict(decay=decay, delta0=delta0, flow_margin=float(np.min(beta - rho * t_rho)))
     if rho >= delta0:
         reason = f"the plant's rho = {rho:.4g} is not below delta0' = {delta0:.4g}"
-        return Prop1(Status.REFUTED, decay=decay, delta0=delta0, reason=reason)
+        return Prop1(Status.REFUTED, reason=reason, **common)
     Phi_star = float(np.min(_min_ratio(beta - rho * t_rho, t_phi)))
-    return Prop1(Status.SAMPLED, decay=decay, delta0=delta0, Phi_star=Phi_star, lambda0=prop1_Phi(plant) / Phi_star)
+    return Prop1(Status.SAMPLED, Phi_star=Phi_star, lambda0=prop1_Phi(plant) / Phi_star, **common)

@@ -14,15 +14,17 @@ THEOREM_NAMES = {"theorem3": "Theorem 3", "prop1": "Proposition 1", "theorem2": 
 
 
 def _constants(t: Tuning) -> dict:
-    """The certified (or, without the rigorous stage, sampled) constants the tuning's theorem rests on."""
+    """The certified (or, without the rigorous stage, sampled) constants the tuning's theorem rests on; a key
+    ending in ``_sampled`` is sampled in either case (``delta0``, ``delta0'``: the proof is of ``rho < delta0``,
+    by the flow margin, docs/theory.md §4, §5)."""
     res, c = t.certificate, t.certified
     hyp, t1 = res.hypotheses, res.theorem1
     th = getattr(res, c.theorem)
     out = dict(c=hyp.H1.c, v1=hyp.H3.v1, A=t1.A, d=t1.d, d_prime=th.decay, lambda0=c.lambda0)
     if c.theorem == "prop1":
-        out.update(delta0_prime=th.delta0, Phi_star=th.Phi_star)
+        out.update(flow_margin=th.flow_margin, delta0_prime_sampled=th.delta0, Phi_star=th.Phi_star)
     elif c.theorem == "theorem3":
-        out.update(delta0=th.delta0, reset_margin=th.reset_margin)
+        out.update(flow_margin=th.flow_margin, delta0_sampled=th.delta0, reset_margin=th.reset_margin)
     else:
         out.update(phi_star=th.phi_star, c2=th.c2)
     return out
