@@ -86,7 +86,7 @@ def certify_theorem2(
 
 
 def _flow_margin(
-    constant: Constant, problem: Problem, t1: Theorem1, decay: float, prover: Prover, what: str, name: str
+    constant: Constant, problem: Problem, prover: Prover, *, t1: Theorem1, decay: float, what: str, name: str
 ) -> tuple[Minimum, Proof, str]:
     """Prove ``rho < delta0`` (``name``) for the plant as ``min m(rho) > 0`` over the sphere (``what``: the
     theorem's gain in words). **Returns:** the minimisation, its proof, and the refutation's reason if a point
@@ -125,8 +125,9 @@ def certify_theorem3(
         return t3
     plant, gains, decay = problem.plant, problem.gains, t2.decay
     rho = plant.rho
+    gain = "(kP |d_r W u0| + kI |d_xi W d_r V1|)"
     m, rec, refuted = _flow_margin(
-        Constant.THEOREM3_MARGIN, problem, t1, decay, prover, "(kP |d_r W u0| + kI |d_xi W d_r V1|)", "delta0"
+        Constant.THEOREM3_MARGIN, problem, prover, t1=t1, decay=decay, what=gain, name="delta0"
     )
     proofs = [rec]
     common = dict(decay=decay, delta0_sampled=t3.delta0, lambda0_sampled=t3.lambda0, flow_margin_sampled=t3.flow_margin)
@@ -178,7 +179,10 @@ def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2:
         return pr
     plant, decay = problem.plant, t2.decay
     rho = plant.rho
-    m, rec, refuted = _flow_margin(Constant.PROP1_MARGIN, problem, t1, decay, prover, "|d_r W (kP u0 + xi)|", "delta0'")
+    gain = "|d_r W (kP u0 + xi)|"
+    m, rec, refuted = _flow_margin(
+        Constant.PROP1_MARGIN, problem, prover, t1=t1, decay=decay, what=gain, name="delta0'"
+    )
     common = dict(decay=decay, delta0_sampled=pr.delta0, lambda0_sampled=pr.lambda0, flow_margin_sampled=pr.flow_margin)
     if refuted:
         return replace(pr, status=Status.REFUTED, reason=refuted, proofs=(rec,), **common)
