@@ -133,3 +133,46 @@ def test_a_good_order_two_tuning_gets_rho_below_delta0_prime_certified():
     # Theorem 3's (F) holds at the plant's rho too, while its reset condition (R) fails
     t3 = result.theorem3
     assert t3.flow_margin_certified > 0 and t3.status is Status.REFUTED and "(R)" in t3.reason
+
+
+class _Stub:
+    """A prover that returns given certified lower bounds per constant, as a search that ended so would."""
+
+    def __init__(self, lower: dict):
+        self.lower, self.asked = lower, []
+
+    def __call__(self, objective, statement, claim=None, seed=None):
+        from certify.core.results import Proof
+        from certify.rigorous.optimise import Minimum
+
+        self.asked.append(objective.constant)
+        low = self.lower[objective.constant]
+        outcome = Outcome.CONVERGED if np.isfinite(low) else Outcome.BUDGET
+        m = Minimum(objective.name, outcome, low, upper=1.0, point=(), chart="", boxes=1, seconds=0.0, open_leaves=0)
+        return m, Proof(objective.name, statement, outcome, bound=None, best=None, gap=None, boxes=1, seconds=0.0)
+
+
+def test_phi_star_falls_back_on_the_flow_margin_over_c2_where_its_own_search_has_no_bound():
+    """Phi* >= m' / c2 (slack - rho gain >= m' W^(2/3), |d_xi W| <= c2 W^(2/3)): with the search's bound -inf,
+    Proposition 1 is certified with Phi* = m' / c2 rounded down and says so; with no certified c2 it is not;
+    a search bound above the floor is kept."""
+    from certify.core.conditions import prop1_Phi
+    from certify.core.problem import Problem
+    from certify.core.results import Prop1, Theorem1, Theorem2
+    from certify.rigorous.perturbed import certify_prop1
+    from controllers.plants import PAPER_PLANT
+
+    problem = Problem(make_controller("hong", 2, [1.0, 2.0]), HostGains(1.0, 1.0), PAPER_PLANT)
+    t1 = Theorem1(Status.CERTIFIED, A=3.0, d=0.9, d_certified=0.9)
+    t2 = Theorem2(Status.CERTIFIED, decay=0.45)
+    sampled = Prop1(Status.SAMPLED, decay=0.45, delta0=0.2, Phi_star=5.0, lambda0=0.36, flow_margin=0.31)
+    lost = {Constant.PROP1_MARGIN: 0.3, Constant.PROP1_PHI_STAR: -np.inf}
+    p1 = certify_prop1(sampled, _Stub(lost), problem, t1, t2, c2=(0.1, 0.09))
+    assert p1.status is Status.CERTIFIED and p1.flow_margin_certified == 0.3
+    assert 2.99 < p1.Phi_star <= 0.3 / 0.1 and "flow margin and c2" in p1.reason
+    assert p1.lambda0_certified == prop1_Phi(PAPER_PLANT) / p1.Phi_star
+    none = certify_prop1(sampled, _Stub(lost), problem, t1, t2, c2=(None, 0.09))
+    assert none.status is Status.UNCERTIFIED and none.lambda0_certified is None
+    found = {Constant.PROP1_MARGIN: 0.3, Constant.PROP1_PHI_STAR: 4.0}
+    kept = certify_prop1(sampled, _Stub(found), problem, t1, t2, c2=(0.1, 0.09))
+    assert kept.Phi_star == 4.0 and kept.reason == ""

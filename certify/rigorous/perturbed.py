@@ -19,6 +19,7 @@ from certify.core.conditions import prop1_Phi, reset_margin, theorem3_drift
 from certify.core.problem import Problem
 from certify.core.results import Proof, Prop1, Status, Theorem1, Theorem2, Theorem3
 from certify.sampled.perturbed import initial_settling_bound
+from controllers.arith.interval import Interval
 
 from .objectives import Constant, ConstantObjective
 from .optimise import Minimum, Outcome, SignClaim
@@ -109,6 +110,26 @@ def _flow_margin(
     return m, rec, reason
 
 
+def _drift_floor(margin: float, c2: float | None, unit: float = 1.0) -> float:
+    """A certified lower bound of ``min (slack - rho gain) / (unit |d_xi W|)`` (``Phi*``, or Theorem 3's
+    ``1/lambda0``) from two certified facts, ``slack - rho gain >= margin W^{2/3}`` (the flow margin) and
+    ``|d_xi W| <= c2 W^{2/3}``: ``margin / (unit c2)``, rounded down; 0 when ``c2`` is unknown (docs/theory.md §5)."""
+    if not c2 or not unit > 0:
+        return 0.0
+    quotient = Interval.point(np.array([margin])) / (Interval.point(np.array([unit])) * c2)
+    return max(0.0, float(quotient.lo[0]))
+
+
+def _drift_reason(name: str, search: float, floor: float) -> str:
+    """What the certified ``name`` rests on when the floor of :func:`_drift_floor` beats its own search."""
+    if not floor > search:
+        return ""
+    return (
+        f"{name} >= {floor:.4g} from the certified flow margin and c2 (docs/theory.md §5); its own search's "
+        f"bound is {search:.4g} (|d_xi W| may vanish on its boxes)"
+    )
+
+
 def certify_theorem3(
     t3: Theorem3,
     prover: Prover,
@@ -145,11 +166,13 @@ def certify_theorem3(
         SignClaim(0.0),
     )
     proofs.append(rec_l)
-    time_scale = 1 / ml.lower if ml.lower > 0 else None
+    floor = _drift_floor(m.lower, c2[0], unit)
+    scale = max(ml.lower, floor)
+    time_scale = 1 / scale if scale > 0 else None
     margin = reset_margin(decay, c2[0], plant, kI=gains.kI, v1=v1_cert) if c2[0] is not None else None
     best_margin = reset_margin(decay, c2[1], plant, kI=gains.kI, v1=v1_lo) if None not in (c2[1], v1_lo) else None
     if margin is not None and margin > 0 and time_scale is not None:
-        status, reason = Status.CERTIFIED, ""
+        status, reason = Status.CERTIFIED, _drift_reason("1/lambda0", ml.lower, floor)
     elif best_margin is not None and best_margin <= 0:
         status = Status.REFUTED
         reason = (
@@ -172,9 +195,9 @@ def certify_theorem3(
     )
 
 
-def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2: Theorem2) -> Prop1:
+def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2: Theorem2, c2: tuple) -> Prop1:
     """``rho < delta0'`` (the flow margin at the plant's ``rho``) and ``lambda0 = Phi / Phi*`` at Theorem 2's
-    ``d'``."""
+    ``d'``, ``Phi*`` the larger of its own certified bound and :func:`_drift_floor` (``c2``: Theorem 2's)."""
     if pr.status is Status.NOT_APPLICABLE or t2.status is not Status.CERTIFIED:
         return pr
     plant, decay = problem.plant, t2.decay
@@ -193,17 +216,19 @@ def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2:
         f"Proposition 1's flow condition for the plant: Phi* = min (...) with d' = {decay:.6g}",
         SignClaim(0.0),
     )
-    ok = mp.lower > 0
-    time_scale = prop1_Phi(plant) / mp.lower if ok else None
+    floor = _drift_floor(m.lower, c2[0])
+    phi = max(mp.lower, floor)
+    ok = phi > 0
+    time_scale = prop1_Phi(plant) / phi if ok else None
     return replace(
         pr,
         status=Status.CERTIFIED if ok else Status.UNCERTIFIED,
         flow_margin=m.lower,
         flow_margin_certified=m.lower,
-        Phi_star=mp.lower if ok else pr.Phi_star,
+        Phi_star=phi if ok else pr.Phi_star,
         lambda0_certified=time_scale,
         lambda0=time_scale if ok else pr.lambda0,
-        reason="" if ok else "Phi* > 0 was not proved",
+        reason=_drift_reason("Phi*", mp.lower, floor) if ok else "Phi* > 0 was not proved",
         proofs=(rec, rec_p),
         **common,
     )

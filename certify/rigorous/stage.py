@@ -321,5 +321,5 @@ def _certify(result: CheckResult, prover: Prover, problem: Problem, user: dict) 
     t3 = certify_theorem3(
         result.theorem3, prover, problem, t1=t1, t2=t2, c2=c2, v1=v1, reset_period=result.input["reset_period"]
     )
-    pr1 = certify_prop1(result.prop1, prover, problem, t1=t1, t2=t2)
+    pr1 = certify_prop1(result.prop1, prover, problem, t1=t1, t2=t2, c2=c2)
     return replace(out, theorem2=t2, theorem3=t3, prop1=pr1)
