@@ -156,6 +156,14 @@ def _reference(reference: dict, confirmation: Sequence[dict]) -> Finding:
     return Finding("certified", "The reference tuning", text + ".")
 
 
+def _plant_clause(g: dict) -> str:
+    """Why a theorem is not certified, or its ``lambda0`` (and what that rests on, when the reason says)."""
+    reason = g.get("reason")
+    if g["status"] != "certified":
+        return f": {reason}" if reason else f", lambda0 = {number(g['lambda0'], 4)}"
+    return f", lambda0 = {number(g['lambda0'], 4)}" + (f" ({reason})" if reason else "")
+
+
 def _plant(reference: dict) -> Finding | None:
     t3, p1, plant = reference["theorem3"], reference["prop1"], reference["input"]["plant"]
     rng = f"gamma in [{number(plant['gamma_m'])}, {number(plant['gamma_M'])}]"
@@ -164,10 +172,7 @@ def _plant(reference: dict) -> Finding | None:
         return None
     statuses = {g["status"] for _, g in parts}
     status = "refuted" if "refuted" in statuses else "certified" if statuses == {"certified"} else "uncertified"
-    clauses = "; ".join(
-        f"{name} {g['status']}" + (f": {g['reason']}" if g.get("reason") else f", lambda0 = {number(g['lambda0'], 4)}")
-        for name, g in parts
-    )
+    clauses = "; ".join(f"{name} {g['status']}{_plant_clause(g)}" for name, g in parts)
     return Finding(status, "The paper's plant", f"With the reference tuning and {rng}: {clauses}.")
 
 
