@@ -94,8 +94,10 @@ def _flow_margin(
     has ``m <= 0`` (empty otherwise)."""
     rho = problem.plant.rho
     obj = _objective(constant, problem, t1, decay, rho=rho)
+    m_name = "m'" if constant is Constant.PROP1_MARGIN else "m"
     statement = (
-        f"{name} > rho = {rho:.6g}: m = min (-Wdot - d' W^(2/3) - rho {what}) / W^(2/3) > 0 with d' = {decay:.6g}"
+        f"{name} > rho = {rho:.6g}: {m_name} = min (-Wdot - d' W^(2/3) - rho {what}) / W^(2/3) > 0 with "
+        f"d' = {decay:.6g}"
     )
     m, rec = prover(obj, statement, SignClaim(0.0))
     if m.outcome is not Outcome.REFUTED:
@@ -105,7 +107,7 @@ def _flow_margin(
     there = f"{name} = {mpmath.nstr(ratio, 6)} there (50 digits)" if mpmath.isfinite(ratio) else f"{what} = 0 there"
     reason = (
         f"{_at(decay, t1)}the plant's rho = {rho:.4g} is not below {name}: a point has -Wdot - d' W^(2/3) <= rho "
-        f"{what} (m <= {m.upper:.4g} there, interval arithmetic; {there})"
+        f"{what} ({m_name} <= {m.upper:.4g} there, interval arithmetic; {there})"
     )
     return m, rec, reason
 
