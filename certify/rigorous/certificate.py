@@ -24,8 +24,9 @@ from .optimise import bounds
 
 __all__ = ["CERTIFICATE_FORMAT", "RecheckResult", "certificate_data", "recheck"]
 
-CERTIFICATE_FORMAT = 5  # 5: as 4 (one chart of each mirror pair), boxes of power charts' parameters
-#                         for a mirror-symmetric controller (docs/theory.md §6.6)
+CERTIFICATE_FORMAT = 5  # 4: one chart of each mirror pair for a mirror-symmetric controller (docs/theory.md §6.6);
+#                         5: boxes in power charts' parameters (§6.5), the flow margins of Theorem 3 and
+#                         Proposition 1 in place of their ratios delta0, delta0' (§4, §5)
 _BATCH = 8192
 
 

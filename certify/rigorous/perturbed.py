@@ -1,24 +1,28 @@
 """The rigorous perturbed theorems: Theorem 2, Theorem 3 and Proposition 1 at the decay ``d' = fraction d``,
 with ``d`` Theorem 1's certified decay (paper Theorems 2-3, Proposition 1; docs/theory.md §3-5).
 
-Each constant is a certified extremum (:mod:`.objectives`); the plant's ``rho`` refutes Theorem 3 (or
-Proposition 1) at this ``d'`` when a point shows ``delta0 <= rho``; condition (R) is certified with the
-certified upper bounds of ``c2`` and ``v1`` and refuted with lower bounds from points.
+Each constant is a certified extremum (:mod:`.objectives`). The plant's ``rho < delta0`` (``delta0'``) is proved
+as the sign of the flow margin ``m(rho) = (slack - rho gain) / W^{2/3} > 0``, whose denominator never vanishes
+(the ratio ``slack / gain`` has no finite bound where ``gain`` may vanish), and refuted at this ``d'`` by a
+point where ``m <= 0``; ``delta0`` itself stays sampled. Condition (R) is certified with the certified upper
+bounds of ``c2`` and ``v1`` and refuted with lower bounds from points (docs/theory.md §4, §5).
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
 
+import mpmath
 import numpy as np
 
 from certify.core.conditions import prop1_Phi, reset_margin, theorem3_drift
 from certify.core.problem import Problem
-from certify.core.results import Prop1, Status, Theorem1, Theorem2, Theorem3
+from certify.core.results import Proof, Prop1, Status, Theorem1, Theorem2, Theorem3
 from certify.sampled.perturbed import initial_settling_bound
+from controllers.arith.interval import Interval
 
 from .objectives import Constant, ConstantObjective
-from .optimise import Outcome, SignClaim
+from .optimise import Minimum, Outcome, SignClaim
 from .prover import Prover
 
 __all__ = ["certify_prop1", "certify_theorem2", "certify_theorem3"]
@@ -82,6 +86,52 @@ def certify_theorem2(
     return out, c2
 
 
+def _flow_margin(
+    constant: Constant, problem: Problem, prover: Prover, *, t1: Theorem1, decay: float, what: str, name: str
+) -> tuple[Minimum, Proof, str]:
+    """Prove ``rho < delta0`` (``name``) for the plant as ``min m(rho) > 0`` over the sphere (``what``: the
+    theorem's gain in words). **Returns:** the minimisation, its proof, and the refutation's reason if a point
+    has ``m <= 0`` (empty otherwise)."""
+    rho = problem.plant.rho
+    obj = _objective(constant, problem, t1, decay, rho=rho)
+    m_name = "m'" if constant is Constant.PROP1_MARGIN else "m"
+    statement = (
+        f"{name} > rho = {rho:.6g}: {m_name} = min (-Wdot - d' W^(2/3) - rho {what}) / W^(2/3) > 0 with "
+        f"d' = {decay:.6g}"
+    )
+    m, rec = prover(obj, statement, SignClaim(0.0))
+    if m.outcome is not Outcome.REFUTED:
+        return m, rec, ""
+    chart = next(c for c in obj.charts() if c.label == m.chart)
+    ratio = obj.delta0_at(chart, m.point)
+    there = f"{name} = {mpmath.nstr(ratio, 6)} there (50 digits)" if mpmath.isfinite(ratio) else f"{what} = 0 there"
+    reason = (
+        f"{_at(decay, t1)}the plant's rho = {rho:.4g} is not below {name}: a point has -Wdot - d' W^(2/3) <= rho "
+        f"{what} ({m_name} <= {m.upper:.4g} there, interval arithmetic; {there})"
+    )
+    return m, rec, reason
+
+
+def _drift_floor(margin: float, c2: float | None, unit: float = 1.0) -> float:
+    """A certified lower bound of ``min (slack - rho gain) / (unit |d_xi W|)`` (``Phi*``, or Theorem 3's
+    ``1/lambda0``) from two certified facts, ``slack - rho gain >= margin W^{2/3}`` (the flow margin) and
+    ``|d_xi W| <= c2 W^{2/3}``: ``margin / (unit c2)``, rounded down; 0 when ``c2`` is unknown (docs/theory.md §5)."""
+    if not c2 or not unit > 0:
+        return 0.0
+    quotient = Interval.point(np.array([margin])) / (Interval.point(np.array([unit])) * c2)
+    return max(0.0, float(quotient.lo[0]))
+
+
+def _drift_reason(name: str, search: float, floor: float) -> str:
+    """What the certified ``name`` rests on when the floor of :func:`_drift_floor` beats its own search."""
+    if not floor > search:
+        return ""
+    return (
+        f"{name} >= {floor:.4g} from the certified flow margin and c2 (docs/theory.md §5); its own search's "
+        f"bound is {search:.4g} (|d_xi W| may vanish on its boxes)"
+    )
+
+
 def certify_theorem3(
     t3: Theorem3,
     prover: Prover,
@@ -92,21 +142,21 @@ def certify_theorem3(
     v1: tuple,
     reset_period: float,
 ) -> Theorem3:
-    """``delta0`` against the plant's ``rho``, the plant's ``lambda0`` and condition (R) at Theorem 2's ``d'``."""
+    """``rho < delta0`` (the flow margin of (F) at the plant's ``rho``), the plant's ``lambda0`` and condition
+    (R) at Theorem 2's ``d'``."""
     if t3.status is Status.NOT_APPLICABLE or t2.status is not Status.CERTIFIED:
         return t3
     plant, gains, decay = problem.plant, problem.gains, t2.decay
     rho = plant.rho
-    obj = _objective(Constant.DELTA0, problem, t1, decay)
-    m, rec = prover(
-        obj, f"flow condition (F) at rho = delta0 = min (...) with d' = {decay:.6g}", SignClaim(rho, strict=True)
+    gain = "(kP |d_r W u0| + kI |d_xi W d_r V1|)"
+    m, rec, refuted = _flow_margin(
+        Constant.THEOREM3_MARGIN, problem, prover, t1=t1, decay=decay, what=gain, name="delta0"
     )
-    proofs, delta0 = [rec], m.lower if np.isfinite(m.lower) else None
-    common = dict(decay=decay, delta0_sampled=t3.delta0, lambda0_sampled=t3.lambda0)
-    if m.outcome is Outcome.REFUTED:
-        reason = f"{_at(decay, t1)}the plant's rho = {rho:.4g} is not below delta0: a point has delta0 <= {m.upper:.4g}"
-        return replace(t3, status=Status.REFUTED, reason=reason, proofs=tuple(proofs), **common)
-    if not m.lower > rho:
+    proofs = [rec]
+    common = dict(decay=decay, delta0_sampled=t3.delta0, lambda0_sampled=t3.lambda0, flow_margin_sampled=t3.flow_margin)
+    if refuted:
+        return replace(t3, status=Status.REFUTED, reason=refuted, proofs=tuple(proofs), **common)
+    if not m.lower > 0:
         return replace(
             t3, status=Status.UNCERTIFIED, reason="rho < delta0 was not proved", proofs=tuple(proofs), **common
         )
@@ -118,11 +168,13 @@ def certify_theorem3(
         SignClaim(0.0),
     )
     proofs.append(rec_l)
-    time_scale = 1 / ml.lower if ml.lower > 0 else None
+    floor = _drift_floor(m.lower, c2[0], unit)
+    scale = max(ml.lower, floor)
+    time_scale = 1 / scale if scale > 0 else None
     margin = reset_margin(decay, c2[0], plant, kI=gains.kI, v1=v1_cert) if c2[0] is not None else None
     best_margin = reset_margin(decay, c2[1], plant, kI=gains.kI, v1=v1_lo) if None not in (c2[1], v1_lo) else None
     if margin is not None and margin > 0 and time_scale is not None:
-        status, reason = Status.CERTIFIED, ""
+        status, reason = Status.CERTIFIED, _drift_reason("1/lambda0", ml.lower, floor)
     elif best_margin is not None and best_margin <= 0:
         status = Status.REFUTED
         reason = (
@@ -134,9 +186,8 @@ def certify_theorem3(
     return replace(
         t3,
         status=status,
-        delta0=delta0,
-        delta0_certified=delta0,
-        delta_gamma=2 * delta0 / (1 + delta0),
+        flow_margin=m.lower,
+        flow_margin_certified=m.lower,
         lambda0_certified=time_scale if ok else None,
         lambda0=time_scale if time_scale is not None else t3.lambda0,
         reset_margin=margin if margin is not None else t3.reset_margin,
@@ -146,41 +197,40 @@ def certify_theorem3(
     )
 
 
-def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2: Theorem2) -> Prop1:
-    """``delta0'`` against the plant's ``rho`` and ``lambda0 = Phi / Phi*`` at Theorem 2's ``d'``."""
+def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2: Theorem2, c2: tuple) -> Prop1:
+    """``rho < delta0'`` (the flow margin at the plant's ``rho``) and ``lambda0 = Phi / Phi*`` at Theorem 2's
+    ``d'``, ``Phi*`` the larger of its own certified bound and :func:`_drift_floor` (``c2``: Theorem 2's)."""
     if pr.status is Status.NOT_APPLICABLE or t2.status is not Status.CERTIFIED:
         return pr
     plant, decay = problem.plant, t2.decay
     rho = plant.rho
-    m, rec = prover(
-        _objective(Constant.PROP1_DELTA0, problem, t1, decay),
-        f"Proposition 1's flow condition at rho = delta0' with d' = {decay:.6g}",
-        SignClaim(rho),
+    gain = "|d_r W (kP u0 + xi)|"
+    m, rec, refuted = _flow_margin(
+        Constant.PROP1_MARGIN, problem, prover, t1=t1, decay=decay, what=gain, name="delta0'"
     )
-    common = dict(decay=decay, delta0_sampled=pr.delta0, lambda0_sampled=pr.lambda0)
-    if m.outcome is Outcome.REFUTED:
-        reason = (
-            f"{_at(decay, t1)}the plant's rho = {rho:.4g} is not below delta0': a point has delta0' <= {m.upper:.4g}"
-        )
-        return replace(pr, status=Status.REFUTED, reason=reason, proofs=(rec,), **common)
-    if not m.lower > rho:
+    common = dict(decay=decay, delta0_sampled=pr.delta0, lambda0_sampled=pr.lambda0, flow_margin_sampled=pr.flow_margin)
+    if refuted:
+        return replace(pr, status=Status.REFUTED, reason=refuted, proofs=(rec,), **common)
+    if not m.lower > 0:
         return replace(pr, status=Status.UNCERTIFIED, reason="rho < delta0' was not proved", proofs=(rec,), **common)
     mp, rec_p = prover(
         _objective(Constant.PROP1_PHI_STAR, problem, t1, decay, rho=rho),
         f"Proposition 1's flow condition for the plant: Phi* = min (...) with d' = {decay:.6g}",
         SignClaim(0.0),
     )
-    ok = mp.lower > 0
-    time_scale = prop1_Phi(plant) / mp.lower if ok else None
+    floor = _drift_floor(m.lower, c2[0])
+    phi = max(mp.lower, floor)
+    ok = phi > 0
+    time_scale = prop1_Phi(plant) / phi if ok else None
     return replace(
         pr,
         status=Status.CERTIFIED if ok else Status.UNCERTIFIED,
-        delta0=m.lower,
-        delta0_certified=m.lower,
-        Phi_star=mp.lower if ok else pr.Phi_star,
+        flow_margin=m.lower,
+        flow_margin_certified=m.lower,
+        Phi_star=phi if ok else pr.Phi_star,
         lambda0_certified=time_scale,
         lambda0=time_scale if ok else pr.lambda0,
-        reason="" if ok else "Phi* > 0 was not proved",
+        reason=_drift_reason("Phi*", mp.lower, floor) if ok else "Phi* > 0 was not proved",
         proofs=(rec, rec_p),
         **common,
     )
