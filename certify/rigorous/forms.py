@@ -65,7 +65,7 @@ def _first_order(f, lo, hi, mode: str, replay: Replay | None = None, decouple: b
     enclosures = [g.centred(radius[: len(g.grad)]) if isinstance(g, Forward) else g for g in outputs]
     spans = None
     if mode == "derivative" and not xp.decoupled:
-        enclosures, spans = _partial(f, lo, hi, outputs, enclosures, xp, radius)
+        enclosures, spans = _partial(f, lo, hi, outputs, enclosures=enclosures, xp=xp, radius=radius)
     return enclosures, outputs, xp, spans
 
 
@@ -80,7 +80,7 @@ def _unbounded(outputs, k: int) -> np.ndarray:
     return bad
 
 
-def _partial(f, lo, hi, outputs, enclosures, xp: ForwardNamespace, radius: Interval):
+def _partial(f, lo, hi, outputs, *, enclosures, xp: ForwardNamespace, radius: Interval):
     """``(enclosures, spans)``: the enclosures, improved on the boxes with unbounded gradient components by
     the partial mean-value form of :func:`_first_order` (``f`` on the collapsed boxes, the sides ``T`` kept
     and the others at their centres, replaying the boxes' decisions, plus the first-order change along the
