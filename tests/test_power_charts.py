@@ -65,10 +65,11 @@ def test_the_gradient_along_a_power_coordinate_stays_bounded_where_the_plain_coo
     centre = rng.uniform(-0.9, 0.9, (200, 3))
     lo, hi = centre - 1e-4, centre + 1e-4
     lo[:, 1], hi[:, 1] = 0.0, 1e-3
-    _, outs, _, _ = forms._first_order(_c(ctrl, plain), lo, hi, "derivative")
-    assert not np.isfinite(outs[0].grad.hi[1]).all()
-    _, outs, _, _ = forms._first_order(_c(ctrl, power), lo, hi, "derivative")
-    assert np.isfinite(outs[0].grad.lo[1]).all() and np.isfinite(outs[0].grad.hi[1]).all()
+    # The smear sup |g_i| w_i along the second side is finite exactly where the gradient enclosure is bounded.
+    smear = forms.enclose_and_smear(_c(ctrl, plain), lo, hi, form="centred")[1][0]
+    assert not np.isfinite(smear[:, 1]).all()
+    smear = forms.enclose_and_smear(_c(ctrl, power), lo, hi, form="centred")[1][0]
+    assert np.isfinite(smear[:, 1]).all()
     natural = forms.enclose(_c(ctrl, power), lo, hi, form="natural")[0]
     centred = forms.enclose(_c(ctrl, power), lo, hi, form="centred")[0]
     assert (centred.hi - centred.lo < 0.5 * (natural.hi - natural.lo)).mean() > 0.9

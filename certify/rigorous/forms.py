@@ -50,9 +50,8 @@ def _natural(f, lo, hi) -> list[Interval]:
 
 
 def _first_order(f, lo, hi, mode: str, replay: Replay | None = None, decouple: bool = False):
-    """``(enclosures, outputs, namespace, spans)``: the centred form of each output (the natural one for a
-    constant output), the :class:`Forward` outputs themselves, the namespace with the decisions it made, and
-    the spans of :func:`_partial`.
+    """``(enclosures, outputs, namespace)``: the centred form of each output (the natural one for a constant
+    output), the :class:`Forward` outputs themselves, and the namespace with the decisions it made.
 
     In derivative mode, on a box where some gradient components are unbounded (the sides ``T``, which meet a
     singular set of ``sig(x)^a``, ``a < 1``), the form is the partial mean-value form
@@ -63,10 +62,9 @@ def _first_order(f, lo, hi, mode: str, replay: Replay | None = None, decouple: b
     outputs = list(f(xp.variables(lo, hi), xp))
     radius = xp.radius(lo, hi)
     enclosures = [g.centred(radius[: len(g.grad)]) if isinstance(g, Forward) else g for g in outputs]
-    spans = None
     if mode == "derivative" and not xp.decoupled:
-        enclosures, spans = _partial(f, lo, hi, outputs, enclosures=enclosures, xp=xp, radius=radius)
-    return enclosures, outputs, xp, spans
+        enclosures = _partial(f, lo, hi, outputs, enclosures=enclosures, xp=xp, radius=radius)
+    return enclosures, outputs, xp
 
 
 def _unbounded(outputs, k: int) -> np.ndarray:
@@ -81,29 +79,27 @@ def _unbounded(outputs, k: int) -> np.ndarray:
 
 
 def _partial(f, lo, hi, outputs, *, enclosures, xp: ForwardNamespace, radius: Interval):
-    """``(enclosures, spans)``: the enclosures, improved on the boxes with unbounded gradient components by
-    the partial mean-value form of :func:`_first_order` (``f`` on the collapsed boxes, the sides ``T`` kept
-    and the others at their centres, replaying the boxes' decisions, plus the first-order change along the
-    bounded sides); ``spans``, where ``T`` is one side, that side and, per output, the width of ``f`` on the
-    collapsed box (how much the output changes along it): ``(rows, side, widths)``, or ``None``."""
+    """The enclosures, improved on the boxes with unbounded gradient components by the partial mean-value form
+    of :func:`_first_order`: ``f`` on the collapsed boxes (the sides ``T`` kept, the others at their centres)
+    replaying the boxes' decisions, plus the first-order change along the bounded sides. (Splitting such a box
+    along ``T`` by the width of ``f`` on the collapsed box, instead of the collapse rule, was measured worse:
+    at r = 4 it halved the bounded sides of boxes whose gradient enclosures a wide ``T`` side inflated.)"""
     k = lo.shape[1]
     bad = _unbounded(outputs, k)
     rows = np.flatnonzero(bad.any(axis=1) & ~bad.all(axis=1))
     if not len(rows):
-        return enclosures, None
+        return enclosures
     mid = midpoints(lo[rows], hi[rows])
     T = bad[rows]
     clo, chi = np.where(T, lo[rows], mid), np.where(T, hi[rows], mid)
     sub = ForwardNamespace("derivative", Replay(xp.choices, rows))
     collapsed = list(f(sub.variables(clo, chi), sub))
-    out, widths = [], []
+    out = []
     for e, g, c in zip(enclosures, outputs, collapsed):
         if not isinstance(g, Forward):
             out.append(e)
-            widths.append(None)
             continue
         total = c.value if isinstance(c, Forward) else c
-        widths.append(total.hi - total.lo)
         grad, r = g.grad[:k], radius[:k]
         spread = grad[:, rows] * r[:, rows]
         for i in range(k):
@@ -111,18 +107,16 @@ def _partial(f, lo, hi, outputs, *, enclosures, xp: ForwardNamespace, radius: In
         lo_, hi_ = e.lo.copy(), e.hi.copy()
         lo_[rows], hi_[rows] = np.maximum(lo_[rows], total.lo), np.minimum(hi_[rows], total.hi)
         out.append(Interval._new(lo_, hi_))
-    one = T.sum(axis=1) == 1
-    return out, (rows[one], np.argmax(T[one], axis=1), [None if w is None else w[one] for w in widths])
+    return out
 
 
-def _smear(outputs, radius: Interval, spans=None) -> list[np.ndarray | None]:
+def _smear(outputs, radius: Interval) -> list[np.ndarray | None]:
     """Per output, ``sup |g_i| w_i`` per box and component (shape ``(N, k + m)``: the box's sides, then the
     decoupled variables): how much the output can change along each, to first order (``None`` for a
-    constant output); along the one side of unbounded gradient of a partial mean-value form, its ``spans``
-    (:func:`_partial`)."""
+    constant output)."""
     width = radius.hi - radius.lo
     out = []
-    for j, g in enumerate(outputs):
+    for g in outputs:
         if not isinstance(g, Forward):
             out.append(None)
             continue
@@ -131,9 +125,6 @@ def _smear(outputs, radius: Interval, spans=None) -> list[np.ndarray | None]:
         w = width[:n]
         with np.errstate(invalid="ignore"):  # an unbounded gradient along a side of width 0 changes nothing
             spread[:n] = np.where(w > 0, np.maximum(np.abs(g.grad.lo), np.abs(g.grad.hi)) * w, 0.0)
-        if False and spans is not None and spans[2][j] is not None:
-            rows, side, widths = spans
-            spread[side, rows] = widths[j]
         out.append(spread.T)
     return out
 
@@ -182,9 +173,9 @@ def _monotone(f, lo, hi, ends, thresholds, decouple: bool):
     decoupled operations and their ranges), a decoupled variable held at the end the test chose; a face's lower
     (upper) bound bounds the box's minimum (maximum). (Repeating the test on the faces with their own
     gradients changed the r = 3 proofs by under 1%: not done.)"""
-    enclosures, outputs, xp, spans = _first_order(f, lo, hi, "derivative", decouple=decouple)
+    enclosures, outputs, xp = _first_order(f, lo, hi, "derivative", decouple=decouple)
     radius, k = xp.radius(lo, hi), lo.shape[1]
-    smear = _smear(outputs, radius, spans)
+    smear = _smear(outputs, radius)
     ends = ends if ends is not None else ["both"] * len(outputs)
     thresholds = thresholds if thresholds is not None else [None] * len(outputs)
     tasks = _face_tasks(enclosures, outputs, ends, thresholds=thresholds, total=len(radius))
@@ -248,7 +239,5 @@ def enclose_and_smear(f, lo, hi, *, form: str = "centred", ends=None, thresholds
         return enclosures, [None] * len(enclosures)
     if form == "monotone":
         return _monotone(f, lo, hi, ends=ends, thresholds=thresholds, decouple=decouple)
-    enclosures, outputs, xp, spans = _first_order(
-        f, lo, hi, "derivative" if form == "centred" else form, decouple=decouple
-    )
-    return enclosures, _smear(outputs, xp.radius(lo, hi), spans)
+    enclosures, outputs, xp = _first_order(f, lo, hi, "derivative" if form == "centred" else form, decouple=decouple)
+    return enclosures, _smear(outputs, xp.radius(lo, hi))
