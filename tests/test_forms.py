@@ -18,7 +18,7 @@ from certify.rigorous.forms import FORMS, enclose
 from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.rigorous.optimise import Outcome, SignClaim, minimise
 from controllers import make_controller
-from controllers.arith.floats import mpmath_namespace, numpy_namespace
+from controllers.arith.floats import numpy_namespace
 from controllers.arith.forward import ForwardNamespace
 from controllers.host import HostGains
 
@@ -199,38 +199,6 @@ def test_centred_forms_overestimate_like_w_squared_and_the_natural_form_like_w()
         order[form] = [np.polyfit(np.log(widths), np.log(ex[:, j]), 1)[0] for j in range(ex.shape[1])]
     assert all(0.85 <= s <= 1.15 for s in order["natural"]), order
     assert all(1.85 <= s <= 2.15 for s in order["centred"] + order["slope"]), order
-
-
-def _singular(params, xp):
-    """Smooth in ``y``, with unbounded derivatives in ``x`` at ``x = 0`` (``sig(x)^(1/3)``, ``|x|^(1/2)``)."""
-    x, y = params
-    return [(y * y - xp.const(F(3, 5)) * y) * (1 + xp.pow_abs(x, F(1, 2))) + xp.sig(x, F(1, 3)) * y]
-
-
-def test_on_boxes_that_meet_a_singular_set_the_centred_form_still_overestimates_like_w_squared():
-    """Boxes ``x in [0, 1e-30]`` (the gradient along ``x`` is unbounded there), ``y`` of width ``w`` around
-    the critical point ``y = 0.3``: the partial mean-value form (centred along ``y`` only) overestimates the
-    range like ``w^2``, the natural form like ``w``, and both contain the 50-digit values at the corners."""
-    widths = 2.0 ** -np.arange(3, 13)
-    order = {}
-    for form in ("natural", "centred", "monotone"):
-        excess = []
-        for w in widths:
-            lo, hi = np.array([[0.0, 0.3 - 0.4 * w]]), np.array([[1e-30, 0.3 + 0.6 * w]])
-            (enc,) = enclose(_singular, lo, hi, form=form)
-            y = lo[0, 1] + w * np.linspace(0.0, 1.0, 401)
-            with mpmath.workdps(DPS):
-                exact = [
-                    _singular([mpmath.mpf(x), mpmath.mpf(float(b))], mpmath_namespace)[0]
-                    for x in (0.0, 1e-30)
-                    for b in y
-                ]
-                assert all(mpmath.mpf(enc.lo[0]) <= v <= mpmath.mpf(enc.hi[0]) for v in exact), (form, w)
-            excess.append(float((enc.hi[0] - enc.lo[0]) - (max(exact) - min(exact))))
-        assert all(e > 0 for e in excess), (form, excess)
-        order[form] = np.polyfit(np.log(widths), np.log(excess), 1)[0]
-    assert 0.85 <= order["natural"] <= 1.15, order
-    assert 1.85 <= order["centred"] <= 2.15 and 1.85 <= order["monotone"] <= 2.15, order
 
 
 # -- the monotonicity test and the switching parameter ---------------------------------------------------

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.arith.forward import Forward, ForwardNamespace, Replay, _padded, midpoints
+from controllers.arith.forward import Forward, ForwardNamespace, Replay, _padded
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.arith.slopes import intersect
 
@@ -51,63 +51,12 @@ def _natural(f, lo, hi) -> list[Interval]:
 
 def _first_order(f, lo, hi, mode: str, replay: Replay | None = None, decouple: bool = False):
     """``(enclosures, outputs, namespace)``: the centred form of each output (the natural one for a constant
-    output), the :class:`Forward` outputs themselves, and the namespace with the decisions it made.
-
-    In derivative mode, on a box where some gradient components are unbounded (the sides ``T``, which meet a
-    singular set of ``sig(x)^a``, ``a < 1``), the form is the partial mean-value form
-    ``f(c_S, X_T) + sum_{i in S} g_i(X) (X_i - c_i)`` over the other sides ``S``: ``f(c_S, X_T)`` is enclosed
-    on the box collapsed to its centre along ``S`` (with the box's decisions), so the overestimation still
-    falls like ``w^2`` along ``S`` (:func:`_partial`)."""
+    output), the :class:`Forward` outputs themselves, and the namespace with the decisions it made."""
     xp = ForwardNamespace(mode, replay, decouple)
     outputs = list(f(xp.variables(lo, hi), xp))
     radius = xp.radius(lo, hi)
     enclosures = [g.centred(radius[: len(g.grad)]) if isinstance(g, Forward) else g for g in outputs]
-    if mode == "derivative" and not xp.decoupled:
-        enclosures = _partial(f, lo, hi, outputs, enclosures=enclosures, xp=xp, radius=radius)
     return enclosures, outputs, xp
-
-
-def _unbounded(outputs, k: int) -> np.ndarray:
-    """``(N, k)``: the sides along which some output's gradient enclosure is unbounded, per box."""
-    n = len(outputs[0]) if outputs else 0
-    bad = np.zeros((n, k), dtype=bool)
-    for g in outputs:
-        if isinstance(g, Forward):
-            grad = g.grad[:k]
-            bad[:, : len(grad)] |= ~(np.isfinite(grad.lo) & np.isfinite(grad.hi)).T
-    return bad
-
-
-def _partial(f, lo, hi, outputs, *, enclosures, xp: ForwardNamespace, radius: Interval):
-    """The enclosures, improved on the boxes with unbounded gradient components by the partial mean-value form
-    of :func:`_first_order`: ``f`` on the collapsed boxes (the sides ``T`` kept, the others at their centres)
-    replaying the boxes' decisions, plus the first-order change along the bounded sides. (Splitting such a box
-    along ``T`` by the width of ``f`` on the collapsed box, instead of the collapse rule, was measured worse:
-    at r = 4 it halved the bounded sides of boxes whose gradient enclosures a wide ``T`` side inflated.)"""
-    k = lo.shape[1]
-    bad = _unbounded(outputs, k)
-    rows = np.flatnonzero(bad.any(axis=1) & ~bad.all(axis=1))
-    if not len(rows):
-        return enclosures
-    mid = midpoints(lo[rows], hi[rows])
-    T = bad[rows]
-    clo, chi = np.where(T, lo[rows], mid), np.where(T, hi[rows], mid)
-    sub = ForwardNamespace("derivative", Replay(xp.choices, rows))
-    collapsed = list(f(sub.variables(clo, chi), sub))
-    out = []
-    for e, g, c in zip(enclosures, outputs, collapsed):
-        if not isinstance(g, Forward):
-            out.append(e)
-            continue
-        total = c.value if isinstance(c, Forward) else c
-        grad, r = g.grad[:k], radius[:k]
-        spread = grad[:, rows] * r[:, rows]
-        for i in range(k):
-            total = total + Interval.where(T[:, i], 0.0, spread[i])
-        lo_, hi_ = e.lo.copy(), e.hi.copy()
-        lo_[rows], hi_[rows] = np.maximum(lo_[rows], total.lo), np.minimum(hi_[rows], total.hi)
-        out.append(Interval._new(lo_, hi_))
-    return out
 
 
 def _smear(outputs, radius: Interval) -> list[np.ndarray | None]:
