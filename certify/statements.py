@@ -110,7 +110,8 @@ def _family_verdict(c: CheckResult) -> tuple[Verdict, str]:
         return Verdict.REFUTED, f"the synthesised V fails H1 at z = {point(h.H1.counterexample.point, 5)}"
     proved = all(g.status is Status.CERTIFIED for g in (h.H1, h.H2, h.H3))
     return (Verdict.CONFIRMED if proved else Verdict.UNCERTIFIED), (
-        f"V found with margin eta = {number(syn['eta'], 3)}; H1 {h.H1.status.value} (c = {number(h.H1.c, 4)})"
+        f"V found with decay rate {number(syn['rate'], 3)} (Vdot <= -rate V on samples); H1 {h.H1.status.value}"
+        f" (c = {number(h.H1.c, 4)})"
     )
 
 

@@ -97,7 +97,7 @@ def lyapunov_lines(check: dict) -> list[str]:
         return [f"Lyapunov function: the V1 of {controller_name(check['input']['controller'])} (docs/theory.md §1.2)."]
     lines = [
         f"Lyapunov function: synthesised V = F + W_r, V1 = V^lam / lam (docs/theory.md §2); synthesis "
-        f"{syn['status']} (sampled): margin eta = {number(syn['eta'])}, {syn['constraints']} LP constraints x "
+        f"{syn['status']} (sampled): {_rate(syn)}{syn['constraints']} LP constraints x "
         f"{syn['coefficients']} coefficients, {syn['rounds']} cutting-plane rounds, {syn['validated']} fresh "
         f"samples checked with {syn['violations']} violations, {syn['seconds']:.1f} s "
         f"({syn['lp_seconds']:.1f} s in the LP)."
@@ -108,6 +108,13 @@ def lyapunov_lines(check: dict) -> list[str]:
     if syn.get("message"):
         lines.append(syn["message"] + ".")
     return lines
+
+
+def _rate(syn: dict) -> str:
+    """The LP's decay rate (``Vdot <= -rate V`` at its points) once a ``V`` is found, else its margin."""
+    if syn.get("rate") is not None:
+        return f"decay rate {number(syn['rate'])} (Vdot <= -rate V at the LP's points), "
+    return f"margin eta = {number(syn['eta'])}, "
 
 
 def check_title(check: dict) -> str:

@@ -25,7 +25,7 @@ from certify.simulation.integrators import simulate, sphere_initial_conditions
 from certify.simulation.loops import ClosedLoop
 from certify.synthesis import cutting_planes as S
 from certify.synthesis.farkas import check_infeasibility
-from certify.synthesis.lp import flow_constraints, positivity_constraints, solve_margin_lp
+from certify.synthesis.lp import decay_rate, flow_constraints, positivity_constraints, solve_margin_lp, solve_rate_lp
 from controllers import Weights, components, make_controller
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import HostGains
@@ -158,7 +158,26 @@ def test_cutting_planes_add_violations_until_fresh_samples_show_none():
     vdot = t.V1dot / np.abs(t.V0) ** (base.exponents.lam - 1)
     y = subsphere_points(base.weights.p[: base.r - 1], 10_000, rng)
     F = V.terms(components(np.concatenate([y, np.zeros((len(y), 1))], axis=1))).W[0]
-    assert np.mean(vdot > -syn.eta / 2) < 1e-3 and np.mean(F < opts.eps / 2) < 1e-3
+    assert np.mean(vdot > -syn.rate / 2 * t.V0) < 1e-3 and np.mean(F < opts.eps / 2) < 1e-3
+
+
+def test_rate_lp_raises_the_decay_rate_of_the_margin_solution_to_what_the_V_has_at_the_points():
+    """docs/theory.md §1.3: Dinkelbach's steps never lower the rate, and the rate returned is
+    min -Vdot/V at the points, recomputed here through the controller interface."""
+    base = make_controller("hong", 3, (1.0, 2.0, 8.0))
+    basis, rng = default_basis(base), np.random.default_rng(5)
+    z = S.sample_sphere(base, 3_000, rng).z
+    y = subsphere_points(base.weights.p[:2], 1_000, rng)
+    D, d0, P, p0 = flow_constraints(base, basis, z)
+    Phi = positivity_constraints(base, basis, y)
+    theta0, eta, _, _, _ = solve_margin_lp(D, d0, Phi, FAST)
+    assert eta > 0
+    theta, rate, _ = solve_rate_lp(D, d0, P, p0, Phi, FAST, theta0)
+    assert rate > decay_rate(D, d0, P, p0, theta0) > 0
+    t = Synthesised(base, basis, theta).terms(components(z))
+    vdot = t.V1dot / np.abs(t.V0) ** (base.exponents.lam - 1)
+    assert rate == pytest.approx(np.min(-vdot / t.V0), rel=1e-9)
+    assert np.all(Phi @ theta >= FAST.eps * (1 - 1e-9))
 
 
 @pytest.fixture(scope="module")
@@ -173,7 +192,7 @@ def test_infeasible_tuning_comes_with_an_exactly_checked_certificate(infeasible)
     assert check_infeasibility(base, default_basis(base), syn.infeasibility) <= 0
     # The certificate's statement, checked directly: the best theta on its points alone has Vdot >= 0 somewhere.
     cert = syn.infeasibility
-    D, d0 = flow_constraints(base, default_basis(base), np.array(cert.z))
+    D, d0, _, _ = flow_constraints(base, default_basis(base), np.array(cert.z))
     Phi = positivity_constraints(base, default_basis(base), np.array(cert.positivity_points))
     _, eta, _, _, _ = solve_margin_lp(D, d0, Phi, FAST, eps=0.0)
     assert eta <= 0

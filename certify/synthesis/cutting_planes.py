@@ -1,19 +1,23 @@
 """Synthesis of ``V = F + W_r`` by linear programming with cutting planes (docs/theory.md §2: any ``V1`` with H1-H3).
 
 ``Vdot`` and ``F`` are linear in ``theta`` (``controllers.synthesised``). On
-points ``z_i`` of the sphere of ``R^r`` and ``y_j`` of that of ``R^{r-1}``::
+points ``z_i`` of the sphere of ``R^r`` and ``y_j`` of that of ``R^{r-1}``, a first LP decides
+whether the family can work there at all::
 
     maximise eta  s.t.  sum_k theta_k Vdot_k(z_i) + Vdot_r(z_i) + eta <= 0,
                         sum_k theta_k phi_k(y_j) >= eps,   |theta_k| <= bound,   eta <= eta_max
 
-solved by cvxpy with HiGHS as SciPy ships it (only status OPTIMAL is accepted; the solver prints
-nothing). Fresh samples that
-violate the constraints at half margins (``Vdot > -eta/2`` or ``F < eps/2``)
-are added as cutting planes until ``fresh`` new samples show none, and neither does a local
-maximisation of the violation from the worst of them. Everything
-here is *sampled*: the rigorous stage proves the resulting ``V1`` or not.
+(cvxpy with HiGHS as SciPy ships it; only status OPTIMAL is accepted; the solver prints nothing). When
+its margin is positive, the decay rate, the largest ``rate`` with ``Vdot(z_i) <= -rate V(z_i)``, is
+maximised from its solution (:func:`certify.synthesis.lp.solve_rate_lp`), and a last LP takes the smallest
+``|theta|_1`` keeping ``keep`` times that rate. The rate, not the margin, is what the H1 ratio
+``V1dot / V1^{1/2} = sqrt(lam) V^{lam/2} Vdot / V`` sees: a margin ``eta`` is met by large ``theta`` with
+``V`` large, where the ratio is small (at r = 4 it ranged over four decades). Fresh samples that violate
+the constraints at half the kept values (``Vdot > -rate V / 2`` or ``F < eps/2``) are added as cutting
+planes until ``fresh`` new samples show none, and neither does a local maximisation of the violation
+from the worst of them. Everything here is *sampled*: the rigorous stage proves the resulting ``V1`` or not.
 
-When the optimal margin is ``<= 0`` the LP's dual is a Farkas certificate, checked in exact
+When the margin is ``<= 0`` the LP's dual is a Farkas certificate, checked in exact
 rationals (:mod:`certify.synthesis.farkas`): no member of the family makes ``Vdot < 0`` at its
 points. The programs themselves are in :mod:`certify.synthesis.lp`.
 """
@@ -31,7 +35,13 @@ from certify.core.progress import Progress
 from certify.core.refine import refine_minimum
 from certify.core.sphere import sample_sphere, subsphere_points
 from certify.synthesis.farkas import Infeasibility, check_infeasibility
-from certify.synthesis.lp import flow_constraints, positivity_constraints, smallest_theta, solve_margin_lp
+from certify.synthesis.lp import (
+    flow_constraints,
+    positivity_constraints,
+    smallest_theta,
+    solve_margin_lp,
+    solve_rate_lp,
+)
 from certify.synthesis.options import SynthesisOptions
 from controllers import components
 from controllers.synthesised import Synthesised, default_basis
@@ -59,7 +69,7 @@ class Synthesis:
 
     status: SynthesisStatus
     lyapunov: Synthesised | None
-    eta: float | None
+    eta: float | None  # the first LP's margin (<= 0: infeasible)
     rounds: int
     constraints: int
     coefficients: int
@@ -69,8 +79,9 @@ class Synthesis:
     lp_seconds: float = 0.0
     infeasibility: Infeasibility | None = None
     certificate_check: float | None = None  # the exact Farkas bound (<= 0: the certificate holds)
-    history: tuple = ()  # per round: (constraints, eta, violations in the fresh batch)
+    history: tuple = ()  # per round: (constraints, rate kept, violations in the fresh batch)
     message: str = ""
+    rate: float | None = None  # the decay rate kept: Vdot <= -rate V at the LP's points
 
     def to_dict(self) -> dict:
         out = {
@@ -78,6 +89,7 @@ class Synthesis:
             for k in (
                 "status",
                 "eta",
+                "rate",
                 "rounds",
                 "constraints",
                 "coefficients",
@@ -112,13 +124,13 @@ def _off_switching(base, z: np.ndarray) -> np.ndarray:
     return ~base.near_switching(components(z))
 
 
-def _violations(base, basis, theta, eta, z, y, opts, chunk=100_000):
-    """Scores ``> 0`` where a point violates a constraint at half margin: ``Vdot + eta/2`` on ``z``
+def _violations(base, basis, theta, rate, z, y, opts, chunk=100_000):
+    """Scores ``> 0`` where a point violates a constraint at half the kept values: ``Vdot + rate V/2`` on ``z``
     and ``eps/2 - F`` on ``y``."""
 
     def vdot(part):
-        D, d0 = flow_constraints(base, basis, part)
-        return D @ theta + d0 + eta / 2
+        D, d0, P, p0 = flow_constraints(base, basis, part)
+        return D @ theta + d0 + rate / 2 * (P @ theta + p0)
 
     def shortfall(part):
         return opts.eps / 2 - positivity_constraints(base, basis, part) @ theta
@@ -128,9 +140,9 @@ def _violations(base, basis, theta, eta, z, y, opts, chunk=100_000):
     return np.nan_to_num(sz, nan=np.inf), np.nan_to_num(sy, nan=np.inf)
 
 
-def _search_violations(base, basis, theta, eta, opts, rng):
+def _search_violations(base, basis, theta, rate, opts, rng):
     """Fresh samples in batches until one shows a violation, then (if none did) local refinement from
-    the ``refine`` worst fresh points by two measures: the LP's (``Vdot + eta/2``, ``eps/2 - F``) and H1's
+    the ``refine`` worst fresh points by two measures: the LP's (``Vdot + rate V/2``, ``eps/2 - F``) and H1's
     (``V1dot / V1^{1/2}``, which weighs regions where ``V`` is small). Returns ``(checked, z, y, sz, sy)``:
     the points of the violating batch (or the refined points) and their scores."""
     r, checked, top = base.r, 0, {"z": [], "h1": [], "y": []}
@@ -144,19 +156,19 @@ def _search_violations(base, basis, theta, eta, opts, rng):
         fz = sample_sphere(base, n, rng).z
         fz = fz[_off_switching(base, fz)]
         fy = subsphere_points(base.weights.p[: r - 1], max(n // 4, 1), rng) if r > 1 else np.zeros((0, 0))
-        sz, sy = _violations(base, basis, theta, eta=eta, z=fz, y=fy, opts=opts)
+        sz, sy = _violations(base, basis, theta, rate=rate, z=fz, y=fy, opts=opts)
         checked += n
         if (sz > 0).any() or (sy > 0).any():  # cut at the locally worst points of the violated regions too
             rz, ry = _refined(
                 base,
                 basis,
                 theta,
-                eta=eta,
+                rate=rate,
                 opts=opts,
                 starts_z=fz[_worst(sz, opts.refine)],
                 starts_y=fy[_worst(sy, opts.refine)],
             )
-            rsz, rsy = _violations(base, basis, theta, eta=eta, z=rz, y=ry, opts=opts)
+            rsz, rsy = _violations(base, basis, theta, rate=rate, z=rz, y=ry, opts=opts)
             return (
                 checked,
                 np.concatenate([fz, rz]),
@@ -172,26 +184,26 @@ def _search_violations(base, basis, theta, eta, opts, rng):
         scores, points = (np.concatenate(x) for x in zip(*top[key]))
         return points[np.argsort(-scores)[: opts.refine]]
 
-    rz, ry = _refined(base, basis, theta, eta=eta, opts=opts, starts_z=best("z"), starts_y=best("y"))
+    rz, ry = _refined(base, basis, theta, rate=rate, opts=opts, starts_z=best("z"), starts_y=best("y"))
     hz = refine_minimum(lambda p: -h1(p), best("h1"))
     rz = np.concatenate([rz, hz[_off_switching(base, hz)]])
-    sz, sy = _violations(base, basis, theta, eta=eta, z=rz, y=ry, opts=opts)
+    sz, sy = _violations(base, basis, theta, rate=rate, z=rz, y=ry, opts=opts)
     sz = np.where(h1(rz) >= 0, np.maximum(sz, 0.0) + np.finfo(float).tiny, sz)  # V1dot >= 0 is a violation
     return checked, rz, ry, sz, sy
 
 
-def _refined(base, basis, theta, eta, opts, starts_z, starts_y):
+def _refined(base, basis, theta, rate, opts, starts_z, starts_y):
     """Local maximisation of the LP's violation scores from the given points of each sphere."""
     r = base.r
     empty_y, empty_z = np.zeros((0, max(r - 1, 0))), np.zeros((0, r))
     rz = (
-        refine_minimum(lambda p: -_violations(base, basis, theta, eta=eta, z=p, y=empty_y, opts=opts)[0], starts_z)
+        refine_minimum(lambda p: -_violations(base, basis, theta, rate=rate, z=p, y=empty_y, opts=opts)[0], starts_z)
         if len(starts_z)
         else empty_z
     )
     rz = rz[_off_switching(base, rz)]
     ry = (
-        refine_minimum(lambda p: -_violations(base, basis, theta, eta=eta, z=empty_z, y=p, opts=opts)[1], starts_y)
+        refine_minimum(lambda p: -_violations(base, basis, theta, rate=rate, z=empty_z, y=p, opts=opts)[1], starts_y)
         if r > 1 and len(starts_y)
         else empty_y
     )
@@ -219,7 +231,7 @@ def synthesise(
     basis = default_basis(base) if basis is None else tuple(basis)
     rng = np.random.default_rng(opts.seed)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        z, y, D, d0, Phi = _initial_rows(base, basis, opts, rng, cuts=cuts, positivity_cuts=positivity_cuts)
+        z, y, (D, d0, P, p0), Phi = _initial_rows(base, basis, opts, rng, cuts=cuts, positivity_cuts=positivity_cuts)
         history, lp_seconds = [], 0.0
         label = f"synthesising V1, at most {opts.rounds} rounds"
         bar = Progress(label, opts.rounds, enabled=opts.progress, estimate=False)
@@ -244,20 +256,22 @@ def synthesise(
                     history=history,
                     common=common,
                 )
+            theta, rate, sec = solve_rate_lp(D, d0, P, p0, Phi, opts, theta)
             lp_clock = time.perf_counter()
-            eta = opts.keep * eta
-            theta = smallest_theta(D, d0, Phi, opts=opts, eta=eta)
-            lp_seconds += time.perf_counter() - lp_clock
-            checked, fz, fy, sz, sy = _search_violations(base, basis, theta, eta=eta, opts=opts, rng=rng)
+            rate = opts.keep * rate
+            theta = smallest_theta(D, d0, P, p0, Phi, opts=opts, eta=rate)
+            lp_seconds += sec + time.perf_counter() - lp_clock
+            checked, fz, fy, sz, sy = _search_violations(base, basis, theta, rate=rate, opts=opts, rng=rng)
             bad = int((sz > 0).sum() + (sy > 0).sum())
             bar.advance(note=f"round {rounds}: {common['constraints']} LP rows, {bad} violations in {checked} samples")
             if not bad:
                 bar.close()
-                history.append((common["constraints"], eta, 0))
+                history.append((common["constraints"], rate, 0))
                 return Synthesis(
                     SynthesisStatus.FOUND,
                     Synthesised(base, basis, theta),
                     eta,
+                    rate=rate,
                     validated=checked,
                     violations=0,
                     seconds=time.perf_counter() - clock,
@@ -265,11 +279,12 @@ def synthesise(
                     history=tuple(history),
                     **common,
                 )
-            history.append((common["constraints"], eta, bad))
+            history.append((common["constraints"], rate, bad))
             iz, iy = _worst(sz, opts.cuts), _worst(sy, opts.cuts)
-            Dz, dz = flow_constraints(base, basis, fz[iz])
-            keep = np.all(np.isfinite(Dz), axis=1) & np.isfinite(dz)
-            D, d0, z = np.concatenate([D, Dz[keep]]), np.concatenate([d0, dz[keep]]), np.concatenate([z, fz[iz][keep]])
+            rows = flow_constraints(base, basis, fz[iz])
+            keep = _finite_rows(*rows)
+            D, d0, P, p0 = (np.concatenate([a, b[keep]]) for a, b in zip((D, d0, P, p0), rows))
+            z = np.concatenate([z, fz[iz][keep]])
             if len(iy):
                 Phi, y = np.concatenate([Phi, positivity_constraints(base, basis, fy[iy])]), np.concatenate([y, fy[iy]])
     bar.close()
@@ -287,7 +302,8 @@ def synthesise(
 
 
 def _initial_rows(base, basis, opts: SynthesisOptions, rng, *, cuts, positivity_cuts):
-    """The LP's first rows: ``(z, y, D, d0, Phi)`` at the initial samples and the given cuts (finite rows only)."""
+    """The LP's first rows: ``(z, y, (D, d0, P, p0), Phi)`` at the initial samples and the given cuts (finite rows
+    only)."""
     r = base.r
     z = sample_sphere(base, opts.samples, rng).z
     if cuts is not None and len(cuts):
@@ -296,15 +312,20 @@ def _initial_rows(base, basis, opts: SynthesisOptions, rng, *, cuts, positivity_
     y = subsphere_points(base.weights.p[: r - 1], opts.positivity_samples, rng) if r > 1 else np.zeros((0, 0))
     if r > 1 and positivity_cuts is not None and len(positivity_cuts):
         y = np.concatenate([np.asarray(positivity_cuts, dtype=float).reshape(-1, r - 1), y])
-    D, d0 = flow_constraints(base, basis, z)
+    rows = flow_constraints(base, basis, z)
     Phi = positivity_constraints(base, basis, y) if r > 1 else np.zeros((0, len(basis)))
     # Rows that are not finite (the printed modified Hong is singular on {w_{r-1} = 0}) constrain
     # nothing; the fresh samples still count such points as violations, so the loop cannot succeed there.
-    finite = np.all(np.isfinite(D), axis=1) & np.isfinite(d0)
-    z, D, d0 = z[finite], D[finite], d0[finite]
+    finite = _finite_rows(*rows)
+    z, rows = z[finite], tuple(a[finite] for a in rows)
     finite = np.all(np.isfinite(Phi), axis=1)
     y, Phi = (y[finite], Phi[finite]) if r > 1 else (y, Phi)
-    return z, y, D, d0, Phi
+    return z, y, rows, Phi
+
+
+def _finite_rows(D, d0, P, p0) -> np.ndarray:
+    """Rows whose ``Vdot`` and ``V`` are finite."""
+    return np.all(np.isfinite(D), axis=1) & np.isfinite(d0) & np.all(np.isfinite(P), axis=1) & np.isfinite(p0)
 
 
 def _infeasible(base, basis, z, y, D, d0, Phi, opts, clock, lp_seconds, history, common) -> Synthesis:

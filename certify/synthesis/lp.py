@@ -18,14 +18,24 @@ from controllers.synthesised import flow_rows
 if TYPE_CHECKING:
     from certify.synthesis.options import SynthesisOptions
 
-__all__ = ["flow_constraints", "positivity_constraints", "solve_margin_lp", "smallest_theta"]
+RATE_STEPS = 12  # LPs of the decay-rate search at most
+
+__all__ = [
+    "decay_rate",
+    "flow_constraints",
+    "positivity_constraints",
+    "solve_margin_lp",
+    "solve_rate_lp",
+    "smallest_theta",
+]
 
 
-def flow_constraints(base, basis, z) -> tuple[np.ndarray, np.ndarray]:
-    """``(D, d0)``: ``Vdot = D theta + d0`` at the points ``z`` (N, r)."""
-    _, flows, _, flow_r = flow_rows(base, basis, components(z))
+def flow_constraints(base, basis, z) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(D, d0, P, p0)``: ``Vdot = D theta + d0`` and ``V = P theta + p0`` at the points ``z`` (N, r)."""
+    values, flows, W_r, flow_r = flow_rows(base, basis, components(z))
     D = np.column_stack(flows) if flows else np.zeros((len(z), 0))
-    return D, np.asarray(flow_r, dtype=float)
+    P = np.column_stack(values) if values else np.zeros((len(z), 0))
+    return D, np.asarray(flow_r, dtype=float), P, np.broadcast_to(np.asarray(W_r, dtype=float), (len(z),))
 
 
 def positivity_constraints(base, basis, y) -> np.ndarray:
@@ -56,16 +66,60 @@ def solve_margin_lp(D, d0, Phi, opts: SynthesisOptions, eps=None):
     return th, float(eta.value), y, mu, seconds
 
 
-def smallest_theta(D, d0, Phi, opts: SynthesisOptions, eta: float) -> np.ndarray:
-    """The ``theta`` of least ``|theta|_1`` with margin ``eta`` (a second LP): small, sparse
-    coefficients keep ``F`` free of large cancelling terms, which interval enclosures overestimate."""
+def decay_rate(D, d0, P, p0, theta) -> float:
+    """``min_i -Vdot(z_i) / V(z_i)`` at ``theta``: ``<= 0`` where some ``Vdot(z_i) >= 0``, ``-inf`` where some
+    ``V(z_i) <= 0``."""
+    vdot, v = D @ theta + d0, P @ theta + p0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return float(np.where(v > 0, -vdot / v, -np.inf).min())
+
+
+def solve_rate_lp(D, d0, P, p0, Phi, opts: SynthesisOptions, theta: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """The largest decay rate ``eta`` with ``Vdot(z_i) + eta V(z_i) <= 0`` at the points, from a ``theta`` with
+    ``Vdot < 0`` there: ``(theta, eta, seconds)``.
+
+    The constraint is bilinear in ``(eta, theta)``; the max-min of the ratios ``-Vdot/V`` is found by
+    Dinkelbach's method for generalised fractional programs (Crouzeix, Ferland and Schaible, 1985): at the
+    rate ``eta_k`` of ``theta_k`` an LP maximises ``t`` with ``Vdot + eta_k V + t V_k <= 0`` (``V_k``: ``V`` at
+    ``theta_k``), and the rate of its solution is ``eta_{k+1} >= eta_k``; it stops when ``t`` is below
+    ``1e-3 eta_k`` or after :data:`RATE_STEPS` LPs."""
+    eta = decay_rate(D, d0, P, p0, theta)
+    if D.shape[1] == 0:
+        return theta, eta, 0.0
+    import cvxpy as cp
+
+    seconds = 0.0
+    for _ in range(RATE_STEPS):
+        scale = np.maximum(P @ theta + p0, 0.0)
+        th, t = cp.Variable(D.shape[1]), cp.Variable()
+        cons = [
+            D @ th + d0 + max(eta, 0.0) * (P @ th + p0) + cp.multiply(scale, t) <= 0,
+            Phi @ th >= opts.eps,
+            cp.abs(th) <= opts.bound,
+        ]
+        clock = time.perf_counter()
+        _solve(cp.Problem(cp.Maximize(t), cons), opts, "decay-rate LP")
+        seconds += time.perf_counter() - clock
+        new = np.asarray(th.value, dtype=float)
+        rate = decay_rate(D, d0, P, p0, new)
+        if rate > eta:
+            theta, eta = new, rate
+        if not float(t.value) > 1e-3 * max(eta, 0.0):
+            break
+    return theta, eta, seconds
+
+
+def smallest_theta(D, d0, P, p0, Phi, opts: SynthesisOptions, eta: float) -> np.ndarray:
+    """The ``theta`` of least ``|theta|_1`` with decay rate ``eta`` (``Vdot + eta V <= 0``, a second LP):
+    small, sparse coefficients keep ``F`` free of large cancelling terms, which interval enclosures
+    overestimate."""
     K = D.shape[1]
     if K == 0:
         return np.zeros(0)
     import cvxpy as cp
 
     theta = cp.Variable(K)
-    cons = [D @ theta + d0 + eta <= 0, Phi @ theta >= opts.eps, cp.abs(theta) <= opts.bound]
+    cons = [D @ theta + d0 + eta * (P @ theta + p0) <= 0, Phi @ theta >= opts.eps, cp.abs(theta) <= opts.bound]
     problem = cp.Problem(cp.Minimize(cp.norm1(theta)), cons)
     _solve(problem, opts, "regularising LP")
     return np.asarray(theta.value, dtype=float)
