@@ -19,11 +19,12 @@ from controllers.arith.forward import ForwardNamespace
 
 
 def test_powers_follow_hongs_exponents():
-    """``k_j = ceil(1 / (beta_{j-1} - 1))`` where ``beta_{j-1}`` lies in ``(1, 2)``: ``beta = (4/5, 5/4, 2, 7/2)``
-    at r = 4, ``(3/4, 4/3, 5/2)`` at r = 3, ``(2/3, 3/2)`` at r = 2."""
-    assert coordinate_powers(2) == (1, 2)
-    assert coordinate_powers(3) == (1, 3, 1)
-    assert coordinate_powers(4) == (1, 4, 1, 1)
+    """``k_j = ceil(1 / beta_{j-1})`` where ``beta_{j-1} < 1`` (``w_1 = sig(z_1)^{beta_0}``) and
+    ``ceil(1 / (beta_{j-1} - 1))`` where it lies in ``(1, 2)``: ``beta = (4/5, 5/4, 2, 7/2)`` at r = 4,
+    ``(3/4, 4/3, 5/2)`` at r = 3, ``(2/3, 3/2)`` at r = 2."""
+    assert coordinate_powers(2) == (2, 2)
+    assert coordinate_powers(3) == (2, 3, 1)
+    assert coordinate_powers(4) == (2, 4, 1, 1)
 
 
 @pytest.mark.parametrize("r", [2, 3, 4])

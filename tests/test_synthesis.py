@@ -27,6 +27,7 @@ from certify.synthesis import cutting_planes as S
 from certify.synthesis.farkas import check_infeasibility
 from certify.synthesis.lp import decay_rate, flow_constraints, positivity_constraints, solve_margin_lp, solve_rate_lp
 from controllers import Weights, components, make_controller
+from controllers.arith.floats import mpmath_namespace
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT
@@ -258,6 +259,62 @@ def test_order_two_synthesised_certificate_is_proved_and_rechecks(order_two, tmp
     path = tmp_path / "cert.json"
     path.write_text(json.dumps(certificate))
     assert recheck(path).confirmed
+
+
+def test_a_floor_of_V_is_used_only_as_far_as_the_certificate_proves_it(order_two, tmp_path):
+    """docs/theory.md §6.7: the objectives after H1 clip V1 at the floor H1's proof of V > 0 certified; a
+    certificate whose floor exceeds its proved bound of V, or lacks that proof, is rejected."""
+    certificate = order_two.certificate
+    positivity = [c for c in certificate["claims"] if c["objective"]["constant"] == "V"]
+    floored = [c for c in certificate["claims"] if c["objective"].get("floor", 0.0) > 0]
+    assert len(positivity) == 1 and floored
+    assert all(c["objective"]["floor"] <= positivity[0]["bound"] for c in floored)
+
+    def rejected(edit):
+        data = json.loads(json.dumps(certificate))
+        edit(data)
+        out = tmp_path / "floor.json"
+        out.write_text(json.dumps(data))
+        result = recheck(out)
+        return not result.confirmed and "floor" in result.message
+
+    def raise_floor(data):
+        claim = next(c for c in data["claims"] if c["objective"].get("floor", 0.0) > 0)
+        claim["objective"]["floor"] = 2 * positivity[0]["bound"]
+
+    def drop_positivity(data):
+        data["claims"] = [c for c in data["claims"] if c["objective"]["constant"] != "V"]
+
+    assert rejected(raise_floor) and rejected(drop_positivity)
+
+
+def test_floored_enclosures_contain_the_50_digit_values():
+    """The floor clips V1 from below by a certified minimum of V on the cube's faces: every clipped enclosure
+    still contains the exact value of each constant at points of its boxes."""
+    ctrl = Synthesised(make_controller("hong", 2, (1.0, 2.0)), *_order_two_family())
+    rng = np.random.default_rng(3)
+    floor = ConstantObjective(Constant.POSITIVITY, ctrl)
+    low = minimise(floor, claim=SignClaim(0.0), seconds=30).lower
+    assert low > 0
+    for constant in (Constant.C, Constant.A_POS, Constant.DECAY):
+        obj = ConstantObjective(constant, ctrl, HostGains(1, 1), A=5.0, floor=low)
+        for chart in obj.charts():
+            lo = chart.lo + (chart.hi - chart.lo) * rng.random((200, len(chart.lo)))
+            hi = np.minimum(lo + 0.05 * rng.random((200, len(chart.lo))), chart.hi)
+            num, den = obj.ratio(chart, [Interval(a, b) for a, b in zip(lo.T, hi.T)])
+            for i in range(0, 200, 20):
+                x = lo[i] + (hi[i] - lo[i]) * rng.random(len(lo[i]))
+                with mpmath.workdps(50):
+                    n, d = obj.ratio(chart, [mpmath.mpf(float(v)) for v in x], mpmath_namespace)
+                assert num.lo[i] <= n <= num.hi[i]
+                if den is not None:
+                    assert den.lo[i] <= d <= den.hi[i]
+
+
+def _order_two_family():
+    base = make_controller("hong", 2, (1.0, 2.0))
+    syn = S.synthesise(base, FAST)
+    return syn.lyapunov.basis, syn.lyapunov.theta
 
 
 def test_host_loop_with_the_synthesised_V1_respects_its_certified_envelope(order_two):

@@ -23,6 +23,7 @@ class Problem:
     controller: object
     gains: HostGains
     plant: PlantBounds
+    v_floor: float = 0.0  # a certified lower bound of V on the cube's faces, once proved (rigorous objectives' floor)
 
     @property
     def r(self) -> int:

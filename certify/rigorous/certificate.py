@@ -24,9 +24,10 @@ from .optimise import bounds
 
 __all__ = ["CERTIFICATE_FORMAT", "RecheckResult", "certificate_data", "recheck"]
 
-CERTIFICATE_FORMAT = 5  # 4: one chart of each mirror pair for a mirror-symmetric controller (docs/theory.md §6.6);
+CERTIFICATE_FORMAT = 6  # 4: one chart of each mirror pair for a mirror-symmetric controller (docs/theory.md §6.6);
 #                         5: boxes in power charts' parameters (§6.5), the flow margins of Theorem 3 and
-#                         Proposition 1 in place of their ratios delta0, delta0' (§4, §5)
+#                         Proposition 1 in place of their ratios delta0, delta0' (§4, §5);
+#                         6: power charts for beta < 1 too, objectives with a floor of V (§6.7)
 _BATCH = 8192
 
 
@@ -115,7 +116,27 @@ def _check(data) -> RecheckResult:
             total += n
             if why is not None:
                 return RecheckResult(False, len(data["claims"]), total, f"{objective.name} on {label}: {why}")
+    why = _unproved_floor(data["claims"])
+    if why is not None:
+        return RecheckResult(False, len(data["claims"]), total, why)
     return RecheckResult(True, len(data["claims"]), total, "every stored box proves its statement")
+
+
+def _unproved_floor(claims: list) -> str | None:
+    """``None`` when every claim's floor of ``V`` (a lemma, :mod:`certify.rigorous.objectives`) is proved by a
+    claim ``V >= bound`` of the same certificate, for the same controller and Lyapunov function, with
+    ``bound >= floor``; else which claim's floor is not."""
+
+    def controller(spec):
+        return {k: spec.get(k) for k in ("controller", "order", "gains", "lyapunov")}
+
+    proved = [(controller(c["objective"]), float(c["bound"])) for c in claims if c["objective"]["constant"] == "V"]
+    for item in claims:
+        spec = item["objective"]
+        floor = float(spec.get("floor", 0.0))
+        if floor > 0 and not any(key == controller(spec) and bound >= floor for key, bound in proved):
+            return f"{spec['constant']}: its floor V >= {floor:g} is not proved in the certificate"
+    return None
 
 
 def recheck(path) -> RecheckResult:

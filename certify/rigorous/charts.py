@@ -122,7 +122,7 @@ def coordinate_powers(r: int) -> tuple[int, ...]:
     energies' derivatives hold ``|z_j|^(beta_{j-1} - 1)``, so a function of them is only Hoelder in ``z_j`` at
     ``z_j = 0``; in ``t_j`` that power becomes ``|t_j|^(k_j (beta_{j-1} - 1))``, with a bounded derivative."""
     beta = Exponents(Weights(r)).beta
-    return tuple(math.ceil(1 / (b - 1)) if 1 < b < 2 else 1 for b in beta)
+    return tuple(math.ceil(1 / b) if b < 1 else math.ceil(1 / (b - 1)) if 1 < b < 2 else 1 for b in beta)
 
 
 def sphere_charts(r: int, switching: bool, powers: tuple[int, ...] = ()) -> list[Chart]:

@@ -24,12 +24,17 @@ constant              sense  f                                                  
 ``m`` and ``m'`` are the flow margins at the plant's ``rho``: ``rho < delta0`` (``delta0'``) iff ``m > 0``
 (``m' > 0``) on the whole sphere; their denominator ``W^{2/3}`` never vanishes, unlike the ratio's
 (docs/theory.md §4, §5).
+
+A ``floor`` is a lemma: a certified lower bound of ``V`` on the faces of the cube of ``R^r`` (the proof of
+``V > 0`` for a synthesised ``V`` gives one). Every objective but that one's may then clip its enclosure of
+``V1 = V^lam / lam`` at the faces from below at ``floor^lam / lam``, since ``V1`` is never below it there
+(docs/theory.md §6.7); a certificate that uses a floor must hold the proof of it.
 """
 
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 
 import mpmath
@@ -101,10 +106,25 @@ def terms_on(controller, chart: Chart, params, xp=interval_namespace, switching:
     return controller.terms(zhat, xp, _switch(s, xp) if chart.switching and switching else None), extra
 
 
-def host_on(controller, gains: HostGains, chart: Chart, params, xp=interval_namespace, switching=True) -> HostTerms:
-    """The closed-loop pieces on boxes of a chart of the sphere of ``R^{r+1}`` (polar charts by homogeneity)."""
+def floored(V1, floor: float, controller, xp):
+    """``max(V1, floor^lam / lam)`` (rounded down) for a certified ``floor <= V`` on the cube's faces, in the
+    enclosures; ``V1`` itself when ``floor`` is 0 and at points (floats, 50 digits), where it is no tighter."""
+    if not floor > 0 or xp.name not in ("interval", "forward"):
+        return V1
+    lam = controller.exponents.lam
+    low = (Interval.point(np.array(float(floor))).pow_abs(lam) / Interval.point(np.array(float(lam)))).lo
+    return xp.maximum(V1, Interval.point(np.asarray(low)))
+
+
+def host_on(
+    controller, gains: HostGains, chart: Chart, params, xp=interval_namespace, switching=True, floor: float = 0.0
+) -> HostTerms:
+    """The closed-loop pieces on boxes of a chart of the sphere of ``R^{r+1}`` (polar charts by homogeneity), with
+    ``V1`` at the face clipped at a ``floor`` of ``V`` there (module docstring)."""
     t, extra = terms_on(controller, chart, params, xp=xp, switching=switching)
     chain = t.chain
+    if floor > 0:
+        chain = replace(chain, V1=floored(chain.V1, floor, controller, xp))
     if chart.kind is ChartKind.POLAR:
         chain = chain.scaled(extra, xp)
         xi = xp.const(chart.side_xi) * xp.pow_abs(extra, 0)
@@ -129,6 +149,7 @@ class ConstantObjective:
     decay: float = 0.0
     rho: float = 0.0
     unit: float = 1.0
+    floor: float = 0.0
 
     @property
     def name(self) -> str:
@@ -146,6 +167,7 @@ class ConstantObjective:
             decay=self.decay,
             rho=self.rho,
             unit=self.unit,
+            floor=self.floor,
         )
         if self.gains is not None:
             data.update(kP=self.gains.kP, kI=self.gains.kI)
@@ -170,6 +192,7 @@ class ConstantObjective:
             decay=data["decay"],
             rho=data["rho"],
             unit=data["unit"],
+            floor=data.get("floor", 0.0),
         )
 
     @property
@@ -202,13 +225,13 @@ class ConstantObjective:
         if k in _ON_R_R:
             t, _ = terms_on(self.controller, chart, params, xp=xp, switching=switching)
             if k is Constant.C:
-                return -t.V1dot, xp.pow_abs(t.V1, Fraction(1, 2))
+                return -t.V1dot, xp.pow_abs(floored(t.V1, self.floor, self.controller, xp), Fraction(1, 2))
             if k is Constant.POSITIVITY:
                 return t.V0, None
             if k is Constant.H2:
                 return -h2_product(self.controller, t, xp), None
             return -xp.abs(t.drV1), None
-        h = host_on(self.controller, self.gains, chart, params=params, xp=xp, switching=switching)
+        h = host_on(self.controller, self.gains, chart, params=params, xp=xp, switching=switching, floor=self.floor)
         A = self.A
         if k is Constant.A_POS:
             return -h.Q, h.P

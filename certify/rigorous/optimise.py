@@ -31,7 +31,16 @@ import numpy as np
 from certify.core.results import Outcome
 from controllers.validation import InvalidParameterError
 
-from .bounding import SPLITS, Objective, bounds, bounds_and_axes, lower_bound, point_upper_bound, point_values
+from .bounding import (
+    SPLITS,
+    THIN,
+    Objective,
+    bounds,
+    bounds_and_axes,
+    lower_bound,
+    point_upper_bound,
+    point_values,
+)
 from .charts import Chart, bisect, initial_boxes
 from .forms import FORMS
 from .leaves import Leaves, Search
@@ -152,8 +161,12 @@ class Children:
 
 def _collapse(objective, chart, lo, hi) -> np.ndarray:
     """The side whose collapse to its midpoint raises the natural lower bound most -- the side the enclosure
-    is most sensitive to, in the units of ``f`` (``dim`` natural evaluations per box)."""
-    widest = np.argmax(hi - lo, axis=1)
+    is most sensitive to, in the units of ``f`` (``dim`` natural evaluations per box). As in the smear rule,
+    only sides at least :data:`~certify.rigorous.bounding.THIN` times as wide as the widest compete: a
+    collapse towards a set where ``den`` vanishes (``xi = 0`` in ``V1 + xi^2 / (2 kI)``) always raises a
+    ``-inf`` bound to a finite one, and would otherwise halve that side without end."""
+    width = hi - lo
+    widest = np.argmax(width, axis=1)
     dim = lo.shape[1]
     mids = 0.5 * lo + 0.5 * hi
     blocks_lo, blocks_hi = [], []
@@ -163,8 +176,9 @@ def _collapse(objective, chart, lo, hi) -> np.ndarray:
         blocks_lo.append(clo)
         blocks_hi.append(chi)
     raised = bounds(objective, chart, np.concatenate(blocks_lo), np.concatenate(blocks_hi)).reshape(dim, len(lo))
-    score = np.where(np.isnan(raised), -np.inf, raised)
-    tie = score.max(axis=0) == score.min(axis=0)
+    wide = (width >= THIN * width.max(axis=1, keepdims=True)).T
+    score = np.where(np.isnan(raised) | ~wide, -np.inf, raised)
+    tie = score.max(axis=0) == np.where(wide, score, np.inf).min(axis=0)
     return np.where(tie, widest, np.argmax(score, axis=0))
 
 

@@ -36,6 +36,7 @@ __all__ = ["CLAIMABLE", "NONNEGATIVE_CLAIMS", "RigorOptions", "certify_result"]
 CLAIMABLE = ("c", "v1", "A", "d", "phi_star")
 NONNEGATIVE_CLAIMS = ("v1",)  # a bound on |d_r V1|; c, A, d and phi* must be positive for the theorems to say anything
 A_RETRIES = 3  # a sampled A that a point shows too small is raised past it, at most this many times
+V_POSITIVE = "V > 0 on the sphere of R^r"  # the statement of H1's proof of V > 0 (a synthesised V)
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,8 @@ def _h1(h1, prover: Prover, problem: Problem, user: dict):
     proofs = []
     if ctrl.lyapunov == "synthesised":
         obj = ConstantObjective(Constant.POSITIVITY, ctrl)
-        m, rec = prover(obj, "V > 0 on the sphere of R^r", SignClaim(0.0, strict=True, stop=True))
+        # The minimum itself (not only its sign): it is the floor of V1 in the later objectives.
+        m, rec = prover(obj, V_POSITIVE, SignClaim(0.0, strict=True))
         proofs.append(rec)
         if m.outcome is Outcome.REFUTED:
             ce = counterexample_at(problem, prover.point_of(obj, m), "V", "V > 0")
@@ -98,7 +100,7 @@ def _h1(h1, prover: Prover, problem: Problem, user: dict):
         if not m.lower > 0:
             reason = "the budget ended before V > 0 was proved"
             return replace(h1, status=Status.UNCERTIFIED, proofs=tuple(proofs), reason=reason)
-    obj = ConstantObjective(Constant.C, ctrl)
+    obj = ConstantObjective(Constant.C, ctrl, floor=problem.v_floor)
     if "c" in user:
         c = user["c"]
         m, rec = prover(
@@ -173,7 +175,7 @@ def _theorem1(t1: Theorem1, prover: Prover, problem: Problem, user: dict) -> The
     ctrl, gains = problem.controller, problem.gains
     A, proofs = user.get("A", t1.A), []
     for _ in range(A_RETRIES + 1):
-        pos = ConstantObjective(Constant.A_POS, ctrl, gains)
+        pos = ConstantObjective(Constant.A_POS, ctrl, gains, floor=problem.v_floor)
         m, rec = prover(pos, f"W > 0: z_r xi < A V^(3/2) with A = {A:.6g}", SignClaim(-A, strict=True, stop=True))
         proofs.append(rec)
         if m.outcome is Outcome.REFUTED and "A" not in user:
@@ -182,7 +184,7 @@ def _theorem1(t1: Theorem1, prover: Prover, problem: Problem, user: dict) -> The
         if not m.lower > -A:
             why = "W > 0 is refuted at a point" if m.outcome is Outcome.REFUTED else "W > 0 was not proved"
             return replace(t1, status=_status(False, m.outcome), A=A, proofs=tuple(proofs), reason=why)
-        obj = ConstantObjective(Constant.DECAY, ctrl, gains, A=A)
+        obj = ConstantObjective(Constant.DECAY, ctrl, gains, A=A, floor=problem.v_floor)
         if "d" in user:
             d = user["d"]
             claim = SignClaim(d, strict=False, stop=True)
@@ -274,10 +276,18 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
     return replace(out, rigorous=rig), prover.evidence
 
 
+def v_floor(h1) -> float:
+    """The lower bound of ``V`` on the cube's faces that H1's proof of ``V > 0`` certified (0 without one): the
+    floor of the later objectives (:mod:`certify.rigorous.objectives`)."""
+    proof = next((p for p in h1.proofs if p.statement == V_POSITIVE and p.outcome != Outcome.REFUTED), None)
+    return float(proof.bound) if proof is not None and proof.bound is not None and proof.bound > 0 else 0.0
+
+
 def _certify(result: CheckResult, prover: Prover, problem: Problem, user: dict) -> CheckResult:
     hyp = result.hypotheses
     if hyp.H1.status is Status.SAMPLED or "c" in user:
         hyp = replace(hyp, H1=_h1(hyp.H1, prover, problem, user))
+    problem = replace(problem, v_floor=v_floor(hyp.H1))
     hyp = replace(hyp, H2=_h2(hyp.H2, prover, problem), H3=_h3(hyp.H3, prover, problem, user))
     out = replace(result, hypotheses=hyp)
     t1 = result.theorem1

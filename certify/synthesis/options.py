@@ -23,7 +23,7 @@ class SynthesisOptions:
     bound: float = 1e3  # |theta_k| <= bound
     eps: float = 1e-3  # F >= eps on the sphere of R^{r-1}
     eta_max: float = 1.0
-    keep: float = 0.5  # the margin kept when theta is made small: keep * the largest margin
+    keep: float = 0.75  # the decay rate kept when theta is made small: keep * the largest rate
     seed: int = 0
     guided_rounds: int = 3  # re-syntheses with the rigorous stage's findings as cuts (certify.synthesis.guided)
     solver: str = "SCIPY"

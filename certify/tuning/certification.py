@@ -14,7 +14,7 @@ from certify.core.results import CheckResult, Status
 from certify.core.workers import LocalPool, serial_map
 from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.rigorous.prover import Prover
-from certify.rigorous.stage import RigorOptions
+from certify.rigorous.stage import RigorOptions, v_floor
 from certify.sampled.decay_sweep import initial_roots
 from certify.sampled.stage import lyapunov_controller
 from controllers.host import HostGains
@@ -75,8 +75,11 @@ def control_gain(
 ) -> float | None:
     """The certified ``K = max (kP |u0| + |xi|) / W^{1/3}`` at the result's ``A`` (an upper bound, proved on
     the whole sphere by the rigorous engine), or ``None`` when the budget gives no finite bound."""
-    problem = Problem(lyapunov_controller(result), HostGains(result.input["kP"], result.input["kI"]), plant)
-    objective = ConstantObjective(Constant.CONTROL, problem.controller, problem.gains, A=result.theorem1.A)
+    gains = HostGains(result.input["kP"], result.input["kI"])
+    problem = Problem(lyapunov_controller(result), gains, plant, v_floor=v_floor(result.hypotheses.H1))
+    objective = ConstantObjective(
+        Constant.CONTROL, problem.controller, problem.gains, A=result.theorem1.A, floor=problem.v_floor
+    )
     pool = LocalPool(workers) if workers > 1 else None
     try:
         prover = Prover(

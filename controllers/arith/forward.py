@@ -292,6 +292,7 @@ class ForwardNamespace:
         self.extra: list[tuple[int, Interval]] = []  # per decoupled variable: (its operation, its radius Y - y_c)
         self.parameters = 0
         self._params: list[Forward] = []
+        self._radius: Interval | None = None  # X - c of the boxes' parameters, shape (k, N)
 
     def variables(self, lo: np.ndarray, hi: np.ndarray) -> list[Forward]:
         """The ``k`` parameters of the boxes ``[lo, hi]`` (arrays of shape ``(N, k)``), centred at the
@@ -300,6 +301,7 @@ class ForwardNamespace:
         n, k = lo.shape
         self.parameters = k
         mid = midpoints(lo, hi)
+        self._radius = Interval(lo.T, hi.T) - Interval.point(mid.T)
         units = _unit_gradients(k, n)
         self._params = [
             Forward.of(Interval(lo[:, i], hi[:, i]), Interval.point(mid[:, i]), units[i], self.mode) for i in range(k)
@@ -345,9 +347,20 @@ class ForwardNamespace:
     def _unary(self, x, natural, derivative, slope):
         if not isinstance(x, Forward):
             return natural(x)
+        x = self._tightened(x)
         factor = derivative(x.value) if self.mode == "derivative" else slope(x.centre, x.value)
         out = Forward(natural(x.pair), factor * x.grad, self.mode)
         return self._decoupled(out) if self._decouple else out
+
+    def _tightened(self, x: Forward) -> Forward:
+        """``x`` with its value ``u(X)`` narrowed to ``value ∩ (centre + grad . (X - c))`` (both enclose it)
+        before a univariate operation: a natural enclosure that straddles the operation's singular point
+        (``V`` of a synthesised ``V1 = V^lam / lam`` with large cancelling coefficients) often leaves it under
+        the centred one, and then the operation's value and derivative stay bounded (docs/theory.md §6.3)."""
+        if self._radius is None or len(x.grad) != len(self._radius):  # decoupled variables: no radius here
+            return x
+        value = x.centred(self._radius)
+        return Forward.of(value, x.centre, x.grad, self.mode)
 
     def _decoupled(self, out: Forward) -> Forward:
         """``out`` with its rows of unbounded gradient decoupled (recorded), or those of the replayed
