@@ -117,14 +117,15 @@ def synthesised_r4(args, executor_map):
         return
     ctrl, t1 = lyapunov_controller(res), res.theorem1
     print(f"  sampled c = {res.hypotheses.H1.c:.6g}, A = {t1.A:.6g}, d = {t1.d:.6g}")
-    total = 0.0
+    positivity, total = ConstantObjective(Constant.POSITIVITY, ctrl), 0.0
+    m, total = run("H1 V > 0 (its minimum: the floor)", positivity, args, executor_map, SignClaim(0.0))
+    floor, gains, at_A = max(m.lower, 0.0), HostGains(1, 1), SignClaim(-t1.A, stop=True)
     for label, obj, claim in (
-        ("H1 V > 0", ConstantObjective(Constant.POSITIVITY, ctrl), SignClaim(0.0, stop=True)),
-        ("H1 c", ConstantObjective(Constant.C, ctrl), SignClaim(0.0)),
+        ("H1 c", ConstantObjective(Constant.C, ctrl, floor=floor), SignClaim(0.0)),
         ("H2 d_r V1 u0 <= 0", ConstantObjective(Constant.H2, ctrl), SignClaim(0.0, strict=False, stop=True)),
         ("H3 v1", ConstantObjective(Constant.V1, ctrl), None),
-        ("Theorem 1 W > 0 at A", ConstantObjective(Constant.A_POS, ctrl, HostGains(1, 1)), SignClaim(-t1.A, stop=True)),
-        ("Theorem 1 d(A)", ConstantObjective(Constant.DECAY, ctrl, HostGains(1, 1), A=t1.A), SignClaim(0.0)),
+        ("Theorem 1 W > 0 at A", ConstantObjective(Constant.A_POS, ctrl, gains, floor=floor), at_A),
+        ("Theorem 1 d(A)", ConstantObjective(Constant.DECAY, ctrl, gains, A=t1.A, floor=floor), SignClaim(0.0)),
     ):
         _, wall = run(label, obj, args, executor_map, claim, max_boxes=args.max_boxes)
         total += wall
