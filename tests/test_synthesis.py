@@ -169,12 +169,12 @@ def test_rate_lp_raises_the_decay_rate_of_the_margin_solution_to_what_the_V_has_
     basis, rng = default_basis(base), np.random.default_rng(5)
     z = S.sample_sphere(base, 3_000, rng).z
     y = subsphere_points(base.weights.p[:2], 1_000, rng)
-    D, d0, P, p0 = flow_constraints(base, basis, z)
+    rows = flow_constraints(base, basis, z)
     Phi = positivity_constraints(base, basis, y)
-    theta0, eta, _, _, _ = solve_margin_lp(D, d0, Phi, FAST)
+    theta0, eta, _, _, _ = solve_margin_lp(rows[0], rows[1], Phi, FAST)
     assert eta > 0
-    theta, rate, _ = solve_rate_lp(D, d0, P, p0, Phi, FAST, theta0)
-    assert rate > decay_rate(D, d0, P, p0, theta0) > 0
+    theta, rate, _ = solve_rate_lp(rows, Phi, FAST, theta0)
+    assert rate > decay_rate(rows, theta0) > 0
     t = Synthesised(base, basis, theta).terms(components(z))
     vdot = t.V1dot / np.abs(t.V0) ** (base.exponents.lam - 1)
     assert rate == pytest.approx(np.min(-vdot / t.V0), rel=1e-9)

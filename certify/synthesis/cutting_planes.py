@@ -256,10 +256,10 @@ def synthesise(
                     history=history,
                     common=common,
                 )
-            theta, rate, sec = solve_rate_lp(D, d0, P, p0, Phi, opts, theta)
+            theta, rate, sec = solve_rate_lp((D, d0, P, p0), Phi, opts, theta)
             lp_clock = time.perf_counter()
             rate = opts.keep * rate
-            theta = smallest_theta(D, d0, P, p0, Phi, opts=opts, eta=rate)
+            theta = smallest_theta((D, d0, P, p0), Phi, opts=opts, eta=rate)
             lp_seconds += sec + time.perf_counter() - lp_clock
             checked, fz, fy, sz, sy = _search_violations(base, basis, theta, rate=rate, opts=opts, rng=rng)
             bad = int((sz > 0).sum() + (sy > 0).sum())

@@ -66,15 +66,16 @@ def solve_margin_lp(D, d0, Phi, opts: SynthesisOptions, eps=None):
     return th, float(eta.value), y, mu, seconds
 
 
-def decay_rate(D, d0, P, p0, theta) -> float:
+def decay_rate(rows, theta) -> float:
     """``min_i -Vdot(z_i) / V(z_i)`` at ``theta``: ``<= 0`` where some ``Vdot(z_i) >= 0``, ``-inf`` where some
-    ``V(z_i) <= 0``."""
+    ``V(z_i) <= 0``. ``rows``: the ``(D, d0, P, p0)`` of :func:`flow_constraints`."""
+    D, d0, P, p0 = rows
     vdot, v = D @ theta + d0, P @ theta + p0
     with np.errstate(divide="ignore", invalid="ignore"):
         return float(np.where(v > 0, -vdot / v, -np.inf).min())
 
 
-def solve_rate_lp(D, d0, P, p0, Phi, opts: SynthesisOptions, theta: np.ndarray) -> tuple[np.ndarray, float, float]:
+def solve_rate_lp(rows, Phi, opts: SynthesisOptions, theta: np.ndarray) -> tuple[np.ndarray, float, float]:
     """The largest decay rate ``eta`` with ``Vdot(z_i) + eta V(z_i) <= 0`` at the points, from a ``theta`` with
     ``Vdot < 0`` there: ``(theta, eta, seconds)``.
 
@@ -83,7 +84,8 @@ def solve_rate_lp(D, d0, P, p0, Phi, opts: SynthesisOptions, theta: np.ndarray) 
     rate ``eta_k`` of ``theta_k`` an LP maximises ``t`` with ``Vdot + eta_k V + t V_k <= 0`` (``V_k``: ``V`` at
     ``theta_k``), and the rate of its solution is ``eta_{k+1} >= eta_k``; it stops when ``t`` is below
     ``1e-3 eta_k`` or after :data:`RATE_STEPS` LPs."""
-    eta = decay_rate(D, d0, P, p0, theta)
+    D, d0, P, p0 = rows
+    eta = decay_rate(rows, theta)
     if D.shape[1] == 0:
         return theta, eta, 0.0
     import cvxpy as cp
@@ -101,7 +103,7 @@ def solve_rate_lp(D, d0, P, p0, Phi, opts: SynthesisOptions, theta: np.ndarray) 
         _solve(cp.Problem(cp.Maximize(t), cons), opts, "decay-rate LP")
         seconds += time.perf_counter() - clock
         new = np.asarray(th.value, dtype=float)
-        rate = decay_rate(D, d0, P, p0, new)
+        rate = decay_rate(rows, new)
         if rate > eta:
             theta, eta = new, rate
         if not float(t.value) > 1e-3 * max(eta, 0.0):
@@ -109,10 +111,11 @@ def solve_rate_lp(D, d0, P, p0, Phi, opts: SynthesisOptions, theta: np.ndarray) 
     return theta, eta, seconds
 
 
-def smallest_theta(D, d0, P, p0, Phi, opts: SynthesisOptions, eta: float) -> np.ndarray:
+def smallest_theta(rows, Phi, opts: SynthesisOptions, eta: float) -> np.ndarray:
     """The ``theta`` of least ``|theta|_1`` with decay rate ``eta`` (``Vdot + eta V <= 0``, a second LP):
     small, sparse coefficients keep ``F`` free of large cancelling terms, which interval enclosures
     overestimate."""
+    D, d0, P, p0 = rows
     K = D.shape[1]
     if K == 0:
         return np.zeros(0)
