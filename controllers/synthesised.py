@@ -235,13 +235,17 @@ class Synthesised:
             grad = [a + th * b for a, b in zip(grad, g)]
         return F, grad
 
-    def terms(self, z, xp=numpy_namespace, switch=None) -> ControllerTerms:
-        """docs/theory.md §1's quantities with the synthesised ``V`` in place of ``V0`` (``W = (F, W_r)``)."""
+    def terms(self, z, xp=numpy_namespace, switch=None, floor: float = 0.0) -> ControllerTerms:
+        """docs/theory.md §1's quantities with the synthesised ``V`` in place of ``V0`` (``W = (F, W_r)``);
+        ``floor``: a certified lower bound of ``V`` at these ``z`` (the rigorous engine's lemma, docs/theory.md
+        §6.7), at which the enclosures of ``V`` are clipped before ``V^lam`` and ``V^(lam - 1)`` are taken."""
         if len(z) != self.r:
             raise InvalidParameterError(f"`z` must have r = {self.r} components, got {len(z)}.")
         v, w, top, grad_r = self.base.last_level(z, xp, switch)
         F, grad_F = self._F(z, xp)
         V = F + top.W
+        if floor > 0 and xp.name in ("interval", "forward"):
+            V = xp.maximum(V, xp.const(Fraction(floor)))
         grad0 = [a + b for a, b in zip(grad_F, grad_r[:-1])] + [top.w]
         lam = self.exponents.lam
         P = xp.pow_abs(V, lam - 1)

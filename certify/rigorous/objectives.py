@@ -27,14 +27,15 @@ constant              sense  f                                                  
 
 A ``floor`` is a lemma: a certified lower bound of ``V`` on the faces of the cube of ``R^r`` (the proof of
 ``V > 0`` for a synthesised ``V`` gives one). Every objective but that one's may then clip its enclosure of
-``V1 = V^lam / lam`` at the faces from below at ``floor^lam / lam``, since ``V1`` is never below it there
+``V`` at the faces from below at ``floor`` (before ``V1 = V^lam / lam`` and ``V^(lam - 1)`` in ``V1dot``), since
+``V`` is never below it there
 (docs/theory.md §6.7); a certificate that uses a floor must hold the proof of it.
 """
 
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from fractions import Fraction
 
 import mpmath
@@ -91,40 +92,32 @@ def _switch(s, xp):
     return choose
 
 
-def terms_on(controller, chart: Chart, params, xp=interval_namespace, switching: bool = True):
+def terms_on(controller, chart: Chart, params, xp=interval_namespace, switching: bool = True, floor: float = 0.0):
     """The controller terms on boxes of a chart, and the chart's extra parameter (``xi`` or ``e``).
 
     ``xp``: intervals, or the first-order namespace of :mod:`certify.rigorous.forms` (which needs
     ``possibly_zero`` and ``where`` for the switching parameter); ``switching=False``: the controller's own
-    ``sign(z_r - v_{r-1})`` in place of the switching parameter (at points, in 50 digits)."""
+    ``sign(z_r - v_{r-1})`` in place of the switching parameter (at points, in 50 digits); ``floor``: a certified
+    lower bound of a synthesised ``V`` on the cube's faces (module docstring)."""
     # The forward namespace marks a power chart's coordinates, to take their powers of the parameter (§6.5).
     zhat, extra, s = chart.split(params, getattr(xp, "odd_power", xp.sig))
     if params:  # the face's coordinate, of the parameters' shape
         zhat[chart.axis] = xp.const(chart.side) * xp.pow_abs(params[0], 0)
     else:  # a chart of r = 1 has no free parameter
         zhat[chart.axis] = Interval(np.full(1, float(chart.side)), np.full(1, float(chart.side)))
-    return controller.terms(zhat, xp, _switch(s, xp) if chart.switching and switching else None), extra
-
-
-def floored(V1, floor: float, controller, xp):
-    """``max(V1, floor^lam / lam)`` (rounded down) for a certified ``floor <= V`` on the cube's faces, in the
-    enclosures; ``V1`` itself when ``floor`` is 0 and at points (floats, 50 digits), where it is no tighter."""
-    if not floor > 0 or xp.name not in ("interval", "forward"):
-        return V1
-    lam = controller.exponents.lam
-    low = (Interval.point(np.array(float(floor))).pow_abs(lam) / Interval.point(np.array(float(lam)))).lo
-    return xp.maximum(V1, Interval.point(np.asarray(low)))
+    switch = _switch(s, xp) if chart.switching and switching else None
+    if floor > 0:
+        return controller.terms(zhat, xp, switch, floor=floor), extra
+    return controller.terms(zhat, xp, switch), extra
 
 
 def host_on(
     controller, gains: HostGains, chart: Chart, params, xp=interval_namespace, switching=True, floor: float = 0.0
 ) -> HostTerms:
     """The closed-loop pieces on boxes of a chart of the sphere of ``R^{r+1}`` (polar charts by homogeneity), with
-    ``V1`` at the face clipped at a ``floor`` of ``V`` there (module docstring)."""
-    t, extra = terms_on(controller, chart, params, xp=xp, switching=switching)
+    ``V`` at the face clipped at a ``floor`` (module docstring)."""
+    t, extra = terms_on(controller, chart, params, xp=xp, switching=switching, floor=floor)
     chain = t.chain
-    if floor > 0:
-        chain = replace(chain, V1=floored(chain.V1, floor, controller, xp))
     if chart.kind is ChartKind.POLAR:
         chain = chain.scaled(extra, xp)
         xi = xp.const(chart.side_xi) * xp.pow_abs(extra, 0)
@@ -223,9 +216,9 @@ class ConstantObjective:
         """``(num, den)`` on boxes of ``chart`` over the namespace ``xp`` (``den`` is ``None`` for 1)."""
         k = self.constant
         if k in _ON_R_R:
-            t, _ = terms_on(self.controller, chart, params, xp=xp, switching=switching)
+            t, _ = terms_on(self.controller, chart, params, xp=xp, switching=switching, floor=self.floor)
             if k is Constant.C:
-                return -t.V1dot, xp.pow_abs(floored(t.V1, self.floor, self.controller, xp), Fraction(1, 2))
+                return -t.V1dot, xp.pow_abs(t.V1, Fraction(1, 2))
             if k is Constant.POSITIVITY:
                 return t.V0, None
             if k is Constant.H2:

@@ -88,7 +88,7 @@ def _status(holds: bool, outcome: Outcome) -> Status:
 
 def _h1(h1, prover: Prover, problem: Problem, user: dict):
     ctrl = problem.controller
-    proofs = []
+    proofs, floor = [], 0.0
     if ctrl.lyapunov == "synthesised":
         obj = ConstantObjective(Constant.POSITIVITY, ctrl)
         # The minimum itself (not only its sign): it is the floor of V1 in the later objectives.
@@ -100,7 +100,8 @@ def _h1(h1, prover: Prover, problem: Problem, user: dict):
         if not m.lower > 0:
             reason = "the budget ended before V > 0 was proved"
             return replace(h1, status=Status.UNCERTIFIED, proofs=tuple(proofs), reason=reason)
-    obj = ConstantObjective(Constant.C, ctrl, floor=problem.v_floor)
+        floor = float(m.lower)
+    obj = ConstantObjective(Constant.C, ctrl, floor=floor)
     if "c" in user:
         c = user["c"]
         m, rec = prover(
