@@ -101,6 +101,9 @@ def _check(data) -> RecheckResult:
     if not isinstance(data, dict) or data.get("format") != CERTIFICATE_FORMAT:
         found = data.get("format") if isinstance(data, dict) else type(data).__name__
         return RecheckResult(False, 0, 0, f"unknown certificate format {found!r}")
+    why = _unproved_floor(data["claims"])
+    if why is not None:
+        return RecheckResult(False, len(data["claims"]), 0, why)
     total = 0
     for item in data["claims"]:
         objective = ConstantObjective.from_spec(item["objective"])
@@ -116,9 +119,6 @@ def _check(data) -> RecheckResult:
             total += n
             if why is not None:
                 return RecheckResult(False, len(data["claims"]), total, f"{objective.name} on {label}: {why}")
-    why = _unproved_floor(data["claims"])
-    if why is not None:
-        return RecheckResult(False, len(data["claims"]), total, why)
     return RecheckResult(True, len(data["claims"]), total, "every stored box proves its statement")
 
 
