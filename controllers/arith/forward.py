@@ -356,7 +356,7 @@ class ForwardNamespace:
         """``x`` with its value ``u(X)`` narrowed to ``value ∩ (centre + grad . (X - c))`` (both enclose it)
         before a univariate operation: a natural enclosure that straddles the operation's singular point
         (``V`` of a synthesised ``V1 = V^lam / lam`` with large cancelling coefficients) often leaves it under
-        the centred one, and then the operation's value and derivative stay bounded (docs/theory.md §6.3)."""
+        the centred one, and then the operation's value and derivative stay bounded (docs/theory.md §6.5)."""
         if self._radius is None or len(x.grad) != len(self._radius):  # decoupled variables: no radius here
             return x
         value = x.centred(self._radius)
