@@ -83,7 +83,7 @@ def solve_rate_lp(rows, Phi, opts: SynthesisOptions, theta: np.ndarray) -> tuple
     Dinkelbach's method for generalised fractional programs (Crouzeix, Ferland and Schaible, 1985): at the
     rate ``eta_k`` of ``theta_k`` an LP maximises ``t`` with ``Vdot + eta_k V + t V_k <= 0`` (``V_k``: ``V`` at
     ``theta_k``), and the rate of its solution is ``eta_{k+1} >= eta_k``; it stops when ``t`` is below
-    ``1e-3 eta_k`` or after :data:`RATE_STEPS` LPs."""
+    ``1e-3 eta_k``, when the rate no longer rises, or after :data:`RATE_STEPS` LPs."""
     D, d0, P, p0 = rows
     eta = decay_rate(rows, theta)
     if D.shape[1] == 0:
@@ -104,11 +104,12 @@ def solve_rate_lp(rows, Phi, opts: SynthesisOptions, theta: np.ndarray) -> tuple
         seconds += time.perf_counter() - clock
         new = np.asarray(th.value, dtype=float)
         rate = decay_rate(rows, new)
-        if rate > eta:
-            theta, eta = new, rate
-        if not float(t.value) > 1e-3 * max(eta, 0.0):
+        if not rate > eta:  # no progress (the LP's tolerance): the same LP would come again
             break
-    return theta, eta, seconds
+        theta, eta = new, rate
+        if not float(t.value) > 1e-3 * eta:
+            break
+    return theta, max(eta, 0.0), seconds  # 0 where some V(z_i) <= 0 at every step (a V the LP cannot rate)
 
 
 def smallest_theta(rows, Phi, opts: SynthesisOptions, eta: float) -> np.ndarray:
