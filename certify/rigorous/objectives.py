@@ -28,8 +28,7 @@ constant              sense  f                                                  
 A ``floor`` is a lemma: a certified lower bound of ``V`` on the faces of the cube of ``R^r`` (the proof of
 ``V > 0`` for a synthesised ``V`` gives one). Every objective but that one's may then clip its enclosure of
 ``V`` at the faces from below at ``floor`` (before ``V1 = V^lam / lam`` and ``V^(lam - 1)`` in ``V1dot``), since
-``V`` is never below it there
-(docs/theory.md §6.7); a certificate that uses a floor must hold the proof of it.
+``V`` is never below it there (docs/theory.md §6.7); a certificate that uses a floor must hold the proof of it.
 """
 
 from __future__ import annotations

@@ -91,7 +91,7 @@ def _h1(h1, prover: Prover, problem: Problem, user: dict):
     proofs, floor = [], 0.0
     if ctrl.lyapunov == "synthesised":
         obj = ConstantObjective(Constant.POSITIVITY, ctrl)
-        # The minimum itself (not only its sign): it is the floor of V1 in the later objectives.
+        # The minimum itself (not only its sign): the floor of V in the later objectives (v_floor).
         m, rec = prover(obj, V_POSITIVE, SignClaim(0.0, strict=True))
         proofs.append(rec)
         if m.outcome is Outcome.REFUTED:

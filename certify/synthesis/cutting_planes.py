@@ -259,7 +259,7 @@ def synthesise(
             theta, rate, sec = solve_rate_lp((D, d0, P, p0), Phi, opts, theta)
             lp_clock = time.perf_counter()
             rate = opts.keep * rate
-            theta = smallest_theta((D, d0, P, p0), Phi, opts=opts, eta=rate)
+            theta = smallest_theta((D, d0, P, p0), Phi, opts=opts, rate=rate)
             lp_seconds += sec + time.perf_counter() - lp_clock
             checked, fz, fy, sz, sy = _search_violations(base, basis, theta, rate=rate, opts=opts, rng=rng)
             bad = int((sz > 0).sum() + (sy > 0).sum())

@@ -112,8 +112,8 @@ def solve_rate_lp(rows, Phi, opts: SynthesisOptions, theta: np.ndarray) -> tuple
     return theta, max(eta, 0.0), seconds  # 0 where some V(z_i) <= 0 at every step (a V the LP cannot rate)
 
 
-def smallest_theta(rows, Phi, opts: SynthesisOptions, eta: float) -> np.ndarray:
-    """The ``theta`` of least ``|theta|_1`` with decay rate ``eta`` (``Vdot + eta V <= 0``, a second LP):
+def smallest_theta(rows, Phi, opts: SynthesisOptions, rate: float) -> np.ndarray:
+    """The ``theta`` of least ``|theta|_1`` with decay rate ``rate`` (``Vdot + rate V <= 0``, a last LP):
     small, sparse coefficients keep ``F`` free of large cancelling terms, which interval enclosures
     overestimate."""
     D, d0, P, p0 = rows
@@ -123,7 +123,7 @@ def smallest_theta(rows, Phi, opts: SynthesisOptions, eta: float) -> np.ndarray:
     import cvxpy as cp
 
     theta = cp.Variable(K)
-    cons = [D @ theta + d0 + eta * (P @ theta + p0) <= 0, Phi @ theta >= opts.eps, cp.abs(theta) <= opts.bound]
+    cons = [D @ theta + d0 + rate * (P @ theta + p0) <= 0, Phi @ theta >= opts.eps, cp.abs(theta) <= opts.bound]
     problem = cp.Problem(cp.Minimize(cp.norm1(theta)), cons)
     _solve(problem, opts, "regularising LP")
     return np.asarray(theta.value, dtype=float)
