@@ -159,32 +159,48 @@ class Levels:
 
     def lower_levels(self, z, xp, depth=None):
         """``v_k, w_k, W_k`` for ``k = 1..depth`` (default ``r - 1``; docs/theory.md §1.1)."""
+        _, v, w, W = self.levels(z, xp, depth=depth)
+        return v, w, W
+
+    def levels(self, y, xp, errors: tuple[int, ...] = (), depth=None):
+        """``(z, v, w, W)`` of levels ``1..depth`` (default ``r - 1``) from coordinates ``y``: ``y_k`` is ``z_k``,
+        or the error ``w_k`` for the (0-based) levels in ``errors``, from which ``z_k`` is recovered
+        (docs/theory.md §6.5, error coordinates). ``z`` has all ``r`` entries (those above ``depth`` as given)."""
         ex, l = self.exponents, self.gains
-        v, w, W = [], [], []
+        z, v, w, W = list(y), [], [], []
         for k in range(1, self.r if depth is None else depth + 1):
-            wk, Wk = self._error(z, v, k, xp)
+            given = y[k - 1] if k - 1 in errors else None
+            if given is not None:
+                z[k - 1] = self._state(given, v, k, xp)
+            wk, Wk = self._error(z, v, k, xp, given)
             w.append(wk)
             W.append(Wk)
             v.append(-l[k - 1] * xp.sig(wk, ex.a(k)))
-        return v, w, W
+        return z, v, w, W
 
-    def _error(self, z, v, k, xp):
-        """``w_k`` and ``W_k = int_{v_{k-1}}^{z_k} w_k ds`` of Hong's form, 1-based ``k``."""
+    def _state(self, wk, v, k, xp):
+        """``z_k`` from its error ``w_k = sig(z_k)^b - sig(v_{k-1})^b`` (``b = beta_{k-1}``; 1-based ``k``)."""
+        b = self.exponents.beta[k - 1]
+        return xp.sig(wk if k == 1 else wk + xp.sig(v[k - 2], b), 1 / b)
+
+    def _error(self, z, v, k, xp, w=None):
+        """``w_k`` (or the given one) and ``W_k = int_{v_{k-1}}^{z_k} w_k ds`` of Hong's form, 1-based ``k``."""
         b, b1 = self.exponents.beta[k - 1], self.exponents.beta_plus_one[k - 1]
         zk = z[k - 1]
         if k == 1:
-            return xp.sig(zk, b), xp.pow_abs(zk, b1) / xp.const(b1)
+            return (xp.sig(zk, b) if w is None else w), xp.pow_abs(zk, b1) / xp.const(b1)
         vp = v[k - 2]
-        wk = xp.sig(zk, b) - xp.sig(vp, b)
+        wk = xp.sig(zk, b) - xp.sig(vp, b) if w is None else w
         Wk = (xp.pow_abs(zk, b1) - xp.pow_abs(vp, b1)) / xp.const(b1) - xp.sig(vp, b) * (zk - vp)
         # W_k is the integral from v to z of sig(s)^b - sig(v)^b, whose sign is that of s - v: W_k >= 0.
         # The difference form cancels near z_k = v_{k-1}; clipping keeps floats and enclosures there sound.
         return wk, xp.maximum(Wk, xp.const(0))
 
-    def top_level(self, z, v, xp, switch) -> Top:
-        """Hong's last level: ``u0 = v_r`` of the same form as the lower ones."""
+    def top_level(self, z, v, xp, switch, w=None) -> Top:
+        """Hong's last level: ``u0 = v_r`` of the same form as the lower ones (``w``: the error ``w_r`` where it is
+        the coordinate, ``z`` then holding the ``z_r`` recovered from it)."""
         r, ex = self.r, self.exponents
-        wr, Wr = self._error(z, v, r, xp)
+        wr, Wr = self._error(z, v, r, xp, w)
         u0 = -self.gains[r - 1] * xp.sig(wr, ex.a(r))
         flow = -self.gains[r - 1] * xp.pow_abs(wr, 1 + ex.a(r))
         if r == 1:
@@ -192,19 +208,31 @@ class Levels:
         G = -xp.const(ex.beta[r - 1]) * (z[r - 1] - v[r - 2])
         return Top(w=wr, W=Wr, u0=u0, flow=flow, G=G, R=None)
 
-    def terms(self, z, xp=numpy_namespace, switch=None) -> ControllerTerms:
+    def _all_levels(self, y, xp, switch, errors):
+        """``(z, v, w, W, top)``: :meth:`levels` and the last level, ``z_r`` recovered where ``w_r`` is the
+        coordinate."""
+        z, v, w, W = self.levels(y, xp, errors)
+        given = None
+        if self.r - 1 in errors:
+            if self.switching:
+                raise InvalidParameterError("The error of a switching last level is no coordinate.")
+            given = y[self.r - 1]
+            z[self.r - 1] = self._state(given, v, self.r, xp)
+        return z, v, w, W, self.top_level(z, v, xp, switch, given)
+
+    def terms(self, z, xp=numpy_namespace, switch=None, errors: tuple[int, ...] = ()) -> ControllerTerms:
         """All of docs/theory.md §1 at ``z = (z_1, ..., z_r)`` (components of one shape).
 
         ``switch``, a function of the switching variable ``g = z_r - v_{r-1}``,
         replaces ``sign(g)`` in the modified controller (the branch-and-bound
         passes the shared Filippov parameter ``s`` of docs/theory.md §7 this way); Hong's
-        continuous controller ignores it.
+        continuous controller ignores it. ``errors``: the levels whose entry of ``z`` is the error ``w_k``
+        (:meth:`levels`).
         """
         if len(z) != self.r:
             raise InvalidParameterError(f"`z` must have r = {self.r} components, got {len(z)}.")
         ex, r = self.exponents, self.r
-        v, w, W = self.lower_levels(z, xp)
-        top = self.top_level(z, v, xp, switch)
+        z, v, w, W, top = self._all_levels(z, xp, switch, errors)
         w.append(top.w)
         W.append(top.W)
         v.append(top.u0)
@@ -269,14 +297,33 @@ class Levels:
         G = -xp.const(self.exponents.beta[k - 1]) * (z[k - 1] - v[k - 2])
         return W[k - 1], tuple(self._descend(z, v, w, k0=k - 1, G=G, R=None, xp=xp, own=False)) + (w[k - 1],)
 
-    def last_level(self, z, xp=numpy_namespace, switch=None):
-        """``(v, w, top, grad W_r)``: the levels, the last one, and the gradient of ``W_r`` alone."""
-        v, w, _ = self.lower_levels(z, xp)
-        top = self.top_level(z, v, xp, switch)
+    def last_level(self, z, xp=numpy_namespace, switch=None, errors: tuple[int, ...] = ()):
+        """``(z, v, w, top, grad W_r)``: the state (recovered from the ``errors`` coordinates, :meth:`levels`),
+        the levels, the last one, and the gradient of ``W_r`` alone."""
+        z, v, w, _, top = self._all_levels(z, xp, switch, errors)
         if self.r == 1:
-            return v, w, top, (top.w,)
+            return z, v, w, top, (top.w,)
         lower = self._descend(z, v, w, k0=self.r - 1, G=top.G, R=top.R, xp=xp, own=False, extra=top.grad_extra)
-        return v, w, top, tuple(lower) + (top.w,)
+        return z, v, w, top, tuple(lower) + (top.w,)
+
+    def error_degrees(self) -> tuple[Fraction, ...]:
+        """The homogeneity degree ``beta_{k-1} p_k`` of each error ``w_k`` (that of ``sig(z_k)^{beta_{k-1}}``)."""
+        return tuple(b * p for b, p in zip(self.exponents.beta, self.weights.p))
+
+    def from_coordinates(self, y: np.ndarray, errors: tuple[int, ...]) -> np.ndarray:
+        """The states ``z`` (rows) at float coordinates ``y`` (rows; :meth:`levels`)."""
+        y = np.asarray(y, dtype=float)
+        cols = [y[..., j] for j in range(self.r)]
+        z = self._all_levels(cols, numpy_namespace, None, errors)[0]
+        return np.stack(z, axis=-1)
+
+    def to_coordinates(self, z: np.ndarray, errors: tuple[int, ...]) -> np.ndarray:
+        """The coordinates of :meth:`levels` at float states ``z`` (rows): ``z_k``, or ``w_k`` for the ``errors``."""
+        z = np.asarray(z, dtype=float)
+        cols = [z[..., j] for j in range(self.r)]
+        v, w, _ = self.lower_levels(cols, numpy_namespace)
+        w = list(w) + [self.top_level(cols, v, numpy_namespace, None).w]
+        return np.stack([w[j] if j in errors else cols[j] for j in range(self.r)], axis=-1)
 
     def near_switching(self, z, rtol: float = 1e-9):
         """Where ``z_r`` is within rounding of the switching surface ``z_r = v_{r-1}`` (float batches):

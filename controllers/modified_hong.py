@@ -31,7 +31,9 @@ class _Switching(Levels):
 
     switching = True
 
-    def top_level(self, z, v, xp, switch) -> Top:
+    def top_level(self, z, v, xp, switch, w=None) -> Top:
+        if w is not None:
+            raise ValueError("The error of a switching last level is no coordinate.")
         r, ex = self.r, self.exponents
         b, zr = ex.beta[r - 1], z[r - 1]
         if r == 1:

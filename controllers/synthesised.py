@@ -169,7 +169,7 @@ def flow_rows(base: Levels, basis, z, xp=numpy_namespace, switch=None):
     contribution ``sum_{j<r} d_j phi_k z_{j+1}``, and the fixed part ``W_r`` with
     ``sum_{j<r} d_j W_r z_{j+1} + w_r u0``. Returns ``(values, flows, W_r, flow_r)``."""
     r = base.r
-    _, _, top, grad_r = base.last_level(z, xp, switch)
+    _, _, _, top, grad_r = base.last_level(z, xp, switch)
     flow_r = top.flow
     for j in range(r - 1):
         flow_r = grad_r[j] * z[j + 1] + flow_r
@@ -235,13 +235,16 @@ class Synthesised:
             grad = [a + th * b for a, b in zip(grad, g)]
         return F, grad
 
-    def terms(self, z, xp=numpy_namespace, switch=None, floor: float = 0.0) -> ControllerTerms:
+    def terms(
+        self, z, xp=numpy_namespace, switch=None, floor: float = 0.0, errors: tuple[int, ...] = ()
+    ) -> ControllerTerms:
         """docs/theory.md §1's quantities with the synthesised ``V`` in place of ``V0`` (``W = (F, W_r)``);
         ``floor``: a certified lower bound of ``V`` at these ``z`` (the rigorous engine's lemma, docs/theory.md
-        §6.7), at which the enclosures of ``V`` are clipped before ``V^lam`` and ``V^(lam - 1)`` are taken."""
+        §6.7), at which the enclosures of ``V`` are clipped before ``V^lam`` and ``V^(lam - 1)`` are taken;
+        ``errors``: the levels whose entry of ``z`` is the error ``w_k`` (:meth:`Levels.levels`)."""
         if len(z) != self.r:
             raise InvalidParameterError(f"`z` must have r = {self.r} components, got {len(z)}.")
-        v, w, top, grad_r = self.base.last_level(z, xp, switch)
+        z, v, w, top, grad_r = self.base.last_level(z, xp, switch, errors)
         F, grad_F = self._F(z, xp)
         V = F + top.W
         if floor > 0 and xp.name in ("interval", "forward"):

@@ -246,7 +246,7 @@ def test_fused_flow_term_is_w_r_times_u0(name):
                 z = rng.uniform(-1, 1, r)
                 if r > 1 and rng.random() < 0.3:
                     z[r - 1] = ctrl.lower_levels(tuple(np.array([c]) for c in z), numpy_namespace)[0][r - 2][0]
-                _, _, top, _ = ctrl.last_level(tuple(mpmath.mpf(float(c)) for c in z), mpmath_namespace)
+                _, _, _, top, _ = ctrl.last_level(tuple(mpmath.mpf(float(c)) for c in z), mpmath_namespace)
                 product = top.w * top.u0
                 assert abs(top.flow - product) <= mpmath.mpf(10) ** -40 * (1 + abs(product)), (r, z)
 

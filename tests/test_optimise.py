@@ -184,7 +184,8 @@ OBJECTIVES = (Constant.C, Constant.H2, Constant.V1, Constant.A_POS, Constant.DEC
 )
 def test_objective_lower_bounds_lie_below_the_float_values_on_chart_boxes(r, name, seed, A, decay, constant):
     """On a box of each chart the objective's lower bound is below ``f`` evaluated directly with numpy at
-    ``chart.point``: the same formulas on both array types, and the homogeneous polar charts are right."""
+    ``chart.point`` (of the chart's own sphere: ``V`` and ``H2``'s product are not of degree 0): the same
+    formulas on both array types, and the homogeneous polar charts and error coordinates are right."""
     rng = np.random.default_rng(seed)
     ctrl = make_controller(name, r, rng.uniform(0.5, 6.0, r))
     gains = HostGains(1.0 + rng.random(), 0.5 + rng.random())
@@ -193,7 +194,7 @@ def test_objective_lower_bounds_lie_below_the_float_values_on_chart_boxes(r, nam
     for chart in obj.every_chart():
         lo, hi = _sub_box(rng, chart)
         low = lower_bound(*obj.ratio(chart, box_params(lo[None, :], hi[None, :])))[0]
-        x = np.array([chart.point(p) for p in _points_in(rng, lo, hi, n=8)])
+        x = np.array([chart.point(p, projected=False) for p in _points_in(rng, lo, hi, n=8)])
         with np.errstate(all="ignore"):
             f = _float_objective(obj, problem, x)
         f = f[np.isfinite(f)]

@@ -24,6 +24,7 @@ class Problem:
     gains: HostGains
     plant: PlantBounds
     v_floor: float = 0.0  # a certified lower bound of V on the cube's faces, once proved (rigorous objectives' floor)
+    h1_c: float = 0.0  # H1's certified c, once proved (the rigorous objectives' cap of V1dot)
 
     @property
     def r(self) -> int:

@@ -24,10 +24,11 @@ from .optimise import bounds
 
 __all__ = ["CERTIFICATE_FORMAT", "RecheckResult", "certificate_data", "recheck"]
 
-CERTIFICATE_FORMAT = 6  # 4: one chart of each mirror pair for a mirror-symmetric controller (docs/theory.md §6.6);
+CERTIFICATE_FORMAT = 7  # 4: one chart of each mirror pair for a mirror-symmetric controller (docs/theory.md §6.6);
 #                         5: boxes in power charts' parameters (§6.5), the flow margins of Theorem 3 and
 #                         Proposition 1 in place of their ratios delta0, delta0' (§4, §5);
-#                         6: power charts for beta < 1 too, objectives with a floor of V (§6.7)
+#                         6: power charts for beta < 1 too, objectives with a floor of V (§6.7);
+#                         7: error coordinates (§6.5), objectives with H1's c as a cap of V1dot (§6.8)
 _BATCH = 8192
 
 
@@ -101,7 +102,7 @@ def _check(data) -> RecheckResult:
     if not isinstance(data, dict) or data.get("format") != CERTIFICATE_FORMAT:
         found = data.get("format") if isinstance(data, dict) else type(data).__name__
         return RecheckResult(False, 0, 0, f"unknown certificate format {found!r}")
-    why = _unproved_floor(data["claims"])
+    why = _unproved_lemma(data["claims"])
     if why is not None:
         return RecheckResult(False, len(data["claims"]), 0, why)
     total = 0
@@ -122,20 +123,24 @@ def _check(data) -> RecheckResult:
     return RecheckResult(True, len(data["claims"]), total, "every stored box proves its statement")
 
 
-def _unproved_floor(claims: list) -> str | None:
-    """``None`` when every claim's floor of ``V`` (a lemma, :mod:`certify.rigorous.objectives`) is proved by a
-    claim ``V >= bound`` of the same certificate, for the same controller and Lyapunov function, with
-    ``bound >= floor``; else which claim's floor is not."""
+def _unproved_lemma(claims: list) -> str | None:
+    """``None`` when every claim's lemmas (:mod:`certify.rigorous.objectives`) are proved by claims of the same
+    certificate, for the same controller and Lyapunov function: its floor of ``V`` by a claim ``V >= bound``, its
+    ``c`` by a claim ``-V1dot / V1^(1/2) >= bound``, each with ``bound`` at least the lemma's value; else which
+    claim's lemma is not."""
 
     def controller(spec):
         return {k: spec.get(k) for k in ("controller", "order", "gains", "lyapunov")}
 
-    proved = [(controller(c["objective"]), float(c["bound"])) for c in claims if c["objective"]["constant"] == "V"]
-    for item in claims:
-        spec = item["objective"]
-        floor = float(spec.get("floor", 0.0))
-        if floor > 0 and not any(key == controller(spec) and bound >= floor for key, bound in proved):
-            return f"{spec['constant']}: its floor V >= {floor:g} is not proved in the certificate"
+    for field, constant, what in (("floor", "V", "floor V >="), ("c", "c", "c: V1dot <= -c V1^(1/2) with c =")):
+        proved = [
+            (controller(c["objective"]), float(c["bound"])) for c in claims if c["objective"]["constant"] == constant
+        ]
+        for item in claims:
+            spec = item["objective"]
+            value = float(spec.get(field, 0.0))
+            if value > 0 and not any(key == controller(spec) and bound >= value for key, bound in proved):
+                return f"{spec['constant']}: its {what} {value:g} is not proved in the certificate"
     return None
 
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -31,6 +31,7 @@ __all__ = [
     "bisect",
     "box_params",
     "coordinate_powers",
+    "error_levels",
     "extended_charts",
     "initial_boxes",
     "locate",
@@ -64,6 +65,8 @@ class Chart:
     side_xi: int = 0
     switching: bool = False
     powers: tuple[int, ...] = ()  # per coordinate of zhat: z_j = sig(t_j)^k_j of the free parameter t_j (1: z_j)
+    errors: tuple[int, ...] = ()  # the levels whose coordinate is the error w_k, not z_k (error coordinates)
+    levels: object = field(default=None, compare=False, repr=False)  # the controller that maps them to z
 
     @property
     def lo(self) -> np.ndarray:
@@ -79,10 +82,14 @@ class Chart:
         """The power ``k`` of the map ``zhat_j = sig(t)^k`` from the parameter ``t`` of a free coordinate."""
         return self.powers[j] if self.powers else 1
 
+    def name(self, j: int) -> str:
+        """The name of coordinate ``j`` (0-based): ``zhat{j+1}``, or ``w{j+1}`` for an error coordinate."""
+        return f"{'w' if j in self.errors else 'zhat'}{j + 1}"
+
     @property
     def label(self) -> str:
-        face = f"zhat{self.axis + 1}={'+' if self.side > 0 else '-'}1"
-        maps = [f"zhat{j + 1}=sig(t)^{self.power(j)}" for j in range(self.r) if j != self.axis and self.power(j) > 1]
+        face = f"{self.name(self.axis)}={'+' if self.side > 0 else '-'}1"
+        maps = [f"{self.name(j)}=sig(t)^{self.power(j)}" for j in range(self.r) if j != self.axis and self.power(j) > 1]
         face = face + "".join(f", {m}" for m in maps)
         if self.kind is ChartKind.POLAR:
             return f"xi={'+' if self.side_xi > 0 else '-'}1 (polar, {face})"
@@ -100,15 +107,43 @@ class Chart:
         s = params[-1] if self.switching else None
         return zhat, extra, s
 
-    def point(self, params: np.ndarray) -> np.ndarray:
-        """The point of ``R^r`` or ``R^{r+1}`` at float parameters (one row)."""
+    def point(self, params: np.ndarray, projected: bool = True) -> np.ndarray:
+        """The point of ``R^r`` or ``R^{r+1}`` at float parameters (one row), on the unit sphere of the states (the
+        cube of ``z``, docs/theory.md §0): a chart of error coordinates covers another sphere, whose points are
+        moved along their orbits (the constants are homogeneous of degree 0, the signs of ``V`` and ``H2``'s
+        product too); ``projected=False``: the point of the chart's own sphere."""
         zhat, extra, _ = self.split(list(params))
-        zhat = np.array(zhat, dtype=float)
+        zhat = self.states(np.array(zhat, dtype=float))
         if self.kind is ChartKind.Z:
-            return zhat
-        if self.kind is ChartKind.ZFACE:
-            return np.append(zhat, extra)
-        return polar_to_points(Weights(self.r), zhat, float(extra), float(self.side_xi))
+            x = zhat
+        elif self.kind is ChartKind.ZFACE:
+            x = np.append(zhat, extra)
+        else:
+            x = polar_to_points(Weights(self.r), zhat, float(extra), float(self.side_xi))
+        return _onto_cube(Weights(self.r), x) if self.errors and projected else x
+
+    def states(self, y: np.ndarray) -> np.ndarray:
+        """The states ``z`` at float coordinates ``y`` of this chart's kind (rows)."""
+        return self.levels.from_coordinates(y, self.errors) if self.errors else np.asarray(y, dtype=float)
+
+    def coordinates(self, z: np.ndarray) -> np.ndarray:
+        """The coordinates of this chart's kind at float states ``z`` (rows)."""
+        return self.levels.to_coordinates(z, self.errors) if self.errors else np.asarray(z, dtype=float)
+
+    def degrees(self) -> np.ndarray:
+        """The homogeneity degree of each coordinate: ``p_k`` of ``z_k``, that of ``w_k`` for an error one."""
+        p = Weights(self.r).p
+        errs = self.levels.error_degrees() if self.errors else ()
+        return np.array([float(errs[j] if j in self.errors else p[j]) for j in range(self.r)])
+
+
+def _onto_cube(weights: Weights, x: np.ndarray) -> np.ndarray:
+    """The point of the unit sphere (the cube) on the orbit of ``x != 0``, its largest coordinate exactly ``+-1``."""
+    x = weights.project(x)
+    w = np.array([float(p) for p in weights.p[: len(x)]])
+    j = int(np.argmax(np.abs(x) ** (1.0 / w)))
+    x[j] = np.sign(x[j])
+    return np.clip(x, -1.0, 1.0)
 
 
 def _odd_power(t, k: int):
@@ -116,31 +151,53 @@ def _odd_power(t, k: int):
     return float(np.sign(t) * abs(t) ** k)
 
 
-def coordinate_powers(r: int) -> tuple[int, ...]:
-    """The power ``k_j`` of each coordinate's map ``z_j = sig(t_j)^k_j`` (docs/theory.md §6.5, power charts):
-    ``ceil(1 / (beta_{j-1} - 1))`` where Hong's exponent ``beta_{j-1}`` lies in ``(1, 2)``, else 1. The
-    energies' derivatives hold ``|z_j|^(beta_{j-1} - 1)``, so a function of them is only Hoelder in ``z_j`` at
-    ``z_j = 0``; in ``t_j`` that power becomes ``|t_j|^(k_j (beta_{j-1} - 1))``, with a bounded derivative."""
-    beta = Exponents(Weights(r)).beta
-    return tuple(math.ceil(1 / b) if b < 1 else math.ceil(1 / (b - 1)) if 1 < b < 2 else 1 for b in beta)
+def error_levels(r: int, switching: bool) -> tuple[int, ...]:
+    """The levels (0-based) whose chart coordinate is the error ``w_k``, not ``z_k`` (docs/theory.md §6.5, error
+    coordinates): those of ``k >= 2`` where the virtual control ``v_k = -l_k sig(w_k)^{a_k}`` is less regular in
+    ``w_k`` than ``z_k = sig(w_k + sig(v_{k-1})^b)^{1/b}`` is (``a_k < 1/beta_{k-1}``), but never the last
+    level of a switching controller (its ``w_r`` jumps)."""
+    ex = Exponents(Weights(r))
+    return tuple(k - 1 for k in range(2, r + 1) if ex.a(k) < 1 / ex.beta[k - 1] and not (switching and k == r))
 
 
-def sphere_charts(r: int, switching: bool, powers: tuple[int, ...] = ()) -> list[Chart]:
-    """The ``2r`` charts of the sphere of ``R^r``."""
-    return [
-        Chart(r, axis, side, ChartKind.Z, switching=switching, powers=powers) for axis in range(r) for side in (1, -1)
-    ]
+def coordinate_powers(r: int, errors: tuple[int, ...] = ()) -> tuple[int, ...]:
+    """The power ``k_j`` of each coordinate's map ``y_j = sig(t_j)^k_j`` (docs/theory.md §6.5, power charts).
+
+    For a state ``z_j``: ``ceil(1 / beta_{j-1})`` where Hong's exponent ``beta_{j-1} < 1`` and
+    ``ceil(1 / (beta_{j-1} - 1))`` where it lies in ``(1, 2)``, else 1: the energies' derivatives hold
+    ``|z_j|^(beta_{j-1} - 1)``, so a function of them is only Hoelder in ``z_j`` at ``z_j = 0``; in ``t_j``
+    that power becomes ``|t_j|^(k_j (beta_{j-1} - 1))``, with a bounded derivative. For an error ``w_k``:
+    ``ceil(1 / m)`` with ``m`` the least of the exponents ``a_k`` (of ``v_k``) and ``e_k`` (of the gradient's
+    ``|w_k|^{e_k}``, ``k < r``) where it is below 1."""
+    ex = Exponents(Weights(r))
+    beta = ex.beta
+    out = []
+    for j, b in enumerate(beta):
+        if j in errors:
+            m = min([ex.a(j + 1)] + ([ex.e(j + 1)] if j + 1 < r else []))
+            out.append(math.ceil(1 / m) if m < 1 else 1)
+        else:
+            out.append(math.ceil(1 / b) if b < 1 else math.ceil(1 / (b - 1)) if 1 < b < 2 else 1)
+    return tuple(out)
 
 
-def extended_charts(r: int, switching: bool, powers: tuple[int, ...] = ()) -> list[Chart]:
+def sphere_charts(
+    r: int, switching: bool, powers: tuple[int, ...] = (), errors: tuple[int, ...] = (), levels=None
+) -> list[Chart]:
+    """The ``2r`` charts of the sphere of ``R^r`` (the cube of the coordinates: ``errors`` and the controller
+    ``levels`` that maps them to ``z`` where some are errors)."""
+    kw = dict(switching=switching, powers=powers, errors=errors, levels=levels)
+    return [Chart(r, axis, side, ChartKind.Z, **kw) for axis in range(r) for side in (1, -1)]
+
+
+def extended_charts(
+    r: int, switching: bool, powers: tuple[int, ...] = (), errors: tuple[int, ...] = (), levels=None
+) -> list[Chart]:
     """The ``2r`` ``z``-face charts and the ``4r`` polar charts of the sphere of ``R^{r+1}``."""
+    kw = dict(switching=switching, powers=powers, errors=errors, levels=levels)
     faces = [(axis, side) for axis in range(r) for side in (1, -1)]
-    charts = [Chart(r, a, s, ChartKind.ZFACE, switching=switching, powers=powers) for a, s in faces]
-    charts += [
-        Chart(r, a, s, ChartKind.POLAR, side_xi=sx, switching=switching, powers=powers)
-        for sx in (1, -1)
-        for a, s in faces
-    ]
+    charts = [Chart(r, a, s, ChartKind.ZFACE, **kw) for a, s in faces]
+    charts += [Chart(r, a, s, ChartKind.POLAR, side_xi=sx, **kw) for sx in (1, -1) for a, s in faces]
     return charts
 
 
@@ -167,40 +224,40 @@ def one_of_each_mirror_pair(charts: list[Chart]) -> list[Chart]:
 
 
 def locate(charts: list[Chart], point) -> tuple[Chart, np.ndarray] | None:
-    """A chart of ``charts`` holding ``point`` (of ``R^r`` or ``R^{r+1}``, on the sphere) and its parameters there
-    (up to rounding: the parameters of a nearby point of the chart); ``None`` if none holds it."""
+    """A chart of ``charts`` holding the orbit of ``point`` (a nonzero point of ``R^r`` or ``R^{r+1}``: every
+    constant is homogeneous of degree 0) and the parameters of its point there (up to rounding: those of a
+    nearby point of the chart); ``None`` if no chart of ``charts`` holds it."""
     x = np.asarray(point, dtype=float)
-    r = charts[0].r
+    first = charts[0]
+    r, w = first.r, Weights(first.r)
+    deg = first.degrees()
+
+    def size(z):  # the homogeneous norm of the coordinates' cube
+        return float(np.max(np.abs(first.coordinates(z[None, :])[0]) ** (1.0 / deg)))
+
     z = x[:r]
-    switching, powers = charts[0].switching, charts[0].powers
-    on_face = np.flatnonzero(np.abs(z) == 1.0)
-    if len(on_face):
-        axis = int(on_face[0])
-        kind = ChartKind.Z if len(x) == r else ChartKind.ZFACE
-        zhat, tail = z, [] if kind is ChartKind.Z else [float(x[r])]
-        chart = Chart(r, axis, int(np.sign(z[axis])), kind, switching=switching, powers=powers)
-    elif len(x) == r + 1 and abs(x[r]) == 1.0:
-        w = Weights(r)
-        eps = float(w.norm(z)) if np.any(z) else 0.0
-        zhat = w.dilate(z, 1 / eps) if eps > 0 else np.eye(r)[0]
-        axis = int(np.argmax(np.abs(zhat)))
-        e = eps ** float(w.q)
-        zhat, tail = np.clip(zhat, -1.0, 1.0), [min(e, 1.0)]
-        chart = Chart(
-            r,
-            axis,
-            int(np.sign(zhat[axis])),
-            ChartKind.POLAR,
-            side_xi=int(np.sign(x[r])),
-            switching=switching,
-            powers=powers,
-        )
-    else:
+    n = max(size(z), abs(float(x[r])) ** (1.0 / float(w.q)) if len(x) == r + 1 else 0.0)
+    if not n > 0 or not np.all(np.isfinite(x)):
         return None
+    x = w.dilate(x, 1.0 / n)
+    z, kw = x[:r], dict(switching=first.switching, powers=first.powers, errors=first.errors, levels=first.levels)
+    eps = size(z)
+    if len(x) == r or eps >= abs(float(x[r])) ** (1.0 / float(w.q)):
+        kind, tail, zhat = (ChartKind.Z if len(x) == r else ChartKind.ZFACE), [] if len(x) == r else [float(x[r])], z
+        side_xi = 0
+    else:
+        kind, side_xi = ChartKind.POLAR, int(np.sign(x[r]))
+        zhat = w.dilate(z, 1 / eps) if eps > 0 else first.states(np.eye(r)[:1])[0]
+        tail = [min(eps ** float(w.q), 1.0)]
+    y = first.coordinates(zhat[None, :])[0]
+    axis = int(np.argmax(np.abs(y) ** (1.0 / deg)))
+    side = int(np.sign(y[axis])) or 1
+    chart = Chart(r, axis, side, kind, side_xi=side_xi, **kw)
     if chart not in charts:
         return None
-    free = [parameter(float(zhat[j]), chart.power(j)) for j in range(r) if j != axis]
-    params = np.array(free + tail + ([0.0] if switching else []), dtype=float)
+    y = np.clip(y, -1.0, 1.0)
+    free = [parameter(float(y[j]), chart.power(j)) for j in range(r) if j != axis]
+    params = np.array(free + [float(np.clip(t, -1.0, 1.0)) for t in tail] + ([0.0] if first.switching else []))
     return chart, params
 
 

@@ -11,6 +11,7 @@ constant              sense  f                                                  
 ``v1`` (H3)           max    ``|d_r V1|``                                                                   ``R^r``
 ``A_pos``             max    ``z_r xi / V^{3/2}``                                                           ``R^{r+1}``
 ``A_dec``             max    ``b / (-a)``                                                                   ``R^{r+1}``
+``A_c``               max    ``b / ((3/2) c V^{1/2} V1^{1/2})`` (``c``: H1's certified one)                 ``R^{r+1}``
 ``d`` (Theorem 1)     min    ``-Wdot / W^{2/3}``                                                            ``R^{r+1}``
 ``phi*`` (Theorem 2)  min    ``(-Wdot - d' W^{2/3}) / |d_xi W|``                                            ``R^{r+1}``
 ``c2``                max    ``|d_xi W| / W^{2/3}``                                                         ``R^{r+1}``
@@ -29,12 +30,17 @@ A ``floor`` is a lemma: a certified lower bound of ``V`` on the faces of the cub
 ``V > 0`` for a synthesised ``V`` gives one). Every objective but that one's may then clip its enclosure of
 ``V`` at the faces from below at ``floor`` (before ``V1 = V^lam / lam`` and ``V^(lam - 1)`` in ``V1dot``), since
 ``V`` is never below it there (docs/theory.md §6.7); a certificate that uses a floor must hold the proof of it.
+
+``c`` is another lemma: H1's certified ``c``, ``V1dot <= -c V1^{1/2}`` on ``R^r``. The objectives of ``R^{r+1}``
+may cap their enclosure of ``V1dot`` from above at ``-c V1^{1/2}``, so ``a <= -(3/2) c V^{1/2} V1^{1/2}`` on a box
+whatever the enclosure of ``V1dot`` gives; ``A_c`` is the ``A`` past which that cap alone makes ``Wdot < 0``, the
+paper's own bound in the proof of Theorem 1 (docs/theory.md §2, §6.8).
 """
 
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 
 import mpmath
@@ -45,7 +51,15 @@ from controllers.arith.floats import mpmath_namespace
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import HostGains, HostTerms, host_terms
 
-from .charts import Chart, ChartKind, coordinate_powers, extended_charts, one_of_each_mirror_pair, sphere_charts
+from .charts import (
+    Chart,
+    ChartKind,
+    coordinate_powers,
+    error_levels,
+    extended_charts,
+    one_of_each_mirror_pair,
+    sphere_charts,
+)
 
 __all__ = ["Constant", "ConstantObjective", "Sense", "host_on", "terms_on"]
 
@@ -64,6 +78,7 @@ class Constant(enum.StrEnum):
     V1 = "v1"
     A_POS = "A_pos"
     A_DEC = "A_dec"
+    A_H1 = "A_c"
     DECAY = "d"
     PHI_STAR = "phi_star"
     C2 = "c2"
@@ -74,7 +89,7 @@ class Constant(enum.StrEnum):
     CONTROL = "control_gain"
 
 
-_MAXIMA = {Constant.H2, Constant.V1, Constant.A_POS, Constant.A_DEC, Constant.C2, Constant.CONTROL}
+_MAXIMA = {Constant.H2, Constant.V1, Constant.A_POS, Constant.A_DEC, Constant.A_H1, Constant.C2, Constant.CONTROL}
 _ON_R_R = {Constant.C, Constant.POSITIVITY, Constant.H2, Constant.V1}
 _MARGINS = {Constant.THEOREM3_MARGIN: Theorem.THEOREM3, Constant.PROP1_MARGIN: Theorem.PROP1}
 
@@ -106,17 +121,28 @@ def terms_on(controller, chart: Chart, params, xp=interval_namespace, switching:
         zhat[chart.axis] = Interval(np.full(1, float(chart.side)), np.full(1, float(chart.side)))
     switch = _switch(s, xp) if chart.switching and switching else None
     if floor > 0:
-        return controller.terms(zhat, xp, switch, floor=floor), extra
-    return controller.terms(zhat, xp, switch), extra
+        return controller.terms(zhat, xp, switch, floor=floor, errors=chart.errors), extra
+    return controller.terms(zhat, xp, switch, errors=chart.errors), extra
 
 
 def host_on(
-    controller, gains: HostGains, chart: Chart, params, xp=interval_namespace, switching=True, floor: float = 0.0
+    controller,
+    gains: HostGains,
+    chart: Chart,
+    params,
+    xp=interval_namespace,
+    switching=True,
+    floor: float = 0.0,
+    c: float = 0.0,
 ) -> HostTerms:
     """The closed-loop pieces on boxes of a chart of the sphere of ``R^{r+1}`` (polar charts by homogeneity), with
-    ``V`` at the face clipped at a ``floor`` (module docstring)."""
+    ``V`` at the face clipped at a ``floor`` and ``V1dot`` capped at ``-c V1^{1/2}`` by H1's certified ``c``
+    (module docstring)."""
     t, extra = terms_on(controller, chart, params, xp=xp, switching=switching, floor=floor)
     chain = t.chain
+    if c > 0 and xp.name in ("interval", "forward"):
+        cap = -xp.const(Fraction(c)) * xp.pow_abs(chain.V1, Fraction(1, 2))
+        chain = replace(chain, V1dot=xp.at_most(chain.V1dot, cap))
     if chart.kind is ChartKind.POLAR:
         chain = chain.scaled(extra, xp)
         xi = xp.const(chart.side_xi) * xp.pow_abs(extra, 0)
@@ -142,6 +168,7 @@ class ConstantObjective:
     rho: float = 0.0
     unit: float = 1.0
     floor: float = 0.0
+    c: float = 0.0
 
     @property
     def name(self) -> str:
@@ -160,6 +187,7 @@ class ConstantObjective:
             rho=self.rho,
             unit=self.unit,
             floor=self.floor,
+            c=self.c,
         )
         if self.gains is not None:
             data.update(kP=self.gains.kP, kI=self.gains.kI)
@@ -185,6 +213,7 @@ class ConstantObjective:
             rho=data["rho"],
             unit=data["unit"],
             floor=data.get("floor", 0.0),
+            c=data.get("c", 0.0),
         )
 
     @property
@@ -193,9 +222,12 @@ class ConstantObjective:
 
     def every_chart(self) -> list[Chart]:
         """Every chart of the constant's sphere (``R^r`` or ``R^{r+1}``)."""
-        r, switching = self.controller.r, self.controller.switching
-        powers = coordinate_powers(r)
-        return (sphere_charts if self.constant in _ON_R_R else extended_charts)(r, switching, powers)
+        ctrl = self.controller
+        r, switching = ctrl.r, ctrl.switching
+        errors = error_levels(r, switching)
+        levels = getattr(ctrl, "base", ctrl)  # a synthesised V keeps its base controller's levels
+        charts = sphere_charts if self.constant in _ON_R_R else extended_charts
+        return charts(r, switching, coordinate_powers(r, errors), errors=errors, levels=levels)
 
     def charts(self) -> list[Chart]:
         """The charts the extremum is taken over: :meth:`every_chart`, or one of each mirror pair when the
@@ -223,10 +255,16 @@ class ConstantObjective:
             if k is Constant.H2:
                 return -h2_product(self.controller, t, xp), None
             return -xp.abs(t.drV1), None
-        h = host_on(self.controller, self.gains, chart, params=params, xp=xp, switching=switching, floor=self.floor)
+        h = host_on(
+            self.controller, self.gains, chart, params=params, xp=xp, switching=switching, floor=self.floor, c=self.c
+        )
         A = self.A
         if k is Constant.A_POS:
             return -h.Q, h.P
+        if k is Constant.A_H1:
+            return -h.b, xp.const(Fraction(3, 2)) * xp.const(Fraction(self.c)) * h.sqrtV * xp.pow_abs(
+                h.chain.V1, Fraction(1, 2)
+            )
         if k is Constant.A_DEC:
             return -h.b, -h.a
         if k is Constant.DECAY:

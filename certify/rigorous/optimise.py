@@ -192,10 +192,13 @@ def split_and_bound(
     split: str = "smear",
     form: str = "natural",
     level: float | None = None,
+    inherit: bool = True,
 ) -> Children:
     """Halve each parent box along ``axis`` (for the ``collapse`` rule: along :func:`_collapse`), bound ``f``
-    on both children (never below the parent's bound, which encloses them too; the first-order ``form`` only
-    where the natural one is below ``level``) and at their centres and strata."""
+    on both children (with ``inherit``, never below the parent's bound, which encloses them too; the first-order
+    ``form`` only where the natural one is below ``level``) and at their centres and strata. A certificate's
+    search does not inherit: its re-check evaluates each leaf alone, and a first-order form is not monotone
+    under inclusion (a child's own bound may be below its parent's)."""
     if lo.shape[1] == 0:  # a chart with no free parameter (r = 1): its one point is final
         empty = np.empty((0, 0))
         return Children(
@@ -219,7 +222,8 @@ def split_and_bound(
     best, best_point = np.inf, np.full(lo.shape[1], np.nan)
     if len(clo):
         bound, child_axis = bounds_and_axes(objective, chart, clo, hi=chi, form=form, target=level, split=split)
-        bound = np.maximum(bound, parent)
+        if inherit:
+            bound = np.maximum(bound, parent)
         # Only a child that stays open can hold a point below the closing level.
         kept = np.flatnonzero(~(bound >= level)) if level is not None else np.arange(len(clo))
         values, points = point_values(objective, chart, 0.5 * clo[kept] + 0.5 * chi[kept], lo=clo[kept], hi=chi[kept])
@@ -294,7 +298,8 @@ def _round(search: Search, objective: Objective, level: float, options: tuple, k
         idx = np.flatnonzero(mask)
         for j in range(0, len(idx), size):
             part = idx[j : j + size]
-            tasks.append((objective, x.chart, x.lo[part], x.hi[part], x.lower[part], x.axis[part], split, form, level))
+            parts = (x.lo[part], x.hi[part], x.lower[part], x.axis[part])
+            tasks.append((objective, x.chart, *parts, split, form, level, not keep))
             owners.append(k)
     results = list(executor_map(_task, tasks))
     with _signals_deferred():

@@ -35,7 +35,7 @@ def _at(decay: float, t1: Theorem1) -> str:
 
 def _objective(constant: Constant, problem: Problem, t1: Theorem1, decay: float = 0.0, **kw) -> ConstantObjective:
     return ConstantObjective(
-        constant, problem.controller, problem.gains, A=t1.A, decay=decay, floor=problem.v_floor, **kw
+        constant, problem.controller, problem.gains, A=t1.A, decay=decay, floor=problem.v_floor, c=problem.h1_c, **kw
     )
 
 

@@ -95,10 +95,11 @@ class Prover:
         return (value, tuple(params), chart.label) if np.isfinite(value) else None
 
     def __call__(
-        self, objective: ConstantObjective, statement: str, claim: SignClaim | None = None, seed=None
+        self, objective: ConstantObjective, statement: str, claim: SignClaim | None = None, seed=None, share=1.0
     ) -> tuple[Minimum, Proof]:
+        """Minimise ``objective`` (``share``: the fraction of the budget per constant it gets) and record it."""
         clock = time.perf_counter()
-        m = self._minimise(objective, claim, seed)
+        m = self._minimise(objective, claim, seed, share)
         proof = self.record(objective, m, statement)
         if self.progress:
             bound = "-" if proof.bound is None else f"{proof.bound:.6g}"
@@ -116,7 +117,7 @@ class Prover:
                 self.evidence.append(Evidence(objective, bound, strict, minimum=m, form=self.form))
         return m, proof
 
-    def _minimise(self, objective: ConstantObjective, claim: SignClaim | None, seed) -> Minimum:
+    def _minimise(self, objective: ConstantObjective, claim: SignClaim | None, seed, share: float = 1.0) -> Minimum:
         """The minimisation, or what the checkpoint being resumed has of it (finished, or its search to continue)."""
         index, cp = self.calls, self.checkpoint
         self.calls += 1
@@ -133,8 +134,8 @@ class Prover:
                 gap=self.gap,
                 claim=claim,
                 upper=self._seed(objective, seed),
-                max_boxes=self.max_boxes,
-                seconds=self._seconds(saved),
+                max_boxes=max(1, int(share * self.max_boxes)),
+                seconds=self._seconds(saved, share),
                 keep=self.keep,
                 form=self.form,
                 executor_map=self.executor_map,
@@ -147,13 +148,13 @@ class Prover:
             cp.finished(index, key, m)
         return m
 
-    def _seconds(self, resumed: Search | None) -> float:
-        """This minimisation's budget (counted over a ``resumed`` search's earlier runs): ``seconds``, and no more
-        than is left before the deadline."""
+    def _seconds(self, resumed: Search | None, share: float = 1.0) -> float:
+        """This minimisation's budget (counted over a ``resumed`` search's earlier runs): ``share`` of
+        ``seconds``, and no more than is left before the deadline."""
         if self.deadline is None:
-            return self.seconds
+            return share * self.seconds
         spent = resumed.elapsed if resumed is not None else 0.0
-        return max(0.0, min(self.seconds, spent + self.deadline - time.perf_counter()))
+        return max(0.0, min(share * self.seconds, spent + self.deadline - time.perf_counter()))
 
     def point_of(self, objective: ConstantObjective, m: Minimum) -> tuple | None:
         """The point of ``R^r`` or ``R^{r+1}`` where ``m``'s best value was attained (a chart of no parameters,

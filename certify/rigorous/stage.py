@@ -36,6 +36,8 @@ __all__ = ["CLAIMABLE", "NONNEGATIVE_CLAIMS", "RigorOptions", "certify_result"]
 CLAIMABLE = ("c", "v1", "A", "d", "phi_star")
 NONNEGATIVE_CLAIMS = ("v1",)  # a bound on |d_r V1|; c, A, d and phi* must be positive for the theorems to say anything
 A_RETRIES = 3  # a sampled A that a point shows too small is raised past it, at most this many times
+A_C_MARGIN = 1.25  # A is at least this many times A_c (_past_A_c)
+FIRST_SHARE = 0.25  # the budget share of d at the sampled A, and of A_c, where A_c may follow (_theorem1)
 V_POSITIVE = "V > 0 on the sphere of R^r"  # the statement of H1's proof of V > 0 (a synthesised V)
 
 
@@ -172,20 +174,38 @@ def _raised_A(problem: Problem, point, A: float) -> float:
     return 1.25 * max([A] + needed)
 
 
-def _theorem1(t1: Theorem1, prover: Prover, problem: Problem, user: dict) -> Theorem1:
+def _past_A_c(prover: Prover, problem: Problem, A: float, proofs: list) -> float:
+    """``A``, or ``A_C_MARGIN`` times the certified ``A_c`` where that is larger: past ``A_c``, H1's certified ``c``
+    alone makes ``Wdot < 0`` (:mod:`.objectives`), so the proof of ``d > 0`` no longer waits on ``V1dot``'s
+    enclosure; ``d`` is smaller there (docs/theory.md §6.8)."""
+    c = problem.h1_c
+    obj = ConstantObjective(Constant.A_H1, problem.controller, problem.gains, floor=problem.v_floor, c=c)
+    statement = f"b < (3/2) A_c {c:.6g} V^(1/2) V1^(1/2), A_c = max(b / ((3/2) c V^(1/2) V1^(1/2)))"
+    m, rec = prover(obj, statement, share=FIRST_SHARE)  # any certified bound will do, not only one to the gap
+    proofs.append(rec)
+    return max(A, A_C_MARGIN * -m.lower) if np.isfinite(m.lower) else A
+
+
+def _theorem1(t1: Theorem1, prover: Prover, problem: Problem, user: dict) -> tuple[Theorem1, float]:
+    """``W > 0`` and ``Wdot <= -d W^(2/3)`` at the sampled ``A``, raised past a point that refutes either, or (once)
+    past ``A_c`` when ``d > 0`` was not proved in the budget (:func:`_past_A_c`). Returns the result and the ``c``
+    its last proof capped ``V1dot`` with (0: none; past ``A_c`` only, since elsewhere the cap only steers the
+    collapse rule away from the sides ``V1dot`` depends on)."""
     ctrl, gains = problem.controller, problem.gains
-    A, proofs = user.get("A", t1.A), []
-    for _ in range(A_RETRIES + 1):
+    A, proofs, holds, d_cert, c = user.get("A", t1.A), [], False, None, 0.0
+    free_A = "A" not in user
+    lemma = free_A and problem.h1_c > 0
+    for _ in range(A_RETRIES + 2):
         pos = ConstantObjective(Constant.A_POS, ctrl, gains, floor=problem.v_floor)
         m, rec = prover(pos, f"W > 0: z_r xi < A V^(3/2) with A = {A:.6g}", SignClaim(-A, strict=True, stop=True))
         proofs.append(rec)
-        if m.outcome is Outcome.REFUTED and "A" not in user:
+        if m.outcome is Outcome.REFUTED and free_A:
             A = _raised_A(problem, prover.point_of(pos, m), A)
             continue
         if not m.lower > -A:
             why = "W > 0 is refuted at a point" if m.outcome is Outcome.REFUTED else "W > 0 was not proved"
-            return replace(t1, status=_status(False, m.outcome), A=A, proofs=tuple(proofs), reason=why)
-        obj = ConstantObjective(Constant.DECAY, ctrl, gains, A=A, floor=problem.v_floor)
+            return replace(t1, status=_status(False, m.outcome), A=A, proofs=tuple(proofs), reason=why), c
+        obj = ConstantObjective(Constant.DECAY, ctrl, gains, A=A, floor=problem.v_floor, c=c)
         if "d" in user:
             d = user["d"]
             claim = SignClaim(d, strict=False, stop=True)
@@ -193,12 +213,18 @@ def _theorem1(t1: Theorem1, prover: Prover, problem: Problem, user: dict) -> The
             holds, d_cert = m.lower >= d, d
         else:
             statement = f"Wdot <= -d W^(2/3) with A = {A:.6g}, d = min(-Wdot / W^(2/3)) (so A > A_dec)"
-            m, rec = prover(obj, statement, SignClaim(0.0), t1.argmin)
+            m, rec = prover(obj, statement, SignClaim(0.0), t1.argmin, share=FIRST_SHARE if lemma else 1.0)
             holds, d_cert = m.lower > 0, m.lower
         proofs.append(rec)
-        if m.outcome is Outcome.REFUTED and "A" not in user and "d" not in user:
+        if m.outcome is Outcome.REFUTED and free_A and "d" not in user:
             A = _raised_A(problem, prover.point_of(obj, m), A)
             continue
+        if not holds and m.outcome is not Outcome.REFUTED and lemma:
+            lemma, before = False, A
+            A = _past_A_c(prover, problem, A, proofs)
+            if A > before:
+                c = problem.h1_c
+                continue
         break
     status = _status(holds, m.outcome)
     ok = status is Status.CERTIFIED
@@ -212,7 +238,7 @@ def _theorem1(t1: Theorem1, prover: Prover, problem: Problem, user: dict) -> The
         d=d_cert if ok else t1.d,
         proofs=tuple(proofs),
         reason=reason,
-    )
+    ), c
 
 
 def _executor(workers: int | None):
@@ -284,11 +310,18 @@ def v_floor(h1) -> float:
     return float(proof.bound) if proof is not None and proof.bound is not None and proof.bound > 0 else 0.0
 
 
+def h1_c(h1) -> float:
+    """H1's certified ``c`` (0 without one): the cap of ``V1dot`` in the later objectives
+    (:mod:`certify.rigorous.objectives`)."""
+    ok = h1.status is Status.CERTIFIED and h1.c_certified is not None and h1.c_certified > 0
+    return float(h1.c_certified) if ok else 0.0
+
+
 def _certify(result: CheckResult, prover: Prover, problem: Problem, user: dict) -> CheckResult:
     hyp = result.hypotheses
     if hyp.H1.status is Status.SAMPLED or "c" in user:
         hyp = replace(hyp, H1=_h1(hyp.H1, prover, problem, user))
-    problem = replace(problem, v_floor=v_floor(hyp.H1))
+    problem = replace(problem, v_floor=v_floor(hyp.H1), h1_c=h1_c(hyp.H1))
     hyp = replace(hyp, H2=_h2(hyp.H2, prover, problem), H3=_h3(hyp.H3, prover, problem, user))
     out = replace(result, hypotheses=hyp)
     t1 = result.theorem1
@@ -305,7 +338,8 @@ def _certify(result: CheckResult, prover: Prover, problem: Problem, user: dict) 
         return out
     if t1.status is not Status.SAMPLED and not ("A" in user and t1.A is not None):
         return out
-    t1 = _theorem1(t1, prover, problem, user)
+    t1, c = _theorem1(t1, prover, problem, user)
+    problem = replace(problem, h1_c=c)  # the later objectives cap V1dot as Theorem 1's did, or not at all
     out = replace(out, theorem1=t1)
     if t1.status is not Status.CERTIFIED:
         if t1.status is Status.REFUTED:

@@ -207,7 +207,7 @@ def pow_abs_derivative(u: Interval, e: Fraction) -> Interval:
     if ``e < 1``. An even integer ``e`` is the polynomial ``x^e``, C^1 everywhere.
     """
     e = Fraction(e)
-    if e.denominator == 1 and e % 2 == 0:
+    if e.denominator == 1 and e % 2 == 0 and e > 0:
         return const(e) * u.sig(e - 1)
     side = const(e) * u.pow_abs(e - 1)
     if e > 1:
@@ -230,10 +230,10 @@ def pow_abs_slope(a: Interval, b: Interval, e: Fraction) -> Interval:
     ``0 < e < 1`` and ``A > 0``, ``|s(a, b)| <= a^(e-1) <= A.lo^(e-1)``: for ``b >= 0``,
     ``0 <= s <= s(a, 0) = a^(e-1)`` by concavity, and for ``b = -t < 0``,
     ``|s| = |a^e - t^e| / (a + t) <= max(a, t)^e / (a + t) <= max(a, t)^(e-1) <= a^(e-1)``
-    (mirrored for ``A < 0``); else unbounded. Even integers: the polynomial slope.
+    (mirrored for ``A < 0``); else unbounded. Even integers ``e > 0``: the polynomial slope.
     """
     e = Fraction(e)
-    if e.denominator == 1 and e % 2 == 0:
+    if e.denominator == 1 and e % 2 == 0 and e > 0:
         return _polynomial_slope(a, b, int(e))
     if e == 1:
         return abs_slope(a, b)
