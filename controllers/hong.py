@@ -172,7 +172,7 @@ class Levels:
             given = y[k - 1] if k - 1 in errors else None
             if given is not None:
                 z[k - 1] = self._state(given, v, k, xp)
-            wk, Wk = self._error(z, v, k, xp, given)
+            wk, Wk = self._error(z, v, k, xp, w=given)
             w.append(wk)
             W.append(Wk)
             v.append(-l[k - 1] * xp.sig(wk, ex.a(k)))
@@ -200,7 +200,7 @@ class Levels:
         """Hong's last level: ``u0 = v_r`` of the same form as the lower ones (``w``: the error ``w_r`` where it is
         the coordinate, ``z`` then holding the ``z_r`` recovered from it)."""
         r, ex = self.r, self.exponents
-        wr, Wr = self._error(z, v, r, xp, w)
+        wr, Wr = self._error(z, v, r, xp, w=w)
         u0 = -self.gains[r - 1] * xp.sig(wr, ex.a(r))
         flow = -self.gains[r - 1] * xp.pow_abs(wr, 1 + ex.a(r))
         if r == 1:
@@ -218,7 +218,7 @@ class Levels:
                 raise InvalidParameterError("The error of a switching last level is no coordinate.")
             given = y[self.r - 1]
             z[self.r - 1] = self._state(given, v, self.r, xp)
-        return z, v, w, W, self.top_level(z, v, xp, switch, given)
+        return z, v, w, W, self.top_level(z, v, xp, switch, w=given)
 
     def terms(self, z, xp=numpy_namespace, switch=None, errors: tuple[int, ...] = ()) -> ControllerTerms:
         """All of docs/theory.md §1 at ``z = (z_1, ..., z_r)`` (components of one shape).

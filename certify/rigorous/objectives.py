@@ -49,6 +49,7 @@ import numpy as np
 from certify.core.conditions import W23, Perturbation, Theorem, flow_inequality, h2_product
 from controllers.arith.floats import mpmath_namespace
 from controllers.arith.interval import Interval, interval_namespace
+from controllers.arith.lemmas import at_most
 from controllers.host import HostGains, HostTerms, host_terms
 
 from .charts import (
@@ -142,7 +143,7 @@ def host_on(
     chain = t.chain
     if c > 0 and xp.name in ("interval", "forward"):
         cap = -xp.const(Fraction(c)) * xp.pow_abs(chain.V1, Fraction(1, 2))
-        chain = replace(chain, V1dot=xp.at_most(chain.V1dot, cap))
+        chain = replace(chain, V1dot=at_most(chain.V1dot, cap))
     if chart.kind is ChartKind.POLAR:
         chain = chain.scaled(extra, xp)
         xi = xp.const(chart.side_xi) * xp.pow_abs(extra, 0)

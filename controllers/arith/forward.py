@@ -448,15 +448,6 @@ class ForwardNamespace:
         grad = Interval.where(ux.lo >= uy.hi, gx, Interval.where(uy.lo >= ux.hi, gy, hull))
         return Forward.of(ux.maximum(uy), cx.maximum(cy), grad, self.mode)
 
-    def at_most(self, x, bound):
-        """``x`` with its value and centre enclosures cut from above at ``bound``'s, for a function known to be
-        ``<= bound`` pointwise (a proved lemma); its gradient is kept, being that of the same function
-        (unlike :meth:`maximum`'s, which would widen it to a hull)."""
-        if not isinstance(x, Forward):
-            return interval_namespace.at_most(x, bound.value if isinstance(bound, Forward) else bound)
-        cut = bound.pair if isinstance(bound, Forward) else _constant(bound)
-        return Forward(interval_namespace.at_most(x.pair, cut), x.grad, self.mode)
-
     # -- box-level branches (the objectives' switching parameter) --------------------------------------
 
     def possibly_zero(self, g) -> np.ndarray:

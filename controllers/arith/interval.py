@@ -482,15 +482,7 @@ class IntervalNamespace:
     def cbrt(x) -> Interval:
         return _as_interval(x).sig(Fraction(1, 3))
 
-    # Lemmas and box-level branching (not part of the formulas' contract).
-
-    @staticmethod
-    def at_most(x, bound) -> Interval:
-        """``x`` cut from above at ``bound``'s upper end, for a function known to be ``<= bound`` pointwise (a
-        proved lemma): both enclose it, so their intersection does."""
-        x, b = _as_interval(x), _as_interval(bound)
-        hi = np.minimum(x.hi, b.hi)
-        return Interval._new(np.minimum(x.lo, hi), hi)
+    # Box-level branching, for the claims' shared switching parameter (not part of the formulas' contract).
 
     @staticmethod
     def possibly_zero(x) -> np.ndarray:
