@@ -450,3 +450,13 @@ def test_invalid_arguments_are_rejected(hong2):
     ctrl, _ = hong2
     with pytest.raises(ValueError, match="`split` must be one of"):
         minimise(ConstantObjective(Constant.H2, ctrl), split="random")
+
+
+def test_the_point_search_evaluates_z_equal_0_on_the_polar_charts():
+    """At ``z = 0``, ``-Wdot / W^(2/3) = 2 kI A^(-2/3)`` (docs/theory.md §6.8); for a large ``A`` that is the
+    minimum of ``d``, attained only there: the best point of the search is that value (up to rounding)."""
+    ctrl = make_controller("hong", 2, [1.0, 2.0])
+    A, kI = 50.0, 0.7
+    m = minimise(ConstantObjective(Constant.DECAY, ctrl, HostGains(1.0, kI), A=A), claim=SignClaim(0.0))
+    at_zero = 2 * kI * A ** (-2 / 3)
+    assert m.lower <= at_zero and abs(m.upper - at_zero) <= 1e-9 * at_zero

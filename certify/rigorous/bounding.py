@@ -18,7 +18,7 @@ import numpy as np
 
 from controllers.arith.interval import Interval
 
-from .charts import Chart, box_params, point_params
+from .charts import Chart, ChartKind, box_params, point_params
 from .forms import enclose_and_smear
 
 __all__ = ["Objective", "SPLITS", "bounds", "bounds_and_axes", "lower_bound", "point_upper_bound", "point_values"]
@@ -150,12 +150,17 @@ def split_axes(smear: np.ndarray | None, lo: np.ndarray, hi: np.ndarray, split: 
 
 def _strata(chart: Chart, lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> np.ndarray:
     """``points`` projected onto the coordinate hyperplanes ``zhat_j = 0`` their boxes meet (bisection puts 0 on
-    a face of the boxes, never inside): onto each one, and onto all of them at once where there are several."""
+    a face of the boxes, never inside): onto each one, and onto all of them at once where there are several; on
+    a polar chart, also onto ``e = 0`` (the point ``z = 0``, where ``V^(lam - 1)`` is singular)."""
     free = chart.r - 1  # the chart's free zhat coordinates come first
     meets = (lo[:, :free] <= 0) & (hi[:, :free] >= 0)
-    if not meets.any():
-        return np.empty((0, lo.shape[1]))
     out = []
+    if chart.kind is ChartKind.POLAR and (lo[:, free] <= 0).any():
+        p = points[lo[:, free] <= 0].copy()
+        p[:, free] = 0.0
+        out.append(p)
+    if not meets.any():
+        return np.concatenate(out) if out else np.empty((0, lo.shape[1]))
     for j in range(free):
         rows = np.flatnonzero(meets[:, j])
         p = points[rows].copy()
