@@ -7,8 +7,9 @@ CPU time of this process beside them (all of it with ``--workers 1``; the driver
 - ``r3``: Hong, l = (1, 2, 40): Theorem 1's d(A) at the gap (target 1% in <= 10 s);
 - ``r3-synthesised``: ``certify check --order 3 --gains 1,2,8 --lyapunov synthesised`` with default options
   (target: H1-H3, Theorem 1 and Theorem 2 certified in <= 2 minutes), every proof listed;
-- ``r4``: synthesised V for l = (1, 1, 4, l_4), ``--r4-gains`` (default 80): H1-H3 and Theorem 1 (target
-  <= 30 minutes), each constant's outcome, boxes, time and gap.
+- ``r4``: synthesised V for l = (1, 1, 4, l_4), ``--r4-gains`` (default 80): the product's rigorous stage with
+  ``--seconds`` per constant, H1-H3 and Theorem 1 (target <= 30 minutes), each proof's outcome, boxes, time
+  and gap (``A_c`` and the second ``d`` where the sampled ``A`` is not enough, docs/theory.md §6.8).
 
 For ``r2`` and ``r3`` the natural form (split ``widest``) is then asked to certify the value the default
 engine certified (a sign claim at it): its box count beside the engine's is the ratio (target >= 100 at r = 3);
@@ -21,14 +22,15 @@ engine certified (a sign claim at it): its box count beside the engine's is the 
 import argparse
 import time
 
-from certify.api import certify_tuning
+from certify.api import certify_tuning, prove_sampled
 from certify.core.workers import LocalPool, serial_map
 from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.rigorous.optimise import Outcome, SignClaim, minimise
 from certify.rigorous.stage import RigorOptions
-from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controller
+from certify.sampled.stage import CheckOptions, check_tuning
 from controllers import make_controller
 from controllers.host import HostGains
+from controllers.plants import PAPER_PLANT
 
 HONG = {"r2": (1.0, 2.0), "r3": (1.0, 2.0, 40.0)}
 
@@ -85,14 +87,8 @@ def hong_target(name, args, executor_map):
     print(f"  boxes natural / default engine = {sign}{n.boxes / m.boxes:.1f} (at d = {m.lower:.6g})")
 
 
-def synthesised_r3(args):
-    """``r3-synthesised``: the product with its default options, every proof listed."""
-    start = time.perf_counter()
-    res = certify_tuning(3, "hong", [1.0, 2.0, 8.0], rigor=RigorOptions(workers=args.workers), lyapunov="synthesised")
-    wall = time.perf_counter() - start
-    print(f"\nr3-synthesised: l = (1, 2, 8), default options: {wall:.1f} s in all (sampling and synthesis included)")
-    groups = [("H1", res.hypotheses.H1), ("H2", res.hypotheses.H2), ("H3", res.hypotheses.H3)]
-    groups += [("Theorem 1", res.theorem1), ("Theorem 2", res.theorem2)]
+def _proofs(groups) -> None:
+    """Each group's status and every proof behind it."""
     for label, group in groups:
         print(f"  {label:<10} {group.status.value}")
         for p in group.proofs:
@@ -102,12 +98,24 @@ def synthesised_r3(args):
             )
 
 
+def synthesised_r3(args):
+    """``r3-synthesised``: the product with its default options, every proof listed."""
+    start = time.perf_counter()
+    res = certify_tuning(3, "hong", [1.0, 2.0, 8.0], rigor=RigorOptions(workers=args.workers), lyapunov="synthesised")
+    wall = time.perf_counter() - start
+    print(f"\nr3-synthesised: l = (1, 2, 8), default options: {wall:.1f} s in all (sampling and synthesis included)")
+    groups = [("H1", res.hypotheses.H1), ("H2", res.hypotheses.H2), ("H3", res.hypotheses.H3)]
+    _proofs(groups + [("Theorem 1", res.theorem1), ("Theorem 2", res.theorem2)])
+
+
 def _num(x) -> str:
     return "-" if x is None else f"{x:.6g}"
 
 
-def synthesised_r4(args, executor_map):
-    """``r4``: the constants of H1-H3 and Theorem 1 for the synthesised V, as the rigorous stage asks for them."""
+def synthesised_r4(args):
+    """``r4``: the product's rigorous stage (``--seconds`` and ``--max-boxes`` per constant) on the synthesised V,
+    every proof of H1-H3 and Theorem 1 listed, and the time to Theorem 1: sampling and synthesis, then the
+    proofs' own times (the later theorems run after it)."""
     gains = [1.0, 1.0, 4.0, args.r4_gains]
     start = time.perf_counter()
     res = check_tuning(4, "hong", gains, options=CheckOptions(samples=args.samples), lyapunov="synthesised")
@@ -115,21 +123,15 @@ def synthesised_r4(args, executor_map):
     if res.synthesis is None or res.synthesis.get("status") != "found":
         print(f"  no synthesised V: {res.hypotheses.H1.reason}")
         return
-    ctrl, t1 = lyapunov_controller(res), res.theorem1
-    print(f"  sampled c = {res.hypotheses.H1.c:.6g}, A = {t1.A:.6g}, d = {t1.d:.6g}")
-    positivity, total = ConstantObjective(Constant.POSITIVITY, ctrl), 0.0
-    m, total = run("H1 V > 0 (its minimum: the floor)", positivity, args, executor_map, SignClaim(0.0))
-    floor, gains, at_A = max(m.lower, 0.0), HostGains(1, 1), SignClaim(-t1.A, stop=True)
-    for label, obj, claim in (
-        ("H1 c", ConstantObjective(Constant.C, ctrl, floor=floor), SignClaim(0.0)),
-        ("H2 d_r V1 u0 <= 0", ConstantObjective(Constant.H2, ctrl), SignClaim(0.0, strict=False, stop=True)),
-        ("H3 v1", ConstantObjective(Constant.V1, ctrl), None),
-        ("Theorem 1 W > 0 at A", ConstantObjective(Constant.A_POS, ctrl, gains, floor=floor), at_A),
-        ("Theorem 1 d(A)", ConstantObjective(Constant.DECAY, ctrl, gains, A=t1.A, floor=floor), SignClaim(0.0)),
-    ):
-        _, wall = run(label, obj, args, executor_map, claim, max_boxes=args.max_boxes)
-        total += wall
-    print(f"  H1-H3 and Theorem 1: {total:.1f} s of minimisation")
+    sampled = time.perf_counter() - start
+    rigor = RigorOptions(seconds=args.seconds, max_boxes=args.max_boxes, workers=args.workers)
+    res, _ = prove_sampled(res, PAPER_PLANT, rigor)
+    groups = [("H1", res.hypotheses.H1), ("H2", res.hypotheses.H2), ("H3", res.hypotheses.H3)]
+    groups.append(("Theorem 1", res.theorem1))
+    _proofs(groups)
+    proofs = sum(p.seconds for _, group in groups for p in group.proofs)
+    t1 = res.theorem1
+    print(f"  A = {t1.A:.6g}, d = {_num(t1.d_certified)}: {sampled + proofs:.1f} s to Theorem 1 (sampling included)")
 
 
 def main():
@@ -151,7 +153,7 @@ def main():
             if name in HONG:
                 hong_target(name, args, executor_map)
             elif name == "r4":
-                synthesised_r4(args, executor_map)
+                synthesised_r4(args)
             elif name != "r3-synthesised":
                 raise SystemExit(f"--targets: unknown target {name!r}")
     finally:
