@@ -452,11 +452,14 @@ def test_invalid_arguments_are_rejected(hong2):
         minimise(ConstantObjective(Constant.H2, ctrl), split="random")
 
 
-def test_the_point_search_evaluates_z_equal_0_on_the_polar_charts():
+def test_the_point_search_looks_next_to_z_equal_0_on_the_polar_charts():
     """At ``z = 0``, ``-Wdot / W^(2/3) = 2 kI A^(-2/3)`` (docs/theory.md §6.8); for a large ``A`` that is the
-    minimum of ``d``, attained only there: the best point of the search is that value (up to rounding)."""
+    infimum of ``d``, approached only there: the best point of the search, at ``e = 2^-40``, has that value (up
+    to 1e-9), and it is a point of the sphere (``xi = +-1``), not ``z = 0``."""
     ctrl = make_controller("hong", 2, [1.0, 2.0])
     A, kI = 50.0, 0.7
     m = minimise(ConstantObjective(Constant.DECAY, ctrl, HostGains(1.0, kI), A=A), claim=SignClaim(0.0))
     at_zero = 2 * kI * A ** (-2 / 3)
     assert m.lower <= at_zero and abs(m.upper - at_zero) <= 1e-9 * at_zero
+    x = _point(ConstantObjective(Constant.DECAY, ctrl, HostGains(1.0, kI), A=A), m)
+    assert _on_sphere(x) and 0 < np.max(np.abs(x[:2])) < 1e-20

@@ -25,6 +25,7 @@ __all__ = ["Objective", "SPLITS", "bounds", "bounds_and_axes", "lower_bound", "p
 
 SPLITS = ("smear", "collapse", "widest")
 THIN = 2.0**-10  # the smear rule halves no side thinner than this fraction of the box's widest side
+NEAR_ORIGIN = 2.0**-40  # the e at which the point search looks next to z = 0 on a polar chart (_strata)
 
 
 class Objective(Protocol):
@@ -151,13 +152,15 @@ def split_axes(smear: np.ndarray | None, lo: np.ndarray, hi: np.ndarray, split: 
 def _strata(chart: Chart, lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> np.ndarray:
     """``points`` projected onto the coordinate hyperplanes ``zhat_j = 0`` their boxes meet (bisection puts 0 on
     a face of the boxes, never inside): onto each one, and onto all of them at once where there are several; on
-    a polar chart, also onto ``e = 0`` (the point ``z = 0``, where ``V^(lam - 1)`` is singular)."""
+    a polar chart, also next to ``e = 0`` (to :data:`NEAR_ORIGIN`: ``z = 0`` itself is no single point of the
+    chart, whose degree-0 functions there depend on the direction ``zhat``)."""
     free = chart.r - 1  # the chart's free zhat coordinates come first
     meets = (lo[:, :free] <= 0) & (hi[:, :free] >= 0)
     out = []
     if chart.kind is ChartKind.POLAR and (lo[:, free] <= 0).any():
-        p = points[lo[:, free] <= 0].copy()
-        p[:, free] = 0.0
+        rows = lo[:, free] <= 0
+        p = points[rows].copy()
+        p[:, free] = np.minimum(NEAR_ORIGIN, 0.5 * hi[rows, free])
         out.append(p)
     if not meets.any():
         return np.concatenate(out) if out else np.empty((0, lo.shape[1]))
