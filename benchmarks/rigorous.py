@@ -124,7 +124,7 @@ def synthesised_r4(args):
         print(f"  no synthesised V: {res.hypotheses.H1.reason}")
         return
     sampled = time.perf_counter() - start
-    rigor = RigorOptions(seconds=args.seconds, max_boxes=args.max_boxes, workers=args.workers)
+    rigor = RigorOptions(seconds=args.seconds, max_boxes=args.max_boxes, workers=args.workers, progress=True)
     res, _ = prove_sampled(res, PAPER_PLANT, rigor)
     groups = [("H1", res.hypotheses.H1), ("H2", res.hypotheses.H2), ("H3", res.hypotheses.H3)]
     groups.append(("Theorem 1", res.theorem1))
