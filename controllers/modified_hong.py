@@ -32,8 +32,8 @@ class _Switching(Levels):
     switching = True
 
     def top_level(self, z, v, xp, switch, w=None) -> Top:
-        if w is not None:
-            raise ValueError("The error of a switching last level is no coordinate.")
+        """The switching last level; ``w`` is always ``None``: ``Levels._all_levels`` refuses a switching ``w_r``
+        as a coordinate."""
         r, ex = self.r, self.exponents
         b, zr = ex.beta[r - 1], z[r - 1]
         if r == 1:
