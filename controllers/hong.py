@@ -183,6 +183,13 @@ class Levels:
         b = self.exponents.beta[k - 1]
         return xp.sig(wk if k == 1 else wk + xp.sig(v[k - 2], b), 1 / b)
 
+    def zero_error(self, y, k: int, errors: tuple[int, ...]):
+        """The error ``w_k`` at which ``z_k = 0`` (1-based ``k >= 2``): ``-sig(v_{k-1})^b`` (``b = beta_{k-1}``),
+        from the coordinates ``y`` of the levels below (floats; :meth:`levels`). In error coordinates the
+        surface ``z_k = 0``, where the terms of ``z_k`` are least regular, is curved (docs/theory.md §6.5)."""
+        _, v, _, _ = self.levels(y, numpy_namespace, errors, depth=k - 1)
+        return -numpy_namespace.sig(v[k - 2], self.exponents.beta[k - 1])
+
     def _error(self, z, v, k, xp, w=None):
         """``w_k`` (or the given one) and ``W_k = int_{v_{k-1}}^{z_k} w_k ds`` of Hong's form, 1-based ``k``."""
         b, b1 = self.exponents.beta[k - 1], self.exponents.beta_plus_one[k - 1]

@@ -11,8 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_controllers import sphere_points
 
+from certify.rigorous.bounding import point_values
 from certify.rigorous.certificate import certificate_data, recheck
-from certify.rigorous.charts import coordinate_powers, error_levels, locate
+from certify.rigorous.charts import coordinate_powers, error_levels, initial_boxes, locate
 from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.rigorous.optimise import Outcome, SignClaim, minimise
 from certify.rigorous.prover import Evidence
@@ -104,6 +105,28 @@ def hong3_c():
     m = minimise(ConstantObjective(Constant.C, ctrl), claim=SignClaim(0.0), keep=True)
     assert m.outcome is Outcome.CONVERGED and m.lower > 0
     return ctrl, m
+
+
+@pytest.mark.parametrize("name, r, gains", [c for c in CONTROLLERS if c[1] > 2])
+def test_the_point_search_reaches_the_curved_surfaces_z_k_equal_0(name, r, gains):
+    """In error coordinates ``z_k = 0`` (``k >= 2``) is a curved surface, ``w_k = -sig(v_{k-1})^b``, where the
+    terms of ``z_k`` are least regular: the point search evaluates points on it (to rounding, amplified by
+    ``z_k = sig(w_k + sig(v_{k-1})^b)^{1/b}``) for every error level, also where ``z_{k-1} != 0`` (elsewhere the
+    surface meets the hyperplanes the search already projects onto)."""
+    ctrl = make_controller(name, r, list(gains))
+    obj = ConstantObjective(Constant.C, ctrl)
+    reached = set()
+    for chart in obj.charts():
+        lo, hi = initial_boxes(chart, 512)
+        centres = 0.5 * lo + 0.5 * hi
+        _, points = point_values(obj, chart, centres, lo=lo, hi=hi)
+        assert np.all((chart.lo <= points) & (points <= chart.hi))
+        z = np.array([chart.states(np.array(chart.split(list(p))[0])) for p in points[len(centres) :]])
+        for k in chart.errors:
+            off = np.abs(z[:, k - 1]) > 1e-2 if len(z) else []  # where the surface is off the hyperplane w_k = 0
+            if k != chart.axis and np.any(off) and np.min(np.abs(z[off, k])) < 1e-4:
+                reached.add(k)
+    assert reached == set(error_levels(r, ctrl.switching))
 
 
 def test_capped_enclosures_contain_the_50_digit_values(hong3_c):

@@ -6,8 +6,8 @@ step of :func:`certify.rigorous.optimise.minimise` computes, and what a certific
   and the first-order form is spent only on the boxes it leaves below the target.
 - :func:`split_axes`: the side of each box to halve next (the first-order smear, or the widest side).
 - :func:`point_values`: sound upper bounds of ``f`` at points (so of its minimum), at the points given and,
-  where a box meets a coordinate hyperplane ``zhat_j = 0``, at its centre projected onto that stratum
-  (a violation can live on a stratum only).
+  where a box meets a coordinate hyperplane ``zhat_j = 0`` or, in error coordinates, a surface ``z_k = 0``,
+  at its centre projected onto that stratum (a violation can live on a stratum only).
 """
 
 from __future__ import annotations
@@ -176,11 +176,41 @@ def _strata(chart: Chart, lo: np.ndarray, hi: np.ndarray, points: np.ndarray) ->
     return np.concatenate(out)
 
 
+def _surfaces(chart: Chart, lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """On a chart of error coordinates, ``points`` moved along an error's parameter onto the surface ``z_k = 0``
+    (:meth:`~controllers.hong.Levels.zero_error`) where their boxes meet it: onto each one, and onto all of them
+    in turn, level by level (the surface of a level depends on the coordinates below it)."""
+    free = [j for j in range(chart.r) if j != chart.axis]
+    moves = [(i, j) for i, j in enumerate(free) if j in chart.errors]
+    if not moves or not len(points):
+        return np.empty((0, lo.shape[1]))
+
+    def onto(p, i, j):
+        zhat = chart.split(list(p.T), power=lambda t, k: np.sign(t) * np.abs(t) ** k)[0]
+        w = chart.levels.zero_error(zhat, j + 1, chart.errors)
+        t = np.sign(w) * np.abs(w) ** (1.0 / chart.power(j))
+        return t, (lo[:, i] <= t) & (t <= hi[:, i])
+
+    out, all_at_once, moved = [], points.copy(), np.zeros(len(points), dtype=bool)
+    for i, j in moves:
+        for p, many in ((points, False), (all_at_once, True)):
+            t, meets = onto(p, i, j)
+            q = p.copy()
+            q[:, i] = np.where(meets, t, q[:, i])
+            if many:
+                all_at_once, moved = q, moved | meets
+            else:
+                out.append(q[meets])
+    out.append(all_at_once[moved])
+    return np.concatenate(out)
+
+
 def point_values(objective: Objective, chart: Chart, points: np.ndarray, lo=None, hi=None):
     """``(values, points)``: sound upper bounds of ``f`` at ``points`` (chart parameters, rows) and, with the
-    boxes ``[lo, hi]`` the points are the centres of, at the projections of :func:`_strata`."""
+    boxes ``[lo, hi]`` the points are the centres of, at the projections of :func:`_strata` and
+    :func:`_surfaces`."""
     if lo is not None:
-        points = np.concatenate([points, _strata(chart, lo, hi, points)])
+        points = np.concatenate([points, _strata(chart, lo, hi, points), _surfaces(chart, lo, hi, points)])
     if not len(points):
         return np.empty(0), points
     return point_upper_bound(*objective.ratio(chart, point_params(chart, points))), points
