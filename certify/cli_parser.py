@@ -91,8 +91,8 @@ def _fmt(default) -> str:
     return f"{default:g}".replace("e+0", "e").replace("e+", "e") if isinstance(default, float) else str(default)
 
 
-def _number(g, option: str, domain: Domain, default, text: str, metavar: str = "X", **kw) -> None:
-    shown = "required" if kw.get("required") else f"default {_fmt(default)}"
+def _number(g, option: str, domain: Domain, default, text: str, metavar: str = "X", shown: str = "", **kw) -> None:
+    shown = shown or ("required" if kw.get("required") else f"default {_fmt(default)}")
     g.add_argument(
         option, type=number(option, domain), default=default, metavar=metavar, help=f"{text}: {domain} ({shown})", **kw
     )
@@ -193,8 +193,10 @@ def _add_check(sub, common) -> None:
         default=0.01,
         text="relative gap between each certified bound and the best value at a point",
     )
-    _number(rig, "--time-budget", POSITIVE, default=120.0, text="seconds per constant", metavar="SECONDS")
-    _number(rig, "--max-boxes", COUNT, default=5_000_000, text="boxes per constant", metavar="N")
+    shown = "default {} at r <= 3, {} at r >= 4"
+    seconds, boxes = shown.format(120, 600), shown.format(5_000_000, 200_000_000)
+    _number(rig, "--time-budget", POSITIVE, None, text="seconds per constant", metavar="SECONDS", shown=seconds)
+    _number(rig, "--max-boxes", COUNT, None, text="boxes per constant", metavar="N", shown=boxes)
     rig.add_argument(
         "--claim",
         action="append",

@@ -76,12 +76,22 @@ def test_paper_plant_constants():
     [
         (lambda: CheckOptions(samples=0), "`samples`"),
         (lambda: RigorOptions(gap=-0.1), "`gap`"),
+        (lambda: RigorOptions(max_boxes=0), "`max_boxes`"),
+        (lambda: RigorOptions(seconds=0.0), "`seconds`"),
         (lambda: SynthesisOptions(fresh=0), "`fresh`"),
     ],
 )
 def test_bad_options_are_input_errors(make, match):
     with pytest.raises(InvalidParameterError, match=match):
         make()
+
+
+def test_the_rigorous_budget_defaults_by_order_and_a_given_one_is_kept():
+    """r = 4's proofs need tens of millions of boxes (README, engine figures): a larger default there only."""
+    assert RigorOptions().budget(3) == (120.0, 5_000_000)
+    assert RigorOptions().budget(4) == (600.0, 200_000_000)
+    assert RigorOptions(seconds=7.0).budget(4) == (7.0, 200_000_000)
+    assert RigorOptions(max_boxes=9).budget(2) == (120.0, 9)
 
 
 def test_a_synthesis_with_hongs_lyapunov_function_is_an_input_error():

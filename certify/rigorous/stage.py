@@ -48,11 +48,12 @@ class RigorOptions:
     :class:`~certify.core.workers.Engine` to evaluate them on instead (a Dask cluster; its opener closes it);
     ``claims``: ``(name, value)`` pairs to prove instead of computing those constants; ``keep_boxes``: keep every
     leaf, for a certificate; ``deadline``: a ``time.perf_counter()`` reading no minimisation runs past (each gets
-    at most ``seconds`` and what is left before it: a whole run's hard budget)."""
+    at most ``seconds`` and what is left before it: a whole run's hard budget). ``seconds`` and ``max_boxes``
+    left ``None`` take the order's default (:meth:`budget`)."""
 
     gap: float = 0.01
-    seconds: float = 120.0
-    max_boxes: int = 5_000_000
+    seconds: float | None = None
+    max_boxes: int | None = None
     workers: int | None = None
     claims: tuple = ()
     progress: bool | None = None
@@ -67,19 +68,30 @@ class RigorOptions:
     def __post_init__(self):
         if not (0 < self.gap < 1):
             raise InvalidParameterError(f"`gap` must lie in (0, 1), got {self.gap}.")
-        check_positive("seconds", self.seconds)
+        if self.seconds is not None:
+            check_positive("seconds", self.seconds)
         check_positive("checkpoint_every", self.checkpoint_every)
         from .forms import FORMS
 
         if self.form not in FORMS:
             raise InvalidParameterError(f"`form` must be one of {', '.join(FORMS)}, got {self.form!r}.")
-        for name, value in (("max_boxes", self.max_boxes), ("workers", 1 if self.workers is None else self.workers)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        for name, value in (("max_boxes", self.max_boxes), ("workers", self.workers)):
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
                 raise InvalidParameterError(f"`{name}` must be a positive integer, got {value!r}.")
         for name, value in self.claims:
             if name not in CLAIMABLE:
                 raise InvalidParameterError(f"`claim` names one of {', '.join(CLAIMABLE)}, got {name!r}.")
             (check_nonnegative if name in NONNEGATIVE_CLAIMS else check_positive)(f"claim {name}", value)
+
+    def budget(self, order: int) -> tuple[float, int]:
+        """``(seconds, max_boxes)`` per constant: those given, else the order's default. At r = 4 H1's ``c`` alone
+        needs about 10 M boxes to cross 0 and Theorem 1's ``d`` about 20 M to reach its gap (README, engine
+        figures), so r >= 4 defaults to 600 s and 200 M boxes, lower orders to 120 s and 5 M."""
+        seconds, boxes = (600.0, 200_000_000) if order >= 4 else (120.0, 5_000_000)
+        return (
+            seconds if self.seconds is None else self.seconds,
+            boxes if self.max_boxes is None else self.max_boxes,
+        )
 
 
 def _status(holds: bool, outcome: Outcome) -> Status:
@@ -260,6 +272,7 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
     if result.input.get("A") is not None:  # an A the user chose is proved as given, never raised
         user.setdefault("A", result.input["A"])
     progress = sys.stderr.isatty() if options.progress is None else options.progress
+    seconds, max_boxes = options.budget(problem.controller.r)
     pool = options.engine if options.engine is not None else _executor(options.workers)
     try:
         run = dict(
@@ -271,9 +284,9 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
         prover = Prover(
             problem,
             gap=options.gap,
-            seconds=options.seconds,
+            seconds=seconds,
             deadline=options.deadline,
-            max_boxes=options.max_boxes,
+            max_boxes=max_boxes,
             keep=options.keep_boxes,
             executor_map=pool.map if pool else serial_map,
             progress=progress,
@@ -293,8 +306,8 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
     rig = dict(
         form=options.form,
         gap=options.gap,
-        seconds_per_constant=options.seconds,
-        max_boxes_per_constant=options.max_boxes,
+        seconds_per_constant=seconds,
+        max_boxes_per_constant=max_boxes,
         switching=switching,
         user_claims=user,
         workers=pool.workers if pool else 1,
