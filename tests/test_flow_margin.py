@@ -133,6 +133,8 @@ def test_a_good_order_two_tuning_gets_rho_below_delta0_prime_certified():
     # Theorem 3's (F) holds at the plant's rho too, while its reset condition (R) fails
     t3 = result.theorem3
     assert t3.flow_margin_certified > 0 and t3.status is Status.REFUTED and "(R)" in t3.reason
+    assert value_status(data["theorem3"], "flow_margin") == "certified"  # (F) is proved; the theorem is not
+    assert value_status(data["theorem3"], "reset_margin") == "refuted"
 
 
 class _Stub:
