@@ -24,7 +24,7 @@ from .forms import enclose_and_smear
 __all__ = ["Objective", "SPLITS", "bounds", "bounds_and_axes", "lower_bound", "point_upper_bound", "point_values"]
 
 SPLITS = ("smear", "collapse", "widest")
-THIN = 2.0**-4  # the smear rule halves no side thinner than this fraction of the box's widest side
+THIN = 2.0**-10  # the smear rule halves no side thinner than this fraction of the box's widest side
 NEAR_ORIGIN = 2.0**-40  # the e at which the point search looks next to z = 0 on a polar chart (_strata)
 
 
