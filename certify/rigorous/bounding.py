@@ -177,32 +177,23 @@ def _strata(chart: Chart, lo: np.ndarray, hi: np.ndarray, points: np.ndarray) ->
 
 
 def _surfaces(chart: Chart, lo: np.ndarray, hi: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """On a chart of error coordinates, ``points`` moved along an error's parameter onto the surface ``z_k = 0``
-    (:meth:`~controllers.hong.Levels.zero_error`) where their boxes meet it: onto each one, and onto all of them
-    in turn, level by level (the surface of a level depends on the coordinates below it)."""
+    """On a chart of error coordinates, ``points`` moved along the errors' parameters onto the surfaces ``z_k = 0``
+    (:meth:`~controllers.hong.Levels.zero_error`) their boxes meet, level by level (the surface of a level
+    depends on the coordinates below it): onto one surface where a box meets one, onto their intersection where
+    it meets several. One point per such box: each is an evaluation as dear as a box's natural one."""
     free = [j for j in range(chart.r) if j != chart.axis]
     moves = [(i, j) for i, j in enumerate(free) if j in chart.errors]
     if not moves or not len(points):
         return np.empty((0, lo.shape[1]))
-
-    def onto(p, i, j):
+    p, moved = points.copy(), np.zeros(len(points), dtype=bool)
+    for i, j in moves:
         zhat = chart.split(list(p.T), power=lambda t, k: np.sign(t) * np.abs(t) ** k)[0]
         w = chart.levels.zero_error(zhat, j + 1, chart.errors)
         t = np.sign(w) * np.abs(w) ** (1.0 / chart.power(j))
-        return t, (lo[:, i] <= t) & (t <= hi[:, i])
-
-    out, all_at_once, moved = [], points.copy(), np.zeros(len(points), dtype=bool)
-    for i, j in moves:
-        for p, many in ((points, False), (all_at_once, True)):
-            t, meets = onto(p, i, j)
-            q = p.copy()
-            q[:, i] = np.where(meets, t, q[:, i])
-            if many:
-                all_at_once, moved = q, moved | meets
-            else:
-                out.append(q[meets])
-    out.append(all_at_once[moved])
-    return np.concatenate(out)
+        meets = (lo[:, i] <= t) & (t <= hi[:, i])
+        p[:, i] = np.where(meets, t, p[:, i])
+        moved |= meets
+    return p[moved]
 
 
 def point_values(objective: Objective, chart: Chart, points: np.ndarray, lo=None, hi=None):
