@@ -85,8 +85,8 @@ class RigorOptions:
 
     def budget(self, order: int) -> tuple[float, int]:
         """``(seconds, max_boxes)`` per constant: those given, else the order's default. At r = 4 H1's ``c`` alone
-        needs about 10 M boxes to cross 0 and Theorem 1's ``d`` about 20 M to reach its gap (README, engine
-        figures), so r >= 4 defaults to 600 s and 200 M boxes, lower orders to 120 s and 5 M."""
+        needs about 10 M boxes to cross 0, and Theorem 1's ``d`` 9 M to reach its gap (README, engine figures), so
+        r >= 4 defaults to 600 s and 200 M boxes, lower orders to 120 s and 5 M."""
         seconds, boxes = (600.0, 200_000_000) if order >= 4 else (120.0, 5_000_000)
         return (
             seconds if self.seconds is None else self.seconds,
