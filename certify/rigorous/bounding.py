@@ -12,10 +12,12 @@ step of :func:`certify.rigorous.optimise.minimise` computes, and what a certific
 
 from __future__ import annotations
 
+from fractions import Fraction
 from typing import Protocol
 
 import numpy as np
 
+from controllers.arith.floats import numpy_namespace
 from controllers.arith.interval import Interval
 
 from .charts import Chart, ChartKind, box_params, point_params
@@ -187,9 +189,9 @@ def _surfaces(chart: Chart, lo: np.ndarray, hi: np.ndarray, points: np.ndarray) 
         return np.empty((0, lo.shape[1]))
     p, moved = points.copy(), np.zeros(len(points), dtype=bool)
     for i, j in moves:
-        zhat = chart.split(list(p.T), power=lambda t, k: np.sign(t) * np.abs(t) ** k)[0]
+        zhat = chart.split(list(p.T), power=numpy_namespace.sig)[0]
         w = chart.levels.zero_error(zhat, j + 1, chart.errors)
-        t = np.sign(w) * np.abs(w) ** (1.0 / chart.power(j))
+        t = numpy_namespace.sig(w, Fraction(1, chart.power(j)))  # the parameter of w = sig(t)^power
         meets = (lo[:, i] <= t) & (t <= hi[:, i])
         p[:, i] = np.where(meets, t, p[:, i])
         moved |= meets
