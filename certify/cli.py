@@ -259,6 +259,8 @@ def _run_tune(args) -> int:
         proofs=args.proofs,
         workers=args.workers,
         synthesis=_synthesis_options(args, "synthesised"),  # for the synthesised family's candidates
+        progress=not args.quiet,
+        proof_progress=True if args.verbose else None,
     )
     check_file(args.json, "--json")
     with _engine(args) as engine:

@@ -73,6 +73,19 @@ def test_the_search_is_the_same_whatever_the_executor():
     assert all(1.0 <= e.candidate.kP <= 10.0 and 0.5 <= e.candidate.gains[1] <= 5.0 for e in alone.evaluations)
 
 
+def test_the_search_reports_each_generation_with_what_it_found(capsys):
+    template = Candidate(2, "hong", (1.0, 2.0), 1.0, 1.0, PAPER_PLANT, 600, 0)
+    space = SearchSpace(template, ((0.5, 5.0),))
+    kw = dict(seed=3, generations=2, population=2, deadline=float("inf"), start=template)
+    run = search(space, "theorem2", "lambda0", executor_map=serial_map, progress=True, **kw)
+    lines = [line for line in capsys.readouterr().err.splitlines() if "candidates satisfy it" in line]
+    assert len(lines) == run.generations + 1  # the first population, then each generation
+    values = [e.best["theorem2"]["lambda0"][0] for e in run.evaluations if "theorem2" in e.best]
+    assert values and f"best lambda0 so far {min(values):.4g})" in lines[-1]
+    search(space, "theorem2", "lambda0", executor_map=serial_map, **kw)
+    assert capsys.readouterr().err == ""  # the library is silent unless asked
+
+
 def test_an_objective_from_an_initial_state_needs_one():
     with pytest.raises(InvalidParameterError, match="`initial_state`"):
         TuningOptions(objective="settling")

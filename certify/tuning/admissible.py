@@ -5,8 +5,8 @@ The search (paper Theorems 2-3, Proposition 1; docs/theory.md §5.3):
 1. a start, level by level (:mod:`.levels`), from the user's gains;
 2. differential evolution over log-gains for Theorem 3 (:mod:`.search`): it maximises how close the
    reset condition (R) and the flow condition (F) come to holding together (``f_R < d'/d < f_F``);
-3. if some candidate satisfies Theorem 3 on the samples it is the target, otherwise Proposition 1
-   (when the plant has ``phi_M``), otherwise Theorem 2 (``gamma`` constant and known); a second run
+3. the target is the strongest theorem some candidate of that run satisfies on the samples: Theorem 3,
+   Proposition 1 (when the plant has ``phi_M``), Theorem 2 (``gamma`` constant and known); a second run
    minimises the user's objective for the target (``lambda0``, the settling-time bound from an initial
    state, or the bound on ``|u|``), the decay fraction ``d'/d`` chosen per candidate by the sweep of
    :mod:`certify.sampled.decay_sweep`;
@@ -21,6 +21,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field, replace
 
+from certify.core.progress import Progress
 from certify.core.workers import Engine, LocalPool, serial_map
 from certify.synthesis.options import SynthesisOptions
 from controllers.plants import PAPER_PLANT, PlantBounds
@@ -51,7 +52,9 @@ class TuningOptions:
     rigorous stage tries per theorem; ``rigorous_seconds``: its budget per constant; ``kI_max``: the largest
     ``kI`` searched (``lambda0`` falls about as ``1/kI``, docs/theory.md §5.3); ``workers``: processes;
     ``engine``: an open :class:`~certify.core.workers.Engine` (a Dask cluster) for the candidates and the
-    proofs' boxes (default: a local pool of ``workers``).
+    proofs' boxes (default: a local pool of ``workers``); ``progress``: a line on stderr per generation of the
+    search and per proof; ``proof_progress``: the rigorous stage's own progress in each proof (``None``: on a
+    terminal).
     """
 
     objective: str = "lambda0"
@@ -73,6 +76,8 @@ class TuningOptions:
     workers: int | None = None
     synthesis: SynthesisOptions = SynthesisOptions()
     engine: Engine | None = None
+    progress: bool = False
+    proof_progress: bool | None = False
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
@@ -186,9 +191,17 @@ def admissible_tuning(
     start = list(options.start) if options.start is not None else [1.0] * r
     if len(start) != r:
         raise InvalidParameterError(f"`start` must have r = {r} gains, got {len(start)}.")
-    gains, levels, _ = level_gains(
-        r, controller, start, samples=options.samples, seed=options.seed, max_gain=options.max_gain, deadline=deadline
-    )
+    with Progress("the start, level by level (sampled)", 1, enabled=options.progress) as bar:
+        gains, levels, how = level_gains(
+            r,
+            controller,
+            start,
+            samples=options.samples,
+            seed=options.seed,
+            max_gain=options.max_gain,
+            deadline=deadline,
+        )
+        bar.advance(note=how if gains is None else f"l = ({', '.join(f'{g:.4g}' for g in gains)}), {how}")
     gains = start if gains is None else gains
     family = "hong" if "hong" in options.families else "synthesised"
     if family == "synthesised":  # the family needs a far smaller l_r than Hong's levels: the user's start
@@ -213,7 +226,13 @@ def admissible_tuning(
     runs, evaluations = {}, []
     try:
         mapper = options.engine.map if options.engine is not None else pool.map if pool else serial_map
-        common = dict(executor_map=mapper, seed=options.seed, population=options.population, start=template)
+        common = dict(
+            executor_map=mapper,
+            seed=options.seed,
+            population=options.population,
+            start=template,
+            progress=options.progress,
+        )
         budget = options.seconds * (0.5 if options.rigorous else 0.9)
         first = search(
             space,
@@ -263,11 +282,15 @@ def _certify(evaluations, runs, levels, plant, options, clock) -> Tuning:
     eligible = [e for e in evaluations if e.candidate.lyapunov in options.families]
     for theorem in theorems:
         ranked = _ranked(eligible, theorem, options.objective)[: options.proofs]
-        for e in ranked:
+        for i, e in enumerate(ranked):
             left = options.seconds - (time.perf_counter() - clock)
             if left <= 0 and tried:  # the budget is spent: no further proof is started
                 break
-            outcome = certify_candidate(e, theorem, options, left)
+            with Progress(
+                f"proving {_NAMES[theorem]} for candidate {i + 1} of {len(ranked)}", 1, enabled=options.progress
+            ) as bar:
+                outcome = certify_candidate(e, theorem, options, left)
+                bar.advance(note=f"{outcome.summary()['candidate']}: {outcome.status}")
             tried.append(outcome.summary())
             if outcome.holds:
                 found = (theorem, outcome)

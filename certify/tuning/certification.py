@@ -23,8 +23,6 @@ from .candidates import Evaluation, check_candidate
 
 __all__ = ["Certified", "certify_candidate"]
 
-CONSTANTS = 14  # certified extrema: a full rigorous stage (H1-H3, Theorems 1-3, Proposition 1) and K
-
 
 @dataclass(frozen=True)
 class Certified:
@@ -162,13 +160,19 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
             reason=reason,
         )
 
-    per_constant = max(1.0, min(options.rigorous_seconds, seconds_left / CONSTANTS))
+    # each constant gets the user's seconds; the deadline stops whatever would run past the whole budget (most
+    # constants converge in a fraction of it: at r = 4 one takes 10 minutes and the next a few seconds)
+    per_constant = max(1.0, min(options.rigorous_seconds, seconds_left))
     if sampled.status is not Status.SAMPLED:
         return outcome(result, "refuted", f"on {options.final_samples} samples: {sampled.reason or sampled.status}")
     if not options.rigorous:
         return outcome(result, "sampled")
     rigor = RigorOptions(
-        seconds=per_constant, workers=options.workers or 2, progress=False, engine=options.engine, deadline=deadline
+        seconds=per_constant,
+        workers=options.workers or 2,
+        progress=options.proof_progress,
+        engine=options.engine,
+        deadline=deadline,
     )
     proved, _ = prove_sampled(result, c.plant, rigor)
     th = getattr(proved, theorem)

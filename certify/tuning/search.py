@@ -19,6 +19,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.optimize import differential_evolution
 
+from certify.core.progress import Progress
+
 from .candidates import Candidate, Evaluation, evaluate, score
 
 __all__ = ["SearchSpace", "SearchRun", "search"]
@@ -75,20 +77,25 @@ def search(
     population: int,
     deadline: float,
     start: Candidate | None = None,
+    progress: bool = False,
 ) -> SearchRun:
     """Minimise :func:`~.candidates.score` for ``theorem`` and ``objective`` by differential evolution.
 
     ``population``: candidates per generation per variable (scipy's ``popsize``); ``start``: a candidate in
-    the first generation; ``deadline``: a ``time.perf_counter()`` after which no generation starts.
+    the first generation; ``deadline``: a ``time.perf_counter()`` after which no generation starts;
+    ``progress``: one line on stderr per generation evaluated.
     """
     clock = time.perf_counter()
     history: list[Evaluation] = []
     generation = [0]
+    label = f"tuning search for {theorem} (sampled; objective {objective})"
+    bar = Progress(label, generations + 1, enabled=progress, estimate=False)
 
     def batch(_, points):  # scipy's `workers`: map the objective over a generation
         candidates = [space.candidate(x) for x in points]
         found = list(executor_map(evaluate, candidates))
         history.extend(found)
+        bar.advance(note=_generation_note(found, history, theorem, objective))
         return [score(e, theorem, objective) for e in found]
 
     def stop(intermediate_result):  # scipy passes the best so far under this name
@@ -110,5 +117,14 @@ def search(
         tol=1e-3,
         callback=stop,
     )
+    bar.close()
     stopped = "time budget" if time.perf_counter() > deadline else ("converged" if result.success else "generations")
     return SearchRun(tuple(history), generation[0], time.perf_counter() - clock, stopped)
+
+
+def _generation_note(found, history, theorem: str, objective: str) -> str:
+    """How many of a generation's candidates satisfy ``theorem`` on the samples, and the best objective yet."""
+    holds = sum(objective in e.best.get(theorem, {}) for e in found)
+    values = [e.best[theorem][objective][0] for e in history if objective in e.best.get(theorem, {})]
+    best = f"best {objective} so far {min(values):.4g}" if values else "none so far"
+    return f"{holds} of {len(found)} candidates satisfy it on the samples, {best}"
