@@ -263,6 +263,8 @@ def _run_tune(args) -> int:
         proof_progress=True if args.verbose else None,
     )
     check_file(args.json, "--json")
+    if args.out is not None:
+        check_folder(args.out, "report.json", "--out")
     with _engine(args) as engine:
         tuning = admissible_tuning(args.order, args.controller, _plant(args), replace(options, engine=engine))
     for theorem, why in tuning.stronger:
@@ -272,6 +274,8 @@ def _run_tune(args) -> int:
         data["confirmation"] = _confirm(tuning, args)
     if args.json is not None:
         write_json(args.json, dict(format=1, **data), "--json")
+    if args.out is not None:
+        _tuning_report(data, args.out)
     if not tuning.found:
         print(f"no admissible tuning found: {tuning.message} ({tuning.seconds:.0f} s)")
         return EXIT_REFUTED
@@ -283,6 +287,15 @@ def _run_tune(args) -> int:
     )
     print(_summary(tuning.certificate))
     return EXIT_OK if c.status == "certified" else EXIT_REFUTED
+
+
+def _tuning_report(data: dict, out) -> None:
+    from reports.tuning_report import write_tuning_report
+
+    from .figure_data import pareto_figure
+
+    figures = [f for f in (pareto_figure(data),) if f is not None]
+    print(f"report written to {write_tuning_report(data, figures, out)}/")
 
 
 def _confirm(tuning, args) -> dict:

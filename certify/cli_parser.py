@@ -317,6 +317,13 @@ def _add_tune(sub, common) -> None:
         "over initial states, with --z0, and perturbation phases): converges, stays in the envelope, settles in time",
     )
     tune.add_argument("--json", type=Path, metavar="FILE", help="write the tuning and its certificate to this file")
+    tune.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="write a report of the tuning (JSON, Markdown, HTML, the search's trade-off figure) into this folder: "
+        "new, empty, or an earlier report",
+    )
     _number(
         tune,
         "--synthesis-fresh",

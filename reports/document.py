@@ -16,7 +16,16 @@ from .text import number, point, yes_no
 from .tuning_section import tuning_blocks
 from .verdict import controller_name, lyapunov_name
 
-__all__ = ["document", "summary_rows", "value_status", "lyapunov_lines", "CONSTANTS", "LOOP_NAMES", "STATUS_LEGEND"]
+__all__ = [
+    "document",
+    "check_blocks",
+    "summary_rows",
+    "value_status",
+    "lyapunov_lines",
+    "CONSTANTS",
+    "LOOP_NAMES",
+    "STATUS_LEGEND",
+]
 
 CONSTANTS = (
     ("H1 c", "hypotheses", "H1", "c"),
@@ -130,7 +139,7 @@ def check_title(check: dict) -> str:
     )
 
 
-def _check(check: dict) -> list[Block]:
+def check_blocks(check: dict) -> list[Block]:
     i = check["input"]
     stage = "and the rigorous stage" if check.get("rigorous") else "only (no rigorous stage)"
     out: list[Block] = [
@@ -295,11 +304,11 @@ def document(report: Report) -> list[Block]:
         Bullets(STATUS_LEGEND),
     ]
     out += _statements(report.statements)
-    out += tuning_blocks(report.tuning, _check)
+    out += tuning_blocks(report.tuning, check_blocks)
     if report.checks:
         out.append(Heading(2, "Checks", "checks"))
         for check in report.checks:
-            out += _check(check)
+            out += check_blocks(check)
     out += _simulations(report.simulations)
     if report.figures:
         out.append(Heading(2, "Figures", "figures"))

@@ -214,6 +214,38 @@ def test_tune_confirm_simulates_the_returned_tuning_on_the_perturbed_plant(tuned
     assert f"{out['converged_count']}/{out['trajectories']} trajectories converged" in capsys.readouterr().out
 
 
+def test_tune_writes_a_report_folder_and_never_a_folder_it_did_not_write(tuned, monkeypatch, tmp_path, capsys):
+    import json
+
+    import certify.tuning
+    from certify.cli import main
+
+    monkeypatch.setattr(certify.tuning, "admissible_tuning", lambda *a, **k: tuned)
+    out = tmp_path / "report"
+    assert main(["tune", "--order", "2", "--workers", "1", "--out", str(out)]) == 0
+    data = json.loads((out / "report.json").read_text())
+    assert sorted(data["files"]) == sorted(p.name for p in out.iterdir())
+    assert {"report.md", "report.html", "tuning_pareto.png"} <= set(data["files"])
+    assert data["tuning"]["theorem"] == "prop1" and data["tuning"]["constants"]["lambda0"] == tuned.certified.lambda0
+    md = (out / "report.md").read_text()
+    assert "Proposition 1 is certified" in md and "Trade-off of the tuning search" in md
+    assert "data:image/png;base64," in (out / "report.html").read_text()
+    (out / "mine.txt").write_text("the user's")
+    assert main(["tune", "--order", "2", "--workers", "1", "--out", str(out)]) == 0  # an earlier report: replaced
+    assert (out / "mine.txt").read_text() == "the user's"
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "notes.md").write_text("keep")
+
+    def never(*a, **k):
+        raise AssertionError("the search ran before the folder was refused")
+
+    monkeypatch.setattr(certify.tuning, "admissible_tuning", never)
+    capsys.readouterr()
+    assert main(["tune", "--order", "2", "--out", str(foreign)]) == 1
+    assert "--out" in capsys.readouterr().err and [p.name for p in foreign.iterdir()] == ["notes.md"]
+
+
 def test_the_search_keeps_kI_within_its_limit():
     options = TuningOptions(seconds=30, rigorous=False, workers=1, kI_max=0.5, **SMALL)
     t = admissible_tuning(2, "hong", PAPER_PLANT, options)
