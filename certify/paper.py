@@ -114,7 +114,6 @@ def _tuning_search(options: PaperOptions) -> dict:
             per_radius=4,
             phases=4,
             horizon=4.0,
-            steps_per_unit=500.0,
             seed=options.seed,
             workers=1,
         )

@@ -68,23 +68,35 @@ def _found(t: dict, check) -> list[Block]:
     return out
 
 
+def _step(sim: dict) -> str:
+    if sim.get("rate") is None:  # a confirmation of an earlier version
+        return ""
+    return f" = 1 / ({number(sim['steps_per_unit'])} lambda R), R = {number(sim['rate'], 4)} the loop's fastest rate"
+
+
 def _confirmation(sim: dict | None) -> list[Block]:
     if not sim:
         return []
     text = (
         f"Simulation of the actual perturbed plant (gamma(t) sweeping [gamma_m, gamma_M] at |gamma'| = gammabar, "
         f"phi(t) at |phi| = phi_M and |phi'| = phibar, {len(sim['phases'])} phase pairs, {sim['initial_states']} "
-        f"initial states, explicit Euler h = {number(sim['h'], 3)} s over {number(sim['horizon'])} s): "
+        f"initial states, explicit Euler h = {number(sim['h'], 3)} s{_step(sim)} over {number(sim['horizon'])} s): "
         f"{sim['converged_count']} of {sim['trajectories']} trajectories converged; within the certified envelope: "
         f"{'yes' if sim['envelope_ok'] else 'no'}; settled before the certified bound: "
-        f"{'yes' if sim['settling_ok'] else 'no'} (latest settling {number(sim['max_settling_time'], 4)} s); "
+        f"{'yes' if sim['settling_ok'] else 'no'} (latest settling {number(sim['max_settling_time'], 4)} s of those "
+        "that settled); "
         f"largest |u| {number(sim['max_abs_u'], 4)}."
     )
     if sim.get("initial_state"):
         s = sim["initial_state"]
+        settled = (
+            f"settling {number(s['settling_time'], 4)} s"
+            if s["settling_time"] is not None
+            else "not settled within the simulated horizon"
+        )
         text += (
-            f" From the initial state: settling {number(s['settling_time'], 4)} s <= bound "
-            f"{number(s['settling_time_bound'], 4)} s, largest |u| {number(s['max_abs_u'], 4)}."
+            f" From the initial state: {settled} (bound {number(s['settling_time_bound'], 4)} s), largest |u| "
+            f"{number(s['max_abs_u'], 4)}."
         )
     return [Paragraph(text + " Simulations are evidence, not proof.")]
 

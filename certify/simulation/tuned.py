@@ -19,16 +19,18 @@ import numpy as np
 
 from certify.core.conditions import settling_time_bound
 from certify.core.results import CheckResult
+from certify.core.sphere import subsphere_points
 from certify.core.workers import fork_map
 from certify.sampled.stage import lyapunov_controller
 from certify.simulation.confirmation import loop_root
 from certify.simulation.integrators import simulate, sphere_initial_conditions
 from certify.simulation.loops import ClosedLoop
 from certify.simulation.runs import trajectory_checks
+from controllers import Weights
 from controllers.host import HostGains
 from controllers.plants import PlantBounds, Scenario
 
-__all__ = ["LOOP_OF", "confirm_tuning", "perturbation_scenario"]
+__all__ = ["LOOP_OF", "confirm_tuning", "loop_rate", "perturbation_scenario"]
 
 LOOP_OF = {"theorem2": "theorem2", "theorem3": "theorem3", "prop1": "prop1"}
 BEYOND = 1.2  # the simulated horizon past the largest certified settling bound of the starts
@@ -62,15 +64,16 @@ def confirm_tuning(
     radii=(0.5, 1.0, 2.0),
     phases: int = 4,
     horizon: float = 20.0,
-    steps_per_unit: float = 1e3,
+    steps_per_unit: float = 50.0,
     tol: float = 1e-3,
     seed: int = 0,
     workers: int = 2,
 ) -> dict:
     """Simulate the loop of ``theorem`` with the tuning of ``result`` at scale ``time_scale`` on ``plant``.
 
-    ``phases``: phase pairs drawn with ``seed``; ``steps_per_unit``: Euler steps per unit of scaled time
-    (``h = 1 / (steps_per_unit lambda)``); ``horizon``: the longest simulated time (original time; each phase
+    ``phases``: phase pairs drawn with ``seed``; ``steps_per_unit``: Euler steps per unit of scaled time at the
+    loop's fastest rate (``h = 1 / (steps_per_unit lambda R)``, ``R`` of :func:`loop_rate`: a large ``kI`` needs
+    the finer step); ``horizon``: the longest simulated time (original time; each phase
     stops :data:`BEYOND` times past its starts' largest settling bound). **Returns:** a JSON-ready summary
     (counts, worst margins, the horizons simulated).
     """
@@ -83,7 +86,8 @@ def confirm_tuning(
         z0 = np.vstack([np.asarray(initial_state, dtype=float), z0])
     rng = np.random.default_rng(seed)
     angles = rng.uniform(0, 2 * np.pi, size=(phases, 2))
-    h = 1.0 / (steps_per_unit * time_scale)
+    rate = loop_rate(controller, gains, plant, LOOP_OF[theorem], seed=seed)
+    h = 1.0 / (steps_per_unit * time_scale * rate)
 
     def task(i):
         loop = ClosedLoop(
@@ -101,16 +105,32 @@ def confirm_tuning(
         return {"horizon": np.asarray(T), **{k: np.asarray(v) for k, v in checks.items()}}
 
     runs = fork_map(task, phases, workers)
-    return _summary(runs, angles, time_scale=time_scale, h=h, tol=tol, z0=z0, with_initial=initial_state is not None)
+    out = _summary(runs, angles, time_scale=time_scale, h=h, tol=tol, z0=z0, with_initial=initial_state is not None)
+    return dict(out, rate=rate, steps_per_unit=steps_per_unit)
+
+
+def loop_rate(
+    controller, gains: HostGains, plant: PlantBounds, kind: str, samples: int = 20_000, seed: int = 0
+) -> float:
+    """The fastest rate of the scaled loop (time ``tau = lambda t``) on the unit sphere, sampled, at least 1:
+    ``|y_r'| <= (gamma_M / g)(kP |u0| + 1)`` for ``|xi| <= 1`` (``g`` the loop's divisor of ``u``) and
+    ``|xi'| = kI |d_r V1|``; the chain's ``y_i' = y_{i+1}`` is at most 1 there. Explicit Euler moves the state
+    by ``h lambda R`` per step at most, and ``xi`` by ``kI lambda |d_r V1| h`` near the origin, where
+    ``d_r V1`` jumps (the floor of :mod:`certify.simulation.integrators`)."""
+    z = subsphere_points(Weights(controller.r).p, samples, np.random.default_rng(seed))
+    with np.errstate(all="ignore"):
+        u0, drV1 = controller.feedback(tuple(z.T))
+    divisor = plant.gamma_m if kind == "theorem2" else plant.gamma_d
+    plant_rate = plant.gamma_M / divisor * (gains.kP * float(np.nanmax(np.abs(u0))) + 1.0)
+    return max(1.0, plant_rate, gains.kI * float(np.nanmax(np.abs(drV1))))
 
 
 def _summary(runs, angles, time_scale, h, tol, z0, with_initial) -> dict:
     def all_of(key):
         return bool(all(np.all(run[key]) for run in runs if key in run))
 
-    def worst(key, fn=np.nanmax):
-        values = [fn(run[key]) for run in runs if key in run]
-        return float(fn(values)) if values else None
+    def worst(key, fn=np.max):
+        return _extreme([run[key] for run in runs if key in run], fn)
 
     slack = [run["settling_time_bound"] - run["settling_time"] for run in runs if "settling_time_bound" in run]
     out = dict(
@@ -128,13 +148,20 @@ def _summary(runs, angles, time_scale, h, tol, z0, with_initial) -> dict:
         settling_ok=all_of("settling_ok"),
         max_envelope_violation=worst("max_envelope_violation"),
         max_settling_time=worst("settling_time"),
-        min_settling_slack=float(np.nanmin(np.concatenate(slack))) if slack else None,
+        min_settling_slack=_extreme(slack, np.min),
         max_abs_u=worst("max_abs_u"),
     )
     if with_initial:  # the first trajectory of each phase starts at the user's initial state
-        out["initial_state"] = dict(
-            max_abs_u=max(float(run["max_abs_u"][0]) for run in runs),
-            settling_time=max(float(run["settling_time"][0]) for run in runs),
-            settling_time_bound=max(float(run["settling_time_bound"][0]) for run in runs),
-        )
+        out["initial_state"] = {
+            key: _extreme([run[key][:1] for run in runs], np.max)
+            for key in ("max_abs_u", "settling_time", "settling_time_bound")
+        }
     return out
+
+
+def _extreme(arrays, fn) -> float | None:
+    """``fn`` (``np.max``, ``np.min``) over the finite values of ``arrays``; ``None`` when there is none (no
+    trajectory settled, say): JSON has no NaN."""
+    values = np.concatenate([np.ravel(a) for a in arrays]) if arrays else np.empty(0)
+    values = values[np.isfinite(values)]
+    return float(fn(values)) if values.size else None
