@@ -155,18 +155,31 @@ def test_the_simulated_perturbed_plant_stays_within_the_certificate(tuned):
     assert start["settling_time"] <= c.settling_time_bound and start["max_abs_u"] <= c.control_bound
 
 
-def test_the_confirmation_simulates_just_past_the_largest_settling_bound(tuned):
-    """With no cap to speak of, each phase stops BEYOND times past its starts' largest certified bound, and
-    every trajectory has settled by its own bound."""
+def test_the_confirmation_window_doubles_until_every_trajectory_converged_and_not_past_the_bound(tuned, monkeypatch):
+    """With no cap to speak of, each phase's window doubles from FIRST_WINDOW units of scaled time until its
+    trajectories converge (settled before the window's last tenth), never past BEYOND times the largest bound
+    (a first window of 0.2 units makes the windows double before the starts of radius 2 settle)."""
+    import certify.simulation.tuned as tuned_module
+    from certify.simulation.confirmation import HOLD
     from certify.simulation.tuned import BEYOND
 
     c = tuned.certified
-    sim = confirm_tuning(
-        c.result, c.theorem, c.lambda0, PAPER_PLANT, per_radius=2, radii=(0.02,), phases=2, horizon=1e9, workers=1,
-    )  # fmt: skip
-    assert all(0 < h < 1e9 for h in sim["horizons"]) and sim["horizon"] == max(sim["horizons"])
-    assert sim["converged"] and sim["settling_ok"] and sim["min_settling_slack"] > 0
-    assert sim["max_settling_time"] <= sim["horizon"] / BEYOND
+    for radius, first in ((0.02, 10.0), (2.0, 0.2)):
+        monkeypatch.setattr(tuned_module, "FIRST_WINDOW", first)
+        sim = confirm_tuning(
+            c.result, c.theorem, c.lambda0, PAPER_PLANT, per_radius=2, radii=(radius,), phases=2, horizon=1e9,
+            workers=1,
+        )  # fmt: skip
+        assert sim["converged"] and sim["settling_ok"] and sim["min_settling_slack"] > 0
+        assert sim["max_settling_time"] <= (1 - HOLD) * sim["horizon"] and sim["horizon"] == max(sim["horizons"])
+        cap = BEYOND * sim["max_settling_time_bound"]
+        doublings = [np.log2(window * c.lambda0 / first) for window in sim["horizons"]]
+        assert all(window <= cap for window in sim["horizons"])
+        assert all(abs(k - round(k)) < 1e-9 for k in doublings)  # no window was capped here
+        if first < 1:  # the window before the last was too short for some trajectory of its phase
+            assert max(doublings) > 0.5 and sim["max_settling_time"] > (1 - HOLD) * sim["horizon"] / 2
+        else:
+            assert max(doublings) < 0.5
 
 
 def test_the_confirmations_step_resolves_the_loops_fastest_rate():

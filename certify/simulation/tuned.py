@@ -8,9 +8,12 @@ bound reached: ``gamma = gamma_d + a sin(w_g t + theta_g)``, ``a = (gamma_M - ga
 over initial states (on homogeneous spheres of several radii, and the user's) and over the phases
 ``(theta_g, theta_phi)``: each trajectory must converge, stay inside the certified envelope
 ``W^{1/3}(x0) - (d' lambda / 3) t`` and settle before the certified bound ``3 W^{1/3}(x0) / (d' lambda)``.
-Each phase is simulated up to the largest of its starts' bounds (times :data:`BEYOND`), at most ``horizon``:
-a trajectory has settled by then or has broken its bound (or, when ``horizon`` cut the run shorter, is counted
-as not converged: the confirmation never passes on a trajectory it did not see settle).
+Each phase is simulated over a window that starts at :data:`FIRST_WINDOW` units of scaled time and doubles
+until every trajectory has converged (settled and stayed below the tolerance over the window's last tenth), at
+most up to the largest of its starts' bounds (times :data:`BEYOND`) and at most ``horizon``: certified bounds
+are often far longer than the settling they bound, and a window is simulated at most twice over. A trajectory
+has settled by the last window or has broken its bound (or, when ``horizon`` cut the run shorter, is counted as
+not converged: the confirmation never passes on a trajectory it did not see settle).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ __all__ = ["LOOP_OF", "confirm_tuning", "loop_rate", "perturbation_scenario"]
 
 LOOP_OF = {"theorem2": "theorem2", "theorem3": "theorem3", "prop1": "prop1"}
 BEYOND = 1.2  # the simulated horizon past the largest certified settling bound of the starts
+FIRST_WINDOW = 10.0  # units of scaled time lambda t of a phase's first simulated window
 
 
 def perturbation_scenario(plant: PlantBounds, theta_gamma: float, theta_phi: float) -> Scenario:
@@ -74,7 +78,8 @@ def confirm_tuning(
     ``phases``: phase pairs drawn with ``seed``; ``steps_per_unit``: Euler steps per unit of scaled time at the
     loop's fastest rate (``h = 1 / (steps_per_unit lambda R)``, ``R`` of :func:`loop_rate`: a large ``kI`` needs
     the finer step); ``horizon``: the longest simulated time (original time; each phase
-    stops :data:`BEYOND` times past its starts' largest settling bound). **Returns:** a JSON-ready summary
+    is simulated over windows that double until its trajectories converge, at most :data:`BEYOND` times past its
+    starts' largest settling bound: the module docstring). **Returns:** a JSON-ready summary
     (counts, worst margins, the horizons simulated).
     """
     controller = lyapunov_controller(result)
@@ -99,9 +104,14 @@ def confirm_tuning(
         )
         x0 = np.concatenate([z0, np.zeros((len(z0), 1))], axis=1)
         bounds = settling_time_bound(loop_root(loop, A, x0, np.zeros(len(z0))), d_prime, time_scale)
-        T = min(horizon, BEYOND * float(np.max(bounds))) if np.all(np.isfinite(bounds)) else horizon
-        sim = simulate(loop, z0, horizon=T, h=h, progress=False)
-        checks = trajectory_checks(sim, tol=tol, A=A, d_prime=d_prime)
+        cap = min(horizon, BEYOND * float(np.max(bounds))) if np.all(np.isfinite(bounds)) else horizon
+        T = min(cap, FIRST_WINDOW / time_scale)
+        while True:
+            sim = simulate(loop, z0, horizon=T, h=h, progress=False)
+            checks = trajectory_checks(sim, tol=tol, A=A, d_prime=d_prime)
+            if T >= cap or np.all(checks["converged"]):
+                break
+            T = min(2 * T, cap)
         return {"horizon": np.asarray(T), **{k: np.asarray(v) for k, v in checks.items()}}
 
     runs = fork_map(task, phases, workers)
@@ -149,6 +159,7 @@ def _summary(runs, angles, time_scale, h, tol, z0, with_initial) -> dict:
         max_envelope_violation=worst("max_envelope_violation"),
         max_settling_time=worst("settling_time"),
         min_settling_slack=_extreme(slack, np.min),
+        max_settling_time_bound=worst("settling_time_bound"),
         max_abs_u=worst("max_abs_u"),
     )
     if with_initial:  # the first trajectory of each phase starts at the user's initial state
