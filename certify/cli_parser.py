@@ -11,17 +11,14 @@ from __future__ import annotations
 import argparse
 import re
 from pathlib import Path
-from types import MappingProxyType
 
 from controllers import CONTROLLERS
-from controllers.plants import PAPER_PLANT
 
 from . import __version__
 from .cli_arguments import (
     ABOVE_ONE,
     BATCH,
     COUNT,
-    NONNEGATIVE,
     OPEN_UNIT,
     ORDER,
     POPULATION,
@@ -32,34 +29,17 @@ from .cli_arguments import (
     SEED,
     Domain,
     claim,
-    dask_address,
     join_negative_values,
     number,
     number_list,
 )
+from .cli_options import dask_option, gains_option, number_option, plant_options, subcommand
 
 __all__ = ["COMMANDS", "UsageError", "build_parser", "value_options", "prepare", "apply_config"]
 
 COMMANDS = ("check", "recheck", "paper", "tune", "simulate")
 TUNING_OBJECTIVES = ("lambda0", "settling", "control")
 SCENARIOS = ("pure", "host", "theorem2", "theorem3", "prop1", "paper")
-
-EXIT_CODES = MappingProxyType(
-    {
-        "check": "0  every requested claim holds (certified, or holds on the samples with --no-rigorous)\n"
-        "  2  a claim is refuted or could not be certified",
-        "tune": "0  a tuning was found and its certificate proved\n  2  none found, or its certificate is not proved",
-        "simulate": "0  every simulated loop converged\n  2  a loop did not converge",
-        "recheck": "0  every stored box proves its claim\n  2  the certificate does not check",
-        "paper": "0  the report was written (the verdicts are its content)\n"
-        "  2  with --strict: a statement of the paper is refuted or uncertified",
-    }
-)
-
-
-def _epilog(command: str) -> str:
-    error = "1  bad input (one line on stderr naming the option or file) or internal error; nothing written"
-    return f"exit codes:\n  {EXIT_CODES[command]}\n  {error}"
 
 
 class UsageError(Exception):
@@ -87,58 +67,16 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"`{option}`: {text}")
 
 
-def _fmt(default) -> str:
-    return f"{default:g}".replace("e+0", "e").replace("e+", "e") if isinstance(default, float) else str(default)
-
-
-def _number(g, option: str, domain: Domain, default, text: str, metavar: str = "X", shown: str = "", **kw) -> None:
-    shown = shown or ("required" if kw.get("required") else f"default {_fmt(default)}")
-    g.add_argument(
-        option, type=number(option, domain), default=default, metavar=metavar, help=f"{text}: {domain} ({shown})", **kw
-    )
-
-
-def _gains(g, option: str, text: str, shown: str, **kw) -> None:
-    g.add_argument(
-        option,
-        type=number_list(option, "l", POSITIVE),
-        metavar="L1,...,LR",
-        help=f"{text}: r comma-separated numbers, each > 0 ({shown})",
-        **kw,
-    )
-
-
-def _add_plant(g) -> None:
-    """The plant's bounds, stored under :class:`~controllers.plants.PlantBounds`' own names."""
-    p = PAPER_PLANT
-    _number(g, "--gamma-min", POSITIVE, default=p.gamma_m, text="gamma_m <= gamma, at most --gamma-max", dest="gamma_m")
-    _number(
-        g, "--gamma-max", POSITIVE, default=p.gamma_M, text="gamma <= gamma_M, at least --gamma-min", dest="gamma_M"
-    )
-    _number(g, "--gamma-dot-max", NONNEGATIVE, default=p.gammabar, text="gammabar >= |gamma'|", dest="gammabar")
-    _number(g, "--phi-dot-max", NONNEGATIVE, default=p.phibar, text="phibar >= |phi'|", dest="phibar")
-    _number(g, "--phi-max", NONNEGATIVE, default=p.phi_M, text="phi_M >= |phi| (Proposition 1)", dest="phi_M")
-
-
-def _add_dask(g, what: str) -> None:
-    g.add_argument(
-        "--dask",
-        type=dask_address,
-        metavar="ADDRESS",
-        help=f"evaluate {what} on Dask: local or local:N (a LocalCluster of one worker process per core, or of N, "
-        "an integer >= 1, started and closed here) or tcp://HOST:PORT (the scheduler of a running cluster); needs "
-        "the dask extra (default: local processes; docs/cluster.md)",
-    )
-
-
 def _add_tuning(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("tuning and plant (defaults: the paper's plant)")
-    _number(g, "--order", ORDER, default=None, text="order r of the chain of integrators", metavar="R", required=True)
+    number_option(
+        g, "--order", ORDER, default=None, text="order r of the chain of integrators", metavar="R", required=True
+    )
     g.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
-    _gains(g, "--gains", "the gains l_1,...,l_r", "required", required=True)
-    _number(g, "--kp", PROPORTIONAL_GAIN, default=1.0, text="proportional gain kP")
-    _number(g, "--ki", POSITIVE, default=1.0, text="integral gain kI")
-    _add_plant(g)
+    gains_option(g, "--gains", "the gains l_1,...,l_r", "required", required=True)
+    number_option(g, "--kp", PROPORTIONAL_GAIN, default=1.0, text="proportional gain kP")
+    number_option(g, "--ki", POSITIVE, default=1.0, text="integral gain kI")
+    plant_options(g)
 
 
 def _add_lyapunov(p: argparse.ArgumentParser) -> None:
@@ -149,7 +87,7 @@ def _add_lyapunov(p: argparse.ArgumentParser) -> None:
         default="hong",
         help="Hong's V1, or V = F + W_r synthesised by linear programming (default hong)",
     )
-    _number(
+    number_option(
         g,
         "--synthesis-fresh",
         COUNT,
@@ -157,19 +95,13 @@ def _add_lyapunov(p: argparse.ArgumentParser) -> None:
         text="fresh samples that must show no violation of the synthesised V",
         metavar="N",
     )
-    _number(g, "--synthesis-bound", POSITIVE, default=1e3, text="bound on |theta_k|")
-
-
-def _sub(sub, name: str, common, text: str) -> argparse.ArgumentParser:
-    return sub.add_parser(
-        name, parents=[common], help=text, epilog=_epilog(name), formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    number_option(g, "--synthesis-bound", POSITIVE, default=1e3, text="bound on |theta_k|")
 
 
 def _add_check(sub, common) -> None:
-    check = _sub(sub, "check", common, "constants of Theorems 1-3 and Proposition 1 for one tuning")
+    check = subcommand(sub, "check", common, "constants of Theorems 1-3 and Proposition 1 for one tuning")
     _add_tuning(check)
-    _number(check, "--decay-fraction", OPEN_UNIT, default=0.5, text="d' = fraction * d (Theorem 2)")
+    number_option(check, "--decay-fraction", OPEN_UNIT, default=0.5, text="d' = fraction * d (Theorem 2)")
     check.add_argument(
         "--A",
         type=number("--A", POSITIVE),
@@ -179,14 +111,14 @@ def _add_check(sub, common) -> None:
         help=f"A of W = A V^(3/2) - z_r xi: {POSITIVE} (default: the A that maximises d; a plant's theorem may "
         "need an A near max(A_pos, A_dec), as `certify tune` chooses)",
     )
-    _number(check, "--samples", SAMPLES, default=200_000, text="points on the sphere of R^(r+1)", metavar="N")
-    _number(check, "--seed", SEED, default=0, text="seed of the sphere samples", metavar="N")
-    _number(check, "--reset-period", POSITIVE, default=1.0, text="h of Theorem 3 (resets at n h / lambda)")
+    number_option(check, "--samples", SAMPLES, default=200_000, text="points on the sphere of R^(r+1)", metavar="N")
+    number_option(check, "--seed", SEED, default=0, text="seed of the sphere samples", metavar="N")
+    number_option(check, "--reset-period", POSITIVE, default=1.0, text="h of Theorem 3 (resets at n h / lambda)")
     check.add_argument("--json", type=Path, metavar="FILE", help="write the result as JSON to this file")
     _add_lyapunov(check)
     rig = check.add_argument_group("rigorous stage (interval branch-and-bound over the whole sphere)")
     rig.add_argument("--no-rigorous", action="store_true", help="stop after sampling (every value stays 'sampled')")
-    _number(
+    number_option(
         rig,
         "--gap",
         OPEN_UNIT,
@@ -195,8 +127,8 @@ def _add_check(sub, common) -> None:
     )
     shown = "default {} at r <= 3, {} at r >= 4"
     seconds, boxes = shown.format(120, 600), shown.format(5_000_000, 200_000_000)
-    _number(rig, "--time-budget", POSITIVE, None, text="seconds per constant", metavar="SECONDS", shown=seconds)
-    _number(rig, "--max-boxes", COUNT, None, text="boxes per constant", metavar="N", shown=boxes)
+    number_option(rig, "--time-budget", POSITIVE, None, text="seconds per constant", metavar="SECONDS", shown=seconds)
+    number_option(rig, "--max-boxes", COUNT, None, text="boxes per constant", metavar="N", shown=boxes)
     rig.add_argument(
         "--claim",
         action="append",
@@ -221,11 +153,11 @@ def _add_check(sub, common) -> None:
         metavar="FILE",
         help="continue the run a --checkpoint FILE was written for (same tuning and options)",
     )
-    _add_dask(rig, "the boxes")
+    dask_option(rig, "the boxes")
 
 
 def _add_paper(sub, common) -> None:
-    p = _sub(sub, "paper", common, "the paper's example end to end (the default command)")
+    p = subcommand(sub, "paper", common, "the paper's example end to end (the default command)")
     p.add_argument(
         "--out",
         type=Path,
@@ -233,22 +165,30 @@ def _add_paper(sub, common) -> None:
         metavar="DIR",
         help="report folder: new, empty, or an earlier report (default ./hostcert-report)",
     )
-    _number(p, "--samples", SAMPLES, default=200_000, text="sphere samples per check", metavar="N")
-    _number(p, "--time-budget", POSITIVE, default=20.0, text="rigorous seconds per constant", metavar="SECONDS")
-    _number(p, "--tuning-budget", POSITIVE, default=240.0, text="seconds for the tuning search", metavar="SECONDS")
-    _number(p, "--horizon", POSITIVE, default=16.0, text="simulated seconds of the paper's runs", metavar="SECONDS")
-    _number(p, "--step", POSITIVE, default=1e-4, text="Euler step of the paper's runs, in seconds", metavar="SECONDS")
-    _number(p, "--batch", BATCH, default=24, text="Monte-Carlo initial conditions for the confirmation", metavar="N")
+    number_option(p, "--samples", SAMPLES, default=200_000, text="sphere samples per check", metavar="N")
+    number_option(p, "--time-budget", POSITIVE, default=20.0, text="rigorous seconds per constant", metavar="SECONDS")
+    number_option(
+        p, "--tuning-budget", POSITIVE, default=240.0, text="seconds for the tuning search", metavar="SECONDS"
+    )
+    number_option(
+        p, "--horizon", POSITIVE, default=16.0, text="simulated seconds of the paper's runs", metavar="SECONDS"
+    )
+    number_option(
+        p, "--step", POSITIVE, default=1e-4, text="Euler step of the paper's runs, in seconds", metavar="SECONDS"
+    )
+    number_option(
+        p, "--batch", BATCH, default=24, text="Monte-Carlo initial conditions for the confirmation", metavar="N"
+    )
     p.add_argument(
         "--strict",
         action="store_true",
         help="exit 2 when a statement of the paper is refuted or uncertified (default: 0 once the report is written)",
     )
-    _add_dask(p, "the rigorous checks' boxes and the Monte-Carlo starts")
+    dask_option(p, "the rigorous checks' boxes and the Monte-Carlo starts")
 
 
 def _add_tune(sub, common) -> None:
-    tune = _sub(sub, "tune", common, "an admissible tuning for the plant: the strongest theorem, certified")
+    tune = subcommand(sub, "tune", common, "an admissible tuning for the plant: the strongest theorem, certified")
     tune.description = (
         "Searches l, kP, kI, the decay fraction d'/d and lambda (differential evolution over log-gains on\n"
         "sampled checks) for Theorem 3 if it can hold, otherwise Proposition 1, otherwise Theorem 2, then\n"
@@ -256,9 +196,11 @@ def _add_tune(sub, common) -> None:
         "returned. The report says why the stronger theorems fail, with the best margins the search found."
     )
     tg = tune.add_argument_group("order, controller and plant (defaults: the paper's plant)")
-    _number(tg, "--order", ORDER, default=None, text="order r of the chain of integrators", metavar="R", required=True)
+    number_option(
+        tg, "--order", ORDER, default=None, text="order r of the chain of integrators", metavar="R", required=True
+    )
     tg.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
-    _add_plant(tg)
+    plant_options(tg)
     sg = tune.add_argument_group("what to minimise")
     sg.add_argument(
         "--objective",
@@ -278,37 +220,7 @@ def _add_tune(sub, common) -> None:
         default="both",
         help="Lyapunov families compared: Hong's V1, a synthesised V1 for the best gains, or both (default both)",
     )
-    g = tune.add_argument_group("search and proof budget")
-    _number(
-        g, "--time-budget", POSITIVE, default=300.0, text="seconds for the whole search and proofs", metavar="SECONDS"
-    )
-    _gains(g, "--start", "starting gains of the search", "default 1,...,1")
-    _number(g, "--max-gain", POSITIVE, default=1e9, text="largest gain searched, at least every gain of --start")
-    _number(
-        g,
-        "--ki-max",
-        Domain(1e-3, low_open=True),
-        default=1e4,
-        text="largest kI searched (lambda0 falls about as 1/kI)",
-        dest="kI_max",
-    )
-    _number(
-        g, "--spread", ABOVE_ONE, default=10.0, text="each l_k (k >= 2) is searched within this factor of the start's"
-    )
-    _number(g, "--samples", SAMPLES, default=4_000, text="sphere samples per candidate of the search", metavar="N")
-    _number(
-        g, "--final-samples", SAMPLES, default=50_000, text="sphere samples of the check before a proof", metavar="N"
-    )
-    _number(g, "--generations", COUNT, default=12, text="generations of differential evolution", metavar="N")
-    _number(g, "--population", POPULATION, default=5, text="candidates per generation and search variable", metavar="N")
-    _number(
-        g, "--proofs", COUNT, default=3, text="candidates the rigorous stage tries per theorem, best first", metavar="N"
-    )
-    _number(
-        g, "--proof-seconds", POSITIVE, default=20.0, text="rigorous budget per certified constant", metavar="SECONDS"
-    )
-    _number(g, "--workers", COUNT, default=2, text="processes evaluating candidates and boxes", metavar="N")
-    _number(g, "--seed", SEED, default=0, text="seed of the search and of the sphere samples", metavar="N")
+    _add_tune_budget(tune.add_argument_group("search and proof budget"))
     tune.add_argument("--no-rigorous", action="store_true", help="return the sampled result only (not certified)")
     tune.add_argument(
         "--confirm",
@@ -324,7 +236,7 @@ def _add_tune(sub, common) -> None:
         help="write a report of the tuning (JSON, Markdown, HTML, the search's trade-off figure) into this folder: "
         "new, empty, or an earlier report",
     )
-    _number(
+    number_option(
         tune,
         "--synthesis-fresh",
         COUNT,
@@ -332,30 +244,69 @@ def _add_tune(sub, common) -> None:
         text="fresh samples that must show no violation of a synthesised V",
         metavar="N",
     )
-    _number(tune, "--synthesis-bound", POSITIVE, default=1e3, text="bound on |theta_k|")
-    _add_dask(tune, "the search's candidates and the boxes of the rigorous proofs")
+    number_option(tune, "--synthesis-bound", POSITIVE, default=1e3, text="bound on |theta_k|")
+    dask_option(tune, "the search's candidates and the boxes of the rigorous proofs")
+
+
+def _add_tune_budget(g) -> None:
+    number_option(
+        g, "--time-budget", POSITIVE, default=300.0, text="seconds for the whole search and proofs", metavar="SECONDS"
+    )
+    gains_option(g, "--start", "starting gains of the search", "default 1,...,1")
+    number_option(g, "--max-gain", POSITIVE, default=1e9, text="largest gain searched, at least every gain of --start")
+    number_option(
+        g,
+        "--ki-max",
+        Domain(1e-3, low_open=True),
+        default=1e4,
+        text="largest kI searched (lambda0 falls about as 1/kI)",
+        dest="kI_max",
+    )
+    number_option(
+        g, "--spread", ABOVE_ONE, default=10.0, text="each l_k (k >= 2) is searched within this factor of the start's"
+    )
+    number_option(
+        g, "--samples", SAMPLES, default=4_000, text="sphere samples per candidate of the search", metavar="N"
+    )
+    number_option(
+        g, "--final-samples", SAMPLES, default=50_000, text="sphere samples of the check before a proof", metavar="N"
+    )
+    number_option(g, "--generations", COUNT, default=12, text="generations of differential evolution", metavar="N")
+    number_option(
+        g, "--population", POPULATION, default=5, text="candidates per generation and search variable", metavar="N"
+    )
+    number_option(
+        g, "--proofs", COUNT, default=3, text="candidates the rigorous stage tries per theorem, best first", metavar="N"
+    )
+    number_option(
+        g, "--proof-seconds", POSITIVE, default=20.0, text="rigorous budget per certified constant", metavar="SECONDS"
+    )
+    number_option(g, "--workers", COUNT, default=2, text="processes evaluating candidates and boxes", metavar="N")
+    number_option(g, "--seed", SEED, default=0, text="seed of the search and of the sphere samples", metavar="N")
 
 
 def _add_simulate(sub, common) -> None:
-    sim = _sub(sub, "simulate", common, "closed-loop simulations of the paper's loops")
+    sim = subcommand(sub, "simulate", common, "closed-loop simulations of the paper's loops")
     sim.add_argument("--scenario", choices=list(SCENARIOS), default="paper")
     sim.description = (
         "The loops run the paper's perturbations phi = sin t and gamma = 3 + sin(t/2)/2,\n"
         "so the plant options accept only the paper's bounds (their defaults)."
     )
     sg = sim.add_argument_group("tuning and plant (defaults: the paper's)")
-    _number(sg, "--order", ORDER, default=4, text="order r of the chain of integrators", metavar="R")
+    number_option(sg, "--order", ORDER, default=4, text="order r of the chain of integrators", metavar="R")
     sg.add_argument("--controller", choices=list(CONTROLLERS), default="hong")
-    _gains(sg, "--gains", "the gains l_1,...,l_r", "default the paper's 1,1,4,8, for --order 4 only")
-    _number(sg, "--kp", PROPORTIONAL_GAIN, default=1.0, text="proportional gain kP")
-    _number(sg, "--ki", POSITIVE, default=1.0, text="integral gain kI")
-    _add_plant(sg)
-    _number(sim, "--lambda", POSITIVE, default=1.0, text="time scale lambda", dest="time_scale")
-    _number(sim, "--step", POSITIVE, default=1e-4, text="Euler step h in original time, in seconds", metavar="SECONDS")
-    _number(sim, "--horizon", POSITIVE, default=20.0, text="simulated seconds", metavar="SECONDS")
-    _number(sim, "--batch", BATCH, default=0, text="Monte-Carlo initial conditions on spheres", metavar="N")
-    _number(sim, "--seed", SEED, default=0, text="seed of the Monte-Carlo initial conditions", metavar="N")
-    _number(sim, "--tolerance", POSITIVE, default=1e-3, text="settling tolerance on max |z_i|")
+    gains_option(sg, "--gains", "the gains l_1,...,l_r", "default the paper's 1,1,4,8, for --order 4 only")
+    number_option(sg, "--kp", PROPORTIONAL_GAIN, default=1.0, text="proportional gain kP")
+    number_option(sg, "--ki", POSITIVE, default=1.0, text="integral gain kI")
+    plant_options(sg)
+    number_option(sim, "--lambda", POSITIVE, default=1.0, text="time scale lambda", dest="time_scale")
+    number_option(
+        sim, "--step", POSITIVE, default=1e-4, text="Euler step h in original time, in seconds", metavar="SECONDS"
+    )
+    number_option(sim, "--horizon", POSITIVE, default=20.0, text="simulated seconds", metavar="SECONDS")
+    number_option(sim, "--batch", BATCH, default=0, text="Monte-Carlo initial conditions on spheres", metavar="N")
+    number_option(sim, "--seed", SEED, default=0, text="seed of the Monte-Carlo initial conditions", metavar="N")
+    number_option(sim, "--tolerance", POSITIVE, default=1e-3, text="settling tolerance on max |z_i|")
     sim.add_argument(
         "--z0",
         type=number_list("--z0", "z", REAL),
@@ -371,7 +322,7 @@ def _add_simulate(sub, common) -> None:
     sim.add_argument(
         "--out", type=Path, metavar="DIR", help="folder for the paper's run data and figures (scenario paper)"
     )
-    _add_dask(sim, "chunks of the Monte-Carlo starts (--batch)")
+    dask_option(sim, "chunks of the Monte-Carlo starts (--batch)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -393,7 +344,7 @@ def build_parser() -> argparse.ArgumentParser:
     verbosity.add_argument("--verbose", action="store_true", help="also print progress of every stage")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
     _add_check(sub, common)
-    recheck = _sub(sub, "recheck", common, "re-evaluate every box of a certificate file independently")
+    recheck = subcommand(sub, "recheck", common, "re-evaluate every box of a certificate file independently")
     recheck.add_argument("certificate", type=Path, help="a file written by `certify check --certificate`")
     _add_paper(sub, common)
     _add_tune(sub, common)

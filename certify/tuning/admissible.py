@@ -223,46 +223,38 @@ def admissible_tuning(
     space = SearchSpace(template, ranges, kI_range=(SearchSpace.kI_range[0], options.kI_max))
     local = options.engine is None and (options.workers or 2) > 1
     pool = LocalPool(options.workers or 2) if local else None
-    runs, evaluations = {}, []
     try:
         mapper = options.engine.map if options.engine is not None else pool.map if pool else serial_map
-        common = dict(
-            executor_map=mapper,
-            seed=options.seed,
-            population=options.population,
-            start=template,
-            progress=options.progress,
-        )
-        budget = options.seconds * (0.5 if options.rigorous else 0.9)
-        first = search(
-            space,
-            "theorem3",
-            options.objective,
-            generations=max(2, options.generations // 3),
-            deadline=clock + budget / 3,
-            **common,
-        )
-        evaluations += first.evaluations
-        target = _target(evaluations, plant)
-        runs = {"theorem3": first}
-        if time.perf_counter() < clock + budget:  # else the first run's candidates are all there is
-            best = min(evaluations, key=lambda e: score(e, target, options.objective)).candidate
-            second = search(
-                space,
-                target,
-                options.objective,
-                generations=options.generations,
-                deadline=clock + budget,
-                **{**common, "start": best},
-            )
-            evaluations += second.evaluations
-            runs[target if target != "theorem3" else "theorem3 (objective)"] = second
+        runs, evaluations, target = _search_runs(space, template, options, mapper, plant=plant, clock=clock)
         if family == "hong" and "synthesised" in options.families:
             evaluations += _synthesised(evaluations, target, options, mapper)
     finally:
         if pool is not None:
             pool.close()
     return _certify(evaluations, runs, levels, plant=plant, options=options, clock=clock)
+
+
+def _search_runs(space, template, options: TuningOptions, mapper, *, plant, clock) -> tuple[dict, list, str]:
+    """The run for Theorem 3, then the run for the target it finds (the module docstring's steps 2-3):
+    ``(runs by name, every evaluation, the target)``."""
+    common = dict(
+        executor_map=mapper, seed=options.seed, population=options.population, start=template, progress=options.progress
+    )
+    budget = options.seconds * (0.5 if options.rigorous else 0.9)
+    generations = max(2, options.generations // 3)
+    first = search(space, "theorem3", options.objective, generations=generations, deadline=clock + budget / 3, **common)
+    evaluations = list(first.evaluations)
+    target = _target(evaluations, plant)
+    runs = {"theorem3": first}
+    if time.perf_counter() < clock + budget:  # else the first run's candidates are all there is
+        best = min(evaluations, key=lambda e: score(e, target, options.objective)).candidate
+        common["start"] = best
+        second = search(
+            space, target, options.objective, generations=options.generations, deadline=clock + budget, **common
+        )
+        evaluations += second.evaluations
+        runs[target if target != "theorem3" else "theorem3 (objective)"] = second
+    return runs, evaluations, target
 
 
 def _synthesised(evaluations, target: str, options: TuningOptions, mapper) -> list[Evaluation]:
