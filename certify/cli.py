@@ -302,17 +302,20 @@ def _confirm(tuning, args) -> dict:
     """Simulate the tuning's loop on the actual perturbed plant (docs/theory.md §8) and print the outcome."""
     from certify.simulation.tuned import confirm_tuning
 
+    from .cli_confirm import confirmation_line
+
     c = tuning.certified
     z0 = None if args.z0 is None else tuple(args.z0)
     kw = dict(initial_state=z0, seed=args.seed, workers=args.workers)
     out = confirm_tuning(c.result, c.theorem, c.lambda0, tuning.plant, **kw)
-    print(
-        f"simulated on the perturbed plant: {out['converged_count']}/{out['trajectories']} trajectories converged, "
-        f"inside the envelope: {'yes' if out['envelope_ok'] else 'no'}, settled before the bound: "
-        f"{'yes' if out['settling_ok'] else 'no'}, max |u| = {_num(out['max_abs_u'])} (simulated up to "
-        f"{_num(out['horizon'])} s, step {_num(out['h'])} s)"
-    )
+    print(confirmation_line(out))
     return out
+
+
+def _run_confirm(args) -> int:
+    from .cli_confirm import run_confirm
+
+    return run_confirm(args)
 
 
 def _run_simulate(args) -> int:
@@ -457,6 +460,7 @@ def main(argv=None) -> int:
             return exc.code if isinstance(exc.code, int) else EXIT_OK
         check_arguments(args)
         run = dict(check=_run_check, recheck=_run_recheck, tune=_run_tune, simulate=_run_simulate, paper=_run_paper)
+        run["confirm"] = _run_confirm
         return run[args.command](args)
     except (UsageError, InvalidParameterError, EngineError) as exc:
         return _error(str(exc))

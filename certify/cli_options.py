@@ -18,6 +18,7 @@ EXIT_CODES = MappingProxyType(
         "  2  a claim is refuted or could not be certified",
         "tune": "0  a tuning was found and its certificate proved\n  2  none found, or its certificate is not proved",
         "simulate": "0  every simulated loop converged\n  2  a loop did not converge",
+        "confirm": "0  every trajectory converged inside the envelope and before its bound\n  2  one did not",
         "recheck": "0  every stored box proves its claim\n  2  the certificate does not check",
         "paper": "0  the report was written (the verdicts are its content)\n"
         "  2  with --strict: a statement of the paper is refuted or uncertified",

@@ -37,7 +37,7 @@ from .cli_options import dask_option, gains_option, number_option, plant_options
 
 __all__ = ["COMMANDS", "UsageError", "build_parser", "value_options", "prepare", "apply_config"]
 
-COMMANDS = ("check", "recheck", "paper", "tune", "simulate")
+COMMANDS = ("check", "recheck", "paper", "tune", "simulate", "confirm")
 TUNING_OBJECTIVES = ("lambda0", "settling", "control")
 SCENARIOS = ("pure", "host", "theorem2", "theorem3", "prop1", "paper")
 
@@ -325,6 +325,31 @@ def _add_simulate(sub, common) -> None:
     dask_option(sim, "chunks of the Monte-Carlo starts (--batch)")
 
 
+def _add_confirm(sub, common) -> None:
+    c = subcommand(sub, "confirm", common, "simulate a saved tuning on the actual perturbed plant")
+    c.description = (
+        "Simulates the loop a saved tuning certifies (gamma(t) sweeping [gamma_m, gamma_M] at |gamma'| = gammabar,\n"
+        "phi(t) at its bounds; Monte-Carlo over initial states and perturbation phases): every trajectory must\n"
+        "converge, stay inside the certified envelope and settle before its bound (docs/theory.md §8)."
+    )
+    c.add_argument(
+        "tuning", type=Path, help="a file of `certify tune --json`, `tune --out`'s report.json, or `check --json`"
+    )
+    c.add_argument("--theorem", choices=["theorem2", "theorem3", "prop1"], help="for a check: the theorem's loop")
+    c.add_argument(
+        "--z0",
+        type=number_list("--z0", "z", REAL),
+        metavar="Z1,...,ZR",
+        help="an initial state among the simulated ones: r comma-separated finite numbers",
+    )
+    number_option(c, "--phases", COUNT, default=4, text="perturbation phase pairs", metavar="N")
+    number_option(c, "--per-radius", COUNT, default=8, text="initial states on each of 3 spheres", metavar="N")
+    number_option(c, "--horizon", POSITIVE, default=20.0, text="longest simulated time", metavar="SECONDS")
+    number_option(c, "--seed", SEED, default=0, text="seed of the initial states and phases", metavar="N")
+    number_option(c, "--workers", COUNT, default=2, text="processes simulating the phases", metavar="N")
+    c.add_argument("--json", type=Path, metavar="FILE", help="write the confirmation to this file")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="certify",
@@ -349,6 +374,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_paper(sub, common)
     _add_tune(sub, common)
     _add_simulate(sub, common)
+    _add_confirm(sub, common)
     return parser
 
 

@@ -274,6 +274,31 @@ def test_tune_writes_a_report_folder_and_never_a_folder_it_did_not_write(tuned, 
     assert "--out" in capsys.readouterr().err and [p.name for p in foreign.iterdir()] == ["notes.md"]
 
 
+def test_a_saved_tuning_is_confirmed_later_as_the_tune_would_have(tuned, tmp_path, capsys):
+    import json
+
+    from certify.cli import main
+    from reports.output import write_json
+
+    c = tuned.certified
+    saved = tmp_path / "t.json"
+    write_json(saved, dict(format=1, **tuning_to_dict(tuned)), "--json")
+    report = tmp_path / "report.json"  # as `tune --out` writes it
+    write_json(report, dict(format=1, kind="tuning", tuning=tuning_to_dict(tuned)), "--json")
+    small = dict(per_radius=1, phases=1, workers=1, horizon=200.0)
+    direct = confirm_tuning(c.result, c.theorem, c.lambda0, PAPER_PLANT, **small)
+    for path in (saved, report):
+        out = tmp_path / f"confirmed-{path.stem}.json"
+        argv = ["confirm", str(path), "--phases", "1", "--per-radius", "1", "--workers", "1", "--horizon", "200"]
+        assert main([*argv, "--json", str(out)]) == 0
+        confirmation = json.loads(out.read_text())["confirmation"]
+        assert confirmation["h"] == direct["h"] and confirmation["horizons"] == direct["horizons"]
+        assert confirmation["converged_count"] == direct["converged_count"] == direct["trajectories"]
+    capsys.readouterr()
+    assert main(["confirm", str(saved), "--theorem", "theorem2"]) == 1
+    assert "is for prop1, not theorem2" in capsys.readouterr().err
+
+
 def test_the_search_keeps_kI_within_its_limit():
     options = TuningOptions(seconds=30, rigorous=False, workers=1, kI_max=0.5, **SMALL)
     t = admissible_tuning(2, "hong", PAPER_PLANT, options)

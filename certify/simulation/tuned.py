@@ -18,6 +18,8 @@ not converged: the confirmation never passes on a trajectory it did not see sett
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from certify.core.conditions import settling_time_bound
@@ -33,7 +35,7 @@ from controllers import Weights
 from controllers.host import HostGains
 from controllers.plants import PlantBounds, Scenario
 
-__all__ = ["LOOP_OF", "confirm_tuning", "loop_rate", "perturbation_scenario"]
+__all__ = ["LOOP_OF", "TunedLoop", "confirm_loop", "confirm_tuning", "loop_rate", "perturbation_scenario"]
 
 LOOP_OF = {"theorem2": "theorem2", "theorem3": "theorem3", "prop1": "prop1"}
 BEYOND = 1.2  # the simulated horizon past the largest certified settling bound of the starts
@@ -57,10 +59,34 @@ def perturbation_scenario(plant: PlantBounds, theta_gamma: float, theta_phi: flo
     return Scenario(name=f"phases ({theta_gamma:.3g}, {theta_phi:.3g})", phi=phi, gamma=gamma, bounds=plant)
 
 
-def confirm_tuning(
-    result: CheckResult,
-    theorem: str,
-    time_scale: float,
+@dataclass(frozen=True)
+class TunedLoop:
+    """What a confirmation simulates: the loop of ``theorem`` with ``controller`` (and its ``V1``), ``gains``,
+    the certificate's ``A`` and decay ``d'``, at the scale ``time_scale``."""
+
+    theorem: str
+    controller: object
+    gains: HostGains
+    A: float
+    d_prime: float
+    time_scale: float
+
+    @classmethod
+    def of_result(cls, result: CheckResult, theorem: str, time_scale: float) -> TunedLoop:
+        gains = HostGains(result.input["kP"], result.input["kI"])
+        d_prime = getattr(result, theorem).decay
+        return cls(
+            theorem, lyapunov_controller(result), gains, A=result.theorem1.A, d_prime=d_prime, time_scale=time_scale
+        )
+
+
+def confirm_tuning(result: CheckResult, theorem: str, time_scale: float, plant: PlantBounds, **options) -> dict:
+    """:func:`confirm_loop` for the tuning of ``result``, ``theorem``'s loop at scale ``time_scale``."""
+    return confirm_loop(TunedLoop.of_result(result, theorem, time_scale), plant, **options)
+
+
+def confirm_loop(
+    tuned: TunedLoop,
     plant: PlantBounds,
     *,
     initial_state=None,
@@ -73,7 +99,7 @@ def confirm_tuning(
     seed: int = 0,
     workers: int = 2,
 ) -> dict:
-    """Simulate the loop of ``theorem`` with the tuning of ``result`` at scale ``time_scale`` on ``plant``.
+    """Simulate ``tuned`` on ``plant`` (the module docstring).
 
     ``phases``: phase pairs drawn with ``seed``; ``steps_per_unit``: Euler steps per unit of scaled time at the
     loop's fastest rate (``h = 1 / (steps_per_unit lambda R)``, ``R`` of :func:`loop_rate`: a large ``kI`` needs
@@ -82,9 +108,8 @@ def confirm_tuning(
     starts' largest settling bound: the module docstring). **Returns:** a JSON-ready summary
     (counts, worst margins, the horizons simulated).
     """
-    controller = lyapunov_controller(result)
-    gains = HostGains(result.input["kP"], result.input["kI"])
-    A, d_prime = result.theorem1.A, getattr(result, theorem).decay
+    theorem, controller, gains, time_scale = tuned.theorem, tuned.controller, tuned.gains, tuned.time_scale
+    A, d_prime = tuned.A, tuned.d_prime
     r = controller.r
     z0 = sphere_initial_conditions(r, radii, per_radius, seed)
     if initial_state is not None:

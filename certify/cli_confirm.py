@@ -1,0 +1,118 @@
+"""``certify confirm FILE``: simulate a saved tuning on the actual perturbed plant (docs/theory.md §8).
+
+A tuning takes minutes to hours to prove (r = 4: half an hour per candidate); its confirmation by simulation
+can then run later, elsewhere, or with more trajectories, from what ``certify tune --json`` (or the
+``report.json`` of ``certify tune --out``) saved: the gains, the synthesised ``V1``'s coefficients, ``A``,
+``d'`` and ``lambda0``. A ``certify check --json`` file is accepted too, for one of its theorems.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from certify.simulation.tuned import TunedLoop, confirm_loop
+from controllers import make_controller
+from controllers.host import HostGains
+from controllers.plants import PlantBounds
+from controllers.validation import InvalidParameterError
+from reports.output import GENERATOR, check_file, write_json
+
+__all__ = ["confirmation_line", "saved_loop", "run_confirm"]
+
+_STRONGEST_FIRST = ("prop1", "theorem3", "theorem2")
+
+
+def _number(value) -> str:
+    return "-" if value is None else f"{value:.6g}"
+
+
+def confirmation_line(out: dict) -> str:
+    """One line: what the confirmation simulated and found."""
+    return (
+        f"simulated on the perturbed plant: {out['converged_count']}/{out['trajectories']} trajectories converged, "
+        f"inside the envelope: {'yes' if out['envelope_ok'] else 'no'}, settled before the bound: "
+        f"{'yes' if out['settling_ok'] else 'no'}, max |u| = {_number(out['max_abs_u'])} (simulated up to "
+        f"{_number(out['horizon'])} s, step {_number(out['h'])} s)"
+    )
+
+
+def _read(path: Path) -> dict:
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise InvalidParameterError(f"`{path}`: not a readable JSON file ({exc})") from None
+    if not isinstance(data, dict) or not str(data.get("generator", "")).startswith(GENERATOR):
+        raise InvalidParameterError(f"`{path}`: not a file written by {GENERATOR}")
+    return data["tuning"] if data.get("kind") == "tuning" and isinstance(data.get("tuning"), dict) else data
+
+
+def _pick(data: dict, path: Path, theorem: str | None) -> tuple[dict, str, float | None, str]:
+    """``(the check, the theorem, its lambda0, lambda0's status)`` of a saved tuning or check."""
+    if "found" in data:  # a tuning
+        if not data["found"]:
+            raise InvalidParameterError(f"`{path}`: holds no tuning ({data.get('message', 'none found')})")
+        if theorem is not None and theorem != data["theorem"]:
+            raise InvalidParameterError(f"`--theorem`: the tuning in `{path}` is for {data['theorem']}, not {theorem}")
+        return data["certificate"], data["theorem"], data["lambda0"], data["status"]
+    if "input" in data and "theorem1" in data:  # a check
+        with_scale = [t for t in _STRONGEST_FIRST if (data.get(t) or {}).get("lambda0") is not None]
+        certified = [t for t in with_scale if data[t].get("status") == "certified"]
+        theorem = theorem or next(iter(certified or with_scale), None)
+        if theorem is None or (data.get(theorem) or {}).get("lambda0") is None:
+            raise InvalidParameterError(f"`{path}`: no theorem of this check has a lambda0 to simulate at")
+        return data, theorem, data[theorem]["lambda0"], data[theorem].get("status", "")
+    raise InvalidParameterError(
+        f"`{path}`: neither a tuning (`certify tune --json`) nor a check (`certify check --json`)"
+    )
+
+
+def saved_loop(path: Path, theorem: str | None = None) -> tuple[TunedLoop, PlantBounds, str]:
+    """The loop a saved tuning (or check) certifies, its plant, and what was read (for the user)."""
+    data = _read(path)
+    check, theorem, time_scale, status = _pick(data, path, theorem)
+    try:
+        inp = check["input"]
+        controller = make_controller(inp["controller"], inp["order"], inp["gains"])
+        if inp.get("lyapunov", "hong") == "synthesised":
+            from controllers.synthesised import Synthesised
+
+            controller = Synthesised.from_spec(controller, check["synthesis"])
+        gains = HostGains(inp["kP"], inp["kI"])
+        A, d_prime = check["theorem1"]["A"], check[theorem]["decay"]
+        plant = PlantBounds(**inp["plant"])
+    except (KeyError, TypeError) as exc:
+        raise InvalidParameterError(f"`{path}`: incomplete ({type(exc).__name__}: {exc})") from None
+    if A is None or d_prime is None:
+        raise InvalidParameterError(f"`{path}`: {theorem} has no certificate (A, d') to simulate against")
+    loop = TunedLoop(theorem, controller, gains, A=float(A), d_prime=float(d_prime), time_scale=float(time_scale))
+    text = (
+        f"{theorem}'s loop, {inp['controller']} r = {inp['order']}, l = {tuple(inp['gains'])}, kP = {inp['kP']:g}, "
+        f"kI = {inp['kI']:g}, {inp.get('lyapunov', 'hong')} V1, A = {A:.6g}, d' = {d_prime:.6g}, "
+        f"lambda = {time_scale:.6g} ({status})"
+    )
+    return loop, plant, text
+
+
+def run_confirm(args) -> int:
+    """The ``confirm`` command: 0 when every trajectory converged inside the envelope and before its bound."""
+    check_file(args.json, "--json")
+    loop, plant, text = saved_loop(args.tuning, args.theorem)
+    if args.z0 is not None and len(args.z0) != loop.controller.r:
+        raise InvalidParameterError(f"`--z0` must have r = {loop.controller.r} numbers, got {len(args.z0)}")
+    if not args.quiet:
+        print(f"confirming {text}")
+    out = confirm_loop(
+        loop,
+        plant,
+        initial_state=None if args.z0 is None else tuple(args.z0),
+        per_radius=args.per_radius,
+        phases=args.phases,
+        horizon=args.horizon,
+        seed=args.seed,
+        workers=args.workers,
+    )
+    print(confirmation_line(out))
+    if args.json is not None:
+        write_json(args.json, dict(format=1, kind="confirmation", source=str(args.tuning), confirmation=out), "--json")
+    return 0 if out["converged"] and out["envelope_ok"] and out["settling_ok"] else 2

@@ -1,0 +1,73 @@
+"""`certify confirm FILE`: a saved tuning (or check) is simulated exactly as the run that wrote it would have."""
+
+import json
+
+import pytest
+
+from certify.cli import main
+from certify.sampled.stage import CheckOptions, check_tuning
+from certify.simulation.tuned import confirm_tuning
+from certify.synthesis.options import SynthesisOptions
+from controllers.plants import PAPER_PLANT
+from reports.output import write_json
+
+SMALL = ["--phases", "1", "--per-radius", "1", "--workers", "1", "--horizon", "200"]
+SIMULATED = dict(per_radius=1, phases=1, workers=1, horizon=200.0)
+
+
+@pytest.fixture(scope="module")
+def synthesised_check(tmp_path_factory):
+    """A sampled check at r = 2 with a synthesised V1, saved as `certify check --json` saves it."""
+    synthesis = SynthesisOptions(samples=2_000, positivity_samples=1_000, batch=5_000, fresh=20_000, rounds=4)
+    result = check_tuning(
+        2,
+        "hong",
+        (1.0, 2.0),
+        kP=1.5,
+        kI=1.0,
+        plant=PAPER_PLANT,
+        options=CheckOptions(samples=4_000, decay_fraction=0.2),
+        lyapunov="synthesised",
+        synthesis=synthesis,
+    )
+    path = tmp_path_factory.mktemp("check") / "check.json"
+    write_json(path, result.to_dict(), "--json")
+    return result, path
+
+
+def test_a_saved_check_is_confirmed_as_the_result_in_memory_is(synthesised_check, tmp_path, capsys):
+    result, path = synthesised_check
+    assert result.input["lyapunov"] == "synthesised" and result.theorem2.lambda0 is not None
+    out = tmp_path / "confirmation.json"
+    code = main(["confirm", str(path), "--theorem", "theorem2", "--json", str(out), *SMALL])
+    saved = json.loads(out.read_text())["confirmation"]
+    direct = confirm_tuning(result, "theorem2", result.theorem2.lambda0, PAPER_PLANT, **SIMULATED)
+    assert code == (0 if direct["converged"] and direct["envelope_ok"] and direct["settling_ok"] else 2)
+    for key in ("h", "rate", "horizons", "converged_count", "max_abs_u", "max_settling_time"):
+        assert saved[key] == pytest.approx(direct[key], rel=1e-12), key
+    assert "synthesised V1" in capsys.readouterr().out
+
+
+def test_a_check_is_confirmed_for_its_strongest_theorem_with_a_time_scale(synthesised_check, capsys):
+    result, path = synthesised_check
+    main(["confirm", str(path), *SMALL, "--horizon", "0.01"])
+    expected = next(t for t in ("prop1", "theorem3", "theorem2") if getattr(result, t).lambda0 is not None)
+    assert f"confirming {expected}'s loop" in capsys.readouterr().out
+
+
+def test_what_is_not_a_saved_tuning_is_refused_naming_the_file(synthesised_check, tmp_path, capsys):
+    _, path = synthesised_check
+    foreign = tmp_path / "foreign.json"
+    foreign.write_text(json.dumps({"found": True}))
+    none_found = tmp_path / "none.json"
+    write_json(none_found, dict(format=1, found=False, message="no candidate satisfies a theorem"), "--json")
+    cases = [
+        ([str(foreign)], "not a file written by hostcert"),
+        ([str(tmp_path / "missing.json")], "not a readable JSON file"),
+        ([str(none_found)], "holds no tuning (no candidate satisfies a theorem)"),
+        ([str(path), "--z0", "1,2,3"], "`--z0` must have r = 2 numbers"),
+    ]
+    for argv, message in cases:
+        capsys.readouterr()
+        assert main(["confirm", *argv, *SMALL]) == 1
+        assert message in capsys.readouterr().err
