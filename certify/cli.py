@@ -446,7 +446,7 @@ def main(argv=None) -> int:
     """Run ``certify`` with ``argv`` (default ``sys.argv[1:]``) and return its exit code: 1 for bad input
     (one line on stderr naming the option or file, nothing written) or an internal error, else the
     command's own 0 or 2 (see each command's ``--help``). Never a traceback."""
-    from certify.core.workers import exit_on_signals
+    from certify.core.workers import Stopped, exit_on_signals
 
     exit_on_signals()  # SIGTERM, SIGHUP: stop the workers and clean up, as for Ctrl-C
     parser = build_parser()
@@ -467,6 +467,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         _error("interrupted")
         return 130
+    except Stopped as exc:
+        _error(f"stopped by {exc.signal}: unfinished outputs were not written (a --checkpoint keeps the proofs')")
+        return exc.code
     except Exception as exc:  # a defect of the tool: still one line
         return _error(f"internal error: {type(exc).__name__}: {exc}")
 

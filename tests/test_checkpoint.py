@@ -119,7 +119,9 @@ def test_a_killed_check_resumes_to_the_same_certified_constants(tmp_path):
     time.sleep(2.0)
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=60)
-    assert proc.returncode != 0 and "Traceback" not in proc.stderr.read()
+    err = proc.stderr.read()
+    assert proc.returncode == 128 + signal.SIGTERM and "Traceback" not in err
+    assert "certify: error: stopped by SIGTERM" in err
     assert ck.exists()
     out = tmp_path / "resumed.json"
     assert main([*LONG_CHECK, "--resume", str(ck), "--checkpoint", str(ck), "--json", str(out)]) in (0, 2)

@@ -31,7 +31,7 @@ from typing import Protocol
 
 from controllers.validation import InvalidParameterError
 
-__all__ = ["Engine", "LocalPool", "WorkerLost", "exit_on_signals", "fork_map", "serial_map"]
+__all__ = ["Engine", "LocalPool", "Stopped", "WorkerLost", "exit_on_signals", "fork_map", "serial_map"]
 
 _PR_SET_PDEATHSIG = 1
 
@@ -238,12 +238,21 @@ def fork_map(task: Callable[[int], object], count: int, workers: int, done: Call
     return results
 
 
+class Stopped(SystemExit):
+    """The run was stopped by a signal (``SIGTERM``, ``SIGHUP``): exit code ``128 + signum``."""
+
+    def __init__(self, signum: int):
+        super().__init__(128 + signum)
+        self.signal = signal.Signals(signum).name
+
+
 def exit_on_signals() -> None:
-    """Turn ``SIGTERM`` and ``SIGHUP`` into ``SystemExit`` in this (main) process, so that ``finally`` blocks and
-    context managers run: worker pools stop, checkpoints are written, partial outputs are removed."""
+    """Turn ``SIGTERM`` and ``SIGHUP`` into :class:`Stopped` (a ``SystemExit``) in this (main) process, so that
+    ``finally`` blocks and context managers run: worker pools stop, checkpoints are written, partial outputs are
+    removed."""
 
     def handler(signum, frame):
-        raise SystemExit(128 + signum)
+        raise Stopped(signum)
 
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, handler)
