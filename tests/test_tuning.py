@@ -299,6 +299,20 @@ def test_a_saved_tuning_is_confirmed_later_as_the_tune_would_have(tuned, tmp_pat
     assert "is for prop1, not theorem2" in capsys.readouterr().err
 
 
+def test_a_start_given_for_the_synthesised_family_alone_is_the_searchs_centre():
+    """Hong's levels would raise l_2 = 1.2 (to about 1.6 at r = 2): they are conditions on Hong's V1, not on
+    the synthesised family's, so the start is kept as given."""
+    start = (1.0, 1.2)
+    small = dict(SMALL, families=("synthesised",), generations=1, population=2, samples=600)
+    options = TuningOptions(seconds=10, rigorous=False, workers=1, start=start, spread=1.5, **small)
+    t = admissible_tuning(2, "hong", PAPER_PLANT, options)
+    assert t.levels == () and any(e.candidate.gains == start for e in t.evaluations)
+    assert all(0.8 - 1e-12 <= e.candidate.gains[1] <= 1.8 + 1e-12 for e in t.evaluations)
+    assert all(e.candidate.lyapunov == "synthesised" for e in t.evaluations)
+    hong = admissible_tuning(2, "hong", PAPER_PLANT, replace(options, families=("hong",), seconds=3))
+    assert hong.levels and hong.levels[0][1] > 1.2  # what the levels do to the same start
+
+
 def test_the_search_keeps_kI_within_its_limit():
     options = TuningOptions(seconds=30, rigorous=False, workers=1, kI_max=0.5, **SMALL)
     t = admissible_tuning(2, "hong", PAPER_PLANT, options)

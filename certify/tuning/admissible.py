@@ -2,7 +2,8 @@
 
 The search (paper Theorems 2-3, Proposition 1; docs/theory.md §5.3):
 
-1. a start, level by level (:mod:`.levels`), from the user's gains;
+1. a start, level by level (:mod:`.levels`), from the user's gains (kept as they are for the synthesised
+   family alone: the levels are conditions on Hong's ``V1``);
 2. differential evolution over log-gains for Theorem 3 (:mod:`.search`): it maximises how close the
    reset condition (R) and the flow condition (F) come to holding together (``f_R < d'/d < f_F``);
 3. the target is the strongest theorem some candidate of that run satisfies on the samples: Theorem 3,
@@ -191,21 +192,14 @@ def admissible_tuning(
     start = list(options.start) if options.start is not None else [1.0] * r
     if len(start) != r:
         raise InvalidParameterError(f"`start` must have r = {r} gains, got {len(start)}.")
-    with Progress("the start, level by level (sampled)", 1, enabled=options.progress) as bar:
-        gains, levels, how = level_gains(
-            r,
-            controller,
-            start,
-            samples=options.samples,
-            seed=options.seed,
-            max_gain=options.max_gain,
-            deadline=deadline,
-        )
-        bar.advance(note=how if gains is None else f"l = ({', '.join(f'{g:.4g}' for g in gains)}), {how}")
-    gains = start if gains is None else gains
     family = "hong" if "hong" in options.families else "synthesised"
-    if family == "synthesised":  # the family needs a far smaller l_r than Hong's levels: the user's start
-        gains = [*gains[:-1], start[-1]]
+    if family == "synthesised" and options.start is not None:
+        # Hong's levels are conditions on Hong's V1: a start given for the synthesised family alone is kept
+        gains, levels = start, ()
+    else:
+        gains, levels = _levels(r, controller, start, options, deadline=deadline)
+        if family == "synthesised":  # the family needs a far smaller l_r than Hong's levels: the start's
+            gains = [*gains[:-1], start[-1]]
     template = Candidate(
         r,
         controller,
@@ -232,6 +226,22 @@ def admissible_tuning(
         if pool is not None:
             pool.close()
     return _certify(evaluations, runs, levels, plant=plant, options=options, clock=clock)
+
+
+def _levels(r: int, controller: str, start: list, options: TuningOptions, deadline: float) -> tuple[list, tuple]:
+    """The level-by-level start from ``start`` (:mod:`.levels`), or ``start`` itself when none is found."""
+    with Progress("the start, level by level (sampled)", 1, enabled=options.progress) as bar:
+        gains, levels, how = level_gains(
+            r,
+            controller,
+            start,
+            samples=options.samples,
+            seed=options.seed,
+            max_gain=options.max_gain,
+            deadline=deadline,
+        )
+        bar.advance(note=how if gains is None else f"l = ({', '.join(f'{g:.4g}' for g in gains)}), {how}")
+    return (start if gains is None else gains), levels
 
 
 def _search_runs(space, template, options: TuningOptions, mapper, *, plant, clock) -> tuple[dict, list, str]:
