@@ -213,6 +213,21 @@ def test_a_candidate_whose_proof_fails_is_never_returned(monkeypatch):
     assert t.found and (t.gains, t.kP, t.kI) != (first.gains, first.kP, first.kI)
 
 
+def test_a_failed_proof_says_which_hypothesis_stopped_it_and_where_its_bound_was():
+    from certify.core.results import Outcome, Proof
+    from certify.tuning.certification import _first_unproved
+
+    result = _check((1.0, 2.0), 1.0, 1.0)
+    c = Proof(
+        "c", "V1dot <= -c V1^(1/2)", Outcome.BUDGET, bound=-0.257, best=0.25, gap=None, boxes=24_000_000, seconds=696
+    )
+    h1 = replace(result.hypotheses.H1, status=Status.UNCERTIFIED, proofs=(c,))
+    stopped = replace(result, hypotheses=replace(result.hypotheses, H1=h1))
+    assert _first_unproved(stopped) == "H1 uncertified: c's bound -0.257 (best point 0.25) after 24000000 boxes, 696 s"
+    sampled = _first_unproved(result)  # a sampled result: nothing of it was attempted by the rigorous stage
+    assert sampled == "H1 sampled: not attempted"
+
+
 def test_no_candidate_beats_the_necessary_bound_on_delta0_prime(tuned):
     from certify.tuning.findings import prop1_bound
 

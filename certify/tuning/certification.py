@@ -180,5 +180,23 @@ def certify_candidate(evaluation: Evaluation, theorem: str, options, seconds_lef
         return outcome(proved, "certified")
     why = th.reason or f"{theorem} {th.status.value}"
     if not proved.holds:
-        why = f"Theorem 1 or a hypothesis is not certified ({proved.theorem1.status.value}: {proved.theorem1.reason})"
+        why = _first_unproved(proved)
     return outcome(proved, "refuted" if th.status is Status.REFUTED or proved.refuted else "uncertified", why)
+
+
+def _first_unproved(result: CheckResult) -> str:
+    """What stopped the proof: the first of H1-H3 and Theorem 1 that is not certified, with its reason or its
+    last minimisation (bound, best point, boxes, seconds)."""
+    h = result.hypotheses
+    for name, group in (("H1", h.H1), ("H2", h.H2), ("H3", h.H3), ("Theorem 1", result.theorem1)):
+        if group.status is Status.CERTIFIED:
+            continue
+        last = group.proofs[-1] if group.proofs else None
+        parts = [getattr(group, "reason", "")]
+        if last is not None:
+            bound = "-inf" if last.bound is None else f"{last.bound:.4g}"
+            best = "" if last.best is None else f" (best point {last.best:.4g})"
+            parts.append(f"{last.constant}'s bound {bound}{best} after {last.boxes} boxes, {last.seconds:.0f} s")
+        detail = "; ".join(p for p in parts if p) or "not attempted"
+        return f"{name} {group.status.value}: {detail}"
+    return "the hypotheses and Theorem 1 are certified"
