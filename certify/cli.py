@@ -306,7 +306,7 @@ def _confirm(tuning, args) -> dict:
 
     c = tuning.certified
     z0 = None if args.z0 is None else tuple(args.z0)
-    kw = dict(initial_state=z0, seed=args.seed, workers=args.workers)
+    kw = dict(initial_state=z0, seed=args.seed, workers=args.workers, progress=not args.quiet)
     out = confirm_tuning(c.result, c.theorem, c.lambda0, tuning.plant, **kw)
     print(confirmation_line(out))
     return out

@@ -111,6 +111,7 @@ def run_confirm(args) -> int:
         horizon=args.horizon,
         seed=args.seed,
         workers=args.workers,
+        progress=not args.quiet,
     )
     print(confirmation_line(out))
     if args.json is not None:

@@ -45,7 +45,11 @@ def test_a_saved_check_is_confirmed_as_the_result_in_memory_is(synthesised_check
     assert code == (0 if direct["converged"] and direct["envelope_ok"] and direct["settling_ok"] else 2)
     for key in ("h", "rate", "horizons", "converged_count", "max_abs_u", "max_settling_time"):
         assert saved[key] == pytest.approx(direct[key], rel=1e-12), key
-    assert "synthesised V1" in capsys.readouterr().out
+    printed = capsys.readouterr()
+    assert "synthesised V1" in printed.out
+    windows = [line for line in printed.err.splitlines() if line.startswith("confirmation, phase 1 of 1:")]
+    assert windows  # a line per simulated window, the last one with the outcome
+    assert f"{saved['converged_count']} of {saved['initial_states']} trajectories converged" in windows[-1]
 
 
 def test_a_check_is_confirmed_for_its_strongest_theorem_with_a_time_scale(synthesised_check, capsys):

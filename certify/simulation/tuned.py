@@ -18,11 +18,14 @@ not converged: the confirmation never passes on a trajectory it did not see sett
 
 from __future__ import annotations
 
+import sys
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from certify.core.conditions import settling_time_bound
+from certify.core.progress import duration
 from certify.core.results import CheckResult
 from certify.core.sphere import subsphere_points
 from certify.core.workers import fork_map
@@ -98,8 +101,9 @@ def confirm_loop(
     tol: float = 1e-3,
     seed: int = 0,
     workers: int = 2,
+    progress: bool = False,
 ) -> dict:
-    """Simulate ``tuned`` on ``plant`` (the module docstring).
+    """Simulate ``tuned`` on ``plant`` (the module docstring); ``progress``: a line on stderr per window.
 
     ``phases``: phase pairs drawn with ``seed``; ``steps_per_unit``: Euler steps per unit of scaled time at the
     loop's fastest rate (``h = 1 / (steps_per_unit lambda R)``, ``R`` of :func:`loop_rate`: a large ``kI`` needs
@@ -130,10 +134,18 @@ def confirm_loop(
         x0 = np.concatenate([z0, np.zeros((len(z0), 1))], axis=1)
         bounds = settling_time_bound(loop_root(loop, A, x0, np.zeros(len(z0))), d_prime, time_scale)
         cap = min(horizon, BEYOND * float(np.max(bounds))) if np.all(np.isfinite(bounds)) else horizon
-        T = min(cap, FIRST_WINDOW / time_scale)
+        T, clock = min(cap, FIRST_WINDOW / time_scale), time.monotonic()
         while True:
             sim = simulate(loop, z0, horizon=T, h=h, progress=False)
             checks = trajectory_checks(sim, tol=tol, A=A, d_prime=d_prime)
+            if progress:
+                print(
+                    f"confirmation, phase {i + 1} of {phases}: {int(np.sum(checks['converged']))} of {len(z0)} "
+                    f"trajectories converged in {T:.4g} s ({T * time_scale:.4g} units of lambda t; {round(T / h)} "
+                    f"steps), {duration(time.monotonic() - clock)}",
+                    file=sys.stderr,
+                    flush=True,
+                )
             if T >= cap or np.all(checks["converged"]):
                 break
             T = min(2 * T, cap)
