@@ -39,10 +39,12 @@ def _found(t: dict, check) -> list[Block]:
     lyap = "a synthesised V1" if t["lyapunov"] == "synthesised" else "Hong's V1"
     out: list[Block] = [
         Paragraph(
-            f"{t['theorem_name']} is {status} for the plant (rho = {number(t['plant']['rho'], 4)}) with l = "
-            f"{fmt_gains(t['gains'], 6)}, kP = {number(t['kP'])}, kI = {number(t['kI'])}, {lyap}, decay d' = "
+            f"{t['theorem_name']} is {status}{'' if _scope(t) else ' for the plant'} "
+            f"(rho = {number(t['plant']['rho'], 4)}) with l = {fmt_gains(t['gains'], 6)}, kP = {number(t['kP'])}, "
+            f"kI = {number(t['kI'])}, {lyap}, decay d' = "
             f"{number(t['decay_fraction'])} d and lambda = lambda0 = {number(t['lambda0'], 5)} "
             f"(sampled {number(t['lambda0_sampled'], 5)}); objective: smallest {_OBJECTIVES[t['objective']]}."
+            + _scope(t)
         )
     ]
     rows = tuple(
@@ -72,6 +74,15 @@ def _step(sim: dict) -> str:
     if sim.get("rate") is None:  # a confirmation of an earlier version
         return ""
     return f" = 1 / ({number(sim['steps_per_unit'])} lambda R), R = {number(sim['rate'], 4)} the loop's fastest rate"
+
+
+def _scope(t: dict) -> str:
+    p = t["plant"]
+    if t["theorem"] != "theorem2" or p["gamma_m"] == p["gamma_M"]:
+        return ""
+    return (
+        f" Theorem 2 covers a constant, known gamma = gamma_m = {number(p['gamma_m'])}, not this plant's varying gamma."
+    )
 
 
 def _confirmation(sim: dict | None) -> list[Block]:

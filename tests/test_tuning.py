@@ -328,6 +328,17 @@ def test_a_start_given_for_the_synthesised_family_alone_is_the_searchs_centre():
     assert hong.levels and hong.levels[0][1] > 1.2  # what the levels do to the same start
 
 
+def test_the_report_never_says_theorem_2_holds_for_a_plant_whose_gamma_varies(tuned):
+    from reports.blocks import markdown_of
+    from reports.tuning_section import tuning_blocks
+
+    data = tuning_to_dict(tuned)
+    assert "Proposition 1 is certified for the plant" in markdown_of(tuning_blocks(data))
+    data.update(theorem="theorem2", theorem_name="Theorem 2")
+    text = markdown_of(tuning_blocks(data))
+    assert "Theorem 2 is certified (rho" in text and "not this plant's varying gamma" in text
+
+
 def test_the_search_keeps_kI_within_its_limit():
     options = TuningOptions(seconds=30, rigorous=False, workers=1, kI_max=0.5, **SMALL)
     t = admissible_tuning(2, "hong", PAPER_PLANT, options)
