@@ -11,9 +11,9 @@ over initial states (on homogeneous spheres of several radii, and the user's) an
 Each phase is simulated over a window that starts at :data:`FIRST_WINDOW` units of scaled time and doubles
 until every trajectory has converged (settled and stayed below the tolerance over the window's last tenth), at
 most up to the largest of its starts' bounds (times :data:`BEYOND`) and at most ``horizon``: certified bounds
-are often far longer than the settling they bound, and a window is simulated at most twice over. A trajectory
-has settled by the last window or has broken its bound (or, when ``horizon`` cut the run shorter, is counted as
-not converged: the confirmation never passes on a trajectory it did not see settle).
+are often far longer than the settling they bound, and the windows before the last add at most twice its
+length. A trajectory has settled by the last window or has broken its bound (or, when ``horizon`` cut the run
+shorter, is counted as not converged: the confirmation never passes on a trajectory it did not see settle).
 """
 
 from __future__ import annotations
