@@ -192,7 +192,7 @@ def test_the_confirmations_step_resolves_the_loops_fastest_rate():
     rates = {kI: loop_rate(controller, HostGains(1.0, kI), PAPER_PLANT, "prop1") for kI in (1.0, 1e3, 1e4)}
     for kI in (1e3, 1e4):  # the integral's rate kI |d_r V1| dominates: it reaches kI v1 on the samples
         assert 0.95 * kI * v1 <= rates[kI] <= 1.01 * kI * v1
-    assert 1.0 <= rates[1.0] < 10.0
+    assert rates[1.0] == 10.0  # the floor: 500 steps per unit of lambda t
     out = confirm_tuning(result, "prop1", 2.0, PAPER_PLANT, per_radius=1, phases=1, horizon=0.05, workers=1)
     assert out["h"] == pytest.approx(1.0 / (out["steps_per_unit"] * 2.0 * out["rate"]), rel=1e-12)
 

@@ -43,6 +43,7 @@ __all__ = ["LOOP_OF", "TunedLoop", "confirm_loop", "confirm_tuning", "loop_rate"
 LOOP_OF = {"theorem2": "theorem2", "theorem3": "theorem3", "prop1": "prop1"}
 BEYOND = 1.2  # the simulated horizon past the largest certified settling bound of the starts
 FIRST_WINDOW = 10.0  # units of scaled time lambda t of a phase's first simulated window
+RATE_FLOOR = 10.0  # with 50 steps per unit of the rate: the 500 Euler steps per unit of lambda t of the first rule
 
 
 def perturbation_scenario(plant: PlantBounds, theta_gamma: float, theta_phi: float) -> Scenario:
@@ -159,17 +160,14 @@ def confirm_loop(
 def loop_rate(
     controller, gains: HostGains, plant: PlantBounds, kind: str, samples: int = 20_000, seed: int = 0
 ) -> float:
-    """The fastest rate of the scaled loop (time ``tau = lambda t``) on the unit sphere, sampled, at least 1:
-    ``|y_r'| <= (gamma_M / g)(kP |u0| + 1)`` for ``|xi| <= 1`` (``g`` the loop's divisor of ``u``) and
-    ``|xi'| = kI |d_r V1|``; the chain's ``y_i' = y_{i+1}`` is at most 1 there. Explicit Euler moves the state
-    by ``h lambda R`` per step at most, and ``xi`` by ``kI lambda |d_r V1| h`` near the origin, where
-    ``d_r V1`` jumps (the floor of :mod:`certify.simulation.integrators`)."""
+    """The rate the confirmation's step resolves, in scaled time ``tau = lambda t``: the integral's
+    ``kI max |d_r V1|`` on the unit sphere (sampled), at least :data:`RATE_FLOOR`. Explicit Euler moves ``xi``
+    by ``kI lambda |d_r V1| h`` per step, and near the origin, where ``d_r V1`` jumps, that is its floor
+    (:mod:`certify.simulation.integrators`). ``plant`` and ``kind`` are the loop's (kept for the call's shape)."""
     z = subsphere_points(Weights(controller.r).p, samples, np.random.default_rng(seed))
     with np.errstate(all="ignore"):
-        u0, drV1 = controller.feedback(tuple(z.T))
-    divisor = plant.gamma_m if kind == "theorem2" else plant.gamma_d
-    plant_rate = plant.gamma_M / divisor * (gains.kP * float(np.nanmax(np.abs(u0))) + 1.0)
-    return max(1.0, plant_rate, gains.kI * float(np.nanmax(np.abs(drV1))))
+        _, drV1 = controller.feedback(tuple(z.T))
+    return max(RATE_FLOOR, gains.kI * float(np.nanmax(np.abs(drV1))))
 
 
 def _summary(runs, angles, time_scale, h, tol, z0, with_initial) -> dict:
