@@ -189,7 +189,7 @@ def test_the_confirmations_step_resolves_the_loops_fastest_rate():
 
     result = _check((1.0, 2.0), 1.0, 1.0)
     controller, v1 = lyapunov_controller(result), result.hypotheses.H3.v1
-    rates = {kI: loop_rate(controller, HostGains(1.0, kI), PAPER_PLANT, "prop1") for kI in (1.0, 1e3, 1e4)}
+    rates = {kI: loop_rate(controller, HostGains(1.0, kI)) for kI in (1.0, 1e3, 1e4)}
     for kI in (1e3, 1e4):  # the integral's rate kI |d_r V1| dominates: it reaches kI v1 on the samples
         assert 0.95 * kI * v1 <= rates[kI] <= 1.01 * kI * v1
     assert rates[1.0] == 10.0  # the floor: 500 steps per unit of lambda t

@@ -121,7 +121,7 @@ def confirm_loop(
         z0 = np.vstack([np.asarray(initial_state, dtype=float), z0])
     rng = np.random.default_rng(seed)
     angles = rng.uniform(0, 2 * np.pi, size=(phases, 2))
-    rate = loop_rate(controller, gains, plant, LOOP_OF[theorem], seed=seed)
+    rate = loop_rate(controller, gains, seed=seed)
     h = 1.0 / (steps_per_unit * time_scale * rate)
 
     def task(i):
@@ -157,13 +157,11 @@ def confirm_loop(
     return dict(out, rate=rate, steps_per_unit=steps_per_unit)
 
 
-def loop_rate(
-    controller, gains: HostGains, plant: PlantBounds, kind: str, samples: int = 20_000, seed: int = 0
-) -> float:
+def loop_rate(controller, gains: HostGains, samples: int = 20_000, seed: int = 0) -> float:
     """The rate the confirmation's step resolves, in scaled time ``tau = lambda t``: the integral's
     ``kI max |d_r V1|`` on the unit sphere (sampled), at least :data:`RATE_FLOOR`. Explicit Euler moves ``xi``
     by ``kI lambda |d_r V1| h`` per step, and near the origin, where ``d_r V1`` jumps, that is its floor
-    (:mod:`certify.simulation.integrators`). ``plant`` and ``kind`` are the loop's (kept for the call's shape)."""
+    (:mod:`certify.simulation.integrators`)."""
     z = subsphere_points(Weights(controller.r).p, samples, np.random.default_rng(seed))
     with np.errstate(all="ignore"):
         _, drV1 = controller.feedback(tuple(z.T))
