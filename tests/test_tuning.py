@@ -197,6 +197,33 @@ def test_the_confirmations_step_resolves_the_loops_fastest_rate():
     assert out["h"] == pytest.approx(1.0 / (out["steps_per_unit"] * 2.0 * out["rate"]), rel=1e-12)
 
 
+def test_a_batch_of_phases_gives_each_trajectory_the_plant_of_its_own_phases():
+    from certify.simulation.loops import ClosedLoop
+    from controllers import make_controller
+    from controllers.host import HostGains
+
+    angles = np.array([[0.3, 1.1], [2.0, 5.9], [4.4, 0.2]])
+    X = np.random.default_rng(3).normal(size=(3, 3))
+    controller, gains = make_controller("hong", 2, (1.0, 2.0)), HostGains(1.0, 1.0)
+
+    def loop(scenario):
+        return ClosedLoop("prop1", controller, gains, time_scale=2.0, scenario=scenario)
+
+    batch = loop(perturbation_scenario(PAPER_PLANT, angles[:, 0], angles[:, 1]))
+    for t in (0.0, 7.3):
+        alone = [loop(perturbation_scenario(PAPER_PLANT, *a)).rhs(t, x) for a, x in zip(angles, X)]
+        np.testing.assert_allclose(batch.rhs(t, X), np.stack(alone), rtol=1e-14, atol=0)
+    # one batch of three phases (one worker) or one phase per worker: the same trajectories
+    result = _check((1.0, 2.0), 1.0, 1.0)
+    runs = [
+        confirm_tuning(result, "prop1", 2.0, PAPER_PLANT, per_radius=1, phases=3, horizon=0.3, workers=w)
+        for w in (1, 3)
+    ]
+    assert runs[0]["trajectories"] == runs[1]["trajectories"] == 9
+    for key in ("max_abs_u", "max_envelope_violation", "converged_count", "horizons"):
+        assert runs[0][key] == pytest.approx(runs[1][key], rel=1e-12)
+
+
 def test_a_candidate_whose_proof_fails_is_never_returned(monkeypatch):
     real, calls = admissible.certify_candidate, []
 

@@ -174,8 +174,8 @@ def check_compensation(sim: Simulation, *, after: np.ndarray) -> CompensationChe
     """The residual of ``u -> -phi/gamma`` from the times ``after`` (N,) on (NaN where ``after`` is NaN)."""
     if sim.loop.scenario is None:
         raise InvalidParameterError("`u + phi/gamma` applies to the perturbed loops only.")
-    gamma, phi = sim.loop.plant(sim.t)
-    residual = np.abs(sim.control() + (phi / gamma)[:, None])
+    gamma, phi = sim.loop.plant(sim.t[:, None])  # (m, 1), or (m, N) when each trajectory has its own phases
+    residual = np.abs(sim.control() + phi / gamma)
     late = sim.t[:, None] >= np.asarray(after)[None, :]
     worst = np.max(np.where(late, residual, -np.inf), axis=0)
     worst = np.where(np.isnan(after), np.nan, worst)

@@ -8,12 +8,14 @@ bound reached: ``gamma = gamma_d + a sin(w_g t + theta_g)``, ``a = (gamma_M - ga
 over initial states (on homogeneous spheres of several radii, and the user's) and over the phases
 ``(theta_g, theta_phi)``: each trajectory must converge, stay inside the certified envelope
 ``W^{1/3}(x0) - (d' lambda / 3) t`` and settle before the certified bound ``3 W^{1/3}(x0) / (d' lambda)``.
-Each phase is simulated over a window that starts at :data:`FIRST_WINDOW` units of scaled time and doubles
-until every trajectory has converged (settled and stayed below the tolerance over the window's last tenth), at
-most up to the largest of its starts' bounds (times :data:`BEYOND`) and at most ``horizon``: certified bounds
-are often far longer than the settling they bound, and the windows before the last add at most twice its
-length. A trajectory has settled by the last window or has broken its bound (or, when ``horizon`` cut the run
-shorter, is counted as not converged: the confirmation never passes on a trajectory it did not see settle).
+The phases are shared out among the workers, each simulating its phases' trajectories as one batch (each
+trajectory with its own phases) over a window that starts at :data:`FIRST_WINDOW` units of scaled time and
+doubles until every trajectory of the batch has converged (settled and stayed below the tolerance over the
+window's last tenth), at most up to the largest of its starts' bounds (times :data:`BEYOND`) and at most
+``horizon``: certified bounds are often far longer than the settling they bound, and the windows before the
+last add at most twice its length. A trajectory has settled by the last window or has broken its bound (or,
+when ``horizon`` cut the run shorter, is counted as not converged: the confirmation never passes on a
+trajectory it did not see settle).
 """
 
 from __future__ import annotations
@@ -46,8 +48,10 @@ FIRST_WINDOW = 10.0  # units of scaled time lambda t of a phase's first simulate
 RATE_FLOOR = 10.0  # with 50 steps per unit of the rate: the 500 Euler steps per unit of lambda t of the first rule
 
 
-def perturbation_scenario(plant: PlantBounds, theta_gamma: float, theta_phi: float) -> Scenario:
-    """``gamma`` and ``phi`` that reach every bound of ``plant``, with the given phases (module docstring)."""
+def perturbation_scenario(plant: PlantBounds, theta_gamma, theta_phi) -> Scenario:
+    """``gamma`` and ``phi`` that reach every bound of ``plant``, with the given phases (module docstring):
+    two floats, or two arrays ``(N,)`` giving each trajectory of a batch its own (``gamma(t)`` is then
+    ``(..., N)`` for times ``t`` of shape ``(..., 1)`` or a float)."""
     a = (plant.gamma_M - plant.gamma_m) / 2
     w_g = plant.gammabar / a if a > 0 else 0.0
     amplitude = plant.phi_M if plant.phi_M is not None else plant.phibar
@@ -60,7 +64,11 @@ def perturbation_scenario(plant: PlantBounds, theta_gamma: float, theta_phi: flo
     def phi(t):
         return amplitude * np.sin(w_phi * np.asarray(t) + theta_phi)
 
-    return Scenario(name=f"phases ({theta_gamma:.3g}, {theta_phi:.3g})", phi=phi, gamma=gamma, bounds=plant)
+    if np.ndim(theta_gamma) == 0:
+        name = f"phases ({theta_gamma:.3g}, {theta_phi:.3g})"
+    else:
+        name = f"{np.size(theta_gamma)} phase pairs, one per trajectory"
+    return Scenario(name=name, phi=phi, gamma=gamma, bounds=plant)
 
 
 @dataclass(frozen=True)
@@ -108,9 +116,9 @@ def confirm_loop(
 
     ``phases``: phase pairs drawn with ``seed``; ``steps_per_unit``: Euler steps per unit of scaled time at the
     loop's fastest rate (``h = 1 / (steps_per_unit lambda R)``, ``R`` of :func:`loop_rate`: a large ``kI`` needs
-    the finer step); ``horizon``: the longest simulated time (original time; each phase
-    is simulated over windows that double until its trajectories converge, at most :data:`BEYOND` times past its
-    starts' largest settling bound: the module docstring). **Returns:** a JSON-ready summary
+    the finer step); ``horizon``: the longest simulated time (original time; the phases are simulated in one
+    batch per worker, over windows that double until its trajectories converge, at most :data:`BEYOND` times
+    past its starts' largest settling bound: the module docstring). **Returns:** a JSON-ready summary
     (counts, worst margins, the horizons simulated).
     """
     theorem, controller, gains, time_scale = tuned.theorem, tuned.controller, tuned.gains, tuned.time_scale
@@ -124,24 +132,32 @@ def confirm_loop(
     rate = loop_rate(controller, gains, seed=seed)
     h = 1.0 / (steps_per_unit * time_scale * rate)
 
-    def task(i):
+    groups = np.array_split(np.arange(phases), min(workers, phases))
+
+    def task(g):
+        """The phases of group ``g`` as one batch (a step costs about as much for 100 trajectories as for 24:
+        the feedback is ~100 small numpy calls), over windows that double until all have converged."""
+        idx, n0 = groups[g], len(z0)
+        th = np.repeat(angles[idx], n0, axis=0)
         loop = ClosedLoop(
             LOOP_OF[theorem],
             controller,
             gains,
             time_scale=time_scale,
-            scenario=perturbation_scenario(plant, *angles[i]),
+            scenario=perturbation_scenario(plant, th[:, 0], th[:, 1]),
         )
-        x0 = np.concatenate([z0, np.zeros((len(z0), 1))], axis=1)
-        bounds = settling_time_bound(loop_root(loop, A, x0, np.zeros(len(z0))), d_prime, time_scale)
+        starts = np.tile(z0, (len(idx), 1))
+        x0 = np.concatenate([starts, np.zeros((len(starts), 1))], axis=1)
+        bounds = settling_time_bound(loop_root(loop, A, x0, np.zeros(len(starts))), d_prime, time_scale)
         cap = min(horizon, BEYOND * float(np.max(bounds))) if np.all(np.isfinite(bounds)) else horizon
         T, clock = min(cap, FIRST_WINDOW / time_scale), time.monotonic()
+        which = f"phase {idx[0] + 1}" if len(idx) == 1 else f"phases {idx[0] + 1}-{idx[-1] + 1}"
         while True:
-            sim = simulate(loop, z0, horizon=T, h=h, progress=False)
+            sim = simulate(loop, starts, horizon=T, h=h, progress=False)
             checks = trajectory_checks(sim, tol=tol, A=A, d_prime=d_prime)
             if progress:
                 print(
-                    f"confirmation, phase {i + 1} of {phases}: {int(np.sum(checks['converged']))} of {len(z0)} "
+                    f"confirmation, {which} of {phases}: {int(np.sum(checks['converged']))} of {len(starts)} "
                     f"trajectories converged in {T:.4g} s ({T * time_scale:.4g} units of lambda t; {round(T / h)} "
                     f"steps), {duration(time.monotonic() - clock)}",
                     file=sys.stderr,
@@ -150,9 +166,10 @@ def confirm_loop(
             if T >= cap or np.all(checks["converged"]):
                 break
             T = min(2 * T, cap)
-        return {"horizon": np.asarray(T), **{k: np.asarray(v) for k, v in checks.items()}}
+        per_phase = {k: np.split(np.asarray(v), len(idx)) for k, v in checks.items()}
+        return [{"horizon": np.asarray(T), **{k: v[j] for k, v in per_phase.items()}} for j in range(len(idx))]
 
-    runs = fork_map(task, phases, workers)
+    runs = [run for group in fork_map(task, len(groups), workers) for run in group]
     out = _summary(runs, angles, time_scale=time_scale, h=h, tol=tol, z0=z0, with_initial=initial_state is not None)
     return dict(out, rate=rate, steps_per_unit=steps_per_unit)
 
