@@ -29,8 +29,14 @@ def _number(value) -> str:
 
 def confirmation_line(out: dict) -> str:
     """One line: what the confirmation simulated and found."""
+    p = out["plant"]
+    if p["gamma_m"] < p["gamma_M"]:
+        plant = "gamma and phi at their bounds"
+    else:
+        plant = f"gamma = {p['gamma_m']:g} constant, Theorem 2's plant; phi at its bounds"
     return (
-        f"simulated on the perturbed plant: {out['converged_count']}/{out['trajectories']} trajectories converged, "
+        f"simulated on the perturbed plant ({plant}): {out['converged_count']}/"
+        f"{out['trajectories']} trajectories converged, "
         f"inside the envelope: {'yes' if out['envelope_ok'] else 'no'}, settled before the bound: "
         f"{'yes' if out['settling_ok'] else 'no'}, max |u| = {_number(out['max_abs_u'])} (simulated up to "
         f"{_number(out['horizon'])} s, step {_number(out['h'])} s)"

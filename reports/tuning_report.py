@@ -33,10 +33,17 @@ def tuning_document(tuning: dict, figures: list[FigureData]) -> list[Block]:
         ),
     ]
     out += tuning_blocks(tuning, check_blocks)
-    if figures:
-        out.append(Heading(2, "Figures", "figures"))
-        out += [Image(f.title, f.file, f.caption) for f in figures]
+    out.append(Heading(2, "Figures", "figures"))
+    out += [Image(f.title, f.file, f.caption) for f in figures]
+    if not figures:
+        out.append(Paragraph(_NO_TRADE_OFF))
     return out
+
+
+_NO_TRADE_OFF = (
+    "No trade-off figure: its points are the candidates that satisfy Proposition 1 on the samples (delta0' > rho, "
+    "which gives them a lambda0), and the search found none."
+)
 
 
 def write_tuning_report(tuning: dict, figures: list[FigureData], out: Path, option: str = "--out") -> Path:

@@ -85,11 +85,20 @@ def _scope(t: dict) -> str:
     )
 
 
+def _simulated_gamma(sim: dict) -> str:
+    p = sim.get("plant")
+    if p is None:  # a confirmation of an earlier version
+        return "gamma(t) sweeping [gamma_m, gamma_M] at |gamma'| = gammabar"
+    if p["gamma_m"] == p["gamma_M"]:
+        return f"gamma = {number(p['gamma_m'])} constant, the plant Theorem 2 covers"
+    return f"gamma(t) sweeping [{number(p['gamma_m'])}, {number(p['gamma_M'])}] at |gamma'| = {number(p['gammabar'])}"
+
+
 def _confirmation(sim: dict | None) -> list[Block]:
     if not sim:
         return []
     text = (
-        f"Simulation of the actual perturbed plant (gamma(t) sweeping [gamma_m, gamma_M] at |gamma'| = gammabar, "
+        f"Simulation of the actual perturbed plant ({_simulated_gamma(sim)}, "
         f"phi(t) at |phi| = phi_M and |phi'| = phibar, {len(sim['phases'])} phase pairs, {sim['initial_states']} "
         f"initial states, explicit Euler h = {number(sim['h'], 3)} s{_step(sim)} over {number(sim['horizon'])} s): "
         f"{sim['converged_count']} of {sim['trajectories']} trajectories converged; within the certified envelope: "

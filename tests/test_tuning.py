@@ -224,6 +224,22 @@ def test_a_batch_of_phases_gives_each_trajectory_the_plant_of_its_own_phases():
         assert runs[0][key] == pytest.approx(runs[1][key], rel=1e-12)
 
 
+def test_a_theorem_2_tuning_is_confirmed_on_the_constant_gamma_its_certificate_covers():
+    from dataclasses import asdict
+
+    from certify.simulation.tuned import covered_plant
+
+    plant = covered_plant("theorem2", PAPER_PLANT)
+    assert (plant.gamma_m, plant.gamma_M, plant.gammabar) == (2.5, 2.5, 0.0) and plant.phibar == PAPER_PLANT.phibar
+    gamma = perturbation_scenario(plant, 0.3, 1.1).gamma(np.linspace(0, 50, 1001))
+    assert np.all(gamma == 2.5)
+    assert covered_plant("prop1", PAPER_PLANT) == covered_plant("theorem3", PAPER_PLANT) == PAPER_PLANT
+    result = _check((1.0, 2.0), 1.0, 1.0)
+    for theorem, simulated in (("theorem2", plant), ("prop1", PAPER_PLANT)):
+        out = confirm_tuning(result, theorem, 8.0, PAPER_PLANT, per_radius=1, phases=1, horizon=0.05, workers=1)
+        assert out["plant"] == asdict(simulated)
+
+
 def test_a_candidate_whose_proof_fails_is_never_returned(monkeypatch):
     real, calls = admissible.certify_candidate, []
 
@@ -314,6 +330,22 @@ def test_tune_writes_a_report_folder_and_never_a_folder_it_did_not_write(tuned, 
     capsys.readouterr()
     assert main(["tune", "--order", "2", "--out", str(foreign)]) == 1
     assert "--out" in capsys.readouterr().err and [p.name for p in foreign.iterdir()] == ["notes.md"]
+
+
+def test_a_tuning_report_without_proposition_1_points_says_why_it_has_no_figure(tuned):
+    from certify.figure_data import pareto_figure
+    from reports.blocks import markdown_of
+    from reports.tuning_report import tuning_document
+
+    data = tuning_to_dict(tuned)
+    assert pareto_figure(data) is not None and "No trade-off figure" not in markdown_of(
+        tuning_document(data, [pareto_figure(data)])
+    )
+    data["pareto"] = dict(points=[], front=[], theorem="prop1")  # r = 4's search: no candidate had delta0' > rho
+    assert pareto_figure(data) is None
+    assert "No trade-off figure: its points are the candidates that satisfy Proposition 1" in markdown_of(
+        tuning_document(data, [])
+    )
 
 
 def test_a_saved_tuning_is_confirmed_later_as_the_tune_would_have(tuned, tmp_path, capsys):

@@ -1,6 +1,7 @@
 """Confirmation of a tuning by simulation of the actual perturbed plant (docs/theory.md §8).
 
-The plant is the one the theorem covers, not the nominal chain: ``gamma(t)`` sweeps ``[gamma_m, gamma_M]``
+The plant is the one the theorem covers (:func:`covered_plant`), not the nominal chain: for Theorem 3 and
+Proposition 1 ``gamma(t)`` sweeps ``[gamma_m, gamma_M]``
 with ``|gamma'| <= gammabar`` and ``phi(t)`` stays within ``|phi| <= phi_M``, ``|phi'| <= phibar``, as in
 the paper's perturbed runs (Section III: ``phi = sin t``, ``gamma = 3 + sin(t/2)/2``), here with every
 bound reached: ``gamma = gamma_d + a sin(w_g t + theta_g)``, ``a = (gamma_M - gamma_m)/2``,
@@ -22,7 +23,7 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -40,12 +41,28 @@ from controllers import Weights
 from controllers.host import HostGains
 from controllers.plants import PlantBounds, Scenario
 
-__all__ = ["LOOP_OF", "TunedLoop", "confirm_loop", "confirm_tuning", "loop_rate", "perturbation_scenario"]
+__all__ = [
+    "LOOP_OF",
+    "TunedLoop",
+    "confirm_loop",
+    "confirm_tuning",
+    "covered_plant",
+    "loop_rate",
+    "perturbation_scenario",
+]
 
 LOOP_OF = {"theorem2": "theorem2", "theorem3": "theorem3", "prop1": "prop1"}
 BEYOND = 1.2  # the simulated horizon past the largest certified settling bound of the starts
 FIRST_WINDOW = 10.0  # units of scaled time lambda t of a phase's first simulated window
 RATE_FLOOR = 10.0  # with 50 steps per unit of the rate: the 500 Euler steps per unit of lambda t of the first rule
+
+
+def covered_plant(theorem: str, plant: PlantBounds) -> PlantBounds:
+    """The plant ``theorem``'s certificate covers, the one its confirmation simulates: Theorem 2's has the
+    constant, known ``gamma = gamma_m`` its control divides by (docs/theory.md §3); Theorem 3's and
+    Proposition 1's are all of ``plant``. (Simulated on a varying ``gamma``, a Theorem 2 tuning is outside its
+    certificate: a trajectory leaving the envelope there would refute nothing.)"""
+    return replace(plant, gamma_M=plant.gamma_m, gammabar=0.0) if theorem == "theorem2" else plant
 
 
 def perturbation_scenario(plant: PlantBounds, theta_gamma, theta_phi) -> Scenario:
@@ -112,7 +129,8 @@ def confirm_loop(
     workers: int = 2,
     progress: bool = False,
 ) -> dict:
-    """Simulate ``tuned`` on ``plant`` (the module docstring); ``progress``: a line on stderr per window.
+    """Simulate ``tuned`` on the part of ``plant`` its theorem covers (:func:`covered_plant`, the module
+    docstring); ``progress``: a line on stderr per window.
 
     ``phases``: phase pairs drawn with ``seed``; ``steps_per_unit``: Euler steps per unit of scaled time at the
     loop's fastest rate (``h = 1 / (steps_per_unit lambda R)``, ``R`` of :func:`loop_rate`: a large ``kI`` needs
@@ -122,6 +140,7 @@ def confirm_loop(
     (counts, worst margins, the horizons simulated).
     """
     theorem, controller, gains, time_scale = tuned.theorem, tuned.controller, tuned.gains, tuned.time_scale
+    plant = covered_plant(theorem, plant)
     A, d_prime = tuned.A, tuned.d_prime
     r = controller.r
     z0 = sphere_initial_conditions(r, radii, per_radius, seed)
@@ -171,7 +190,7 @@ def confirm_loop(
 
     runs = [run for group in fork_map(task, len(groups), workers) for run in group]
     out = _summary(runs, angles, time_scale=time_scale, h=h, tol=tol, z0=z0, with_initial=initial_state is not None)
-    return dict(out, rate=rate, steps_per_unit=steps_per_unit)
+    return dict(out, rate=rate, steps_per_unit=steps_per_unit, plant=asdict(plant))
 
 
 def loop_rate(controller, gains: HostGains, samples: int = 20_000, seed: int = 0) -> float:
