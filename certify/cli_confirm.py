@@ -38,8 +38,27 @@ def confirmation_line(out: dict) -> str:
         f"simulated on the perturbed plant ({plant}): {out['converged_count']}/"
         f"{out['trajectories']} trajectories converged, "
         f"inside the envelope: {'yes' if out['envelope_ok'] else 'no'}, settled before the bound: "
-        f"{'yes' if out['settling_ok'] else 'no'}, max |u| = {_number(out['max_abs_u'])} (simulated up to "
-        f"{_number(out['horizon'])} s, step {_number(out['h'])} s)"
+        f"{_settled(out)}, max |u| = {_number(out['max_abs_u'])} (simulated up to "
+        f"{_number(out['horizon'])} s, step {_number(out['h'])} s){_cut(out)}"
+    )
+
+
+def _settled(out: dict) -> str:
+    if out["settling_ok"]:
+        return "yes"
+    broken = out.get("settling_broken")
+    if broken is None:  # a confirmation of an earlier version
+        return "no"
+    return f"no ({broken} broke their bounds)" if broken else "not seen"
+
+
+def _cut(out: dict) -> str:
+    n = out.get("cut_by_horizon", 0)
+    if not n:
+        return ""
+    return (
+        f"; {n} of them had not settled when the simulation stopped at {_number(out['horizon'])} s, before their "
+        "bounds (counted as not converged; a longer --horizon tells)"
     )
 
 

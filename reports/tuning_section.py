@@ -94,6 +94,16 @@ def _simulated_gamma(sim: dict) -> str:
     return f"gamma(t) sweeping [{number(p['gamma_m'])}, {number(p['gamma_M'])}] at |gamma'| = {number(p['gammabar'])}"
 
 
+def _cut(sim: dict) -> str:
+    n = sim.get("cut_by_horizon", 0)
+    if not n:
+        return ""
+    broken = sim.get("settling_broken")
+    return f"; {n} had not settled when the simulation stopped, before their bounds" + (
+        "" if broken is None else f", {broken} broke them"
+    )
+
+
 def _confirmation(sim: dict | None) -> list[Block]:
     if not sim:
         return []
@@ -104,7 +114,7 @@ def _confirmation(sim: dict | None) -> list[Block]:
         f"{sim['converged_count']} of {sim['trajectories']} trajectories converged; within the certified envelope: "
         f"{'yes' if sim['envelope_ok'] else 'no'}; settled before the certified bound: "
         f"{'yes' if sim['settling_ok'] else 'no'} (latest settling {number(sim['max_settling_time'], 4)} s of those "
-        "that settled); "
+        f"that settled{_cut(sim)}); "
         f"largest |u| {number(sim['max_abs_u'], 4)}."
     )
     if sim.get("initial_state"):

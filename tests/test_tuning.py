@@ -240,6 +240,18 @@ def test_a_theorem_2_tuning_is_confirmed_on_the_constant_gamma_its_certificate_c
         assert out["plant"] == asdict(simulated)
 
 
+def test_a_confirmation_cut_short_by_its_horizon_says_so_and_breaks_no_bound():
+    from certify.cli_confirm import confirmation_line
+
+    result = _check((1.0, 2.0), 1.0, 1.0)
+    out = confirm_tuning(result, "prop1", 2.0, PAPER_PLANT, per_radius=1, phases=2, horizon=0.3, workers=1)
+    assert out["converged_count"] == 0 and not out["settling_ok"]  # 0.3 s: nothing has settled
+    assert out["max_settling_time_bound"] > out["horizon"]
+    assert out["cut_by_horizon"] == out["trajectories"] == 6 and out["settling_broken"] == 0
+    line = confirmation_line(out)
+    assert "settled before the bound: not seen" in line and "6 of them had not settled" in line
+
+
 def test_a_candidate_whose_proof_fails_is_never_returned(monkeypatch):
     real, calls = admissible.certify_candidate, []
 

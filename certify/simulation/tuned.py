@@ -230,13 +230,25 @@ def _summary(runs, angles, time_scale, h, tol, z0, with_initial) -> dict:
         min_settling_slack=_extreme(slack, np.min),
         max_settling_time_bound=worst("settling_time_bound"),
         max_abs_u=worst("max_abs_u"),
+        cut_by_horizon=sum(_cut_by_horizon(run) for run in runs),
     )
+    late = sum(int(np.sum(~run["settling_ok"])) for run in runs if "settling_ok" in run)
+    out["settling_broken"] = late - out["cut_by_horizon"]  # settled after the bound, or not by a horizon past it
     if with_initial:  # the first trajectory of each phase starts at the user's initial state
         out["initial_state"] = {
             key: _extreme([run[key][:1] for run in runs], np.max)
             for key in ("max_abs_u", "settling_time", "settling_time_bound")
         }
     return out
+
+
+def _cut_by_horizon(run: dict) -> int:
+    """How many trajectories of a phase had not settled when its simulation stopped, before their bounds: they
+    count as not converged, though nothing says they would break their bounds."""
+    if "settling_time_bound" not in run:
+        return 0
+    unsettled = np.isnan(run["settling_time"])
+    return int(np.sum(unsettled & (run["settling_time_bound"] > run["horizon"])))
 
 
 def _extreme(arrays, fn) -> float | None:
