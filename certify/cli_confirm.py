@@ -132,6 +132,7 @@ def run_confirm(args) -> int:
         plant,
         initial_state=None if args.z0 is None else tuple(args.z0),
         per_radius=args.per_radius,
+        radii=tuple(args.radii),
         phases=args.phases,
         horizon=args.horizon,
         seed=args.seed,

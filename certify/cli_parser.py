@@ -328,8 +328,9 @@ def _add_simulate(sub, common) -> None:
 def _add_confirm(sub, common) -> None:
     c = subcommand(sub, "confirm", common, "simulate a saved tuning on the actual perturbed plant")
     c.description = (
-        "Simulates the loop a saved tuning certifies (gamma(t) sweeping [gamma_m, gamma_M] at |gamma'| = gammabar,\n"
-        "phi(t) at its bounds; Monte-Carlo over initial states and perturbation phases): every trajectory must\n"
+        "Simulates the loop a saved tuning certifies on the plant its theorem covers (gamma(t) sweeping\n"
+        "[gamma_m, gamma_M] at |gamma'| = gammabar, or gamma = gamma_m for Theorem 2; phi(t) at its bounds;\n"
+        "Monte-Carlo over initial states and perturbation phases): every trajectory must\n"
         "converge, stay inside the certified envelope and settle before its bound (docs/theory.md §8)."
     )
     c.add_argument(
@@ -343,7 +344,15 @@ def _add_confirm(sub, common) -> None:
         help="an initial state among the simulated ones: r comma-separated finite numbers",
     )
     number_option(c, "--phases", COUNT, default=4, text="perturbation phase pairs", metavar="N")
-    number_option(c, "--per-radius", COUNT, default=8, text="initial states on each of 3 spheres", metavar="N")
+    number_option(c, "--per-radius", COUNT, default=8, text="initial states on each sphere", metavar="N")
+    c.add_argument(
+        "--radii",
+        type=number_list("--radii", "rho", POSITIVE),
+        default=[0.5, 1.0, 2.0],
+        metavar="RHO1,...",
+        help="radii of the homogeneous spheres of the initial states (default 0.5,1,2): the settling time grows "
+        "with the radius and the Euler step shrinks as 1/lambda, so at a large lambda small radii cost less",
+    )
     number_option(c, "--horizon", POSITIVE, default=20.0, text="longest simulated time", metavar="SECONDS")
     number_option(c, "--seed", SEED, default=0, text="seed of the initial states and phases", metavar="N")
     number_option(c, "--workers", COUNT, default=2, text="processes simulating the phases", metavar="N")

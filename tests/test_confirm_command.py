@@ -75,3 +75,19 @@ def test_what_is_not_a_saved_tuning_is_refused_naming_the_file(synthesised_check
         capsys.readouterr()
         assert main(["confirm", *argv, *SMALL]) == 1
         assert message in capsys.readouterr().err
+
+
+def test_the_initial_states_radii_are_the_users_and_a_radius_must_be_positive(synthesised_check, tmp_path, capsys):
+    result, path = synthesised_check
+    out = tmp_path / "small.json"
+    main(["confirm", str(path), "--theorem", "theorem2", "--radii", "0.05,0.2", "--json", str(out), *SMALL])
+    saved = json.loads(out.read_text())["confirmation"]
+    direct = confirm_tuning(result, "theorem2", result.theorem2.lambda0, PAPER_PLANT, radii=(0.05, 0.2), **SIMULATED)
+    assert saved["radii"] == direct["radii"] == [0.05, 0.2] and saved["initial_states"] == 2
+    for key in ("horizons", "converged_count", "max_abs_u", "max_settling_time_bound"):
+        assert saved[key] == pytest.approx(direct[key], rel=1e-12), key
+    default = confirm_tuning(result, "theorem2", result.theorem2.lambda0, PAPER_PLANT, **SIMULATED)
+    assert direct["max_settling_time_bound"] < default["max_settling_time_bound"]  # the bound grows with the radius
+    capsys.readouterr()
+    assert main(["confirm", str(path), "--radii", "0.5,-1", *SMALL]) == 1
+    assert "`rho_2` of `--radii`" in capsys.readouterr().err

@@ -190,7 +190,7 @@ def confirm_loop(
 
     runs = [run for group in fork_map(task, len(groups), workers) for run in group]
     out = _summary(runs, angles, time_scale=time_scale, h=h, tol=tol, z0=z0, with_initial=initial_state is not None)
-    return dict(out, rate=rate, steps_per_unit=steps_per_unit, plant=asdict(plant))
+    return dict(out, rate=rate, steps_per_unit=steps_per_unit, plant=asdict(plant), radii=[float(r) for r in radii])
 
 
 def loop_rate(controller, gains: HostGains, samples: int = 20_000, seed: int = 0) -> float:
