@@ -350,8 +350,7 @@ def _add_confirm(sub, common) -> None:
         type=number_list("--radii", "rho", POSITIVE),
         default=[0.5, 1.0, 2.0],
         metavar="RHO1,...",
-        help="radii of the homogeneous spheres of the initial states (default 0.5,1,2): the settling time grows "
-        "with the radius and the Euler step shrinks as 1/lambda, so at a large lambda small radii cost less",
+        help="radii of the homogeneous spheres of the initial states (default 0.5,1,2)",
     )
     number_option(c, "--horizon", POSITIVE, default=20.0, text="longest simulated time", metavar="SECONDS")
     number_option(c, "--seed", SEED, default=0, text="seed of the initial states and phases", metavar="N")
