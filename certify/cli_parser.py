@@ -350,7 +350,7 @@ def _add_confirm(sub, common) -> None:
         type=number_list("--radii", "rho", POSITIVE),
         default=[0.5, 1.0, 2.0],
         metavar="RHO1,...",
-        help="radii of the homogeneous spheres of the initial states (default 0.5,1,2)",
+        help="radii of the homogeneous spheres of the initial states: comma-separated numbers > 0 (default 0.5,1,2)",
     )
     number_option(c, "--horizon", POSITIVE, default=20.0, text="longest simulated time", metavar="SECONDS")
     number_option(c, "--seed", SEED, default=0, text="seed of the initial states and phases", metavar="N")
