@@ -28,6 +28,7 @@ __all__ = [
     "COUNT",
     "POPULATION",
     "ABOVE_ONE",
+    "SEARCH_SEED",
     "SEED",
     "BATCH",
     "number",
@@ -54,13 +55,14 @@ class Domain:
 
     def __str__(self) -> str:
         kind = "an integer" if self.integer else "a number"
+        g = (lambda v: str(int(v))) if self.integer else _g  # 4294967295, not 4.29497e+09
         if self.low is not None and self.high is not None:
             left, right = "(" if self.low_open else "[", ")" if self.high_open else "]"
-            return f"{kind} in {left}{_g(self.low)}, {_g(self.high)}{right}"
+            return f"{kind} in {left}{g(self.low)}, {g(self.high)}{right}"
         if self.low is not None:
-            return f"{kind} {'>' if self.low_open else '>='} {_g(self.low)}"
+            return f"{kind} {'>' if self.low_open else '>='} {g(self.low)}"
         if self.high is not None:
-            return f"{kind} {'<' if self.high_open else '<='} {_g(self.high)}"
+            return f"{kind} {'<' if self.high_open else '<='} {g(self.high)}"
         return kind if self.integer else "a finite number"
 
     def contains(self, x: float) -> bool:
@@ -93,6 +95,7 @@ COUNT = Domain(1, integer=True)
 POPULATION = Domain(2, integer=True)
 ABOVE_ONE = Domain(1, low_open=True)
 SEED = Domain(0, integer=True)
+SEARCH_SEED = Domain(0, 2**32 - 1, integer=True)  # the tuning search seeds a numpy RandomState
 BATCH = Domain(0, integer=True)
 
 

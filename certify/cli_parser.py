@@ -26,6 +26,7 @@ from .cli_arguments import (
     PROPORTIONAL_GAIN,
     REAL,
     SAMPLES,
+    SEARCH_SEED,
     SEED,
     Domain,
     claim,
@@ -282,7 +283,7 @@ def _add_tune_budget(g) -> None:
         g, "--proof-seconds", POSITIVE, default=20.0, text="rigorous budget per certified constant", metavar="SECONDS"
     )
     number_option(g, "--workers", COUNT, default=2, text="processes evaluating candidates and boxes", metavar="N")
-    number_option(g, "--seed", SEED, default=0, text="seed of the search and of the sphere samples", metavar="N")
+    number_option(g, "--seed", SEARCH_SEED, default=0, text="seed of the search and of the sphere samples", metavar="N")
 
 
 def _add_simulate(sub, common) -> None:

@@ -301,6 +301,7 @@ def test_every_numeric_option_of_every_command_names_its_domain_in_help(command,
 
 # Every numeric option and its documented domain: (low, low_open, high, high_open, integer).
 POS, NONNEG, SEED = (0, True, None, False, False), (0, False, None, False, False), (0, False, None, False, True)
+SEARCH_SEED = (0, False, 2**32 - 1, False, True)  # scipy's differential evolution seeds a numpy RandomState
 PLANT = {
     "--gamma-min": POS,
     "--gamma-max": POS,
@@ -326,7 +327,14 @@ NUMERIC = {
         "--time-budget": POS,
         "--max-boxes": COUNT,
     },
-    "tune": {"--order": ORDER, **PLANT, "--time-budget": POS, "--max-gain": POS, "--samples": SAMPLES, "--seed": SEED}
+    "tune": {
+        "--order": ORDER,
+        **PLANT,
+        "--time-budget": POS,
+        "--max-gain": POS,
+        "--samples": SAMPLES,
+        "--seed": SEARCH_SEED,
+    }
     | {"--ki-max": (1e-3, True, None, False, False)}
     | {"--spread": (1, True, None, False, False), "--final-samples": SAMPLES, "--generations": COUNT}
     | {"--population": (2, False, None, False, True), "--proofs": COUNT, "--proof-seconds": POS, "--workers": COUNT}
@@ -347,7 +355,7 @@ def _just_outside(domain) -> list[str]:
     if low is not None:
         values.append(str(low) if low_open else str(low - 1) if integer else repr(low - 1e-9))
     if high is not None:
-        values.append(str(high) if high_open else repr(high + 1e-9))
+        values.append(str(high) if high_open else str(high + 1) if integer else repr(high + 1e-9))
     if integer:
         values.append(repr(low + 0.5))
     return values

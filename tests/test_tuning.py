@@ -86,6 +86,14 @@ def test_the_search_reports_each_generation_with_what_it_found(capsys):
     assert capsys.readouterr().err == ""  # the library is silent unless asked
 
 
+def test_the_search_seed_is_one_scipys_differential_evolution_accepts():
+    """scipy seeds a numpy RandomState with it, which takes [0, 2**32): a larger seed is refused up front, by
+    name (it ended in an internal error from inside the search)."""
+    assert TuningOptions(seed=2**32 - 1).seed == 2**32 - 1
+    with pytest.raises(InvalidParameterError, match="`seed` must be below 2\\*\\*32"):
+        TuningOptions(seed=2**32)
+
+
 def test_an_objective_from_an_initial_state_needs_one():
     with pytest.raises(InvalidParameterError, match="`initial_state`"):
         TuningOptions(objective="settling")

@@ -96,6 +96,8 @@ class TuningOptions:
             raise InvalidParameterError(f"`spread` must exceed 1, got {self.spread!r}.")
         for name, low in (("samples", 100), ("final_samples", 100), ("seed", 0), ("generations", 1)):
             _integer(name, getattr(self, name), low)
+        if self.seed >= 2**32:  # scipy's differential evolution seeds a numpy RandomState with it
+            raise InvalidParameterError(f"`seed` must be below 2**32, got {self.seed!r}.")
         for name, low in (("population", 2), ("proofs", 1), ("workers", 1)):
             if getattr(self, name) is not None:
                 _integer(name, getattr(self, name), low)
