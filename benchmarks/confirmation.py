@@ -15,20 +15,12 @@ Times are the best of a few repeats (the machine may be shared).
 from __future__ import annotations
 
 import argparse
-import time
+
+from timing import best_of  # benchmarks/timing.py: the scripts' folder is on sys.path
 
 from certify.sampled.stage import CheckOptions, check_tuning
 from certify.simulation.tuned import confirm_tuning
 from controllers.plants import PAPER_PLANT
-
-
-def best_of(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def main() -> None:

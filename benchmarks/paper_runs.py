@@ -11,22 +11,14 @@ Run: ``.venv/bin/python benchmarks/paper_runs.py [--seconds 0.5] [--repeats 3]``
 from __future__ import annotations
 
 import argparse
-import time
+
+from timing import best_of  # benchmarks/timing.py: the scripts' folder is on sys.path
 
 from certify.simulation.bundle import simulate_bundle
 from certify.simulation.integrators import simulate
 from certify.simulation.loops import scenario_loops
 from controllers import make_controller
 from controllers.plants import PAPER_EXAMPLE
-
-
-def best_of(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def main():

@@ -24,20 +24,12 @@ import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from timing import best_of  # benchmarks/timing.py: the scripts' folder is on sys.path
 
 from certify.simulation.integrators import integrate, simulate, sphere_initial_conditions
 from certify.simulation.loops import ClosedLoop
 from controllers import components, make_controller
 from controllers.plants import PAPER_EXAMPLE
-
-
-def best_of(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 class _Cap(Exception):
