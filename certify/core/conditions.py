@@ -33,6 +33,14 @@ from controllers.plants import PlantBounds
 
 __all__ = [
     "Perturbation",
+    "control_parts",
+    "decay_parts",
+    "decrease_parts",
+    "flow_slack",
+    "h1_cap_parts",
+    "h1_parts",
+    "positivity_parts",
+    "xi_gain_parts",
     "Theorem",
     "decay_ratio",
     "decrease_ratio",
@@ -62,9 +70,15 @@ _1_2 = Fraction(1, 2)
 # -- hypotheses H1-H3 of Theorem 1, on the sphere of R^r (docs/theory.md §2) -------------------------------
 
 
+def h1_parts(t, xp=numpy_namespace):
+    """``(-V1dot, V1^{1/2})``: ``c`` is the minimum of their quotient over the sphere."""
+    return -t.V1dot, xp.pow_abs(t.V1, _1_2)
+
+
 def h1_ratio(t, xp=numpy_namespace):
     """``V1dot / V1^{1/2}``: negative where H1 holds; ``c = min_S (-h1_ratio)``."""
-    return t.V1dot / xp.pow_abs(t.V1, _1_2)
+    num, den = h1_parts(t, xp)
+    return -(num / den)
 
 
 def h1_inequality(t, c: float, xp=numpy_namespace):
@@ -86,14 +100,32 @@ def h3_inequality(t, v1: float, xp=numpy_namespace):
 # -- Theorem 1: W = A V^{3/2} - z_r xi, on the sphere of R^{r+1} (paper (3), docs/theory.md §2) ------------
 
 
+def positivity_parts(h, xp=numpy_namespace):
+    """``(z_r xi, V^{3/2})``, the parts of :func:`positivity_ratio`."""
+    return h.Q, h.P
+
+
 def positivity_ratio(h, xp=numpy_namespace):
     """``z_r xi / V^{3/2}``: ``W > 0`` on the sphere iff ``A`` exceeds its maximum ``A_pos``."""
-    return h.Q / h.P
+    num, den = positivity_parts(h, xp)
+    return num / den
+
+
+def decrease_parts(h, xp=numpy_namespace):
+    """``(b, -a)``, the parts of :func:`decrease_ratio`."""
+    return h.b, -h.a
 
 
 def decrease_ratio(h, xp=numpy_namespace):
     """``b / (-a)`` where ``a < 0``: ``Wdot = A a + b < 0`` there iff ``A`` exceeds it; its maximum is ``A_dec``."""
-    return h.b / -h.a
+    num, den = decrease_parts(h, xp)
+    return num / den
+
+
+def h1_cap_parts(h, c: float, xp=numpy_namespace):
+    """``(b, (3/2) c V^{1/2} V1^{1/2})``: with H1's ``c``, ``a <= -(3/2) c V^{1/2} V1^{1/2}``, so ``Wdot < 0``
+    wherever ``A`` exceeds their quotient; ``A_c`` is its maximum (the proof of Theorem 1, docs/theory.md §6.8)."""
+    return h.b, xp.const(Fraction(3, 2)) * xp.const(Fraction(c)) * h.sqrtV * xp.pow_abs(h.chain.V1, _1_2)
 
 
 def W23(h, A: float, xp=numpy_namespace):
@@ -101,9 +133,15 @@ def W23(h, A: float, xp=numpy_namespace):
     return xp.pow_abs(xp.cbrt(h.W(A)), 2)
 
 
+def decay_parts(h, A: float, xp=numpy_namespace):
+    """``(-Wdot, W^{2/3})``, the parts of :func:`decay_ratio`."""
+    return -h.Wdot(A), W23(h, A, xp)
+
+
 def decay_ratio(h, A: float, xp=numpy_namespace):
     """``-Wdot / W^{2/3}``: ``d(A)`` is its minimum over the sphere."""
-    return -h.Wdot(A) / W23(h, A, xp)
+    num, den = decay_parts(h, A, xp)
+    return num / den
 
 
 def flow_margin(h, A: float, decay: float, xp=numpy_namespace):
@@ -113,17 +151,29 @@ def flow_margin(h, A: float, decay: float, xp=numpy_namespace):
     return (-h.Wdot(A) - decay * w23) / w23
 
 
+def xi_gain_parts(h, A: float, xp=numpy_namespace):
+    """``(|d_xi W|, W^{2/3})``, the parts of :func:`xi_gain_ratio`."""
+    return xp.abs(h.dxi_W(A, xp)), W23(h, A, xp)
+
+
 def xi_gain_ratio(h, A: float, xp=numpy_namespace):
     """``|d_xi W| / W^{2/3}``: its maximum is ``c2`` (reset jumps, Theorem 3), and ``phi* = min flow_margin /
     xi_gain_ratio`` (Theorem 2)."""
-    return xp.abs(h.dxi_W(A, xp)) / W23(h, A, xp)
+    num, den = xi_gain_parts(h, A, xp)
+    return num / den
+
+
+def control_parts(h, A: float, xp=numpy_namespace):
+    """``(kP |u0| + |xi|, W^{1/3})``, the parts of :func:`control_ratio`."""
+    return h.gains.kP * xp.abs(h.chain.u0) + xp.abs(h.xi), xp.cbrt(h.W(A))
 
 
 def control_ratio(h, A: float, xp=numpy_namespace):
     """``(kP |u0| + |xi|) / W^{1/3}`` (degree 0): with ``K`` its maximum, ``kP |u0(y)| + |xi| <= K W^{1/3}``
     everywhere, and ``W`` does not grow along the flow, so the control stays below ``K W(x0)^{1/3}`` plus
     the perturbation part (paper Remark 3, made quantitative: docs/theory.md §5.2)."""
-    return (h.gains.kP * xp.abs(h.chain.u0) + xp.abs(h.xi)) / xp.cbrt(h.W(A))
+    num, den = control_parts(h, A, xp)
+    return num / den
 
 
 class Theorem(enum.StrEnum):
@@ -168,6 +218,12 @@ def flow_inequality(h, A: float, decay: float, perturbation: Perturbation = Pert
     g = h.Wdot(A) + decay * W23(h, A, xp)
     load = perturbation.load(h, A, h.gains, xp)
     return g if load is None else g + load
+
+
+def flow_slack(h, A: float, decay: float, perturbation: Perturbation = Perturbation(), xp=numpy_namespace):
+    """``-(Wdot + d' W^{2/3} + load)``: what the flow condition leaves, ``>= 0`` where it holds; the numerator
+    of ``phi*``, of the flow margins ``m`` and ``m'``, of ``1/lambda0`` and of ``Phi*`` (docs/theory.md §3-5)."""
+    return -flow_inequality(h, A, decay, perturbation=perturbation, xp=xp)
 
 
 # -- plant-level numbers, rounded on the safe side (docs/theory.md §3-5, §6.10) -------------------------------

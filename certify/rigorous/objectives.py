@@ -1,30 +1,7 @@
 """The paper's constants as extrema over the spheres, in the form :func:`certify.rigorous.optimise.minimise`
-takes: ``f = num / den`` to minimise on the charts (a maximum is the minimum of ``-f``), each built from the
-conditions of :mod:`certify.core.conditions` (docs/theory.md §2-5).
-
-====================  =====  =============================================================================  ===========
-constant              sense  f                                                                              sphere
-====================  =====  =============================================================================  ===========
-``c`` (H1)            min    ``-V1dot / V1^{1/2}``                                                          ``R^r``
-``V`` (positivity)    min    ``V`` (a synthesised ``V`` is positive only if proved)                         ``R^r``
-``H2``                max    ``d_r V1 u0`` (factored, ``<= 0``)                                             ``R^r``
-``v1`` (H3)           max    ``|d_r V1|``                                                                   ``R^r``
-``A_pos``             max    ``z_r xi / V^{3/2}``                                                           ``R^{r+1}``
-``A_dec``             max    ``b / (-a)``                                                                   ``R^{r+1}``
-``A_c``               max    ``b / ((3/2) c V^{1/2} V1^{1/2})`` (``c``: H1's certified one)                 ``R^{r+1}``
-``d`` (Theorem 1)     min    ``-Wdot / W^{2/3}``                                                            ``R^{r+1}``
-``phi*`` (Theorem 2)  min    ``(-Wdot - d' W^{2/3}) / |d_xi W|``                                            ``R^{r+1}``
-``c2``                max    ``|d_xi W| / W^{2/3}``                                                         ``R^{r+1}``
-``m`` (Th 3, (F))     min    ``(-Wdot - d' W^{2/3} - rho (kP |d_r W u0| + kI |d_xi W d_r V1|)) / W^{2/3}``  ``R^{r+1}``
-``1/lambda0`` (Th 3)  min    ``(-Wdot - d' W^{2/3} - rho (...)) / (unit |d_xi W|)``                         ``R^{r+1}``
-``m'`` (Prop 1)       min    ``(-Wdot - d' W^{2/3} - rho |d_r W (kP u0 + xi)|) / W^{2/3}``                  ``R^{r+1}``
-``Phi*`` (Prop 1)     min    ``(-Wdot - d' W^{2/3} - rho |d_r W (kP u0 + xi)|) / |d_xi W|``                 ``R^{r+1}``
-``K`` (control)       max    ``(kP |u0| + |xi|) / W^{1/3}``                                                 ``R^{r+1}``
-====================  =====  =============================================================================  ===========
-
-``m`` and ``m'`` are the flow margins at the plant's ``rho``: ``rho < delta0`` (``delta0'``) iff ``m > 0``
-(``m' > 0``) on the whole sphere; their denominator ``W^{2/3}`` never vanishes, unlike the ratio's
-(docs/theory.md §4, §5).
+takes: ``f = num / den`` to minimise on the charts (a maximum is the minimum of ``-f``), each from its
+specification in :mod:`certify.core.constants` (the table of the constants: sense, sphere, ``f``;
+docs/theory.md §2-5).
 
 A ``floor`` is a lemma: a certified lower bound of ``V`` on the faces of the cube of ``R^r`` (the proof of
 ``V > 0`` for a synthesised ``V`` gives one). Every objective but that one's may then clip its enclosure of
@@ -39,14 +16,14 @@ paper's own bound in the proof of Theorem 1 (docs/theory.md §2, §6.8).
 
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass, replace
 from fractions import Fraction
 
 import mpmath
 import numpy as np
 
-from certify.core.conditions import W23, Perturbation, Theorem, flow_inequality, h2_product
+from certify.core.conditions import Perturbation, flow_slack
+from certify.core.constants import SPECIFICATIONS, Constant, Sense, Specification, Sphere
 from controllers.arith.floats import mpmath_namespace
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.arith.lemmas import at_most
@@ -64,36 +41,6 @@ from .charts import (
 )
 
 __all__ = ["Constant", "ConstantObjective", "Sense", "host_on", "terms_on"]
-
-
-class Sense(enum.StrEnum):
-    MIN = "min"
-    MAX = "max"
-
-
-class Constant(enum.StrEnum):
-    """The constants the rigorous stage certifies (the table of the module docstring)."""
-
-    C = "c"
-    POSITIVITY = "V"
-    H2 = "H2"
-    V1 = "v1"
-    A_POS = "A_pos"
-    A_DEC = "A_dec"
-    A_H1 = "A_c"
-    DECAY = "d"
-    PHI_STAR = "phi_star"
-    C2 = "c2"
-    THEOREM3_MARGIN = "theorem3_flow_margin"
-    THEOREM3_SCALE = "inverse_lambda0"
-    PROP1_MARGIN = "prop1_flow_margin"
-    PROP1_PHI_STAR = "Phi_star"
-    CONTROL = "control_gain"
-
-
-_MAXIMA = {Constant.H2, Constant.V1, Constant.A_POS, Constant.A_DEC, Constant.A_H1, Constant.C2, Constant.CONTROL}
-_ON_R_R = {Constant.C, Constant.POSITIVITY, Constant.H2, Constant.V1}
-_MARGINS = {Constant.THEOREM3_MARGIN: Theorem.THEOREM3, Constant.PROP1_MARGIN: Theorem.PROP1}
 
 
 def _switch(s, xp):
@@ -155,7 +102,8 @@ def host_on(
 
 @dataclass(frozen=True)
 class ConstantObjective:
-    """One constant of the table as an objective of :func:`~certify.rigorous.optimise.minimise`.
+    """One constant of :data:`~certify.core.constants.SPECIFICATIONS` as an objective of
+    :func:`~certify.rigorous.optimise.minimise`.
 
     ``A`` (Theorem 1 and after), ``decay`` (``d'``, Theorems 2-3 and Proposition 1), ``rho`` (the plant's, for
     the flow margins, ``1/lambda0`` and ``Phi*``) and ``unit`` (Theorem 3's drift coefficient at ``lambda = 1``)
@@ -226,8 +174,13 @@ class ConstantObjective:
         )
 
     @property
+    def specification(self) -> Specification:
+        """The constant's specification (:data:`certify.core.constants.SPECIFICATIONS`)."""
+        return SPECIFICATIONS[self.constant]
+
+    @property
     def sense(self) -> Sense:
-        return Sense.MAX if self.constant in _MAXIMA else Sense.MIN
+        return self.specification.sense
 
     def every_chart(self) -> list[Chart]:
         """Every chart of the constant's sphere (``R^r`` or ``R^{r+1}``)."""
@@ -235,7 +188,7 @@ class ConstantObjective:
         r, switching = ctrl.r, ctrl.switching
         errors = error_levels(r, switching)
         levels = getattr(ctrl, "base", ctrl)  # a synthesised V keeps its base controller's levels
-        charts = sphere_charts if self.constant in _ON_R_R else extended_charts
+        charts = sphere_charts if self.specification.sphere is Sphere.STATE else extended_charts
         return charts(r, switching, coordinate_powers(r, errors), errors=errors, levels=levels)
 
     def charts(self) -> list[Chart]:
@@ -254,46 +207,14 @@ class ConstantObjective:
 
     def ratio(self, chart: Chart, params, xp=interval_namespace, switching: bool = True) -> tuple:
         """``(num, den)`` on boxes of ``chart`` over the namespace ``xp`` (``den`` is ``None`` for 1)."""
-        k = self.constant
-        if k in _ON_R_R:
-            t, _ = terms_on(self.controller, chart, params, xp=xp, switching=switching, floor=self.floor)
-            if k is Constant.C:
-                return -t.V1dot, xp.pow_abs(t.V1, Fraction(1, 2))
-            if k is Constant.POSITIVITY:
-                return t.V0, None
-            if k is Constant.H2:
-                return -h2_product(self.controller, t, xp), None
-            return -xp.abs(t.drV1), None
-        h = host_on(
-            self.controller, self.gains, chart, params=params, xp=xp, switching=switching, floor=self.floor, c=self.c
-        )
-        A = self.A
-        if k is Constant.A_POS:
-            return -h.Q, h.P
-        if k is Constant.A_H1:
-            return -h.b, xp.const(Fraction(3, 2)) * xp.const(Fraction(self.c)) * h.sqrtV * xp.pow_abs(
-                h.chain.V1, Fraction(1, 2)
+        spec = self.specification
+        if spec.sphere is Sphere.STATE:
+            terms, _ = terms_on(self.controller, chart, params, xp=xp, switching=switching, floor=self.floor)
+        else:
+            terms = host_on(
+                self.controller, self.gains, chart, params, xp=xp, switching=switching, floor=self.floor, c=self.c
             )
-        if k is Constant.A_DEC:
-            return -h.b, -h.a
-        if k is Constant.DECAY:
-            return -h.Wdot(A), W23(h, A, xp)
-        if k is Constant.C2:
-            return -xp.abs(h.dxi_W(A, xp)), W23(h, A, xp)
-        if k is Constant.CONTROL:
-            return -(self.gains.kP * xp.abs(h.chain.u0) + xp.abs(h.xi)), xp.cbrt(h.W(A))
-        if k is Constant.PHI_STAR:
-            return -flow_inequality(h, A, self.decay, perturbation=Perturbation(), xp=xp), xp.abs(h.dxi_W(A, xp))
-        if k in _MARGINS:
-            loaded = -flow_inequality(h, A, self.decay, perturbation=Perturbation(_MARGINS[k], rho=self.rho), xp=xp)
-            return loaded, W23(h, A, xp)
-        if k is Constant.THEOREM3_SCALE:
-            loaded = -flow_inequality(
-                h, A, self.decay, perturbation=Perturbation(Theorem.THEOREM3, rho=self.rho), xp=xp
-            )
-            return loaded, self.unit * xp.abs(h.dxi_W(A, xp))
-        loaded = -flow_inequality(h, A, self.decay, perturbation=Perturbation(Theorem.PROP1, rho=self.rho), xp=xp)
-        return loaded, xp.abs(h.dxi_W(A, xp))
+        return spec.ratio(terms, self, xp)
 
     def delta0_at(self, chart: Chart, params) -> mpmath.mpf:
         """For a flow margin (``m`` or ``m'``): the ratio ``delta0`` (``delta0'``) of the same flow condition,
@@ -303,6 +224,6 @@ class ConstantObjective:
             xp = mpmath_namespace
             values = [mpmath.mpf(float(x)) for x in params]
             h = host_on(self.controller, self.gains, chart, params=values, xp=xp, switching=False)
-            slack = -flow_inequality(h, self.A, self.decay, perturbation=Perturbation(), xp=xp)
-            gain = Perturbation(_MARGINS[self.constant], rho=1.0).load(h, self.A, self.gains, xp)
+            slack = flow_slack(h, self.A, self.decay, xp=xp)
+            gain = Perturbation(self.specification.theorem, rho=1.0).load(h, self.A, self.gains, xp)
             return slack / gain if gain != 0 else mpmath.nan

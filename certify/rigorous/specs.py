@@ -14,25 +14,22 @@ from __future__ import annotations
 
 import math
 
+from certify.core.constants import SPECIFICATIONS, Sphere
 from controllers.validation import InvalidParameterError
 
 __all__ = ["CONSTANTS", "LEMMAS", "PROVED_BY", "check_objective_spec"]
 
-# The constants by their names (those of certify.rigorous.objectives.Constant, which imports this module).
-_ON_R_R = ("c", "V", "H2", "v1")
-_WITHOUT_A = ("A_pos", "A_dec", "A_c")
-_WITH_A = ("d", "c2", "control_gain", "phi_star", "theorem3_flow_margin", "inverse_lambda0")
-_WITH_A += ("prop1_flow_margin", "Phi_star")
-_WITH_DECAY = _WITH_A[3:]
-_WITH_RHO = _WITH_A[4:]
-CONSTANTS = _ON_R_R + _WITHOUT_A + _WITH_A
+# The constants by their names, and the parameters each uses (certify.core.constants).
+CONSTANTS = tuple(k.value for k in SPECIFICATIONS)
+_ON_R_R = tuple(k.value for k, s in SPECIFICATIONS.items() if s.sphere is Sphere.STATE)
+_USES = {k.value: s.uses for k, s in SPECIFICATIONS.items()}
 
 # Which objective's claim proves each lemma field (docs/theory.md §6.7, §6.8).
 PROVED_BY = {"floor": "V", "c": "c"}
 
 # The lemmas each constant may use. The order floor < c is acyclic: the floor's proof (V) uses no lemma, c's
 # proof uses only the floor, so no lemma is ever proved by a claim that rests on it.
-LEMMAS = {k: ("floor", "c") for k in CONSTANTS} | {"V": (), "c": ("floor",), "H2": ("floor",), "v1": ("floor",)}
+LEMMAS = {k.value: s.lemmas for k, s in SPECIFICATIONS.items()}
 
 _FIELDS = {"constant", "controller", "order", "gains", "A", "decay", "rho", "unit", "floor", "c", "kP", "kI"}
 _DEFAULTS = dict(A=None, decay=0.0, rho=0.0, unit=1.0, floor=0.0, c=0.0)
@@ -81,21 +78,22 @@ def check_objective_spec(data) -> str:
         _number("kP", data["kP"], low=1.0, strict=False)
         _number("kI", data["kI"], low=0.0, strict=True)
     used = set(LEMMAS[constant])
-    if constant in _WITH_A:
+    uses = _USES[constant]
+    if "A" in uses:
         used.add("A")
         _number("A", data.get("A"), low=0.0, strict=True)
-    if constant in _WITH_DECAY:
+    if "decay" in uses:
         used.add("decay")
         _number("decay", data.get("decay", 0.0), low=0.0, strict=False)
-    if constant in _WITH_RHO:
+    if "rho" in uses:
         used.add("rho")
         _number("rho", data.get("rho", 0.0), low=0.0, strict=False, high=1.0)
-    if constant == "inverse_lambda0":
+    if "unit" in uses:
         used.add("unit")  # the denominator unit |d_xi W| must be >= 0 (lower_bound)
         _number("unit", data.get("unit"), low=0.0, strict=True)
     for name in ("floor", "c"):
         if name in used:
-            _number(name, data.get(name, 0.0), low=0.0, strict=constant == "A_c" and name == "c")
+            _number(name, data.get(name, 0.0), low=0.0, strict=name in uses)  # A_c divides by its c
     for name, default in _DEFAULTS.items():
         if name not in used and data.get(name, default) != default:
             value = data.get(name)
