@@ -20,7 +20,7 @@ weakens, downward for the margin of (R) (upward with ``upper=True``, for a refut
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from fractions import Fraction
 
 import numpy as np
@@ -50,6 +50,8 @@ __all__ = [
     "h1_ratio",
     "h2_product",
     "h3_inequality",
+    "lambda0",
+    "per_W23",
     "positivity_ratio",
     "down_float",
     "prop1_Phi",
@@ -198,19 +200,30 @@ class Perturbation:
     rho: float = 0.0
     drift: float = 0.0
 
+    def gain(self, terms, gains: HostGains):
+        """The coefficient of ``rho`` among the perturbation ``terms`` (``h.theorem3_terms``, ``h.prop1_terms``, or
+        those divided by ``W^{2/3}``, :func:`per_W23`): Theorem 3 ``kP |d_r W u0| + kI |d_xi W d_r V1|``,
+        Proposition 1 ``|d_r W (kP u0 + xi)|``."""
+        if self.theorem is Theorem.THEOREM3:
+            return gains.kP * terms.gain + gains.kI * terms.integral
+        return terms.gain
+
     def load(self, h, A: float, gains: HostGains, xp=numpy_namespace):
         """The perturbation terms at the points of ``h``, weighted by their coefficients."""
         if self.theorem is Theorem.THEOREM1:
             return None
         if self.theorem is Theorem.THEOREM2:
             return self.drift * xp.abs(h.dxi_W(A, xp))
-        if self.theorem is Theorem.THEOREM3:
-            t = h.theorem3_terms(A, xp)
-            # rho times the sum, not (rho kP) and (rho kI): over intervals, a float product of the coefficients
-            # would be rounded, not enclosed
-            return self.rho * (gains.kP * t.gain + gains.kI * t.integral) + self.drift * t.drift
-        t = h.prop1_terms(A, xp)
-        return self.rho * t.gain + self.drift * t.drift
+        t = h.theorem3_terms(A, xp) if self.theorem is Theorem.THEOREM3 else h.prop1_terms(A, xp)
+        # rho times the gain, not (rho kP) and (rho kI): over intervals, a float product of the coefficients
+        # would be rounded, not enclosed
+        return self.rho * self.gain(t, gains) + self.drift * t.drift
+
+
+def per_W23(terms, w23):
+    """The perturbation terms (``Theorem3Terms``, ``Prop1Terms``) each divided by ``W^{2/3}`` (the sampled stage's
+    flow conditions, docs/theory.md §3-5)."""
+    return type(terms)(**{f.name: getattr(terms, f.name) / w23 for f in fields(terms)})
 
 
 def flow_inequality(h, A: float, decay: float, perturbation: Perturbation = Perturbation(), xp=numpy_namespace):
@@ -283,8 +296,17 @@ def reset_margin(
 
 
 def quotient_up(num: float, den: float) -> float:
-    """``num / den`` rounded up (``den > 0``): ``lambda0 = phibar / phi*`` and the like, where larger is safe."""
+    """``num / den`` rounded up (``den > 0``): :func:`lambda0` and the like, where larger is safe."""
     return up_float(rational(num) / rational(den))
+
+
+def lambda0(drift, phi_star, *, certified: bool):
+    """``lambda0 = drift / phi*``, the least time scale whose perturbation ``drift / lambda`` the flow condition's
+    ``phi*`` covers (paper (6), (9); docs/theory.md §3-5): Theorem 2 ``phibar / phi*``, Proposition 1
+    ``Phi / Phi*``, Theorem 3 ``1 / (1/lambda0)`` (its drift at ``lambda = 1`` is in the minimised ratio).
+    ``certified``: ``phi*`` a certified lower bound, the quotient rounded up in exact rationals
+    (:func:`quotient_up`); else the float quotient of sampled values, elementwise on arrays."""
+    return quotient_up(drift, phi_star) if certified else drift / phi_star
 
 
 def settling_time_bound(root0, decay: float, time_scale: float = 1.0):

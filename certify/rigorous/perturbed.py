@@ -15,7 +15,7 @@ from dataclasses import replace
 import mpmath
 import numpy as np
 
-from certify.core.conditions import down_float, prop1_Phi, quotient_up, rational, reset_margin, theorem3_drift
+from certify.core.conditions import down_float, lambda0, prop1_Phi, rational, reset_margin, theorem3_drift
 from certify.core.problem import Problem
 from certify.core.results import Proof, Prop1, Status, Theorem1, Theorem2, Theorem3
 from controllers.arith.interval import Interval, interval_namespace
@@ -74,7 +74,7 @@ def certify_theorem2(
     holds, phi_cert = m.lower > 0, m.lower
     status = Status.CERTIFIED if holds else Status.REFUTED if m.outcome is Outcome.REFUTED else Status.UNCERTIFIED
     ok = status is Status.CERTIFIED
-    time_scale = quotient_up(plant.phibar, phi_cert) if ok else None
+    time_scale = lambda0(plant.phibar, phi_cert, certified=True) if ok else None
     bound = None
     if ok and initial_state is not None:
         scale = time_scale if time_scale > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
@@ -186,7 +186,7 @@ def certify_theorem3(
     proofs.append(rec_l)
     floor = _drift_floor(m.lower, c2[0], unit)
     scale = max(ml.lower, floor)
-    time_scale = quotient_up(1.0, scale) if scale > 0 else None
+    time_scale = lambda0(1.0, scale, certified=True) if scale > 0 else None
     margin = reset_margin(decay, c2[0], plant, kI=gains.kI, v1=v1_cert) if c2[0] is not None else None
     attained = None not in (c2[1], v1_lo)  # c2 and v1 attained at points: an upper bound of m_R, for a refutation
     best_margin = reset_margin(decay, c2[1], plant, kI=gains.kI, v1=v1_lo, upper=True) if attained else None
@@ -238,7 +238,7 @@ def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2:
     floor = _drift_floor(m.lower, c2[0])
     phi = max(mp.lower, floor)
     ok = phi > 0
-    time_scale = quotient_up(prop1_Phi(plant), phi) if ok else None
+    time_scale = lambda0(prop1_Phi(plant), phi, certified=True) if ok else None
     return replace(
         pr,
         status=Status.CERTIFIED if ok else Status.UNCERTIFIED,

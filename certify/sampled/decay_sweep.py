@@ -26,7 +26,18 @@ from dataclasses import replace
 
 import numpy as np
 
-from certify.core.conditions import W23, control_ratio, decay_ratio, prop1_Phi, reset_jump, theorem3_drift
+from certify.core.conditions import (
+    W23,
+    Perturbation,
+    Theorem,
+    control_ratio,
+    decay_ratio,
+    lambda0,
+    per_W23,
+    prop1_Phi,
+    reset_jump,
+    theorem3_drift,
+)
 from certify.core.problem import Problem
 from certify.core.results import DecaySweep, Prop1, Status, Theorem1, Theorem3, TheoremSweep
 from controllers.host import HostTerms
@@ -154,7 +165,7 @@ def _theorem2_sweep(*, problem, h, A, f, d, beta, w23, initial_state, tau, K):
     """Theorem 2 at each fraction: ``phi*``, ``lambda0`` and the bounds at ``lambda0``."""
     plant, phi_M = problem.plant, problem.plant.phi_M
     phi_star = np.min(_ratio(beta, tau[None, :]), axis=1)
-    lam2 = np.where(phi_star > 0, plant.phibar / phi_star, np.inf)
+    lam2 = np.where(phi_star > 0, lambda0(plant.phibar, phi_star, certified=False), np.inf)
     xi2 = phi_M or 0.0  # xi = eta + phi: |xi(0)| <= phi_M; without phi_M the control has no bound
     K2 = None if phi_M is None else K
     bounds2 = _at_lambda(
@@ -175,14 +186,14 @@ def _theorem2_sweep(*, problem, h, A, f, d, beta, w23, initial_state, tau, K):
 def _theorem3_sweep(*, problem, h, A, f, d, beta, w23, initial_state, D, c2, v1, reset_period):
     """Theorem 3 at each fraction, with the fractions where (R) and (F) hold: ``(sweep, f_R, f_F)``."""
     plant, gains = problem.plant, problem.gains
-    t3 = h.theorem3_terms(A)
-    alpha = gains.kP * (t3.gain / w23) + gains.kI * (t3.integral / w23)
+    t3 = per_W23(h.theorem3_terms(A), w23)
+    alpha = Perturbation(Theorem.THEOREM3).gain(t3, gains)
     delta3 = np.min(_ratio(beta, alpha[None, :]), axis=1)
     f_R = c2 * reset_jump(plant, gains.kI, v1) / d
     rho = plant.rho
-    load3 = theorem3_drift(plant, gains.kI, v1, reset_period) * (t3.drift / w23)
+    load3 = theorem3_drift(plant, gains.kI, v1, reset_period) * t3.drift
     inv3 = np.min(_ratio(beta - rho * alpha[None, :], load3[None, :]), axis=1)
-    lam3 = np.where(inv3 > 0, 1 / np.where(inv3 > 0, inv3, 1.0), np.inf)
+    lam3 = np.where(inv3 > 0, lambda0(1, np.where(inv3 > 0, inv3, 1.0), certified=False), np.inf)
     f_F = float(np.min((D - rho * alpha) / d))  # rho < delta0(f) iff f < f_F
     span3 = _span(f_R, f_F)
     bounds3 = ((None,) * len(f), (None,) * len(f))  # resets re-excite the state: no W(x0) envelope
@@ -193,8 +204,8 @@ def _theorem3_sweep(*, problem, h, A, f, d, beta, w23, initial_state, D, c2, v1,
 def _prop1_sweep(*, problem, h, A, f, d, beta, w23, initial_state, D, K):
     """Proposition 1 at each fraction (none without a bound ``phi_M``)."""
     plant, phi_M, rho = problem.plant, problem.plant.phi_M, problem.plant.rho
-    tp = h.prop1_terms(A)
-    t_rho, t_phi = tp.gain / w23, tp.drift / w23
+    tp = per_W23(h.prop1_terms(A), w23)
+    t_rho, t_phi = Perturbation(Theorem.PROP1).gain(tp, problem.gains), tp.drift
     delta_p = np.min(_ratio(beta, t_rho[None, :]), axis=1)
     if phi_M is None:
         empty = (None,) * len(f)
@@ -211,7 +222,7 @@ def _prop1_sweep(*, problem, h, A, f, d, beta, w23, initial_state, D, K):
     else:
         Phi_star = np.min(_ratio(beta - rho * t_rho[None, :], t_phi[None, :]), axis=1)
         ok = Phi_star > 0
-        lam_p = np.where(ok, prop1_Phi(plant) / np.where(ok, Phi_star, 1.0), np.inf)
+        lam_p = np.where(ok, lambda0(prop1_Phi(plant), np.where(ok, Phi_star, 1.0), certified=False), np.inf)
         span = _span(0.0, np.min((D - rho * t_rho) / d))  # rho < delta0'(f) iff f < min (D - rho t_rho) / d
         xi_p = plant.gamma_d * phi_M / plant.gamma_m
         bounds_p = _at_lambda(

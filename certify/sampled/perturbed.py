@@ -15,7 +15,11 @@ import numpy as np
 
 from certify.core.conditions import (
     W23,
+    Perturbation,
+    Theorem,
     flow_margin,
+    lambda0,
+    per_W23,
     prop1_Phi,
     reset_margin,
     settling_time_bound,
@@ -65,10 +69,10 @@ def sample_theorem2(
     phi = _min_ratio(beta, tau)
     i = int(np.argmin(phi))
     phi_star, c2 = float(phi[i]), float(tau.max())
-    lambda0 = problem.plant.phibar / phi_star
+    lam0 = lambda0(problem.plant.phibar, phi_star, certified=False)
     bound, time_scale = None, None
     if initial_state is not None:
-        time_scale = lambda0 if lambda0 > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
+        time_scale = lam0 if lam0 > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
         bound = initial_settling_bound(problem, A, decay, z0=initial_state, time_scale=time_scale)
     return Theorem2(
         Status.SAMPLED,
@@ -76,7 +80,7 @@ def sample_theorem2(
         phi_star=phi_star,
         phi_star_paper=(d - decay) / c2,
         c2=c2,
-        lambda0=lambda0,
+        lambda0=lam0,
         settling_time_bound=bound,
         settling_time_lambda=time_scale,
         argmin=tuple(float(x) for x in pts[i]),
@@ -97,9 +101,8 @@ def sample_theorem3(
     ``d'`` of Theorem 2."""
     A, decay, plant, gains = th1.A, th2.decay, problem.plant, problem.gains
     beta, w23 = flow_margin(pieces, A, decay), W23(pieces, A)
-    terms = h.theorem3_terms(A)
-    alpha = gains.kP * (terms.gain / w23) + gains.kI * (terms.integral / w23)
-    t_xi = terms.drift / w23
+    terms = per_W23(h.theorem3_terms(A), w23)
+    alpha, t_xi = Perturbation(Theorem.THEOREM3).gain(terms, gains), terms.drift
     delta0 = float(np.min(_min_ratio(beta, alpha)))
     try:
         box, box_reason = largest_box(alpha, t_xi, beta, gains.kI * v1 * reset_period), ""
@@ -126,14 +129,14 @@ def sample_theorem3(
         reason = f"the plant's rho = {rho:.4g} is not below delta0 = {delta0:.4g}{suffix}"
         return Theorem3(Status.REFUTED, reason=reason, **common)
     load = theorem3_drift(plant, gains.kI, v1, reset_period) * t_xi
-    lambda0 = float(1 / np.min(_min_ratio(beta - rho * alpha, load)))
+    time_scale = float(lambda0(1, np.min(_min_ratio(beta - rho * alpha, load)), certified=False))
     lambda0_paper = None
     if box is not None and rho <= box.rho:
         lambda0_paper = max(plant.phibar / box.phl, plant.gammabar / (plant.gamma_d * box.g))
     status, reason = Status.SAMPLED, box_reason
     if margin <= 0:
         status, reason = Status.REFUTED, f"reset condition (R) fails: m_R = {margin:.4g} <= 0{suffix}"
-    return Theorem3(status, lambda0=lambda0, lambda0_paper=lambda0_paper, reason=reason, **common)
+    return Theorem3(status, lambda0=time_scale, lambda0_paper=lambda0_paper, reason=reason, **common)
 
 
 def sample_prop1(problem: Problem, h: HostTerms, pieces: LyapunovPieces, th1: Theorem1, th2: Theorem2) -> Prop1:
@@ -141,8 +144,8 @@ def sample_prop1(problem: Problem, h: HostTerms, pieces: LyapunovPieces, th1: Th
     ``Phi* = min (beta - rho t_rho) / t_Phi`` and ``lambda0 = Phi / Phi*``, with ``d'`` of Theorem 2."""
     A, decay, plant = th1.A, th2.decay, problem.plant
     beta, w23 = flow_margin(pieces, A, decay), W23(pieces, A)
-    terms = h.prop1_terms(A)
-    t_rho, t_phi = terms.gain / w23, terms.drift / w23
+    terms = per_W23(h.prop1_terms(A), w23)
+    t_rho, t_phi = Perturbation(Theorem.PROP1).gain(terms, problem.gains), terms.drift
     delta0 = float(np.min(_min_ratio(beta, t_rho)))
     if plant.phi_M is None:
         return Prop1(Status.NOT_APPLICABLE, decay=decay, delta0=delta0, reason="the plant has no bound `phi_M`")
@@ -152,4 +155,5 @@ def sample_prop1(problem: Problem, h: HostTerms, pieces: LyapunovPieces, th1: Th
         reason = f"the plant's rho = {rho:.4g} is not below delta0' = {delta0:.4g}"
         return Prop1(Status.REFUTED, reason=reason, **common)
     Phi_star = float(np.min(_min_ratio(beta - rho * t_rho, t_phi)))
-    return Prop1(Status.SAMPLED, Phi_star=Phi_star, lambda0=prop1_Phi(plant) / Phi_star, **common)
+    time_scale = lambda0(prop1_Phi(plant), Phi_star, certified=False)
+    return Prop1(Status.SAMPLED, Phi_star=Phi_star, lambda0=time_scale, **common)
