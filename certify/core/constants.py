@@ -119,17 +119,32 @@ class Specification:
         return num if den is None else num / den
 
 
+_MIN, _MAX, _R, _R1 = Sense.MIN, Sense.MAX, Sphere.STATE, Sphere.EXTENDED
+_A, _DECAY, _RHO = ("A",), ("A", "decay"), ("A", "decay", "rho")
+
+
 def _slack(theorem: Theorem):
     """The flow condition's slack at the plant's ``rho`` (:func:`~certify.core.conditions.flow_slack`)."""
     return lambda h, p, xp: flow_slack(h, p.A, p.decay, perturbation=Perturbation(theorem, rho=p.rho), xp=xp)
 
 
+def _margin(constant: Constant, theorem: Theorem) -> Specification:
+    """A flow margin, ``m`` or ``m'``: the slack of ``theorem``'s flow condition at the plant's ``rho`` over
+    ``W^{2/3}``, which never vanishes (docs/theory.md §4, §5)."""
+    slack = _slack(theorem)
+    return Specification(
+        constant,
+        _MIN,
+        _R1,
+        lambda h, p, xp: (slack(h, p, xp), W23(h, p.A, xp)),
+        uses=_RHO,
+        theorem=theorem,
+    )
+
+
 def _on(spec: Specification) -> tuple[Constant, Specification]:
     return spec.constant, spec
 
-
-_MIN, _MAX, _R, _R1 = Sense.MIN, Sense.MAX, Sphere.STATE, Sphere.EXTENDED
-_A, _DECAY, _RHO = ("A",), ("A", "decay"), ("A", "decay", "rho")
 
 SPECIFICATIONS: dict[Constant, Specification] = dict(
     _on(s)
@@ -153,14 +168,7 @@ SPECIFICATIONS: dict[Constant, Specification] = dict(
             lambda h, p, xp: (flow_slack(h, p.A, p.decay, xp=xp), xp.abs(h.dxi_W(p.A, xp))),
             uses=_DECAY,
         ),
-        Specification(
-            Constant.THEOREM3_MARGIN,
-            _MIN,
-            _R1,
-            lambda h, p, xp: (_slack(Theorem.THEOREM3)(h, p, xp), W23(h, p.A, xp)),
-            uses=_RHO,
-            theorem=Theorem.THEOREM3,
-        ),
+        _margin(Constant.THEOREM3_MARGIN, Theorem.THEOREM3),
         Specification(
             Constant.THEOREM3_SCALE,
             _MIN,
@@ -168,14 +176,7 @@ SPECIFICATIONS: dict[Constant, Specification] = dict(
             lambda h, p, xp: (_slack(Theorem.THEOREM3)(h, p, xp), p.unit * xp.abs(h.dxi_W(p.A, xp))),
             uses=_RHO + ("unit",),
         ),
-        Specification(
-            Constant.PROP1_MARGIN,
-            _MIN,
-            _R1,
-            lambda h, p, xp: (_slack(Theorem.PROP1)(h, p, xp), W23(h, p.A, xp)),
-            uses=_RHO,
-            theorem=Theorem.PROP1,
-        ),
+        _margin(Constant.PROP1_MARGIN, Theorem.PROP1),
         Specification(
             Constant.PROP1_PHI_STAR,
             _MIN,

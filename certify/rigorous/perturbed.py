@@ -24,6 +24,7 @@ from controllers.host import host_terms
 from .objectives import Constant, ConstantObjective
 from .optimise import Minimum, Outcome, SignClaim
 from .prover import Prover
+from .verdicts import certified_or_sampled, status_of
 
 __all__ = ["certified_settling_bound", "certify_prop1", "certify_theorem2", "certify_theorem3", "perturbed_objective"]
 
@@ -72,7 +73,7 @@ def certify_theorem2(
     statement = f"Wdot + phi* |d_xi W| <= -{decay:.6g} W^(2/3), phi* = min (-Wdot - d' W^(2/3)) / |d_xi W|"
     m, rec = prover(obj, statement, SignClaim(0.0), t2.argmin)
     holds, phi_cert = m.lower > 0, m.lower
-    status = Status.CERTIFIED if holds else Status.REFUTED if m.outcome is Outcome.REFUTED else Status.UNCERTIFIED
+    status = status_of(holds, m.outcome)
     ok = status is Status.CERTIFIED
     time_scale = lambda0(plant.phibar, phi_cert, certified=True) if ok else None
     bound = None
@@ -83,12 +84,8 @@ def certify_theorem2(
         t2,
         status=status,
         decay=decay,
-        phi_star_sampled=t2.phi_star,
-        lambda0_sampled=t2.lambda0,
-        phi_star_certified=phi_cert if ok else None,
-        lambda0_certified=time_scale,
-        phi_star=phi_cert if ok else t2.phi_star,
-        lambda0=time_scale if ok else t2.lambda0,
+        **certified_or_sampled(t2, "phi_star", phi_cert, status),
+        **certified_or_sampled(t2, "lambda0", time_scale, status),
         c2=c2[0] if c2[0] is not None else t2.c2,
         phi_star_paper=down_float((rational(t1.d_certified) - rational(decay)) / rational(c2[0]))
         if ok and c2[0]

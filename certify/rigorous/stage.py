@@ -41,6 +41,7 @@ from .objectives import Constant, ConstantObjective
 from .optimise import Outcome, SignClaim
 from .perturbed import certify_prop1, certify_theorem2, certify_theorem3, perturbed_objective
 from .prover import Prover, counterexample_at
+from .verdicts import certified_or_sampled, status_of
 
 __all__ = ["CLAIMABLE", "NONNEGATIVE_CLAIMS", "RigorOptions", "certify_result"]
 
@@ -109,12 +110,6 @@ class RigorOptions:
         )
 
 
-def _status(holds: bool, outcome: Outcome) -> Status:
-    if holds:
-        return Status.CERTIFIED
-    return Status.REFUTED if outcome is Outcome.REFUTED else Status.UNCERTIFIED
-
-
 def _h1(h1, prover: Prover, problem: Problem):
     ctrl = problem.controller
     proofs, floor = [], 0.0
@@ -133,18 +128,15 @@ def _h1(h1, prover: Prover, problem: Problem):
         floor = float(m.lower)
     obj = ConstantObjective(Constant.C, ctrl, floor=floor)
     m, rec = prover(obj, "V1dot <= -c V1^(1/2) on the sphere, c = min(-V1dot / V1^(1/2))", SignClaim(0.0), h1.argmin)
-    status, c_cert = _status(m.lower > 0, m.outcome), m.lower
+    status, c_cert = status_of(m.lower > 0, m.outcome), m.lower
     proofs.append(rec)
     counterexample = h1.counterexample
     if status is Status.REFUTED:  # V1dot >= 0 at the point, for every Filippov selection
         counterexample = counterexample_at(problem, prover.point_of(obj, m), "H1", "V1dot / V1^(1/2) < 0")
-    ok = status is Status.CERTIFIED
     return replace(
         h1,
         status=status,
-        c_sampled=h1.c,
-        c_certified=c_cert if ok else None,
-        c=c_cert if ok else (None if status is Status.REFUTED else h1.c),
+        **certified_or_sampled(h1, "c", c_cert, status, drop_refuted=True),
         counterexample=counterexample,
         proofs=tuple(proofs),
     )
@@ -155,7 +147,7 @@ def _h2(h2, prover: Prover, problem: Problem):
         return h2
     obj = ConstantObjective(Constant.H2, problem.controller)
     m, rec = prover(obj, "d_r V1 u0 <= 0 on the sphere", SignClaim(0.0, strict=False, stop=True), h2.argmax)
-    status = _status(m.lower >= 0, m.outcome)
+    status = status_of(m.lower >= 0, m.outcome)
     counterexample = h2.counterexample
     if status is Status.REFUTED:
         counterexample = counterexample_at(problem, prover.point_of(obj, m), "H2", "d_r V1 u0 <= 0")
@@ -167,16 +159,8 @@ def _h3(h3, prover: Prover, problem: Problem):
         return h3
     obj = ConstantObjective(Constant.V1, problem.controller)
     m, rec = prover(obj, "|d_r V1| <= v1 on the sphere, v1 = max |d_r V1|", None, h3.argmax)
-    status, v1_cert = _status(bool(np.isfinite(m.lower)), m.outcome), -m.lower
-    ok = status is Status.CERTIFIED
-    return replace(
-        h3,
-        status=status,
-        v1_sampled=h3.v1,
-        v1_certified=v1_cert if ok else None,
-        v1=v1_cert if ok else h3.v1,
-        proofs=(rec,),
-    )
+    status, v1_cert = status_of(bool(np.isfinite(m.lower)), m.outcome), -m.lower
+    return replace(h3, status=status, **certified_or_sampled(h3, "v1", v1_cert, status), proofs=(rec,))
 
 
 def _raised_A(problem: Problem, point, A: float) -> float:
@@ -218,7 +202,7 @@ def _theorem1(t1: Theorem1, prover: Prover, problem: Problem, fixed_A: float | N
             continue
         if not m.lower > -A:
             why = "W > 0 is refuted at a point" if m.outcome is Outcome.REFUTED else "W > 0 was not proved"
-            return replace(t1, status=_status(False, m.outcome), A=A, proofs=tuple(proofs), reason=why), c
+            return replace(t1, status=status_of(False, m.outcome), A=A, proofs=tuple(proofs), reason=why), c
         obj = ConstantObjective(Constant.DECAY, ctrl, gains, A=A, floor=problem.v_floor, c=c)
         statement = f"Wdot <= -d W^(2/3) with A = {A:.6g}, d = min(-Wdot / W^(2/3)) (so A > A_dec)"
         m, rec = prover(obj, statement, SignClaim(0.0), t1.argmin, share=FIRST_SHARE if lemma else 1.0)
@@ -234,18 +218,11 @@ def _theorem1(t1: Theorem1, prover: Prover, problem: Problem, fixed_A: float | N
                 c = problem.h1_c
                 continue
         break
-    status = _status(holds, m.outcome)
+    status = status_of(holds, m.outcome)
     ok = status is Status.CERTIFIED
     reason = "" if ok else ("Wdot < 0 fails at a point" if status is Status.REFUTED else "d > 0 was not proved")
     return replace(
-        t1,
-        status=status,
-        A=A,
-        d_sampled=t1.d,
-        d_certified=d_cert if ok else None,
-        d=d_cert if ok else t1.d,
-        proofs=tuple(proofs),
-        reason=reason,
+        t1, status=status, A=A, **certified_or_sampled(t1, "d", d_cert, status), proofs=tuple(proofs), reason=reason
     ), c
 
 
