@@ -7,7 +7,7 @@ from fractions import Fraction
 import mpmath
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from certify.systems.calculus import derivative, lie_derivative, sign_atoms, singular_factors
@@ -128,6 +128,8 @@ def test_derivative_matches_50_digit_central_differences(f, x, var):
 
 @settings(max_examples=100, deadline=None)
 @given(formulas())
+@example(lambda x, xp: xp.sig(x[0] + x[1], Fraction(1)))  # sig(a + b, 1) is a + b: one normal form, one text
+@example(lambda x, xp: xp.sig(x[0] + x[1], Fraction(1, 2)) * xp.pow_abs(x[0] + x[1], Fraction(1, 2)) * x[2])
 def test_exact_text_reads_back_to_the_same_normal_form(f):
     names = ["a", "b", "c"]
     form = f(variables(names), SymbolicNamespace())

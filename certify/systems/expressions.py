@@ -11,7 +11,7 @@ kept whole, as in ``sig(x1 + x2)^(1/2)``). The operations of the array namespace
   and distributes over sums;
 - a power of a single term distributes over its factors, ``|c x^2|^(1/2) = |c|^(1/2) |x|``;
 - a sum taken as an atom is scaled to leading coefficient 1 (its first term in the canonical order), so that
-  ``sig(2 x + 2 y)^a`` and ``sig(x + y)^b`` share their atom.
+  ``sig(2 x + 2 y)^a`` and ``sig(x + y)^b`` share their atom; ``sig(s)^1`` of a sum is the sum ``s`` itself.
 
 The identities hold wherever every atom is nonzero; where one vanishes the normal form is the continuous
 extension of the formula, where it has one (``sig(x)^(1/2) |x|^(-1/2) = sign(x)``). That is what makes a
@@ -314,7 +314,8 @@ def multiply(a: Expr, b: Expr) -> Expr:
     out: dict[str, Term] = {}
     for s in a.terms.values():
         for t in b.terms.values():
-            _add_into(out, multiply_terms(s, t))
+            for u in _expanded(multiply_terms(s, t)).terms.values():
+                _add_into(out, u)
     return Expr(out)
 
 
@@ -327,11 +328,21 @@ def _term_power(t: Term, e: Fraction, odd: bool) -> Expr:
     out = {f.atom.key: f for f in factors}
     for f in t.factors:
         coef *= _merged(out, Factor(f.atom, f.exp * e, f.odd and odd))
-    return _single(Term(coef, tuple(out.values())))
+    return _expanded(Term(coef, tuple(out.values())))
 
 
 def _single(t: Term) -> Expr:
     return Expr({t.fkey: t})
+
+
+def _expanded(t: Term) -> Expr:
+    """``t`` with a factor ``sig(s)^1`` of a sum ``s`` replaced by ``s`` itself, distributed: the two are one
+    function, and one normal form (``sig(x + y, 1)`` reads back from its text ``(x + y)`` as ``x + y``)."""
+    for f in t.factors:
+        if isinstance(f.atom, Expr) and f.exp == 1 and f.odd:
+            rest = Term(t.coef, tuple(g for g in t.factors if g is not f))
+            return multiply(_single(rest), f.atom)
+    return _single(t)
 
 
 def power(a: Expr, e: Fraction, odd: bool) -> Expr:
