@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from certify.core.conditions import W23, decay_ratio, h1_ratio, xi_gain_ratio
 from certify.core.results import CheckResult
 from certify.core.sphere import sample_extended, sample_sphere
 from certify.simulation.confirmation import certificate_root
+from certify.theorems.hypotheses import h1_ratio
+from certify.theorems.theorem1 import W23, decay_ratio
+from certify.theorems.theorem2 import xi_gain_ratio
 from controllers import components, make_controller
 from controllers.host import HostGains, host_terms
 from controllers.plants import PAPER_EXAMPLE, PAPER_PLANT

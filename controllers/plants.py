@@ -39,7 +39,7 @@ class PlantBounds:
     @property
     def gamma_d(self) -> float:
         """``(gamma_M + gamma_m)/2`` (Theorem 3), to nearest: the sampled stage's and the simulations'; a certified
-        number computes it in exact rationals (:mod:`certify.core.conditions`)."""
+        number computes it in exact rationals (:mod:`certify.theorems.rounding`)."""
         return (self.gamma_M + self.gamma_m) / 2
 
     @property

@@ -129,6 +129,7 @@ def test_the_cycle_finder_finds_cycles(graph, expected):
 # The pipeline's stages in the order a check runs them (issue 30, item 2): a stage imports only earlier ones.
 STAGES = (
     "controllers",  # the paper's objects
+    "certify.theorems",  # the paper's theorems: each one's conditions, constants and assembly (issue 30, item 1)
     "certify.core",  # records, formats, problems, workers
     "certify.sampled",  # sample
     "certify.synthesis",  # synthesise

@@ -1,4 +1,4 @@
-"""Each condition of certify.core.conditions, evaluated on an interval box, encloses its float and its 50-digit
+"""Each condition of the theorems (certify/theorems/), evaluated on an interval box, encloses its float and its 50-digit
 values at points of the box (one formula, three arithmetics)."""
 
 import mpmath
@@ -7,7 +7,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from certify.core import conditions as C
+from certify.theorems.flow import Perturbation, Theorem, flow_inequality, flow_margin
+from certify.theorems.hypotheses import h1_inequality, h1_ratio, h2_product, h3_inequality
+from certify.theorems.prop1 import prop1_Phi
+from certify.theorems.theorem1 import W23, decay_ratio, decrease_ratio, positivity_ratio
+from certify.theorems.theorem2 import settling_time_bound, xi_gain_ratio
+from certify.theorems.theorem3 import reset_jump, reset_margin, theorem3_drift
 from controllers import make_controller
 from controllers.arith.floats import mpmath_namespace, numpy_namespace
 from controllers.arith.interval import Interval, interval_namespace
@@ -15,29 +20,29 @@ from controllers.host import HostGains, host_terms
 from controllers.plants import PAPER_PLANT
 
 PERTURBATIONS = (
-    C.Perturbation(),
-    C.Perturbation(C.Theorem.THEOREM2, drift=0.3),
-    C.Perturbation(C.Theorem.THEOREM3, rho=0.1, drift=0.05),
-    C.Perturbation(C.Theorem.PROP1, rho=0.2, drift=0.4),
+    Perturbation(),
+    Perturbation(Theorem.THEOREM2, drift=0.3),
+    Perturbation(Theorem.THEOREM3, rho=0.1, drift=0.05),
+    Perturbation(Theorem.PROP1, rho=0.2, drift=0.4),
 )
 
 
 def _conditions(ctrl, t, h, A, xp):
     """Every condition at the terms ``t`` (sphere of R^r) and ``h`` (sphere of R^{r+1}), by name."""
     out = {
-        "h1_ratio": C.h1_ratio(t, xp),
-        "h1_inequality": C.h1_inequality(t, 0.3, xp),
-        "h2_product": C.h2_product(ctrl, t, xp),
-        "h3_inequality": C.h3_inequality(t, 2.0, xp),
-        "positivity_ratio": C.positivity_ratio(h, xp),
-        "decrease_ratio": C.decrease_ratio(h, xp),
-        "W23": C.W23(h, A, xp),
-        "decay_ratio": C.decay_ratio(h, A, xp),
-        "flow_margin": C.flow_margin(h, A, 0.2, xp),
-        "xi_gain_ratio": C.xi_gain_ratio(h, A, xp),
+        "h1_ratio": h1_ratio(t, xp),
+        "h1_inequality": h1_inequality(t, 0.3, xp),
+        "h2_product": h2_product(ctrl, t, xp),
+        "h3_inequality": h3_inequality(t, 2.0, xp),
+        "positivity_ratio": positivity_ratio(h, xp),
+        "decrease_ratio": decrease_ratio(h, xp),
+        "W23": W23(h, A, xp),
+        "decay_ratio": decay_ratio(h, A, xp),
+        "flow_margin": flow_margin(h, A, 0.2, xp),
+        "xi_gain_ratio": xi_gain_ratio(h, A, xp),
     }
     for p in PERTURBATIONS:
-        out[f"flow_inequality[{p.theorem.value}]"] = C.flow_inequality(h, A, 0.2, p, xp)
+        out[f"flow_inequality[{p.theorem.value}]"] = flow_inequality(h, A, 0.2, p, xp)
     return out
 
 
@@ -87,14 +92,14 @@ def test_conditions_enclose_their_float_and_50_digit_values(name, r, seed, log_w
 def test_plant_numbers_by_hand():
     """Theorem 3's drift, Proposition 1's Phi, the reset jump and (R) for the paper's plant, by hand."""
     plant = PAPER_PLANT  # gamma in [2.5, 3.5], |gamma'| <= 0.25, |phi'| <= 1, |phi| <= 1
-    assert C.theorem3_drift(plant, kI=2.0, v1=3.0, reset_period=1.0, time_scale=4.0) == pytest.approx(
+    assert theorem3_drift(plant, kI=2.0, v1=3.0, reset_period=1.0, time_scale=4.0) == pytest.approx(
         (1 + 2 * 3 * 0.25 / 3.0) / 4
     )
-    assert C.prop1_Phi(plant) == pytest.approx(3.0 * (1 * 3.5 + 1 * 0.25) / 2.5**2)
-    assert C.reset_jump(plant, kI=2.0, v1=3.0, reset_period=0.5) == pytest.approx(3.5 / 3.0 * 2 * 3 * 0.5)
-    assert C.reset_margin(0.4, 0.1, plant, 2.0, 3.0) == pytest.approx(0.4 - 0.1 * 3.5 / 3.0 * 6)
-    assert C.reset_margin(0.4, 0.1, plant, 2.0, 3.0, share=0.5) == pytest.approx(0.2 - 0.1 * 3.5 / 3.0 * 6)
-    assert C.settling_time_bound(2.0, 0.5, 3.0) == pytest.approx(4.0)
+    assert prop1_Phi(plant) == pytest.approx(3.0 * (1 * 3.5 + 1 * 0.25) / 2.5**2)
+    assert reset_jump(plant, kI=2.0, v1=3.0, reset_period=0.5) == pytest.approx(3.5 / 3.0 * 2 * 3 * 0.5)
+    assert reset_margin(0.4, 0.1, plant, 2.0, 3.0) == pytest.approx(0.4 - 0.1 * 3.5 / 3.0 * 6)
+    assert reset_margin(0.4, 0.1, plant, 2.0, 3.0, share=0.5) == pytest.approx(0.2 - 0.1 * 3.5 / 3.0 * 6)
+    assert settling_time_bound(2.0, 0.5, 3.0) == pytest.approx(4.0)
 
 
 def test_flow_inequality_is_linear_in_its_perturbation_coefficients():
@@ -106,12 +111,12 @@ def test_flow_inequality_is_linear_in_its_perturbation_coefficients():
     x[:, 0] = 1.0
     t = ctrl.terms(tuple(x[:, :3].T))
     h = host_terms(t.chain, x[:, 3], gains)
-    base = C.flow_inequality(h, A, 0.1)
+    base = flow_inequality(h, A, 0.1)
     t3, p1 = h.theorem3_terms(A), h.prop1_terms(A)
-    th3 = C.flow_inequality(h, A, 0.1, C.Perturbation(C.Theorem.THEOREM3, rho=0.2, drift=0.3))
+    th3 = flow_inequality(h, A, 0.1, Perturbation(Theorem.THEOREM3, rho=0.2, drift=0.3))
     assert np.allclose(th3 - base, 0.2 * 1.5 * t3.gain + 0.2 * 0.7 * t3.integral + 0.3 * t3.drift)
-    pr = C.flow_inequality(h, A, 0.1, C.Perturbation(C.Theorem.PROP1, rho=0.2, drift=0.3))
+    pr = flow_inequality(h, A, 0.1, Perturbation(Theorem.PROP1, rho=0.2, drift=0.3))
     assert np.allclose(pr - base, 0.2 * p1.gain + 0.3 * p1.drift)
-    th2 = C.flow_inequality(h, A, 0.1, C.Perturbation(C.Theorem.THEOREM2, drift=0.3))
+    th2 = flow_inequality(h, A, 0.1, Perturbation(Theorem.THEOREM2, drift=0.3))
     assert np.allclose(th2 - base, 0.3 * np.abs(h.dxi_W(A)))
-    assert np.allclose(C.decay_ratio(h, A) - 0.1, C.flow_margin(h, A, 0.1))
+    assert np.allclose(decay_ratio(h, A) - 0.1, flow_margin(h, A, 0.1))

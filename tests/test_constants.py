@@ -1,4 +1,4 @@
-"""Every constant of the theorems is one specification (certify/core/constants.py, issue 30, item 1): the
+"""Every constant of the theorems is one specification (certify/theorems/, issue 30, item 1): the
 objectives, the parameter checks of certificates and the sampled ratios read it, and its ratio over floats
 lies in its ratio over intervals at the same points."""
 
@@ -7,10 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from certify.core import conditions as C
-from certify.core.constants import SPECIFICATIONS, Constant, Sense, Sphere
 from certify.rigorous.objectives import ConstantObjective
 from certify.rigorous.specs import CONSTANTS, LEMMAS
+from certify.theorems.constants import SPECIFICATIONS
+from certify.theorems.hypotheses import h1_ratio
+from certify.theorems.specification import Constant, Sense, Sphere
+from certify.theorems.theorem1 import control_ratio, decay_ratio, decrease_ratio, positivity_ratio
+from certify.theorems.theorem2 import xi_gain_ratio
 from controllers import make_controller
 from controllers.arith.floats import numpy_namespace
 from controllers.arith.interval import Interval, interval_namespace
@@ -74,15 +77,15 @@ def test_the_minimised_function_is_the_constant_or_its_negation(constant):
 
 
 def test_the_sampled_ratios_are_the_specifications():
-    """The sampled stage's ratios of :mod:`certify.core.conditions` are the specifications' ``f``, to the bit."""
+    """The sampled stage's ratios of :mod:`certify.theorems` are the specifications' ``f``, to the bit."""
     x = np.random.default_rng(5).normal(size=(100, 3))
     same = {
-        Constant.C: lambda t, A: -C.h1_ratio(t),
-        Constant.A_POS: lambda h, A: C.positivity_ratio(h),
-        Constant.A_DEC: lambda h, A: C.decrease_ratio(h),
-        Constant.DECAY: C.decay_ratio,
-        Constant.C2: C.xi_gain_ratio,
-        Constant.CONTROL: C.control_ratio,
+        Constant.C: lambda t, A: -h1_ratio(t),
+        Constant.A_POS: lambda h, A: positivity_ratio(h),
+        Constant.A_DEC: lambda h, A: decrease_ratio(h),
+        Constant.DECAY: decay_ratio,
+        Constant.C2: xi_gain_ratio,
+        Constant.CONTROL: control_ratio,
     }
     for k, sampled in same.items():
         obj = _objective(k)

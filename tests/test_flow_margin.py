@@ -14,13 +14,13 @@ from budgets import CEILING
 from exact_points import cluster
 
 from certify.api import certify_tuning
-from certify.core.conditions import W23
 from certify.core.results import Outcome, Status
 from certify.rigorous.bounding import bounds
 from certify.rigorous.charts import box_params
 from certify.rigorous.objectives import Constant, ConstantObjective, host_on
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.stage import CheckOptions
+from certify.theorems.theorem1 import W23
 from controllers import make_controller
 from controllers.arith.floats import mpmath_namespace
 from controllers.host import HostGains
@@ -161,10 +161,10 @@ def test_phi_star_falls_back_on_the_flow_margin_over_c2_where_its_own_search_has
     """Phi* >= m' / c2 (slack - rho gain >= m' W^(2/3), |d_xi W| <= c2 W^(2/3)): with the search's bound -inf,
     Proposition 1 is certified with Phi* = m' / c2 rounded down and says so; with no certified c2 it is not;
     a search bound above the floor is kept."""
-    from certify.core.conditions import prop1_Phi
     from certify.core.problem import Problem
     from certify.core.results import Prop1, Theorem1, Theorem2
     from certify.rigorous.perturbed import certify_prop1
+    from certify.theorems.prop1 import prop1_Phi
     from controllers.plants import PAPER_PLANT
 
     problem = Problem(make_controller("hong", 2, [1.0, 2.0]), HostGains(1.0, 1.0), PAPER_PLANT)

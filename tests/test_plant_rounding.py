@@ -9,11 +9,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from certify.api import certify_tuning
-from certify.core import conditions as C
 from certify.core.results import Status
 from certify.rigorous.perturbed import certified_settling_bound
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.stage import CheckOptions
+from certify.theorems.prop1 import prop1_Phi
+from certify.theorems.rounding import quotient_up
+from certify.theorems.theorem2 import settling_time_bound
+from certify.theorems.theorem3 import reset_jump, reset_margin, theorem3_drift
 from controllers import make_controller
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.hong import ChainData
@@ -52,10 +55,10 @@ def test_theorem3_drift_phi_and_the_reset_jump_are_rounded_up(plant, kI, v1, h, 
     gm, gM = F(plant.gamma_m), F(plant.gamma_M)
     gd = (gm + gM) / 2
     drift = (F(plant.phibar) + F(kI) * F(v1) * F(h) * F(plant.gammabar) / gd) / F(lam)
-    assert F(C.theorem3_drift(plant, kI, v1, h, time_scale=lam)) >= drift
+    assert F(theorem3_drift(plant, kI, v1, h, time_scale=lam)) >= drift
     Phi = gd * (F(plant.phibar) * gM + F(plant.phi_M) * F(plant.gammabar)) / gm**2
-    assert F(C.prop1_Phi(plant)) >= Phi
-    assert F(C.reset_jump(plant, kI, v1, h)) >= gM / gd * F(kI) * F(v1) * F(h)
+    assert F(prop1_Phi(plant)) >= Phi
+    assert F(reset_jump(plant, kI, v1, h)) >= gM / gd * F(kI) * F(v1) * F(h)
 
 
 @settings(max_examples=200, deadline=None)
@@ -63,16 +66,14 @@ def test_theorem3_drift_phi_and_the_reset_jump_are_rounded_up(plant, kI, v1, h, 
 def test_the_reset_margin_is_rounded_down_or_up_as_asked(plant, decay, c2, kI, v1):
     gm, gM = F(plant.gamma_m), F(plant.gamma_M)
     exact = F(decay) - F(c2) * gM / ((gm + gM) / 2) * F(kI) * F(v1)
-    assert (
-        F(C.reset_margin(decay, c2, plant, kI, v1)) <= exact <= F(C.reset_margin(decay, c2, plant, kI, v1, upper=True))
-    )
+    assert F(reset_margin(decay, c2, plant, kI, v1)) <= exact <= F(reset_margin(decay, c2, plant, kI, v1, upper=True))
 
 
 @settings(max_examples=200, deadline=None)
 @given(num=positive, den=positive, root=positive, lam=positive)
 def test_lambda0_and_the_settling_bound_are_rounded_up(num, den, root, lam):
-    assert F(C.quotient_up(num, den)) >= F(num) / F(den)
-    assert F(C.settling_time_bound(root, den, lam)) >= 3 * F(root) / (F(den) * F(lam))
+    assert F(quotient_up(num, den)) >= F(num) / F(den)
+    assert F(settling_time_bound(root, den, lam)) >= 3 * F(root) / (F(den) * F(lam))
 
 
 def test_a_certified_lambda0_is_at_least_phibar_over_the_certified_phi_star():

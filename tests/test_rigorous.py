@@ -193,10 +193,10 @@ def test_proposition_1_with_rho_above_delta0_prime_is_refuted_at_a_point_of_nega
 
     import mpmath
 
-    from certify.core.conditions import W23
     from certify.core.results import Outcome
     from certify.rigorous.charts import locate
     from certify.rigorous.objectives import Constant, ConstantObjective, host_on
+    from certify.theorems.theorem1 import W23
     from controllers import make_controller
     from controllers.arith.floats import mpmath_namespace
     from controllers.host import HostGains

@@ -1,6 +1,6 @@
 """The paper's constants as extrema over the spheres, in the form :func:`certify.rigorous.optimise.minimise`
 takes: ``f = num / den`` to minimise on the charts (a maximum is the minimum of ``-f``), each from its
-specification in :mod:`certify.core.constants` (the table of the constants: sense, sphere, ``f``;
+specification in :mod:`certify.theorems.constants` (the table of the constants: sense, sphere, ``f``;
 docs/theory.md §2-5).
 
 A ``floor`` is a lemma: a certified lower bound of ``V`` on the faces of the cube of ``R^r`` (the proof of
@@ -22,8 +22,9 @@ from fractions import Fraction
 import mpmath
 import numpy as np
 
-from certify.core.conditions import Perturbation, flow_slack
-from certify.core.constants import SPECIFICATIONS, Constant, Sense, Specification, Sphere
+from certify.theorems.constants import SPECIFICATIONS
+from certify.theorems.flow import Perturbation, flow_slack
+from certify.theorems.specification import Constant, Sense, Specification, Sphere
 from controllers.arith.floats import mpmath_namespace
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.arith.lemmas import at_most
@@ -102,7 +103,7 @@ def host_on(
 
 @dataclass(frozen=True)
 class ConstantObjective:
-    """One constant of :data:`~certify.core.constants.SPECIFICATIONS` as an objective of
+    """One constant of :data:`~certify.theorems.constants.SPECIFICATIONS` as an objective of
     :func:`~certify.rigorous.optimise.minimise`.
 
     ``A`` (Theorem 1 and after), ``decay`` (``d'``, Theorems 2-3 and Proposition 1), ``rho`` (the plant's, for
@@ -175,7 +176,7 @@ class ConstantObjective:
 
     @property
     def specification(self) -> Specification:
-        """The constant's specification (:data:`certify.core.constants.SPECIFICATIONS`)."""
+        """The constant's specification (:data:`certify.theorems.constants.SPECIFICATIONS`)."""
         return SPECIFICATIONS[self.constant]
 
     @property

@@ -15,9 +15,12 @@ from dataclasses import replace
 import mpmath
 import numpy as np
 
-from certify.core.conditions import down_float, lambda0, prop1_Phi, rational, reset_margin, theorem3_drift
 from certify.core.problem import Problem
 from certify.core.results import Proof, Prop1, Status, Theorem1, Theorem2, Theorem3
+from certify.theorems.prop1 import prop1_Phi
+from certify.theorems.rounding import down_float, rational
+from certify.theorems.theorem2 import lambda0
+from certify.theorems.theorem3 import reset_margin, theorem3_drift
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import host_terms
 

@@ -45,7 +45,7 @@ class Evidence:
 
 def counterexample_at(problem: Problem, point, what: str, claim: str) -> Counterexample:
     """The 50-digit value of ``what`` (``V``, ``H1`` ratio, ``d_r V1 u0``) at a point of the sphere of ``R^r``."""
-    from certify.core.conditions import h1_ratio, h2_product
+    from certify.theorems.hypotheses import h1_ratio, h2_product
     from controllers.arith.floats import mpmath_namespace
 
     with mpmath.workdps(50):

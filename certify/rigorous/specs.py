@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import math
 
-from certify.core.constants import SPECIFICATIONS, Sphere
+from certify.theorems.constants import SPECIFICATIONS
+from certify.theorems.specification import Sphere
 from controllers.validation import InvalidParameterError
 
 __all__ = ["CONSTANTS", "LEMMAS", "PROVED_BY", "check_objective_spec"]
 
-# The constants by their names, and the parameters each uses (certify.core.constants).
+# The constants by their names, and the parameters each uses (certify.theorems.constants).
 CONSTANTS = tuple(k.value for k in SPECIFICATIONS)
 _ON_R_R = tuple(k.value for k, s in SPECIFICATIONS.items() if s.sphere is Sphere.STATE)
 _USES = {k.value: s.uses for k, s in SPECIFICATIONS.items()}

@@ -165,7 +165,7 @@ def _h3(h3, prover: Prover, problem: Problem):
 
 def _raised_A(problem: Problem, point, A: float) -> float:
     """An ``A`` past the one a point showed too small: above ``z_r xi / V^{3/2}`` and ``b / (-a)`` there."""
-    from certify.core.conditions import decrease_ratio, positivity_ratio
+    from certify.theorems.theorem1 import decrease_ratio, positivity_ratio
 
     h = problem.mp_host(point)
     needed = [float(positivity_ratio(h))] + ([float(decrease_ratio(h))] if h.a < 0 else [])

@@ -3,7 +3,7 @@ Theorems 2-3, Proposition 1; docs/theory.md §5.1).
 
 The decay fraction ``f = d'/d`` is free: the paper takes ``d' = d/2``, and a refutation at that ``d'`` says
 nothing about another. Every flow condition divided by ``W^{2/3}`` is ``D - f d >= load`` with
-``D = -Wdot_nom / W^{2/3}`` (:func:`~certify.core.conditions.decay_ratio`), so on the samples its admissible
+``D = -Wdot_nom / W^{2/3}`` (:func:`~certify.theorems.theorem1.decay_ratio`), so on the samples its admissible
 fractions are exact intervals, from the same sampled pieces:
 
 - Proposition 1: ``rho < delta0'(f)`` iff ``f < f_P := min (D - rho t_rho) / d``;
@@ -26,20 +26,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from certify.core.conditions import (
-    W23,
-    Perturbation,
-    Theorem,
-    control_ratio,
-    decay_ratio,
-    lambda0,
-    per_W23,
-    prop1_Phi,
-    reset_jump,
-    theorem3_drift,
-)
 from certify.core.problem import Problem
 from certify.core.results import DecaySweep, Prop1, Status, Theorem1, Theorem3, TheoremSweep
+from certify.theorems.flow import Perturbation, Theorem, per_W23
+from certify.theorems.prop1 import prop1_Phi
+from certify.theorems.theorem1 import W23, control_ratio, decay_ratio
+from certify.theorems.theorem2 import lambda0
+from certify.theorems.theorem3 import reset_jump, theorem3_drift
 from controllers.host import HostTerms
 
 from .extrema import LyapunovPieces

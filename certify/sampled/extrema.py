@@ -3,7 +3,7 @@
 Functions here take the closed-loop pieces at sample points in the form linear in ``A``
 (``W = A P - Q``, ``Wdot = A a + b``: :class:`LyapunovPieces`, or the
 :class:`~controllers.host.HostTerms` themselves) and return extrema with the index where
-they are attained; the ratios are those of :mod:`certify.core.conditions`. They know
+they are attained; the ratios are those of :mod:`certify.theorems.theorem1`. They know
 nothing of how the points were chosen.
 """
 
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from certify.core.conditions import decay_ratio, decrease_ratio, positivity_ratio
+from certify.theorems.theorem1 import decay_ratio, decrease_ratio, positivity_ratio
 
 __all__ = ["LyapunovPieces", "decay_rate", "optimal_A", "positivity_bound", "decrease_bound", "increase_limit"]
 

@@ -9,10 +9,10 @@ from __future__ import annotations
 import mpmath
 import numpy as np
 
-from certify.core.conditions import h1_ratio, h2_product
 from certify.core.problem import Problem
 from certify.core.refine import refine_minimum
 from certify.core.results import H1, H2, H3, Counterexample, Hypotheses, Status
+from certify.theorems.hypotheses import h1_ratio, h2_product
 from controllers.arith.floats import mpmath_namespace
 from controllers.hong import ControllerTerms
 

@@ -2,7 +2,7 @@
 ``[gamma_m, gamma_M]`` with resets) and Proposition 1 (bounded ``phi``, no resets)
 (paper Theorems 2-3, Proposition 1; docs/theory.md §3-5).
 
-Every flow condition is divided by ``W^{2/3}``: its slack ``beta`` (:func:`~certify.core.conditions.flow_margin`)
+Every flow condition is divided by ``W^{2/3}``: its slack ``beta`` (:func:`~certify.theorems.flow.flow_margin`)
 must cover the perturbation terms, each also divided by ``W^{2/3}`` (``W`` from the pieces linear in ``A``
 of :mod:`.extrema`, as in Theorem 1). Each constant is then an extremum of
 a ratio over the samples; a sampled ``delta0`` is attained, so the true one is no larger, and a plant
@@ -13,20 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from certify.core.conditions import (
-    W23,
-    Perturbation,
-    Theorem,
-    flow_margin,
-    lambda0,
-    per_W23,
-    prop1_Phi,
-    reset_margin,
-    settling_time_bound,
-    theorem3_drift,
-)
 from certify.core.problem import Problem
 from certify.core.results import Prop1, Status, Theorem1, Theorem2, Theorem3
+from certify.theorems.flow import Perturbation, Theorem, flow_margin, per_W23
+from certify.theorems.prop1 import prop1_Phi
+from certify.theorems.theorem1 import W23
+from certify.theorems.theorem2 import lambda0, settling_time_bound
+from certify.theorems.theorem3 import reset_margin, theorem3_drift
 from controllers.host import HostTerms
 
 from .box_program import SolverError, largest_box

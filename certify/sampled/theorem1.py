@@ -14,11 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from certify.core.conditions import decay_ratio, decrease_ratio, positivity_ratio
 from certify.core.problem import Problem
 from certify.core.refine import refine_minimum
 from certify.core.results import Status, Theorem1
 from certify.core.sphere import polar_to_points, sample_extended
+from certify.theorems.theorem1 import decay_ratio, decrease_ratio, positivity_ratio
 from controllers import components
 from controllers.host import HostTerms, host_terms
 

@@ -17,9 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from certify.core.conditions import reset_jump, reset_margin, settling_time_bound
 from certify.simulation.integrators import Simulation, simulate
 from certify.simulation.loops import ClosedLoop
+from certify.theorems.theorem2 import settling_time_bound
+from certify.theorems.theorem3 import reset_jump, reset_margin
 from controllers import InvalidParameterError, components
 from controllers.host import host_terms
 from controllers.validation import check_positive

@@ -27,7 +27,6 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from certify.core.conditions import settling_time_bound
 from certify.core.progress import duration
 from certify.core.results import CheckResult
 from certify.core.workers import fork_map
@@ -37,6 +36,7 @@ from certify.simulation.integrators import extend, simulate, sphere_initial_cond
 from certify.simulation.loops import ClosedLoop
 from certify.simulation.runs import trajectory_checks
 from certify.simulation.steps import loop_rate, scaled_step, settling_radius
+from certify.theorems.theorem2 import settling_time_bound
 from controllers.host import HostGains
 from controllers.plants import PlantBounds, Scenario, Waves
 from controllers.validation import check_positive

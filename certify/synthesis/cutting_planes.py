@@ -30,7 +30,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from certify.core.conditions import h1_ratio
 from certify.core.progress import Progress
 from certify.core.refine import refine_minimum
 from certify.core.sphere import sample_sphere, subsphere_points
@@ -43,6 +42,7 @@ from certify.synthesis.lp import (
     solve_rate_lp,
 )
 from certify.synthesis.options import SynthesisOptions
+from certify.theorems.hypotheses import h1_ratio
 from controllers import components
 from controllers.synthesised import Synthesised, family
 

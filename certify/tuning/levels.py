@@ -17,10 +17,10 @@ import time
 
 import numpy as np
 
-from certify.core.conditions import h1_ratio
 from certify.core.results import Status
 from certify.core.sphere import subsphere_points
 from certify.sampled.stage import CheckOptions, check_h1
+from certify.theorems.hypotheses import h1_ratio
 from controllers import Weights, make_controller
 
 __all__ = ["level_gains", "truncated_ratio", "truncated_margin"]
