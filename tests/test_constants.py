@@ -41,6 +41,12 @@ def _terms(obj: ConstantObjective, x: np.ndarray, xp):
 
 
 def test_every_constant_has_exactly_one_specification():
+    """One in all the theorems' modules together, and the table holds that one."""
+    from certify.theorems import hypotheses, prop1, theorem1, theorem2, theorem3
+
+    found = [s for m in (hypotheses, theorem1, theorem2, theorem3, prop1) for s in m.SPECIFICATIONS]
+    assert sorted(s.constant.value for s in found) == sorted(k.value for k in Constant)
+    assert all(SPECIFICATIONS[s.constant] is s for s in found)
     assert list(SPECIFICATIONS) == list(Constant)
     assert all(spec.constant is k for k, spec in SPECIFICATIONS.items())
     assert CONSTANTS == tuple(k.value for k in Constant) and set(LEMMAS) == set(CONSTANTS)
