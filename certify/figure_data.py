@@ -16,6 +16,7 @@ import numpy as np
 from certify.core.results import CheckResult
 from certify.core.sphere import sample_extended, sample_sphere
 from certify.simulation.confirmation import certificate_root
+from certify.theorems.flow import Perturbation, Theorem, per_W23
 from certify.theorems.hypotheses import h1_ratio
 from certify.theorems.theorem1 import W23, decay_ratio
 from certify.theorems.theorem2 import xi_gain_ratio
@@ -129,9 +130,9 @@ def _perturbation_figures(reference: CheckResult, ctrl, hg, seed: int) -> list[F
     decays = np.linspace(0.02, 0.98, 40) * float(nominal.min())
     with np.errstate(divide="ignore"):
         phi = [float(np.min(np.where(tau > 0, (nominal - dp) / tau, np.inf))) for dp in decays]
-    terms = h.theorem3_terms(t1.A)
-    t_xi = terms.drift / w23
-    alpha, beta = terms.gain / w23 + terms.integral / w23, nominal - t2.decay
+    terms = per_W23(h.theorem3_terms(t1.A), w23)
+    t_xi = terms.drift
+    alpha, beta = Perturbation(Theorem.THEOREM3).gain(terms, hg), nominal - t2.decay
     rho_max = float(np.min(np.where(alpha > 0, beta / alpha, np.inf)))
     rhos = np.linspace(0, rho_max, 60)
     s_max = [float(np.min(np.where(t_xi > 0, (beta - rho * alpha) / t_xi, np.inf))) for rho in rhos]
