@@ -19,6 +19,7 @@ __all__ = [
     "flow_inequality",
     "flow_margin",
     "flow_slack",
+    "drift_specification",
     "margin_specification",
     "per_W23",
     "slack_at_rho",
@@ -111,4 +112,22 @@ def margin_specification(constant: Constant, theorem: Theorem) -> Specification:
         lambda h, p, xp: (slack(h, p, xp), W23(h, p.A, xp)),
         uses=("A", "decay", "rho"),
         theorem=theorem,
+    )
+
+
+def drift_specification(constant: Constant, theorem: Theorem, uses: tuple[str, ...]) -> Specification:
+    """A drift the flow condition absorbs: the slack of ``theorem``'s flow condition over ``|d_xi W|`` (times
+    ``unit`` where the constant uses it): Theorem 2's ``phi*`` (the nominal slack), Theorem 3's ``1/lambda0``
+    (``unit``: its drift coefficient at ``lambda = 1``), Proposition 1's ``Phi*`` (docs/theory.md §3-5)."""
+    slack = slack_at_rho(theorem)
+    if "unit" in uses:
+        return Specification(
+            constant,
+            Sense.MIN,
+            Sphere.EXTENDED,
+            lambda h, p, xp: (slack(h, p, xp), p.unit * xp.abs(h.dxi_W(p.A, xp))),
+            uses=uses,
+        )
+    return Specification(
+        constant, Sense.MIN, Sphere.EXTENDED, lambda h, p, xp: (slack(h, p, xp), xp.abs(h.dxi_W(p.A, xp))), uses=uses
     )

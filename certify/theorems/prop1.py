@@ -6,9 +6,9 @@ from __future__ import annotations
 from controllers.arith.powers import up_float
 from controllers.plants import PlantBounds
 
-from .flow import Theorem, margin_specification, slack_at_rho
+from .flow import Theorem, drift_specification, margin_specification
 from .rounding import rational
-from .specification import Constant, Sense, Specification, Sphere
+from .specification import Constant
 
 __all__ = ["SPECIFICATIONS", "prop1_Phi"]
 
@@ -24,15 +24,7 @@ def prop1_Phi(plant: PlantBounds) -> float:
     )
 
 
-_SLACK = slack_at_rho(Theorem.PROP1)
-
 SPECIFICATIONS = (
     margin_specification(Constant.PROP1_MARGIN, Theorem.PROP1),
-    Specification(
-        Constant.PROP1_PHI_STAR,
-        Sense.MIN,
-        Sphere.EXTENDED,
-        lambda h, p, xp: (_SLACK(h, p, xp), xp.abs(h.dxi_W(p.A, xp))),
-        uses=("A", "decay", "rho"),
-    ),
+    drift_specification(Constant.PROP1_PHI_STAR, Theorem.PROP1, ("A", "decay", "rho")),
 )

@@ -9,7 +9,7 @@ import numpy as np
 from controllers.arith.floats import numpy_namespace
 from controllers.arith.interval import Interval
 
-from .flow import flow_slack
+from .flow import Theorem, drift_specification
 from .rounding import quotient_up
 from .specification import Constant, Sense, Specification, Sphere
 from .theorem1 import W23
@@ -53,11 +53,5 @@ _R1 = Sphere.EXTENDED
 
 SPECIFICATIONS = (
     Specification(Constant.C2, Sense.MAX, _R1, lambda h, p, xp: xi_gain_parts(h, p.A, xp), uses=("A",)),
-    Specification(
-        Constant.PHI_STAR,
-        Sense.MIN,
-        _R1,
-        lambda h, p, xp: (flow_slack(h, p.A, p.decay, xp=xp), xp.abs(h.dxi_W(p.A, xp))),
-        uses=("A", "decay"),
-    ),
+    drift_specification(Constant.PHI_STAR, Theorem.THEOREM1, ("A", "decay")),  # the nominal flow condition's slack
 )

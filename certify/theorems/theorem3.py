@@ -9,9 +9,9 @@ from fractions import Fraction
 from controllers.arith.powers import up_float
 from controllers.plants import PlantBounds
 
-from .flow import Theorem, margin_specification, slack_at_rho
+from .flow import Theorem, drift_specification, margin_specification
 from .rounding import down_float, rational
-from .specification import Constant, Sense, Specification, Sphere
+from .specification import Constant
 
 __all__ = ["SPECIFICATIONS", "reset_jump", "reset_margin", "theorem3_drift"]
 
@@ -48,15 +48,7 @@ def reset_margin(
     return up_float(exact) if upper else down_float(exact)
 
 
-_SLACK = slack_at_rho(Theorem.THEOREM3)
-
 SPECIFICATIONS = (
     margin_specification(Constant.THEOREM3_MARGIN, Theorem.THEOREM3),
-    Specification(
-        Constant.THEOREM3_SCALE,
-        Sense.MIN,
-        Sphere.EXTENDED,
-        lambda h, p, xp: (_SLACK(h, p, xp), p.unit * xp.abs(h.dxi_W(p.A, xp))),
-        uses=("A", "decay", "rho", "unit"),
-    ),
+    drift_specification(Constant.THEOREM3_SCALE, Theorem.THEOREM3, ("A", "decay", "rho", "unit")),
 )
