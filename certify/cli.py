@@ -23,7 +23,7 @@ from .cli_checks import check_arguments
 from .cli_parser import COMMANDS, UsageError, build_parser, prepare
 from .cli_pinned import given_v1
 from .core.dask_engine import EngineError, EngineLost
-from .core.formats import format_of
+from .core.outputs import PaperRuns, SimulationOutput
 from .core.results import Outcome, plain
 from .core.table import SHOWN
 
@@ -248,7 +248,7 @@ def _paper_exit(report, strict: bool) -> int:
 
 
 def _run_tune(args) -> int:
-    from .tuning import TuningOptions, admissible_tuning, tuning_to_dict
+    from .tuning import TuningOptions, admissible_tuning, tuning_record
 
     families = ("hong", "synthesised") if args.families == "both" else (args.families,)
     options = TuningOptions(
@@ -280,13 +280,13 @@ def _run_tune(args) -> int:
         tuning = admissible_tuning(args.order, args.controller, _plant(args), replace(options, engine=engine))
     for theorem, why in tuning.stronger:
         print(f"[not reached] {theorem}: {why}")
-    data = tuning_to_dict(tuning)
+    record = tuning_record(tuning)
     if args.confirm and tuning.found:
-        data["confirmation"] = _confirm(tuning, args)
+        record = replace(record, confirmation=_confirm(tuning, args))
     if args.json is not None:
-        write_json(args.json, dict(format=format_of("tuning"), **data), "--json")
+        write_json(args.json, record.to_dict(), "--json")
     if args.out is not None:
-        _tuning_report(data, args.out)
+        _tuning_report(record.fields(), args.out)
     if not tuning.found:
         print(f"no admissible tuning found: {tuning.message} ({tuning.seconds:.0f} s)")
         return EXIT_REFUTED
@@ -362,7 +362,7 @@ def _run_simulate(args) -> int:
     if args.out is not None:
         write_folder(args.out, "summary.json", lambda stage: _paper_data(stage, args), "--out")
     if args.json is not None:
-        write_json(args.json, dict(format=format_of("simulation"), engine=where, runs=runs), "--json")
+        write_json(args.json, SimulationOutput(engine=where, runs=tuple(runs)).to_dict(), "--json")
     return EXIT_OK if all(run["converged"] for run in runs) else EXIT_REFUTED
 
 
@@ -426,7 +426,7 @@ def _paper_data(stage: Path, args) -> list[str]:
     runs = write_paper_data(stage, horizon=args.horizon, h=args.step, progress=not args.quiet)
     names = sorted(p.name for p in stage.glob("*.npz")) + [p.name for p in plot_directory(stage)] + ["summary.json"]
     (stage / "summary.json").write_text(
-        json.dumps(stamp(dict(format=format_of("paper runs"), files=names, runs=runs)), indent=2)
+        json.dumps(stamp(PaperRuns(files=tuple(names), runs=tuple(runs)).to_dict()), indent=2)
     )
     return names
 

@@ -3,7 +3,8 @@
 A tuning takes minutes to hours to prove (r = 4: half an hour per candidate); its confirmation by simulation
 can then run later, elsewhere, or with more trajectories, from what ``certify tune --json`` (or the
 ``report.json`` of ``certify tune --out``) saved: the gains, the synthesised ``V1``'s coefficients, ``A``,
-``d'`` and ``lambda0``. A ``certify check --json`` file is accepted too, for one of its theorems.
+``d'`` and ``lambda0``. A ``certify check --json`` file is accepted too, for one of its theorems. The files are
+told apart by their ``kind`` (certify/core/formats.py) and read back typed (``from_dict``).
 """
 
 from __future__ import annotations
@@ -11,13 +12,17 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from certify.core.formats import format_of
+from certify.core.outputs import ConfirmationOutput
+from certify.core.records import RecordError
+from certify.core.results import CheckResult, Status
 from certify.simulation.tuned import TunedLoop, confirm_loop
+from certify.tuning.record import TuningRecord
 from controllers import make_controller
 from controllers.host import HostGains
 from controllers.plants import PlantBounds
 from controllers.validation import InvalidParameterError
 from reports.output import GENERATOR, check_file, write_json
+from reports.tuning_report import TuningReportFile
 
 __all__ = ["confirmation_line", "saved_loop", "run_confirm"]
 
@@ -71,49 +76,60 @@ def _cut(out: dict) -> str:
     )
 
 
-def _read(path: Path) -> dict:
+def _read(path: Path) -> CheckResult | TuningRecord:
+    """The saved check or tuning in ``path``, told apart by its ``kind`` (certify/core/formats.py) and read back
+    typed; a file of any other kind or format is refused by name."""
     try:
         data = json.loads(Path(path).read_text())
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise InvalidParameterError(f"`{path}`: not a readable JSON file ({exc})") from None
     if not isinstance(data, dict) or not str(data.get("generator", "")).startswith(GENERATOR):
         raise InvalidParameterError(f"`{path}`: not a file written by {GENERATOR}")
-    return data["tuning"] if data.get("kind") == "tuning" and isinstance(data.get("tuning"), dict) else data
-
-
-def _pick(data: dict, path: Path, theorem: str | None) -> tuple[dict, str, float | None, str]:
-    """``(the check, the theorem, its lambda0, lambda0's status)`` of a saved tuning or check."""
-    if "found" in data:  # a tuning
-        if not data["found"]:
-            raise InvalidParameterError(f"`{path}`: holds no tuning ({data.get('message', 'none found')})")
-        if theorem is not None and theorem != data["theorem"]:
-            raise InvalidParameterError(f"`--theorem`: the tuning in `{path}` is for {data['theorem']}, not {theorem}")
-        return data["certificate"], data["theorem"], data["lambda0"], data["status"]
-    if "input" in data and "theorem1" in data:  # a check
-        with_scale = [t for t in _STRONGEST_FIRST if (data.get(t) or {}).get("lambda0") is not None]
-        certified = [t for t in with_scale if data[t].get("status") == "certified"]
-        theorem = theorem or next(iter(certified or with_scale), None)
-        if theorem is None or (data.get(theorem) or {}).get("lambda0") is None:
-            raise InvalidParameterError(f"`{path}`: no theorem of this check has a lambda0 to simulate at")
-        return data, theorem, data[theorem]["lambda0"], data[theorem].get("status", "")
+    kind = data.get("kind")
+    try:
+        if kind == "check":
+            return CheckResult.from_dict(data)
+        if kind == "tuning":
+            return TuningRecord.from_dict(data)
+        if kind == "tuning report":
+            return TuningRecord.from_fields(TuningReportFile.from_dict(data).tuning)
+    except RecordError as exc:
+        raise InvalidParameterError(f"`{path}`: {exc}") from None
+    what = "no `kind` (written by an earlier version?)" if kind is None else f"a file of kind {kind!r}"
     raise InvalidParameterError(
-        f"`{path}`: neither a tuning (`certify tune --json`) nor a check (`certify check --json`)"
+        f"`{path}`: {what}, neither a tuning (`certify tune --json` or `--out`) nor a check (`certify check --json`)"
     )
+
+
+def _pick(saved: CheckResult | TuningRecord, path: Path, theorem: str | None) -> tuple:
+    """``(the check, the theorem, its lambda0, lambda0's status)`` of a saved tuning or check."""
+    if isinstance(saved, TuningRecord):
+        if saved.loop is None:
+            raise InvalidParameterError(f"`{path}`: holds no tuning ({saved.message or 'none found'})")
+        if theorem is not None and theorem != saved.theorem:
+            raise InvalidParameterError(f"`--theorem`: the tuning in `{path}` is for {saved.theorem}, not {theorem}")
+        return saved.loop.certificate, saved.theorem, saved.loop.lambda0, saved.loop.status
+    with_scale = [t for t in _STRONGEST_FIRST if getattr(saved, t).lambda0 is not None]
+    certified = [t for t in with_scale if getattr(saved, t).status is Status.CERTIFIED]
+    theorem = theorem or next(iter(certified or with_scale), None)
+    if theorem is None or getattr(saved, theorem).lambda0 is None:
+        raise InvalidParameterError(f"`{path}`: no theorem of this check has a lambda0 to simulate at")
+    group = getattr(saved, theorem)
+    return saved, theorem, group.lambda0, group.status
 
 
 def saved_loop(path: Path, theorem: str | None = None) -> tuple[TunedLoop, PlantBounds, str]:
     """The loop a saved tuning (or check) certifies, its plant, and what was read (for the user)."""
-    data = _read(path)
-    check, theorem, time_scale, status = _pick(data, path, theorem)
+    check, theorem, time_scale, status = _pick(_read(path), path, theorem)
     try:
-        inp = check["input"]
+        inp = check.input
         controller = make_controller(inp["controller"], inp["order"], inp["gains"])
         if inp.get("lyapunov", "hong") == "synthesised":
             from controllers.synthesised import Synthesised
 
-            controller = Synthesised.from_spec(controller, check["synthesis"])
+            controller = Synthesised.from_spec(controller, check.synthesis)
         gains = HostGains(inp["kP"], inp["kI"])
-        A, d_prime = check["theorem1"]["A"], check[theorem]["decay"]
+        A, d_prime = check.theorem1.A, getattr(check, theorem).decay
         plant = PlantBounds(**inp["plant"])
     except (KeyError, TypeError) as exc:
         raise InvalidParameterError(f"`{path}`: incomplete ({type(exc).__name__}: {exc})") from None
@@ -151,9 +167,5 @@ def run_confirm(args) -> int:
     )
     print(confirmation_line(out))
     if args.json is not None:
-        write_json(
-            args.json,
-            dict(format=format_of("confirmation"), kind="confirmation", source=str(args.tuning), confirmation=out),
-            "--json",
-        )
+        write_json(args.json, ConfirmationOutput(source=str(args.tuning), confirmation=out).to_dict(), "--json")
     return 0 if out["converged"] and out["envelope_ok"] and out["settling_ok"] else 2

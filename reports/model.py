@@ -12,6 +12,8 @@ Changelog of ``format``:
      ``source`` gives the paper's printed numbering and its new ``correction`` the corrected text;
      each check has a ``role`` (the paper's example, the reference tuning), each paper run the
      ``paper_figure`` it reproduces.
+  4. ``kind``: ``"report"``, the registry's name of this kind of file (certify/core/formats.py); each check is
+     a check of its own format (certify/core/results.py). :meth:`Report.from_dict` reads it back.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import enum
 from dataclasses import asdict, dataclass, field
 
 from certify.core.formats import format_of
+from certify.core.records import fields_of, from_plain, header
 from certify.core.results import plain
 from controllers.validation import InvalidParameterError
 
@@ -91,13 +94,14 @@ class Statement:
 
 @dataclass(frozen=True)
 class FigureData:
-    """The data of one figure (lists of numbers only) and the file it is drawn to."""
+    """The data of one figure (lists of numbers only) and the file it is drawn to. ``report.json`` leaves the data
+    out (``None`` once read back): the figure's file holds them, drawn."""
 
     name: str
     kind: str
     title: str
     caption: str
-    data: dict
+    data: dict | None
 
     @property
     def file(self) -> str:
@@ -110,17 +114,29 @@ class Report:
     generated: str
     wall_time: float
     paper: dict = field(default_factory=lambda: dict(PAPER))
-    verdict: tuple = ()  # Finding, first thing a reader sees
+    verdict: tuple[Finding, ...] = ()  # first thing a reader sees
     options: dict = field(default_factory=dict)  # the budgets the run used
-    checks: tuple = ()  # CheckResult.to_dict() of each tuning checked
-    simulations: tuple = ()  # one dict per simulated loop (certify.simulation.loops.simulate_to_json)
+    checks: tuple[dict, ...] = ()  # CheckResult.to_dict() of each tuning checked
+    simulations: tuple[dict, ...] = ()  # one dict per simulated loop (certify.simulation.loops.simulate_to_json)
     tuning: dict | None = None
-    statements: tuple = ()
-    figures: tuple = ()
-    notes: tuple = ()
+    statements: tuple[Statement, ...] = ()
+    figures: tuple[FigureData, ...] = ()
+    notes: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
-        out = {"format": FORMAT}
+        """``report.json`` without its manifest (``files``): the header, the fields, the figures without data."""
+        out = header("report")
         out.update(asdict(self))
         out["figures"] = [dict(asdict(f), file=f.file, data=None) for f in self.figures]
         return plain(out)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Report:
+        """The report whose ``report.json`` is ``data`` (its figures without data, as that file keeps them);
+        :class:`~certify.core.records.RecordError` names what is not a report of this format."""
+        fields = fields_of("report", data, drop=("files",))
+        if isinstance(fields.get("figures"), list):
+            fields["figures"] = [
+                {k: v for k, v in f.items() if k != "file"} if isinstance(f, dict) else f for f in fields["figures"]
+            ]
+        return from_plain(cls, fields)

@@ -1,18 +1,35 @@
 """The report folder of ``certify system FILE --out DIR``: the system, its ``V``, each statement with its status,
 values and points, the synthesis, and what the proof does not cover, as ``report.json`` (the manifest),
-``report.md`` and ``report.html``, under the rule of :mod:`reports.output` (docs/systems.md)."""
+``report.md`` and ``report.html``, under the rule of :mod:`reports.output` (docs/systems.md).
+
+Changelog of the ``system report`` format (its number: certify/core/formats.py):
+  1. first version (``kind``: ``"system"``).
+  2. ``kind``: ``"system report"``, the registry's name; ``system`` is a ``system result`` of its own format.
+"""
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
-from certify.core.formats import format_of
+from certify.core.outputs import Output
 
 from .blocks import Block, Bullets, Heading, Paragraph, Table, html_of, markdown_of
 from .output import stamp, write_folder
 
-__all__ = ["system_document", "write_system_report"]
+__all__ = ["SystemReportFile", "system_document", "write_system_report"]
+
+
+@dataclass(frozen=True)
+class SystemReportFile(Output):
+    """``report.json`` of ``certify system --out``: the system's result (``certify system --json``'s JSON,
+    :class:`certify.core.outputs.SystemOutput`) and the files of the folder."""
+
+    KIND: ClassVar[str] = "system report"
+    system: dict
+    files: tuple[str, ...]
 
 
 def _n(x) -> str:
@@ -81,7 +98,7 @@ def write_system_report(result: dict, out: Path, option: str = "--out") -> Path:
         names = ["report.md", "report.html", "report.json"]
         (stage / "report.md").write_text(markdown_of(blocks))
         (stage / "report.html").write_text(html_of(blocks, lambda file: (stage / file).read_bytes()))
-        data = stamp(dict(format=format_of("system report"), kind="system", system=result, files=names))
+        data = stamp(SystemReportFile(system=result, files=tuple(names)).to_dict())
         (stage / "report.json").write_text(json.dumps(data, indent=2, allow_nan=False))
         return names
 

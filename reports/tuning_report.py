@@ -7,9 +7,11 @@ tried, the simulated confirmation), the certificate it carries and the search's 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
-from certify.core.formats import format_of
+from certify.core.outputs import Output
 
 from .blocks import Block, Heading, Image, Paragraph, html_of, markdown_of
 from .document import check_blocks
@@ -19,7 +21,17 @@ from .output import stamp, write_folder
 from .text import number
 from .tuning_section import tuning_blocks
 
-__all__ = ["tuning_document", "write_tuning_report"]
+__all__ = ["TuningReportFile", "tuning_document", "write_tuning_report"]
+
+
+@dataclass(frozen=True)
+class TuningReportFile(Output):
+    """``report.json`` of ``certify tune --out``: the tuning (the fields of
+    :meth:`certify.tuning.TuningRecord.fields`) and the files of the folder."""
+
+    KIND: ClassVar[str] = "tuning report"
+    tuning: dict
+    files: tuple[str, ...]
 
 
 def tuning_document(tuning: dict, figures: list[FigureData]) -> list[Block]:
@@ -59,7 +71,7 @@ def write_tuning_report(tuning: dict, figures: list[FigureData], out: Path, opti
         names = [f.file for f in figures] + ["report.md", "report.html", "report.json"]
         (stage / "report.md").write_text(markdown_of(blocks))
         (stage / "report.html").write_text(html_of(blocks, lambda file: (stage / file).read_bytes()))
-        data = stamp(dict(format=format_of("tuning report"), kind="tuning", tuning=tuning, files=names))
+        data = stamp(TuningReportFile(tuning=tuning, files=tuple(names)).to_dict())
         (stage / "report.json").write_text(json.dumps(data, indent=2, allow_nan=False))
         return names
 

@@ -8,7 +8,7 @@ from budgets import CEILING
 
 from certify.api import certify_tuning
 from certify.cli import main
-from certify.core.results import Status
+from certify.core.results import FORMAT, Status
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.stage import CheckOptions
 from reports.document import check_blocks
@@ -50,7 +50,7 @@ def test_each_refuted_claim_leaves_its_hypothesis_or_theorem_holding(refuted_cla
 
 def test_claims_appear_with_their_own_verdict_in_the_json_and_the_report(refuted_claims):
     data = json.loads(refuted_claims.to_json())
-    assert data["format"] == 4 and [c["status"] for c in data["claims"]] == ["refuted"] * 5
+    assert data["format"] == FORMAT and [c["status"] for c in data["claims"]] == ["refuted"] * 5
     assert data["hypotheses"]["H1"]["status"] == "certified"
     tables = [b for b in check_blocks(data) if type(b).__name__ == "Table" and b.header[0] == "claim"]
     assert len(tables) == 1 and [row[:2] for row in tables[0].rows][0] == ("c >= 0.59473", "refuted")

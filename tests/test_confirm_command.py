@@ -5,12 +5,31 @@ import json
 import pytest
 
 from certify.cli import main
+from certify.core.outputs import SimulationOutput
 from certify.sampled.stage import CheckOptions, check_tuning
 from certify.simulation.tuned import confirm_tuning
 from certify.synthesis.options import SynthesisOptions
+from certify.tuning import TuningRecord
 from controllers.plants import PAPER_PLANT
 from reports.output import write_json
 
+NONE_FOUND = TuningRecord(
+    found=False,
+    order=2,
+    theorem=None,
+    theorem_name=None,
+    message="no candidate satisfies a theorem",
+    objective="lambda0",
+    plant={},
+    loop=None,
+    stronger=(),
+    reset_condition=None,
+    pareto=None,
+    tried=(),
+    search=None,
+    levels=(),
+    seconds=1.0,
+)
 SMALL = ["--phases", "1", "--per-radius", "1", "--workers", "1", "--horizon", "200"]
 SIMULATED = dict(per_radius=1, phases=1, workers=1, horizon=200.0)
 
@@ -64,8 +83,24 @@ def test_what_is_not_a_saved_tuning_is_refused_naming_the_file(synthesised_check
     foreign = tmp_path / "foreign.json"
     foreign.write_text(json.dumps({"found": True}))
     none_found = tmp_path / "none.json"
-    write_json(none_found, dict(format=1, found=False, message="no candidate satisfies a theorem"), "--json")
+    write_json(none_found, NONE_FOUND.to_dict(), "--json")
+    simulation = tmp_path / "simulation.json"  # a check's keys, but of kind `simulation`: told apart by its kind
+    check = json.loads(path.read_text())
+    write_json(
+        simulation,
+        dict(
+            SimulationOutput(engine={}, runs=()).to_dict(), **{"input": check["input"], "theorem1": check["theorem1"]}
+        ),
+        "--json",
+    )
+    earlier = tmp_path / "earlier.json"  # a check as format 4 wrote it: no `kind`
+    write_json(earlier, {k: v for k, v in dict(check, format=4).items() if k != "kind"}, "--json")
+    odd = tmp_path / "odd.json"
+    write_json(odd, dict(check, theorem1=dict(check["theorem1"], status="proved")), "--json")
     cases = [
+        ([str(simulation)], "a file of kind 'simulation', neither a tuning"),
+        ([str(earlier)], "no `kind` (written by an earlier version?), neither a tuning"),
+        ([str(odd)], "theorem1.status: 'proved' is no Status"),
         ([str(foreign)], "not a file written by hostcert"),
         ([str(tmp_path / "missing.json")], "not a readable JSON file"),
         ([str(none_found)], "holds no tuning (no candidate satisfies a theorem)"),
@@ -74,7 +109,8 @@ def test_what_is_not_a_saved_tuning_is_refused_naming_the_file(synthesised_check
     for argv, message in cases:
         capsys.readouterr()
         assert main(["confirm", *argv, *SMALL]) == 1
-        assert message in capsys.readouterr().err
+        err = capsys.readouterr().err
+        assert message in err and len(err.splitlines()) == 1, err
 
 
 def test_the_initial_states_radii_are_the_users_and_a_radius_must_be_positive(synthesised_check, tmp_path, capsys):

@@ -58,7 +58,8 @@ def test_no_module_hard_codes_a_format_number(name):
 
 def test_every_kind_of_the_registry_is_written():
     sources = "\n".join(path.read_text() for name, path in _modules().items() if name != REGISTRY)
-    used = set(re.findall(r'format_of\(\s*"([^"]+)"\s*\)', sources))
+    used = set(re.findall(r'(?:format_of|header)\(\s*"([^"]+)"\s*\)', sources))
+    used |= set(re.findall(r'KIND: ClassVar\[str\] = "([^"]+)"', sources))
     assert used == set(FORMATS)
 
 
@@ -77,7 +78,7 @@ def records(hint) -> st.SearchStrategy:
         return st.one_of(*(st.none() if a is type(None) else records(a) for a in args))
     if dataclasses.is_dataclass(hint):
         hints = typing.get_type_hints(hint)
-        fields = [f.name for f in dataclasses.fields(hint) if f.init and f.name != "certificate"]
+        fields = [f.name for f in dataclasses.fields(hint) if f.init and f.repr]  # not CheckResult.certificate
         return st.builds(hint, **{name: records(hints[name]) for name in fields})
     if isinstance(hint, type) and issubclass(hint, enum.Enum):
         return st.sampled_from(list(hint))

@@ -411,13 +411,15 @@ def test_a_saved_tuning_is_confirmed_later_as_the_tune_would_have(tuned, tmp_pat
     import json
 
     from certify.cli import main
+    from certify.tuning import tuning_record
     from reports.output import write_json
+    from reports.tuning_report import TuningReportFile
 
     c = tuned.certified
     saved = tmp_path / "t.json"
-    write_json(saved, dict(format=1, **tuning_to_dict(tuned)), "--json")
+    write_json(saved, tuning_record(tuned).to_dict(), "--json")
     report = tmp_path / "report.json"  # as `tune --out` writes it
-    write_json(report, dict(format=1, kind="tuning", tuning=tuning_to_dict(tuned)), "--json")
+    write_json(report, TuningReportFile(tuning=tuning_to_dict(tuned), files=()).to_dict(), "--json")
     small = dict(per_radius=1, phases=1, workers=1, horizon=200.0)
     direct = confirm_tuning(c.result, c.theorem, c.lambda0, PAPER_PLANT, **small)
     for path in (saved, report):

@@ -13,11 +13,32 @@ import types
 import typing
 from functools import cache
 
-__all__ = ["RecordError", "from_plain"]
+from .formats import format_of
+
+__all__ = ["RecordError", "from_plain", "record_of", "header", "fields_of"]
 
 
 class RecordError(ValueError):
     """JSON that is not the plain form of the record asked for (where: the path of fields to the bad value)."""
+
+
+def header(kind: str) -> dict:
+    """The first fields of every file of ``kind`` (a key of :data:`certify.core.formats.FORMATS`): its
+    ``format`` from the registry and the ``kind`` itself, by which a reader tells the files apart."""
+    return {"format": format_of(kind), "kind": kind}
+
+
+def fields_of(kind: str, data, *, drop: tuple[str, ...] = ()) -> dict:
+    """The fields of ``data`` after its :func:`header` and its ``generator`` stamp (and the names in ``drop``),
+    once ``data`` is a file of ``kind`` in the registry's format; a file of another kind or format, an earlier
+    one included, is refused by name."""
+    expected = f"a {kind} file of format {format_of(kind)}"
+    if not isinstance(data, dict):
+        raise RecordError(f"{expected} expected, got a JSON {type(data).__name__}")
+    if data.get("kind") != kind or data.get("format") != format_of(kind):
+        got = "no kind" if "kind" not in data else f"kind {data['kind']!r}"
+        raise RecordError(f"{expected} expected, got {got}, format {data.get('format')!r}")
+    return {k: v for k, v in data.items() if k not in ("generator", "format", "kind", *drop)}
 
 
 @cache
@@ -36,7 +57,7 @@ def from_plain(cls, data, where: str = ""):
         (kind,) = [a for a in args if a is not type(None)]
         return from_plain(kind, data, where)
     if dataclasses.is_dataclass(cls):
-        return _record(cls, data, where)
+        return record_of(cls, data, where)
     if isinstance(cls, type) and issubclass(cls, enum.Enum):
         try:
             return cls(data)
@@ -47,7 +68,10 @@ def from_plain(cls, data, where: str = ""):
     return _scalar(cls, data, where)
 
 
-def _record(cls, data, where: str):
+def record_of(cls, data, where: str = "", **given):
+    """The dataclass ``cls`` whose fields are ``data``'s, read as :func:`from_plain` reads them, and ``given``'s,
+    already typed (a field with its own reader, read by the caller)."""
+    where = where or cls.__name__
     if not isinstance(data, dict):
         raise RecordError(f"{where}: a {cls.__name__} is an object, got {type(data).__name__}")
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
@@ -57,7 +81,7 @@ def _record(cls, data, where: str):
     hints = _hints(cls)
     values = {name: from_plain(hints[name], value, f"{where}.{name}") for name, value in data.items()}
     try:
-        return cls(**values)
+        return cls(**values, **given)
     except TypeError as exc:  # a field without a default is missing
         raise RecordError(f"{where}: {exc}") from None
 

@@ -17,6 +17,8 @@ Changelog of ``format``:
   4. ``claims``: each ``--claim NAME=VALUE`` with its own verdict (:class:`Claim`); the hypothesis or theorem it
      is about is computed as without it, so a refuted claim no longer refutes it. ``rigorous.user_claims`` is
      gone (``rigorous.claims``: the names and values).
+  5. ``kind``: ``"check"``, the registry's name of this kind of file (certify/core/formats.py), by which
+     ``certify confirm`` tells a check from a tuning.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .formats import format_of
-from .records import RecordError, from_plain
+from .records import fields_of, from_plain, header
 
 FORMAT = format_of("check")
 
@@ -349,7 +351,7 @@ class CheckResult:
         return any(g.status is Status.REFUTED for g in groups)
 
     def to_dict(self) -> dict:
-        out = {"format": FORMAT}
+        out = header("check")
         fields = dataclasses.asdict(dataclasses.replace(self, certificate=None))
         del fields["certificate"]
         out.update(plain(fields))
@@ -364,10 +366,7 @@ class CheckResult:
     def from_dict(cls, data: dict) -> CheckResult:
         """The result whose :meth:`to_dict` is ``data`` (JSON of this format; ``certificate`` is not in it).
         :class:`~certify.core.records.RecordError` names what is not."""
-        if not isinstance(data, dict) or data.get("format") != FORMAT:
-            found = data.get("format") if isinstance(data, dict) else type(data).__name__
-            raise RecordError(f"a check result of format {FORMAT} expected, got format {found!r}")
-        fields = {k: v for k, v in data.items() if k != "format"}
+        fields = fields_of("check", data)
         if isinstance(fields.get("hypotheses"), dict) and isinstance(fields["hypotheses"].get("H1"), dict):
             h1 = dict(fields["hypotheses"]["H1"])
             h1.pop("value", None)  # derived: the counterexample's value (H1.value)

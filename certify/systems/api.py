@@ -15,6 +15,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+from certify.core.outputs import SystemOutput
 from certify.core.workers import LocalPool
 from certify.rigorous.optimise import SignClaim
 from controllers.validation import InvalidParameterError
@@ -54,18 +55,18 @@ class SystemResult:
         return self.decay.lower if self.decay is not None and self.decay.status == "certified" else None
 
     def to_dict(self) -> dict:
+        """The JSON of ``certify system --json`` (:class:`certify.core.outputs.SystemOutput`)."""
         s = self.system
-        return dict(
-            kind="system",
+        return SystemOutput(
             system=system_to_data(s),
             lyapunov=None if s.lyapunov is None else readable(s.lyapunov),
             decay_exponent=str(s.decay_exponent),
             certified=self.certified,
-            statements=[x.to_dict() for x in (self.positivity, self.decay) if x is not None],
-            findings=[dict(f.__dict__, exponent=str(f.exponent), sentence=f.sentence()) for f in self.findings],
+            statements=tuple(x.to_dict() for x in (self.positivity, self.decay) if x is not None),
+            findings=tuple(dict(f.__dict__, exponent=str(f.exponent), sentence=f.sentence()) for f in self.findings),
             synthesis=None if self.synthesis is None else self.synthesis.to_dict(),
             seconds=self.seconds,
-        )
+        ).to_dict()
 
 
 def _texts(system: System) -> tuple[str, str]:

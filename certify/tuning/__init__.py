@@ -3,7 +3,7 @@
 
 from .admissible import Tuning, TuningOptions, admissible_tuning
 from .levels import level_gains, truncated_margin, truncated_ratio
-from .record import tuning_to_dict
+from .record import TuningRecord, tuning_record, tuning_to_dict
 
 __all__ = [
     "Tuning",
@@ -12,5 +12,7 @@ __all__ = [
     "level_gains",
     "truncated_margin",
     "truncated_ratio",
+    "TuningRecord",
+    "tuning_record",
     "tuning_to_dict",
 ]
