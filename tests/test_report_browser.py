@@ -1,40 +1,15 @@
-"""The HTML report in a real browser (headless Chromium through selenium): every figure loads, the console
-stays clean, and the verdict is the first heading after the title. Chromium and chromedriver are Debian's
-(`.ci/run` installs them); nothing is downloaded."""
+"""The HTML report in a real browser (headless Chromium through selenium, tests/browser.py): every figure loads,
+the console stays clean, and the verdict is the first heading after the title."""
 
 import pytest
-from selenium import webdriver
-from selenium.webdriver.chrome.service import Service
+from browser import chromium
 
 pytestmark = pytest.mark.browser
-
-CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
-FLAGS = (
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--window-size=1280,2400",
-)
-
-
-def _chromium(profile):
-    options = webdriver.ChromeOptions()
-    for flag in FLAGS:
-        options.add_argument(flag)
-    options.add_argument(f"--user-data-dir={profile}")
-    options.binary_location = CHROMIUM
-    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    return webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
 
 
 def test_the_html_report_loads_every_figure_without_console_errors_and_leads_with_the_verdict(paper_report, tmp_path):
     _, out = paper_report
-    driver = _chromium(tmp_path / "profile")
+    driver = chromium(tmp_path / "profile")
     try:
         driver.get((out / "report.html").as_uri())
         images = driver.execute_script("return [...document.images].map(i => [i.complete, i.naturalWidth])")
