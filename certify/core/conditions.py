@@ -20,7 +20,7 @@ weakens, downward for the margin of (R) (upward with ``upper=True``, for a refut
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from fractions import Fraction
 
 import numpy as np
@@ -33,6 +33,14 @@ from controllers.plants import PlantBounds
 
 __all__ = [
     "Perturbation",
+    "control_parts",
+    "decay_parts",
+    "decrease_parts",
+    "flow_slack",
+    "h1_cap_parts",
+    "h1_parts",
+    "positivity_parts",
+    "xi_gain_parts",
     "Theorem",
     "decay_ratio",
     "decrease_ratio",
@@ -42,6 +50,8 @@ __all__ = [
     "h1_ratio",
     "h2_product",
     "h3_inequality",
+    "lambda0",
+    "per_W23",
     "positivity_ratio",
     "down_float",
     "prop1_Phi",
@@ -62,9 +72,15 @@ _1_2 = Fraction(1, 2)
 # -- hypotheses H1-H3 of Theorem 1, on the sphere of R^r (docs/theory.md §2) -------------------------------
 
 
+def h1_parts(t, xp=numpy_namespace):
+    """``(-V1dot, V1^{1/2})``: ``c`` is the minimum of their quotient over the sphere."""
+    return -t.V1dot, xp.pow_abs(t.V1, _1_2)
+
+
 def h1_ratio(t, xp=numpy_namespace):
     """``V1dot / V1^{1/2}``: negative where H1 holds; ``c = min_S (-h1_ratio)``."""
-    return t.V1dot / xp.pow_abs(t.V1, _1_2)
+    num, den = h1_parts(t, xp)
+    return -(num / den)
 
 
 def h1_inequality(t, c: float, xp=numpy_namespace):
@@ -86,14 +102,32 @@ def h3_inequality(t, v1: float, xp=numpy_namespace):
 # -- Theorem 1: W = A V^{3/2} - z_r xi, on the sphere of R^{r+1} (paper (3), docs/theory.md §2) ------------
 
 
+def positivity_parts(h, xp=numpy_namespace):
+    """``(z_r xi, V^{3/2})``, the parts of :func:`positivity_ratio`."""
+    return h.Q, h.P
+
+
 def positivity_ratio(h, xp=numpy_namespace):
     """``z_r xi / V^{3/2}``: ``W > 0`` on the sphere iff ``A`` exceeds its maximum ``A_pos``."""
-    return h.Q / h.P
+    num, den = positivity_parts(h, xp)
+    return num / den
+
+
+def decrease_parts(h, xp=numpy_namespace):
+    """``(b, -a)``, the parts of :func:`decrease_ratio`."""
+    return h.b, -h.a
 
 
 def decrease_ratio(h, xp=numpy_namespace):
     """``b / (-a)`` where ``a < 0``: ``Wdot = A a + b < 0`` there iff ``A`` exceeds it; its maximum is ``A_dec``."""
-    return h.b / -h.a
+    num, den = decrease_parts(h, xp)
+    return num / den
+
+
+def h1_cap_parts(h, c: float, xp=numpy_namespace):
+    """``(b, (3/2) c V^{1/2} V1^{1/2})``: with H1's ``c``, ``a <= -(3/2) c V^{1/2} V1^{1/2}``, so ``Wdot < 0``
+    wherever ``A`` exceeds their quotient; ``A_c`` is its maximum (the proof of Theorem 1, docs/theory.md §6.8)."""
+    return h.b, xp.const(Fraction(3, 2)) * xp.const(Fraction(c)) * h.sqrtV * xp.pow_abs(h.chain.V1, _1_2)
 
 
 def W23(h, A: float, xp=numpy_namespace):
@@ -101,9 +135,15 @@ def W23(h, A: float, xp=numpy_namespace):
     return xp.pow_abs(xp.cbrt(h.W(A)), 2)
 
 
+def decay_parts(h, A: float, xp=numpy_namespace):
+    """``(-Wdot, W^{2/3})``, the parts of :func:`decay_ratio`."""
+    return -h.Wdot(A), W23(h, A, xp)
+
+
 def decay_ratio(h, A: float, xp=numpy_namespace):
     """``-Wdot / W^{2/3}``: ``d(A)`` is its minimum over the sphere."""
-    return -h.Wdot(A) / W23(h, A, xp)
+    num, den = decay_parts(h, A, xp)
+    return num / den
 
 
 def flow_margin(h, A: float, decay: float, xp=numpy_namespace):
@@ -113,17 +153,29 @@ def flow_margin(h, A: float, decay: float, xp=numpy_namespace):
     return (-h.Wdot(A) - decay * w23) / w23
 
 
+def xi_gain_parts(h, A: float, xp=numpy_namespace):
+    """``(|d_xi W|, W^{2/3})``, the parts of :func:`xi_gain_ratio`."""
+    return xp.abs(h.dxi_W(A, xp)), W23(h, A, xp)
+
+
 def xi_gain_ratio(h, A: float, xp=numpy_namespace):
     """``|d_xi W| / W^{2/3}``: its maximum is ``c2`` (reset jumps, Theorem 3), and ``phi* = min flow_margin /
     xi_gain_ratio`` (Theorem 2)."""
-    return xp.abs(h.dxi_W(A, xp)) / W23(h, A, xp)
+    num, den = xi_gain_parts(h, A, xp)
+    return num / den
+
+
+def control_parts(h, A: float, xp=numpy_namespace):
+    """``(kP |u0| + |xi|, W^{1/3})``, the parts of :func:`control_ratio`."""
+    return h.gains.kP * xp.abs(h.chain.u0) + xp.abs(h.xi), xp.cbrt(h.W(A))
 
 
 def control_ratio(h, A: float, xp=numpy_namespace):
     """``(kP |u0| + |xi|) / W^{1/3}`` (degree 0): with ``K`` its maximum, ``kP |u0(y)| + |xi| <= K W^{1/3}``
     everywhere, and ``W`` does not grow along the flow, so the control stays below ``K W(x0)^{1/3}`` plus
     the perturbation part (paper Remark 3, made quantitative: docs/theory.md §5.2)."""
-    return (h.gains.kP * xp.abs(h.chain.u0) + xp.abs(h.xi)) / xp.cbrt(h.W(A))
+    num, den = control_parts(h, A, xp)
+    return num / den
 
 
 class Theorem(enum.StrEnum):
@@ -148,19 +200,30 @@ class Perturbation:
     rho: float = 0.0
     drift: float = 0.0
 
+    def gain(self, terms, gains: HostGains):
+        """The coefficient of ``rho`` among the perturbation ``terms`` (``h.theorem3_terms``, ``h.prop1_terms``, or
+        those divided by ``W^{2/3}``, :func:`per_W23`): Theorem 3 ``kP |d_r W u0| + kI |d_xi W d_r V1|``,
+        Proposition 1 ``|d_r W (kP u0 + xi)|``."""
+        if self.theorem is Theorem.THEOREM3:
+            return gains.kP * terms.gain + gains.kI * terms.integral
+        return terms.gain
+
     def load(self, h, A: float, gains: HostGains, xp=numpy_namespace):
         """The perturbation terms at the points of ``h``, weighted by their coefficients."""
         if self.theorem is Theorem.THEOREM1:
             return None
         if self.theorem is Theorem.THEOREM2:
             return self.drift * xp.abs(h.dxi_W(A, xp))
-        if self.theorem is Theorem.THEOREM3:
-            t = h.theorem3_terms(A, xp)
-            # rho times the sum, not (rho kP) and (rho kI): over intervals, a float product of the coefficients
-            # would be rounded, not enclosed
-            return self.rho * (gains.kP * t.gain + gains.kI * t.integral) + self.drift * t.drift
-        t = h.prop1_terms(A, xp)
-        return self.rho * t.gain + self.drift * t.drift
+        t = h.theorem3_terms(A, xp) if self.theorem is Theorem.THEOREM3 else h.prop1_terms(A, xp)
+        # rho times the gain, not (rho kP) and (rho kI): over intervals, a float product of the coefficients
+        # would be rounded, not enclosed
+        return self.rho * self.gain(t, gains) + self.drift * t.drift
+
+
+def per_W23(terms, w23):
+    """The perturbation terms (``Theorem3Terms``, ``Prop1Terms``) each divided by ``W^{2/3}`` (the sampled stage's
+    flow conditions, docs/theory.md §3-5)."""
+    return type(terms)(**{f.name: getattr(terms, f.name) / w23 for f in fields(terms)})
 
 
 def flow_inequality(h, A: float, decay: float, perturbation: Perturbation = Perturbation(), xp=numpy_namespace):
@@ -168,6 +231,12 @@ def flow_inequality(h, A: float, decay: float, perturbation: Perturbation = Pert
     g = h.Wdot(A) + decay * W23(h, A, xp)
     load = perturbation.load(h, A, h.gains, xp)
     return g if load is None else g + load
+
+
+def flow_slack(h, A: float, decay: float, perturbation: Perturbation = Perturbation(), xp=numpy_namespace):
+    """``-(Wdot + d' W^{2/3} + load)``: what the flow condition leaves, ``>= 0`` where it holds; the numerator
+    of ``phi*``, of the flow margins ``m`` and ``m'``, of ``1/lambda0`` and of ``Phi*`` (docs/theory.md §3-5)."""
+    return -flow_inequality(h, A, decay, perturbation=perturbation, xp=xp)
 
 
 # -- plant-level numbers, rounded on the safe side (docs/theory.md §3-5, §6.10) -------------------------------
@@ -227,8 +296,17 @@ def reset_margin(
 
 
 def quotient_up(num: float, den: float) -> float:
-    """``num / den`` rounded up (``den > 0``): ``lambda0 = phibar / phi*`` and the like, where larger is safe."""
+    """``num / den`` rounded up (``den > 0``): :func:`lambda0` and the like, where larger is safe."""
     return up_float(rational(num) / rational(den))
+
+
+def lambda0(drift, phi_star, *, certified: bool):
+    """``lambda0 = drift / phi*``, the least time scale whose perturbation ``drift / lambda`` the flow condition's
+    ``phi*`` covers (paper (6), (9); docs/theory.md §3-5): Theorem 2 ``phibar / phi*``, Proposition 1
+    ``Phi / Phi*``, Theorem 3 ``1 / (1/lambda0)`` (its drift at ``lambda = 1`` is in the minimised ratio).
+    ``certified``: ``phi*`` a certified lower bound, the quotient rounded up in exact rationals
+    (:func:`quotient_up`); else the float quotient of sampled values, elementwise on arrays."""
+    return quotient_up(drift, phi_star) if certified else drift / phi_star
 
 
 def settling_time_bound(root0, decay: float, time_scale: float = 1.0):

@@ -15,7 +15,7 @@ from dataclasses import replace
 import mpmath
 import numpy as np
 
-from certify.core.conditions import down_float, prop1_Phi, quotient_up, rational, reset_margin, theorem3_drift
+from certify.core.conditions import down_float, lambda0, prop1_Phi, rational, reset_margin, theorem3_drift
 from certify.core.problem import Problem
 from certify.core.results import Proof, Prop1, Status, Theorem1, Theorem2, Theorem3
 from controllers.arith.interval import Interval, interval_namespace
@@ -24,6 +24,7 @@ from controllers.host import host_terms
 from .objectives import Constant, ConstantObjective
 from .optimise import Minimum, Outcome, SignClaim
 from .prover import Prover
+from .verdicts import certified_or_sampled, status_of
 
 __all__ = ["certified_settling_bound", "certify_prop1", "certify_theorem2", "certify_theorem3", "perturbed_objective"]
 
@@ -72,9 +73,9 @@ def certify_theorem2(
     statement = f"Wdot + phi* |d_xi W| <= -{decay:.6g} W^(2/3), phi* = min (-Wdot - d' W^(2/3)) / |d_xi W|"
     m, rec = prover(obj, statement, SignClaim(0.0), t2.argmin)
     holds, phi_cert = m.lower > 0, m.lower
-    status = Status.CERTIFIED if holds else Status.REFUTED if m.outcome is Outcome.REFUTED else Status.UNCERTIFIED
+    status = status_of(holds, m.outcome)
     ok = status is Status.CERTIFIED
-    time_scale = quotient_up(plant.phibar, phi_cert) if ok else None
+    time_scale = lambda0(plant.phibar, phi_cert, certified=True) if ok else None
     bound = None
     if ok and initial_state is not None:
         scale = time_scale if time_scale > 0 else 1.0  # phibar = 0: any lambda > 0 is admissible; the bound uses 1
@@ -83,12 +84,8 @@ def certify_theorem2(
         t2,
         status=status,
         decay=decay,
-        phi_star_sampled=t2.phi_star,
-        lambda0_sampled=t2.lambda0,
-        phi_star_certified=phi_cert if ok else None,
-        lambda0_certified=time_scale,
-        phi_star=phi_cert if ok else t2.phi_star,
-        lambda0=time_scale if ok else t2.lambda0,
+        **certified_or_sampled(t2, "phi_star", phi_cert, status),
+        **certified_or_sampled(t2, "lambda0", time_scale, status),
         c2=c2[0] if c2[0] is not None else t2.c2,
         phi_star_paper=down_float((rational(t1.d_certified) - rational(decay)) / rational(c2[0]))
         if ok and c2[0]
@@ -186,7 +183,7 @@ def certify_theorem3(
     proofs.append(rec_l)
     floor = _drift_floor(m.lower, c2[0], unit)
     scale = max(ml.lower, floor)
-    time_scale = quotient_up(1.0, scale) if scale > 0 else None
+    time_scale = lambda0(1.0, scale, certified=True) if scale > 0 else None
     margin = reset_margin(decay, c2[0], plant, kI=gains.kI, v1=v1_cert) if c2[0] is not None else None
     attained = None not in (c2[1], v1_lo)  # c2 and v1 attained at points: an upper bound of m_R, for a refutation
     best_margin = reset_margin(decay, c2[1], plant, kI=gains.kI, v1=v1_lo, upper=True) if attained else None
@@ -238,7 +235,7 @@ def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2:
     floor = _drift_floor(m.lower, c2[0])
     phi = max(mp.lower, floor)
     ok = phi > 0
-    time_scale = quotient_up(prop1_Phi(plant), phi) if ok else None
+    time_scale = lambda0(prop1_Phi(plant), phi, certified=True) if ok else None
     return replace(
         pr,
         status=Status.CERTIFIED if ok else Status.UNCERTIFIED,
