@@ -7,7 +7,6 @@ The parser, the domain of every option and the checks across options are in
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import json
 import os
 import sys
@@ -24,7 +23,7 @@ from .cli_parser import COMMANDS, UsageError, build_parser, prepare
 from .cli_pinned import given_v1
 from .core.dask_engine import EngineError, EngineLost
 from .core.outputs import PaperRuns, SimulationOutput
-from .core.results import Outcome, plain
+from .core.results import Outcome
 from .core.table import SHOWN
 
 EXIT_OK, EXIT_ERROR, EXIT_REFUTED = 0, 1, 2
@@ -43,14 +42,14 @@ def _plant(args) -> PlantBounds:
 def _summary(result) -> str:
     """The terminal table: each constant, its status, the value the status refers to, the sampled value."""
     h, t1, t2, t3, p1 = result.hypotheses, result.theorem1, result.theorem2, result.theorem3, result.prop1
-    from reports.document import claim_rows, value_status
+    from reports.document import claim_rows
     from reports.render import lyapunov_lines
 
     lines = [f"{'constant':<20} {'status':<15} {'value':>12} {'sampled':>12}"]
     for c in SHOWN:
         group = c.record(result)
         value, sampled = getattr(group, c.key), getattr(group, f"{c.key}_sampled", None)
-        status = value_status(plain(dataclasses.asdict(group)), c.key)
+        status = group.value_status(c.key)
         lines.append(f"{c.short:<20} {status:<15} {_num(value):>12} {_num(sampled):>12}")
 
     data = result.to_dict()

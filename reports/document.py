@@ -56,16 +56,10 @@ STATUS_LEGEND = (
 
 
 def value_status(group: dict, key: str) -> str:
-    """The status of the value shown for ``key``: its group's, except ``sampled`` in a certified group for a
-    value with a sampled counterpart and no certified one (Theorem 3's ``delta0`` and Proposition 1's
-    ``delta0'``, of which only ``rho < delta0`` is proved, by the flow margin; docs/theory.md §4, §5), and
-    ``certified`` for a flow margin proved positive in a group that is not (Theorem 3's (F) holds while its reset
-    condition (R) fails: the theorem is refuted, its flow margin is not)."""
-    if key == "flow_margin" and group.get("flow_margin_certified") is not None:
-        return "certified"
-    if group["status"] == "certified" and f"{key}_sampled" in group and f"{key}_certified" not in group:
-        return "sampled"
-    return group["status"]
+    """The status of the value shown for ``key``, as the check's record carries it (its ``statuses``:
+    :meth:`certify.core.results.Values.value_status`; a sampled ``delta0`` in a certified Theorem 3, a certified
+    flow margin in a refuted one)."""
+    return group["statuses"][key]
 
 
 def summary_rows(check: dict) -> list[tuple[str, str, str, str, str]]:

@@ -1,6 +1,7 @@
 """Every JSON file the tool writes reads back with ``from_dict`` to the record that wrote it (issue 30, item 3):
 each kind of the registry (certify/core/formats.py) but the certificates and the checkpoint, which have their own
-readers (``certify recheck``, ``--resume``); a file of another kind, or of an earlier format, is refused by name."""
+readers (``certify recheck``, ``--resume``); a file of another kind, or of an earlier format, is refused by name.
+A check's values carry their status (``statuses``), which the report reads instead of working it out."""
 
 import dataclasses
 
@@ -12,7 +13,9 @@ from test_formats import _through_json, records
 from certify.core.formats import FORMATS, format_of
 from certify.core.outputs import ConfirmationOutput, PaperRuns, SimulationOutput, SystemOutput
 from certify.core.records import RecordError
-from certify.core.results import CheckResult
+from certify.core.results import CheckResult, Prop1, Status, Theorem3
+from certify.core.table import SHOWN
+from certify.sampled.stage import CheckOptions, check_tuning
 from certify.tuning.record import TuningRecord
 from reports.model import Report
 from reports.system_report import SystemReportFile
@@ -80,3 +83,28 @@ def test_a_field_of_the_wrong_kind_is_refused_naming_it():
         SimulationOutput.from_dict(dict(data, runs={"scenario": "none"}))
     with pytest.raises(RecordError, match="SimulationOutput has no field speed"):
         SimulationOutput.from_dict(dict(data, speed=1))
+
+
+# -- a value carries its status (Values.value_status; the check's JSON `statuses`, read by the report) ---------------
+
+
+def test_a_value_carries_its_own_status_where_it_differs_from_its_groups():
+    certified = Theorem3(status=Status.CERTIFIED, delta0=0.2, delta0_sampled=0.2, lambda0=3.0, flow_margin=0.1)
+    assert certified.value_status("delta0") is Status.SAMPLED  # only rho < delta0 is proved (docs/theory.md §4)
+    assert certified.value_status("lambda0") is Status.CERTIFIED
+    refuted = Prop1(status=Status.REFUTED, flow_margin=0.1, flow_margin_certified=0.05)
+    assert refuted.value_status("flow_margin") is Status.CERTIFIED  # proved on its own
+    assert refuted.value_status("delta0") is refuted.value_status("lambda0") is Status.REFUTED
+    assert Prop1(status=Status.SAMPLED, flow_margin=0.1).value_status("flow_margin") is Status.SAMPLED
+
+
+def test_the_checks_json_carries_each_shown_values_status_and_the_reader_holds_it_to_the_record():
+    result = check_tuning(1, "hong", [1.0], options=CheckOptions(samples=200))
+    data = _through_json(result.to_dict())
+    for c in SHOWN:
+        assert c.record(data)["statuses"][c.key] == c.record(result).value_status(c.key).value, c.label
+    assert CheckResult.from_dict(data) == result
+    forged = _through_json(data)
+    forged["theorem1"]["statuses"]["A"] = "certified"
+    with pytest.raises(RecordError, match=r"theorem1\.statuses\.A: 'certified', but its record's status is"):
+        CheckResult.from_dict(forged)

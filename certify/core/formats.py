@@ -14,7 +14,7 @@ __all__ = ["FORMATS", "GENERATOR", "OutputError", "format_of"]
 GENERATOR = "hostcert"  # the tool's name, first in each file's `generator` stamp: how a later run knows its own files
 
 FORMATS = {
-    "check": 5,  # `certify check --json`: CheckResult.to_dict (changelog: certify/core/results.py)
+    "check": 6,  # `certify check --json`: CheckResult.to_dict (changelog: certify/core/results.py)
     "certificate": 8,  # `certify check --certificate` (changelog: certify/rigorous/certificate.py)
     "checkpoint": 4,  # a checkpoint's metadata (`--checkpoint`; changelog: certify/rigorous/checkpoint.py)
     "report": 4,  # report.json of `certify paper` (changelog: reports/model.py)

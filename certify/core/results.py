@@ -19,24 +19,30 @@ Changelog of ``format``:
      gone (``rigorous.claims``: the names and values).
   5. ``kind``: ``"check"``, the registry's name of this kind of file (certify/core/formats.py), by which
      ``certify confirm`` tells a check from a tuning.
+  6. each hypothesis and theorem has ``statuses``: the status of each value the tables show
+     (certify/core/table.py), as its record carries it (:meth:`Values.value_status`).
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import enum
 import json
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
 from .formats import format_of
-from .records import fields_of, from_plain, header
+from .records import RecordError, fields_of, from_plain, header
+from .table import SHOWN
 
 FORMAT = format_of("check")
 
 __all__ = [
     "Status",
+    "Values",
     "Counterexample",
     "Outcome",
     "Proof",
@@ -60,6 +66,25 @@ class Status(enum.StrEnum):
     REFUTED = "refuted"
     UNCERTIFIED = "uncertified"
     NOT_APPLICABLE = "not_applicable"
+
+
+class Values:
+    """A hypothesis or a theorem whose values each carry a status: the group's ``status``, but ``sampled`` for a
+    value in ``SAMPLED_ONLY`` in a certified group (the rigorous stage does not certify it: Theorem 3's ``delta0``
+    and Proposition 1's ``delta0'``, of which it proves ``rho < delta0`` by the flow margin; docs/theory.md §4,
+    §5), and ``certified`` for a value in ``PROVED_APART`` once its own ``<value>_certified`` bound is set, whatever
+    the group's (Theorem 3's flow margin, proved while its reset condition (R) fails)."""
+
+    SAMPLED_ONLY: ClassVar[tuple[str, ...]] = ()
+    PROVED_APART: ClassVar[tuple[str, ...]] = ()
+
+    def value_status(self, key: str) -> Status:
+        """The status of the value ``key`` of this group (module docstring)."""
+        if key in self.PROVED_APART and getattr(self, f"{key}_certified") is not None:
+            return Status.CERTIFIED
+        if self.status == Status.CERTIFIED and key in self.SAMPLED_ONLY:
+            return Status.SAMPLED
+        return Status(self.status)
 
 
 @dataclass(frozen=True)
@@ -119,7 +144,7 @@ class Proof:
 
 
 @dataclass(frozen=True)
-class H1:
+class H1(Values):
     status: Status
     c: float | None
     argmin: tuple[float, ...] | None
@@ -136,7 +161,7 @@ class H1:
 
 
 @dataclass(frozen=True)
-class H2:
+class H2(Values):
     status: Status
     max_drV1_u0: float
     argmax: tuple[float, ...]
@@ -145,7 +170,7 @@ class H2:
 
 
 @dataclass(frozen=True)
-class H3:
+class H3(Values):
     status: Status
     v1: float
     argmax: tuple[float, ...]
@@ -173,7 +198,7 @@ class Hypotheses:
 
 
 @dataclass(frozen=True)
-class Theorem1:
+class Theorem1(Values):
     status: Status
     A_pos: float | None = None
     A_dec: float | None = None
@@ -189,7 +214,7 @@ class Theorem1:
 
 
 @dataclass(frozen=True)
-class Theorem2:
+class Theorem2(Values):
     status: Status
     decay: float | None = None
     phi_star: float | None = None
@@ -208,11 +233,14 @@ class Theorem2:
 
 
 @dataclass(frozen=True)
-class Theorem3:
+class Theorem3(Values):
     """Theorem 3 at ``d' = decay`` (docs/theory.md §4). ``delta0`` (and ``delta_gamma``) is sampled, also after
     the rigorous stage, which proves ``rho < delta0`` as ``flow_margin > 0`` instead: ``flow_margin`` is
     ``min (-Wdot - d' W^{2/3} - rho (kP |d_r W u0| + kI |d_xi W d_r V1|)) / W^{2/3}`` over the sphere at the
     plant's ``rho`` (``flow_margin_certified``: its certified lower bound, set once it is proved positive)."""
+
+    SAMPLED_ONLY: ClassVar[tuple[str, ...]] = ("delta0",)
+    PROVED_APART: ClassVar[tuple[str, ...]] = ("flow_margin",)
 
     status: Status
     decay: float | None = None
@@ -239,11 +267,14 @@ class Theorem3:
 
 
 @dataclass(frozen=True)
-class Prop1:
+class Prop1(Values):
     """Proposition 1 at ``d' = decay`` (docs/theory.md §5). ``delta0`` (``delta0'``) is sampled, also after the
     rigorous stage, which proves ``rho < delta0'`` as ``flow_margin > 0`` instead: ``flow_margin`` is
     ``min (-Wdot - d' W^{2/3} - rho |d_r W (kP u0 + xi)|) / W^{2/3}`` over the sphere at the plant's ``rho``
     (``flow_margin_certified``: its certified lower bound, set once it is proved positive)."""
+
+    SAMPLED_ONLY: ClassVar[tuple[str, ...]] = ("delta0",)
+    PROVED_APART: ClassVar[tuple[str, ...]] = ("flow_margin",)
 
     status: Status
     decay: float | None = None
@@ -357,6 +388,8 @@ class CheckResult:
         out.update(plain(fields))
         h1 = out["hypotheses"]["H1"]
         h1["value"] = self.hypotheses.H1.value
+        for c in SHOWN:
+            c.record(out).setdefault("statuses", {})[c.key] = c.record(self).value_status(c.key).value
         return out
 
     def to_json(self, **kwargs) -> str:
@@ -366,12 +399,20 @@ class CheckResult:
     def from_dict(cls, data: dict) -> CheckResult:
         """The result whose :meth:`to_dict` is ``data`` (JSON of this format; ``certificate`` is not in it).
         :class:`~certify.core.records.RecordError` names what is not."""
-        fields = fields_of("check", data)
+        fields = copy.deepcopy(fields_of("check", data))  # a copy, to take the derived fields out of
         if isinstance(fields.get("hypotheses"), dict) and isinstance(fields["hypotheses"].get("H1"), dict):
-            h1 = dict(fields["hypotheses"]["H1"])
-            h1.pop("value", None)  # derived: the counterexample's value (H1.value)
-            fields["hypotheses"] = dict(fields["hypotheses"], H1=h1)
-        return from_plain(cls, fields)
+            fields["hypotheses"]["H1"].pop("value", None)  # derived: the counterexample's value (H1.value)
+        statuses = {}
+        for c in SHOWN:
+            group = c.record(fields)
+            if isinstance(group, dict) and isinstance(group.get("statuses"), dict):
+                statuses[c.path] = group.pop("statuses")
+        result = from_plain(cls, fields)
+        for c in SHOWN:
+            said, carried = statuses.get(c.path, {}).get(c.key), c.record(result).value_status(c.key).value
+            if said != carried:
+                raise RecordError(f"{c.path}.statuses.{c.key}: {said!r}, but its record's status is {carried!r}")
+        return result
 
 
 def plain(obj):
