@@ -48,34 +48,27 @@ def rhs(x, d, xp):
     return [x2, -K1 * xp.sig(x1, Fraction(1, 3)) - K2 * xp.sig(x2, Fraction(1, 2)) + x3, -K3 * xp.sign(x1) + delta]
 
 
+LOOP = dict(source=SOURCE, states=WEIGHTS, degree=-1, rhs=rhs)  # what the three systems share
+
 SYSTEM = define_system(
     name="discontinuous integral control, k = (2.7, 5.345, 1.1), |delta| <= 1, V synthesised",
-    source=SOURCE,
-    states=WEIGHTS,
-    degree=-1,
-    rhs=rhs,
     perturbations={"delta": (-L, L)},
     basis=BASIS_6,
     lyapunov_degree=6,
+    **LOOP,
 )
 
 NOMINAL = define_system(
     name="discontinuous integral control, k = (2.7, 5.345, 1.1), delta = 0, V synthesised",
-    source=SOURCE,
-    states=WEIGHTS,
-    degree=-1,
-    rhs=rhs,
     basis=BASIS,
     lyapunov_degree=5,
+    **LOOP,
 )
 
 DEGREE_5 = define_system(
     name="discontinuous integral control, |delta| <= 1, 20 monomials of degree 5 (no V among them)",
-    source=SOURCE,
-    states=WEIGHTS,
-    degree=-1,
-    rhs=rhs,
     perturbations={"delta": (-L, L)},
     basis=BASIS,
     lyapunov_degree=5,
+    **LOOP,
 )

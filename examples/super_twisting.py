@@ -52,12 +52,12 @@ def lyapunov(x, xp):
     return p11 * zeta1 * zeta1 + 2 * p12 * zeta1 * x2 + p22 * x2 * x2
 
 
+LOOP = dict(states={"x1": 2, "x2": 1}, degree=-1, rhs=rhs)  # what the three systems share
+
 SYSTEM = define_system(
     name="super-twisting, k1 = 1.5, k2 = 1.1, Moreno-Osorio V",
     source="Moreno & Osorio, IEEE TAC 57(4) 2012 (V); Seeber & Horn, Automatica 84 2017 (the gains)",
-    states={"x1": 2, "x2": 1},
-    degree=-1,
-    rhs=rhs,
+    **LOOP,
     lyapunov=lyapunov,
     lyapunov_degree=2,
 )
@@ -65,9 +65,7 @@ SYSTEM = define_system(
 PERTURBED = define_system(
     name="super-twisting, k1 = 1.5, k2 = 1.1, |delta| <= 1, V of degree 4 synthesised",
     source="Seeber & Horn, Automatica 84 2017 (the gains, stable for |delta| <= 1)",
-    states={"x1": 2, "x2": 1},
-    degree=-1,
-    rhs=rhs,
+    **LOOP,
     perturbations={"delta": (-1, 1)},
     basis=monomials((2, 1), 4, step=Fraction(1, 6)),
     lyapunov_degree=4,
@@ -76,9 +74,7 @@ PERTURBED = define_system(
 MORENO_OSORIO_PERTURBED = define_system(
     name="super-twisting, k1 = 1.5, k2 = 1.1, |delta| <= 1, Moreno-Osorio V",
     source=SYSTEM.source,
-    states={"x1": 2, "x2": 1},
-    degree=-1,
-    rhs=rhs,
+    **LOOP,
     perturbations={"delta": (-1, 1)},
     lyapunov=lyapunov,
     lyapunov_degree=2,

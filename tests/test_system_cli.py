@@ -6,13 +6,11 @@ file the tool did not write overwritten."""
 from __future__ import annotations
 
 import json
-import os
 import re
 from pathlib import Path
 
 import pytest
-
-from certify.cli import main
+from test_cli_errors import _run
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 FAST = ["--samples", "4000", "--max-boxes", "200000", "--quiet"]
@@ -33,18 +31,6 @@ x2 = "-k2*sign(x1)"
 degree = 2
 V = "(4*k2 + k1**2)/2*abs(x1) - k1*sig(x1, 1/2)*x2 + x2**2"
 """
-
-
-def _run(args, capfd, folder: Path) -> tuple[int, str, str]:
-    capfd.readouterr()
-    cwd = os.getcwd()
-    os.chdir(folder)
-    try:
-        code = main(args)
-    finally:
-        os.chdir(cwd)
-    out, err = capfd.readouterr()
-    return code, out, err
 
 
 def test_a_known_good_loop_is_certified_and_its_outputs_recheck(capfd, tmp_path):

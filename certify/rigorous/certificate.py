@@ -31,7 +31,7 @@ from .reference import reference_leaves
 from .specs import PROVED_BY
 from .trees import decode, encode
 
-__all__ = ["CERTIFICATE_FORMAT", "RecheckResult", "certificate_data", "format_refusal", "recheck"]
+__all__ = ["CERTIFICATE_FORMAT", "RecheckResult", "certificate_data", "format_refusal", "recheck", "replay_claims"]
 
 # Changelog of the certificate's format (its number: certify.core.formats):
 #   4: one chart of each mirror pair for a mirror-symmetric controller (docs/theory.md §6.6);
@@ -149,6 +149,13 @@ def _check(data, kernel: str) -> RecheckResult:
     why = _unproved_lemma(claims, objectives)
     if why is not None:
         return RecheckResult(False, len(claims), 0, why)
+    return replay_claims(claims, objectives, lambda o, c, b, item: _replay(o, c, *b, statement=item, kernel=kernel))
+
+
+def replay_claims(claims: list, objectives: list, replay) -> RecheckResult:
+    """Every claim's stored leaves re-evaluated, chart by chart: the charts stored must be the objective's, and
+    ``replay(objective, chart, (lo, hi), claim)`` says why a chart's leaves fail their statement (``None``: they
+    prove it)."""
     total = 0
     for i, (item, objective) in enumerate(zip(claims, objectives)):
         charts = {c.label: c for c in objective.charts()}
@@ -157,7 +164,7 @@ def _check(data, kernel: str) -> RecheckResult:
             return RecheckResult(False, len(claims), total, f"claim {i} ({objective.name}): charts missing or unknown")
         for label, chart in charts.items():
             boxes = decode(chart, stored[label])
-            why = boxes if isinstance(boxes, str) else _replay(objective, chart, *boxes, statement=item, kernel=kernel)
+            why = boxes if isinstance(boxes, str) else replay(objective, chart, boxes, item)
             total += 0 if isinstance(boxes, str) else len(boxes[0])
             if why is not None:
                 return RecheckResult(False, len(claims), total, f"claim {i} ({objective.name}) on {label}: {why}")

@@ -19,11 +19,11 @@ import numpy as np
 
 from certify.core.formats import format_of
 from certify.rigorous.bounding import check_kernel
-from certify.rigorous.certificate import RecheckResult
+from certify.rigorous.certificate import RecheckResult, replay_claims
 from certify.rigorous.charts import box_params
 from certify.rigorous.forms import FORMS
 from certify.rigorous.optimise import bounds
-from certify.rigorous.trees import decode, encode
+from certify.rigorous.trees import encode
 from controllers.validation import InvalidParameterError
 
 from .checks import check_system
@@ -162,16 +162,4 @@ def recheck_system(data, kernel: str = "numpy") -> RecheckResult:
     why = _unproved_lemma(claims, objectives)
     if why is not None:
         return RecheckResult(False, len(claims), 0, why)
-    total = 0
-    for i, (item, objective) in enumerate(zip(claims, objectives)):
-        charts = {c.label: c for c in objective.charts()}
-        stored = {c["chart"]: c for c in item["charts"]}
-        if len(stored) != len(item["charts"]) or set(stored) != set(charts):
-            return RecheckResult(False, len(claims), total, f"claim {i} ({objective.name}): charts missing or unknown")
-        for label, chart in charts.items():
-            boxes = decode(chart, stored[label])
-            why = boxes if isinstance(boxes, str) else _replay(objective, chart, boxes, statement=item, kernel=kernel)
-            total += 0 if isinstance(boxes, str) else len(boxes[0])
-            if why is not None:
-                return RecheckResult(False, len(claims), total, f"claim {i} ({objective.name}) on {label}: {why}")
-    return RecheckResult(True, len(claims), total, "every stored box proves its statement")
+    return replay_claims(claims, objectives, lambda o, c, b, item: _replay(o, c, b, statement=item, kernel=kernel))
