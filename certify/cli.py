@@ -7,7 +7,6 @@ The parser, the domain of every option and the checks across options are in
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import json
 import os
 import sys
@@ -23,8 +22,8 @@ from .cli_checks import check_arguments
 from .cli_parser import COMMANDS, UsageError, build_parser, prepare
 from .cli_pinned import given_v1
 from .core.dask_engine import EngineError, EngineLost
-from .core.formats import format_of
-from .core.results import Outcome, plain
+from .core.outputs import PaperRuns, SimulationOutput
+from .core.results import Outcome
 from .core.table import SHOWN
 
 EXIT_OK, EXIT_ERROR, EXIT_REFUTED = 0, 1, 2
@@ -43,14 +42,14 @@ def _plant(args) -> PlantBounds:
 def _summary(result) -> str:
     """The terminal table: each constant, its status, the value the status refers to, the sampled value."""
     h, t1, t2, t3, p1 = result.hypotheses, result.theorem1, result.theorem2, result.theorem3, result.prop1
-    from reports.document import claim_rows, value_status
+    from reports.document import claim_rows
     from reports.render import lyapunov_lines
 
     lines = [f"{'constant':<20} {'status':<15} {'value':>12} {'sampled':>12}"]
     for c in SHOWN:
         group = c.record(result)
         value, sampled = getattr(group, c.key), getattr(group, f"{c.key}_sampled", None)
-        status = value_status(plain(dataclasses.asdict(group)), c.key)
+        status = group.value_status(c.key)
         lines.append(f"{c.short:<20} {status:<15} {_num(value):>12} {_num(sampled):>12}")
 
     data = result.to_dict()
@@ -248,7 +247,7 @@ def _paper_exit(report, strict: bool) -> int:
 
 
 def _run_tune(args) -> int:
-    from .tuning import TuningOptions, admissible_tuning, tuning_to_dict
+    from .tuning import TuningOptions, admissible_tuning, tuning_record
 
     families = ("hong", "synthesised") if args.families == "both" else (args.families,)
     options = TuningOptions(
@@ -280,13 +279,13 @@ def _run_tune(args) -> int:
         tuning = admissible_tuning(args.order, args.controller, _plant(args), replace(options, engine=engine))
     for theorem, why in tuning.stronger:
         print(f"[not reached] {theorem}: {why}")
-    data = tuning_to_dict(tuning)
+    record = tuning_record(tuning)
     if args.confirm and tuning.found:
-        data["confirmation"] = _confirm(tuning, args)
+        record = replace(record, confirmation=_confirm(tuning, args))
     if args.json is not None:
-        write_json(args.json, dict(format=format_of("tuning"), **data), "--json")
+        write_json(args.json, record.to_dict(), "--json")
     if args.out is not None:
-        _tuning_report(data, args.out)
+        _tuning_report(record.fields(), args.out)
     if not tuning.found:
         print(f"no admissible tuning found: {tuning.message} ({tuning.seconds:.0f} s)")
         return EXIT_REFUTED
@@ -362,7 +361,7 @@ def _run_simulate(args) -> int:
     if args.out is not None:
         write_folder(args.out, "summary.json", lambda stage: _paper_data(stage, args), "--out")
     if args.json is not None:
-        write_json(args.json, dict(format=format_of("simulation"), engine=where, runs=runs), "--json")
+        write_json(args.json, SimulationOutput(engine=where, runs=tuple(runs)).to_dict(), "--json")
     return EXIT_OK if all(run["converged"] for run in runs) else EXIT_REFUTED
 
 
@@ -426,7 +425,7 @@ def _paper_data(stage: Path, args) -> list[str]:
     runs = write_paper_data(stage, horizon=args.horizon, h=args.step, progress=not args.quiet)
     names = sorted(p.name for p in stage.glob("*.npz")) + [p.name for p in plot_directory(stage)] + ["summary.json"]
     (stage / "summary.json").write_text(
-        json.dumps(stamp(dict(format=format_of("paper runs"), files=names, runs=runs)), indent=2)
+        json.dumps(stamp(PaperRuns(files=tuple(names), runs=tuple(runs)).to_dict()), indent=2)
     )
     return names
 
