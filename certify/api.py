@@ -148,7 +148,7 @@ def prove_sampled(result: CheckResult, plant: PlantBounds, rigor: RigorOptions) 
     """The rigorous stage on a sampled ``result`` of :func:`check_tuning` for ``plant``. **Returns:** the
     result and the proofs' evidence (``None``, and the result unchanged, without a ``V1`` to prove: a
     synthesis that found none)."""
-    if result.input.get("lyapunov", "hong") != "hong" and result.synthesis.get("status") != "found":
+    if result.input.lyapunov != "hong" and result.synthesis.get("status") != "found":
         return result, None
-    problem = Problem(lyapunov_controller(result), HostGains(result.input["kP"], result.input["kI"]), plant)
+    problem = Problem(lyapunov_controller(result), HostGains(result.input.kP, result.input.kI), plant)
     return certify_result(result, problem, rigor)

@@ -83,7 +83,7 @@ def _summary(result) -> str:
             lines.append(f"{label}: {group.reason}")
     for group, label, m, name in ((t3, "Th3", "m", "delta0"), (p1, "Prop1", "m'", "delta0'")):
         if group.flow_margin_certified is not None:
-            rho = PlantBounds(**result.input["plant"]).rho
+            rho = PlantBounds(**result.input.plant).rho
             lines.append(
                 f"{label}: certified rho = {rho:.6g} < {name}: the flow margin {m} at rho is "
                 f">= {group.flow_margin_certified:.6g} on the whole sphere; {name} itself is sampled"

@@ -123,22 +123,22 @@ def saved_loop(path: Path, theorem: str | None = None) -> tuple[TunedLoop, Plant
     check, theorem, time_scale, status = _pick(_read(path), path, theorem)
     try:
         inp = check.input
-        controller = make_controller(inp["controller"], inp["order"], inp["gains"])
-        if inp.get("lyapunov", "hong") == "synthesised":
+        controller = make_controller(inp.controller, inp.order, inp.gains)
+        if inp.lyapunov == "synthesised":
             from controllers.synthesised import Synthesised
 
             controller = Synthesised.from_spec(controller, check.synthesis)
-        gains = HostGains(inp["kP"], inp["kI"])
+        gains = HostGains(inp.kP, inp.kI)
         A, d_prime = check.theorem1.A, getattr(check, theorem).decay
-        plant = PlantBounds(**inp["plant"])
+        plant = PlantBounds(**inp.plant)
     except (KeyError, TypeError) as exc:
         raise InvalidParameterError(f"`{path}`: incomplete ({type(exc).__name__}: {exc})") from None
     if A is None or d_prime is None:
         raise InvalidParameterError(f"`{path}`: {theorem} has no certificate (A, d') to simulate against")
     loop = TunedLoop(theorem, controller, gains, A=float(A), d_prime=float(d_prime), time_scale=float(time_scale))
     text = (
-        f"{theorem}'s loop, {inp['controller']} r = {inp['order']}, l = {tuple(inp['gains'])}, kP = {inp['kP']:g}, "
-        f"kI = {inp['kI']:g}, {inp.get('lyapunov', 'hong')} V1, A = {A:.6g}, d' = {d_prime:.6g}, "
+        f"{theorem}'s loop, {inp.controller} r = {inp.order}, l = {inp.gains}, kP = {inp.kP:g}, "
+        f"kI = {inp.kI:g}, {inp.lyapunov} V1, A = {A:.6g}, d' = {d_prime:.6g}, "
         f"lambda = {time_scale:.6g} ({status})"
     )
     return loop, plant, text

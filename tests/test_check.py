@@ -245,7 +245,7 @@ def test_a_chosen_A_is_the_one_the_theorems_use_and_one_too_small_is_refuted():
     above = _theorem1_at(A_above=0.1)
     assert above.theorem1.A == pytest.approx(1.1 * max(above.theorem1.A_pos, above.theorem1.A_dec), rel=1e-12)
     fixed = _theorem1_at(A=2 * low)
-    assert fixed.theorem1.A == 2 * low and fixed.input["A"] == 2 * low and 0 < fixed.theorem1.d < free.theorem1.d
+    assert fixed.theorem1.A == 2 * low and fixed.input.A == 2 * low and 0 < fixed.theorem1.d < free.theorem1.d
     small = _theorem1_at(A=0.5 * low)
     assert small.theorem1.status is Status.REFUTED and "chosen A" in small.theorem1.reason
 

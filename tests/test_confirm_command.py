@@ -56,7 +56,7 @@ def synthesised_check(tmp_path_factory):
 
 def test_a_saved_check_is_confirmed_as_the_result_in_memory_is(synthesised_check, tmp_path, capsys):
     result, path = synthesised_check
-    assert result.input["lyapunov"] == "synthesised" and result.theorem2.lambda0 is not None
+    assert result.input.lyapunov == "synthesised" and result.theorem2.lambda0 is not None
     out = tmp_path / "confirmation.json"
     code = main(["confirm", str(path), "--theorem", "theorem2", "--json", str(out), *SMALL])
     saved = json.loads(out.read_text())["confirmation"]

@@ -108,14 +108,15 @@ def test_a_check_result_written_and_read_back_is_equal(result):
 @pytest.mark.parametrize("tuning", [(1, [1.0], None), (2, [1.0, 2.0], (("c", 0.5), ("A", 40.0)))], ids=["r1", "r2"])
 def test_a_real_check_reads_back_to_the_same_json_and_the_same_records(tuning):
     """A check as the product makes it (numpy numbers, a decay sweep; at r = 2 rigorous, with claims) reads back
-    to a result that writes the same JSON, and whose records (all but the free dicts) equal the original's."""
+    to a result that writes the same JSON, and whose records (the typed input too; all but the free dicts) equal the
+    original's."""
     r, gains, claims = tuning
     rigor = None if claims is None else RigorOptions(max_boxes=50_000, seconds=CEILING, claims=claims)
     result = certify_tuning(r, "hong", gains, options=CheckOptions(samples=2_000), rigor=rigor)
     data = _through_json(result.to_dict())
     back = CheckResult.from_dict(data)
     assert back.to_dict() == data
-    for name in ("hypotheses", "theorem1", "theorem2", "theorem3", "prop1", "decay_sweep", "claims"):
+    for name in ("input", "hypotheses", "theorem1", "theorem2", "theorem3", "prop1", "decay_sweep", "claims"):
         assert getattr(back, name) == getattr(result, name), name
     assert claims is None or {c.status for c in back.claims} == {Status.CERTIFIED}
 

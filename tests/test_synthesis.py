@@ -255,7 +255,7 @@ def test_order_two_synthesised_certificate_is_proved_and_rechecks(order_two, tmp
     result, certificate = order_two, order_two.certificate
     h = result.hypotheses
     assert all(g.status is Status.CERTIFIED for g in (h.H1, h.H2, h.H3, result.theorem1))
-    assert result.input["lyapunov"] == "synthesised" and result.synthesis["status"] == "found"
+    assert result.input.lyapunov == "synthesised" and result.synthesis["status"] == "found"
     assert isinstance(lyapunov_controller(result), Synthesised)
     path = tmp_path / "cert.json"
     path.write_text(json.dumps(certificate))

@@ -128,7 +128,7 @@ def test_order_two_gets_proposition_1_certified_for_the_papers_plant(tuned):
     assert c.status == "certified" and res.rigorous is not None and res.holds
     assert res.prop1.status is Status.CERTIFIED and c.lambda0 == res.prop1.lambda0_certified
     assert res.prop1.flow_margin_certified > 0 and res.prop1.delta0_sampled > PAPER_PLANT.rho
-    assert res.input["decay_fraction"] == c.decay_fraction
+    assert res.input.decay_fraction == c.decay_fraction
     assert [name for name, _ in tuned.stronger] == ["theorem3"]
     data = tuning_to_dict(tuned)
     assert data["theorem_name"] == "Proposition 1" and data["constants"]["lambda0"] == c.lambda0

@@ -43,6 +43,7 @@ FORMAT = format_of("check")
 __all__ = [
     "Status",
     "Values",
+    "CheckInput",
     "Counterexample",
     "Outcome",
     "Proof",
@@ -85,6 +86,40 @@ class Values:
         if self.status == Status.CERTIFIED and key in self.SAMPLED_ONLY:
             return Status.SAMPLED
         return Status(self.status)
+
+
+@dataclass(frozen=True)
+class CheckInput:
+    """What a check was asked: the order-``order`` ``controller`` with gains ``l`` (``gains``), the host gains ``kP``,
+    ``kI``, the plant's bounds (under :class:`controllers.plants.PlantBounds`'s names), the samples and seed of the
+    sampled stage, ``d' = decay_fraction d``, the reset period, the family of ``V1`` (``hong``, ``synthesised``), the
+    initial state of the settling-time bounds, and an ``A`` (``--A``) or ``A_above`` (``--A-above``) the user chose
+    (``None``: not chosen; left out of the JSON then)."""
+
+    order: int
+    controller: str
+    gains: tuple[float, ...]
+    kP: float
+    kI: float
+    plant: dict
+    samples: int
+    seed: int
+    decay_fraction: float
+    reset_period: float
+    lyapunov: str = "hong"
+    initial_state: tuple[float, ...] | None = None
+    A: float | None = None
+    A_above: float | None = None
+
+    def __post_init__(self):  # plain numbers and tuples, whatever sequences the caller gave
+        object.__setattr__(self, "gains", tuple(float(g) for g in self.gains))
+        if self.initial_state is not None:
+            object.__setattr__(self, "initial_state", tuple(float(z) for z in self.initial_state))
+
+    def to_dict(self) -> dict:
+        """The JSON form: every field, ``A`` and ``A_above`` only when chosen."""
+        out = plain(dataclasses.asdict(self))
+        return {k: v for k, v in out.items() if k not in ("A", "A_above") or v is not None}
 
 
 @dataclass(frozen=True)
@@ -354,7 +389,7 @@ class DecaySweep:
 class CheckResult:
     """Everything a check found for one tuning (the library call's return value)."""
 
-    input: dict
+    input: CheckInput
     hypotheses: Hypotheses
     theorem1: Theorem1
     theorem2: Theorem2
@@ -386,6 +421,7 @@ class CheckResult:
         fields = dataclasses.asdict(dataclasses.replace(self, certificate=None))
         del fields["certificate"]
         out.update(plain(fields))
+        out["input"] = self.input.to_dict()
         h1 = out["hypotheses"]["H1"]
         h1["value"] = self.hypotheses.H1.value
         for c in SHOWN:

@@ -242,7 +242,7 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
     import sys
 
     claims = dict(options.claims)
-    fixed_A = result.input.get("A")  # an A the user chose (`--A`) is proved as given, never raised
+    fixed_A = result.input.A  # an A the user chose (`--A`) is proved as given, never raised
     progress = sys.stderr.isatty() if options.progress is None else options.progress
     seconds, max_boxes = options.budget(problem.controller.r)
     if options.kernel == "compiled":  # before the pool forks: its workers inherit the compiled kernels
@@ -252,7 +252,7 @@ def certify_result(result: CheckResult, problem: Problem, options: RigorOptions 
     pool = options.engine if options.engine is not None else _executor(options.workers)
     try:
         run = dict(
-            input=result.input,
+            input=result.input.to_dict(),
             claims=sorted(claims.items()),
             gap=options.gap,
             keep=options.keep_boxes,
@@ -350,14 +350,14 @@ def _certify(result: CheckResult, prover: Prover, problem: Problem, fixed_A: flo
                 prop1=Prop1(Status.NOT_APPLICABLE, reason=na),
             ), c
         return out, c
-    fraction = result.input["decay_fraction"]
+    fraction = result.input.decay_fraction
     t2, c2 = certify_theorem2(
-        result.theorem2, prover, problem, t1=t1, fraction=fraction, initial_state=result.input["initial_state"]
+        result.theorem2, prover, problem, t1=t1, fraction=fraction, initial_state=result.input.initial_state
     )
     v1_lo = hyp.H3.proofs[0].best if hyp.H3.proofs else None  # |d_r V1| at a point, soundly: max >= it
     v1 = (hyp.H3.v1_certified, v1_lo)
     t3 = certify_theorem3(
-        result.theorem3, prover, problem, t1=t1, t2=t2, c2=c2, v1=v1, reset_period=result.input["reset_period"]
+        result.theorem3, prover, problem, t1=t1, t2=t2, c2=c2, v1=v1, reset_period=result.input.reset_period
     )
     pr1 = certify_prop1(result.prop1, prover, problem, t1=t1, t2=t2, c2=c2)
     return replace(out, theorem2=t2, theorem3=t3, prop1=pr1), c

@@ -15,7 +15,19 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from certify.core.problem import Problem
-from certify.core.results import H1, H2, H3, CheckResult, Hypotheses, Prop1, Status, Theorem1, Theorem2, Theorem3
+from certify.core.results import (
+    H1,
+    H2,
+    H3,
+    CheckInput,
+    CheckResult,
+    Hypotheses,
+    Prop1,
+    Status,
+    Theorem1,
+    Theorem2,
+    Theorem3,
+)
 from certify.core.sphere import sample_sphere
 from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions, synthesise
 from controllers import make_controller
@@ -144,8 +156,8 @@ def family_synthesis(lyapunov: str, synthesis: SynthesisOptions | Synthesis | No
 def lyapunov_controller(result: CheckResult):
     """The controller object a result was computed with: the base controller, or it with the synthesised ``V1``."""
     inp = result.input
-    base = make_controller(inp["controller"], inp["order"], inp["gains"])
-    if inp.get("lyapunov", "hong") == "hong":
+    base = make_controller(inp.controller, inp.order, inp.gains)
+    if inp.lyapunov == "hong":
         return base
     from controllers.synthesised import Synthesised
 
@@ -248,10 +260,8 @@ def _sample_hypotheses(order, controller, gains, options, lyapunov, synthesis_op
     )
 
 
-def _inputs(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> dict:
-    i = dict(base.inputs)
-    head = {k: i.pop(k) for k in ("order", "controller", "gains")}
-    return dict(**head, kP=kP, kI=kI, plant=asdict(plant), **i)
+def _inputs(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> CheckInput:
+    return CheckInput(kP=kP, kI=kI, plant=asdict(plant), **base.inputs)
 
 
 def _not_applicable(inputs, hyp, th1, why, timings, record) -> CheckResult:

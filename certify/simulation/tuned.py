@@ -97,7 +97,7 @@ class TunedLoop:
 
     @classmethod
     def of_result(cls, result: CheckResult, theorem: str, time_scale: float) -> TunedLoop:
-        gains = HostGains(result.input["kP"], result.input["kI"])
+        gains = HostGains(result.input.kP, result.input.kI)
         d_prime = getattr(result, theorem).decay
         return cls(
             theorem, lyapunov_controller(result), gains, A=result.theorem1.A, d_prime=d_prime, time_scale=time_scale

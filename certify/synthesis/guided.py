@@ -40,7 +40,7 @@ def _subsphere(z: np.ndarray, r: int) -> np.ndarray | None:
 def findings(result: CheckResult) -> tuple[list, list]:
     """``(cuts, positivity cuts)``: the points of the rigorous H1 proofs of ``result`` that a new synthesis must
     see -- where ``V`` or H1 failed, or where the proof got closest to failing before its budget ended."""
-    r = result.input["order"]
+    r = result.input.order
     cuts, positivity = [], []
 
     def add(point, on_positivity: bool):

@@ -81,7 +81,7 @@ def control_gain(
     """The certified ``K = max (kP |u0| + |xi|) / W^{1/3}`` at the result's ``A`` (an upper bound, proved on
     the whole sphere by the rigorous engine within ``seconds`` and ``max_boxes``, default
     :data:`CONTROL_BOXES`), or ``None`` when the budget gives no finite bound."""
-    gains = HostGains(result.input["kP"], result.input["kI"])
+    gains = HostGains(result.input.kP, result.input.kI)
     problem = Problem(lyapunov_controller(result), gains, plant, v_floor=v_floor(result.hypotheses.H1))
     objective = ConstantObjective(
         Constant.CONTROL, problem.controller, problem.gains, A=result.theorem1.A, floor=problem.v_floor
@@ -117,7 +117,7 @@ def _bounds(result: CheckResult, theorem: str, time_scale, z0, plant, K) -> tupl
     else:
         phi_M = plant.phi_M or 0.0
         xi, divisor, offset = phi_M, plant.gamma_m, phi_M / plant.gamma_m
-    problem = Problem(lyapunov_controller(result), HostGains(result.input["kP"], result.input["kI"]), plant)
+    problem = Problem(lyapunov_controller(result), HostGains(result.input.kP, result.input.kI), plant)
     root = float(initial_roots(problem, A, z0, lams=np.array([time_scale]), xi_bound=xi)[0])
     control = None if theorem == "theorem2" and plant.phi_M is None else K * root / divisor + offset
     return 3 * root / (decay * time_scale), control
