@@ -219,3 +219,19 @@ def test_proposition_1_with_rho_above_delta0_prime_is_refuted_at_a_point_of_nega
         assert gain > 0 and slack < rho * gain
         stated = float(re.search(r"delta0' = (\S+) there \(50 digits\)", p1.reason).group(1))
         assert stated == pytest.approx(float(slack / gain), rel=1e-4) and stated < rho
+
+
+def test_the_theorems_after_a_theorem_1_the_rigorous_stage_refutes_are_not_applicable():
+    """``--A 1``, below ``A_pos``: a point refutes ``W > 0``, and Theorems 2, 3 and Proposition 1, which rest on
+    Theorem 1, are not applicable, each saying why."""
+    res = certify_tuning(
+        2,
+        "hong",
+        [1.0, 2.0],
+        options=CheckOptions(samples=2_000, A=1.0),
+        rigor=RigorOptions(max_boxes=20_000, seconds=CEILING, progress=False),
+    )
+    assert res.theorem1.status is Status.REFUTED and res.theorem1.A == 1.0
+    for theorem in (res.theorem2, res.theorem3, res.prop1):
+        assert theorem.status is Status.NOT_APPLICABLE
+        assert theorem.reason == "Theorem 1 is refuted by the rigorous stage"

@@ -313,6 +313,15 @@ def h1_c(h1) -> float:
     return float(h1.c_certified) if ok else 0.0
 
 
+_THEOREMS = (("theorem1", Theorem1), ("theorem2", Theorem2), ("theorem3", Theorem3), ("prop1", Prop1))
+
+
+def _not_applicable(out: CheckResult, reason: str, theorems) -> CheckResult:
+    """``out`` with each of ``theorems`` (``(field, record type)`` pairs) not applicable for ``reason``: what it
+    rests on was refuted."""
+    return replace(out, **{name: record(Status.NOT_APPLICABLE, reason=reason) for name, record in theorems})
+
+
 def _certify(result: CheckResult, prover: Prover, problem: Problem, fixed_A: float | None) -> tuple[CheckResult, float]:
     """The rigorous stage's verdicts in dependency order, and the ``c`` Theorem 1's last proof capped ``V1dot``
     with (0: none), which the later objectives use."""
@@ -326,14 +335,7 @@ def _certify(result: CheckResult, prover: Prover, problem: Problem, fixed_A: flo
     needed = hyp.needed(problem.gains.kP)  # H2 only for kP > 1 (docs/theory.md §2)
     if not all(h.status is Status.CERTIFIED for h in needed):
         if any(h.status is Status.REFUTED for h in needed):
-            na = "a hypothesis of Theorem 1 is refuted by the rigorous stage"
-            return replace(
-                out,
-                theorem1=Theorem1(Status.NOT_APPLICABLE, reason=na),
-                theorem2=Theorem2(Status.NOT_APPLICABLE, reason=na),
-                theorem3=Theorem3(Status.NOT_APPLICABLE, reason=na),
-                prop1=Prop1(Status.NOT_APPLICABLE, reason=na),
-            ), 0.0
+            return _not_applicable(out, "a hypothesis of Theorem 1 is refuted by the rigorous stage", _THEOREMS), 0.0
         return out, 0.0
     if t1.status is not Status.SAMPLED and not (fixed_A is not None and t1.A is not None):
         return out, 0.0
@@ -342,13 +344,7 @@ def _certify(result: CheckResult, prover: Prover, problem: Problem, fixed_A: flo
     out = replace(out, theorem1=t1)
     if t1.status is not Status.CERTIFIED:
         if t1.status is Status.REFUTED:
-            na = "Theorem 1 is refuted by the rigorous stage"
-            return replace(
-                out,
-                theorem2=Theorem2(Status.NOT_APPLICABLE, reason=na),
-                theorem3=Theorem3(Status.NOT_APPLICABLE, reason=na),
-                prop1=Prop1(Status.NOT_APPLICABLE, reason=na),
-            ), c
+            return _not_applicable(out, "Theorem 1 is refuted by the rigorous stage", _THEOREMS[1:]), c
         return out, c
     fraction = result.input.decay_fraction
     t2, c2 = certify_theorem2(
