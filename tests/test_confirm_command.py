@@ -5,7 +5,7 @@ import json
 import pytest
 
 from certify.cli import main
-from certify.core.outputs import SimulationOutput
+from certify.core.outputs import ConfirmationOutput, SimulationOutput
 from certify.sampled.stage import CheckOptions, check_tuning
 from certify.simulation.tuned import confirm_tuning
 from certify.synthesis.options import SynthesisOptions
@@ -59,7 +59,10 @@ def test_a_saved_check_is_confirmed_as_the_result_in_memory_is(synthesised_check
     assert result.input.lyapunov == "synthesised" and result.theorem2.lambda0 is not None
     out = tmp_path / "confirmation.json"
     code = main(["confirm", str(path), "--theorem", "theorem2", "--json", str(out), *SMALL])
-    saved = json.loads(out.read_text())["confirmation"]
+    written = {k: v for k, v in json.loads(out.read_text()).items() if k != "generator"}
+    record = ConfirmationOutput.from_dict(written)  # the file reads back to the record that writes it
+    assert json.loads(json.dumps(record.to_dict())) == written and record.source == str(path)
+    saved = record.confirmation
     direct = confirm_tuning(result, "theorem2", result.theorem2.lambda0, PAPER_PLANT, **SIMULATED)
     assert code == (0 if direct["converged"] and direct["envelope_ok"] and direct["settling_ok"] else 2)
     for key in ("h", "rate", "horizons", "converged_count", "max_abs_u", "max_settling_time"):

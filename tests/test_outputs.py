@@ -4,12 +4,15 @@ readers (``certify recheck``, ``--resume``); a file of another kind, or of an ea
 A check's values carry their status (``statuses``), which the report reads instead of working it out."""
 
 import dataclasses
+import json
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_formats import _through_json, records
 
+from certify.cli import main
 from certify.core.formats import FORMATS, format_of
 from certify.core.outputs import ConfirmationOutput, PaperRuns, SimulationOutput, SystemOutput
 from certify.core.records import RecordError
@@ -108,3 +111,32 @@ def test_the_checks_json_carries_each_shown_values_status_and_the_reader_holds_i
     forged["theorem1"]["statuses"]["A"] = "certified"
     with pytest.raises(RecordError, match=r"theorem1\.statuses\.A: 'certified', but its record's status is"):
         CheckResult.from_dict(forged)
+
+
+# -- the commands' own files read back -----------------------------------------------------------------------------
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def _unstamped(path: Path) -> dict:
+    return {k: v for k, v in json.loads(path.read_text()).items() if k != "generator"}
+
+
+def test_what_simulate_and_system_write_reads_back_to_records_that_write_it_again(tmp_path, capfd):
+    sim = tmp_path / "simulation.json"
+    argv = ["simulate", "--scenario", "host", "--order", "2", "--gains", "1,2", "--z0", "1,0", "--horizon", "1"]
+    main([*argv, "--batch", "2", "--quiet", "--json", str(sim)])
+    record = SimulationOutput.from_dict(_unstamped(sim))
+    assert _through_json(record.to_dict()) == _unstamped(sim) and record.runs[0]["scenario"] == "host"
+    system, report = tmp_path / "system.json", tmp_path / "report"
+    argv = ["system", str(EXAMPLES / "super_twisting.py"), "--no-rigorous", "--samples", "2000", "--quiet"]
+    assert main([*argv, "--json", str(system), "--out", str(report)]) == 0
+    result = SystemOutput.from_dict(_unstamped(system))
+    assert (
+        _through_json(result.to_dict()) == _unstamped(system)
+        and [s["status"] for s in result.statements] == ["sampled"] * 2
+    )
+    manifest = SystemReportFile.from_dict(_unstamped(report / "report.json"))
+    assert _through_json(manifest.to_dict()) == _unstamped(report / "report.json")
+    assert SystemOutput.from_dict(manifest.system) == result
+    capfd.readouterr()

@@ -9,7 +9,7 @@ import pytest
 
 from controllers.validation import InvalidParameterError
 from reports.document import lyapunov_lines, summary_rows
-from reports.model import FORMAT, PAPER, Finding, FindingStatus, Statement, Verdict
+from reports.model import FORMAT, PAPER, Finding, FindingStatus, Report, Statement, Verdict
 from reports.text import number, point
 from reports.verdict import PRACTICAL_LIMIT, verdict
 
@@ -92,6 +92,8 @@ def test_the_report_opens_with_the_verdict_and_cites_the_paper(paper_report):
     _, out = paper_report
     md, _, _, data = _texts(out)
     assert data["format"] == FORMAT and data["paper"] == PAPER
+    written = {k: v for k, v in data.items() if k not in ("generator", "files")}
+    assert Report.from_dict(data).to_dict() == written  # report.json reads back to the report that wrote it
     head = md.split("## ")[1]
     assert head.startswith("Verdict") and PAPER["authors"] in md.split("## ")[0]
     example = data["verdict"][0]

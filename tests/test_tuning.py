@@ -411,13 +411,15 @@ def test_a_saved_tuning_is_confirmed_later_as_the_tune_would_have(tuned, tmp_pat
     import json
 
     from certify.cli import main
-    from certify.tuning import tuning_record
+    from certify.tuning import TuningRecord, tuning_record
     from reports.output import write_json
     from reports.tuning_report import TuningReportFile
 
     c = tuned.certified
     saved = tmp_path / "t.json"
     write_json(saved, tuning_record(tuned).to_dict(), "--json")
+    written = {k: v for k, v in json.loads(saved.read_text()).items() if k != "generator"}
+    assert TuningRecord.from_dict(written).to_dict() == written  # reads back to the record that wrote it
     report = tmp_path / "report.json"  # as `tune --out` writes it
     write_json(report, TuningReportFile(tuning=tuning_to_dict(tuned), files=()).to_dict(), "--json")
     small = dict(per_radius=1, phases=1, workers=1, horizon=200.0)
