@@ -10,7 +10,19 @@ from .cli_parser import UsageError
 
 __all__ = ["run_recheck"]
 
-# The other outputs of this tool, by a top-level field each has and a certificate has not.
+# The other outputs of this tool, by their `kind` (certify/core/formats.py).
+_OUTPUTS = {
+    "report": "a report (`report.json` of `certify paper`)",
+    "check": "a check's result (`check --json`)",
+    "tuning": "a tuning (`tune --json`)",
+    "tuning report": "a tuning's report (`report.json` of `tune --out`)",
+    "simulation": "a simulation summary (`simulate --json`)",
+    "paper runs": "the paper's runs (`summary.json` of `simulate --out`)",
+    "confirmation": "a confirmation (`confirm --json`)",
+    "system result": "a system's result (`system --json`)",
+    "system report": "a system's report (`report.json` of `system --out`)",
+}
+# The same outputs in the formats before their `kind`, by a top-level field each has and a certificate has not.
 _NOT_CERTIFICATES = (
     ({"checks", "statements"}, "a report (`report.json` of `certify paper`)"),
     ({"hypotheses", "theorem1"}, "a check's result (`check --json`)"),
@@ -40,6 +52,10 @@ def _check_certificate_file(path: Path) -> None:
         data = json.loads(raw)
     except ValueError as exc:  # not UTF-8, or not JSON
         raise UsageError(f"{what} is not JSON: {exc}") from None
+    if isinstance(data, dict) and data.get("kind") in _OUTPUTS:
+        raise UsageError(
+            f"{what} is {_OUTPUTS[data['kind']]}, not a certificate (`check --certificate FILE` writes one)"
+        )
     for fields, kind in _NOT_CERTIFICATES:
         if isinstance(data, dict) and fields <= set(data):
             raise UsageError(f"{what} is {kind}, not a certificate (`check --certificate FILE` writes one)")

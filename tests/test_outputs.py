@@ -15,7 +15,7 @@ from test_formats import _through_json, records
 from certify.cli import main
 from certify.core.formats import FORMATS, format_of
 from certify.core.outputs import ConfirmationOutput, PaperRuns, SimulationOutput, SystemOutput
-from certify.core.records import RecordError
+from certify.core.records import RecordError, header
 from certify.core.results import CheckResult, Prop1, Status, Theorem3
 from certify.core.table import SHOWN
 from certify.sampled.stage import CheckOptions, check_tuning
@@ -140,3 +140,14 @@ def test_what_simulate_and_system_write_reads_back_to_records_that_write_it_agai
     assert _through_json(manifest.to_dict()) == _unstamped(report / "report.json")
     assert SystemOutput.from_dict(manifest.system) == result
     capfd.readouterr()
+
+
+@pytest.mark.parametrize("kind", sorted(RECORDS))
+def test_recheck_tells_each_other_output_from_a_certificate_by_its_kind(kind, tmp_path, capfd):
+    from certify.cli_recheck import _OUTPUTS
+
+    path = tmp_path / "file.json"
+    path.write_text(json.dumps({"generator": "hostcert 0", **header(kind), "claims": []}))  # a certificate's field
+    assert main(["recheck", str(path)]) == 1
+    err = capfd.readouterr().err
+    assert f"is {_OUTPUTS[kind]}, not a certificate" in err and len(err.splitlines()) == 1, err
