@@ -23,7 +23,8 @@ perturbation value and every Filippov selection at x1 = 0 (docs/theory.md §10.2
 - `SYSTEM` (|delta| <= 1), degree 6, 33 functions: a V that holds at 606 751 fresh sample points (with
   `--fresh 50000`), refuted by the prover's sampler next to x1 = 0, at x = (-0.0010657, -0.038409, -1),
   delta = -1 (exit 2). The perturbed loop is not certified by these bases: an honest limit, not a claim
-  about the loop.
+  about the loop. Every V of degree 6 (or 8) that decreases at the synthesis's points has max V / min V > 1e4
+  on the sphere, which the interval enclosures do not resolve in millions of boxes (docs/theory.md §10.6).
 
 Run: certify system examples/discontinuous_integral.py --fresh 50000      (the perturbed loop)
      certify system examples/discontinuous_integral.py --system NOMINAL   (delta = 0)
