@@ -18,7 +18,8 @@ import argparse
 
 from timing import best_of  # benchmarks/timing.py: the scripts' folder is on sys.path
 
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.pipeline import check_tuning
+from certify.sampled.stage import CheckOptions
 from certify.simulation.tuned import confirm_tuning
 from controllers.plants import PAPER_PLANT
 

@@ -26,9 +26,10 @@ import numpy as np
 
 from certify.core.dask_engine import dask_engine
 from certify.core.workers import LocalPool
+from certify.pipeline import check_tuning
 from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.rigorous.optimise import SignClaim, minimise
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.sampled.stage import CheckOptions
 from controllers import make_controller
 from controllers.host import HostGains
 

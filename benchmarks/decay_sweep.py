@@ -12,8 +12,9 @@ import time
 
 import numpy as np
 
+from certify.pipeline import check_tuning
 from certify.sampled.decay_sweep import DECAY_FRACTIONS
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.sampled.stage import CheckOptions
 from controllers.plants import PAPER_PLANT
 
 

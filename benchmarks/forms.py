@@ -27,12 +27,13 @@ import time
 import numpy as np
 
 from certify.core.workers import LocalPool, serial_map
+from certify.pipeline import check_tuning
 from certify.rigorous.bounding import COMPILED_FORMS
 from certify.rigorous.charts import locate
 from certify.rigorous.forms import FORMS, enclose
 from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.rigorous.optimise import SignClaim, bounds, minimise
-from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controller
+from certify.sampled.stage import CheckOptions, lyapunov_controller
 from certify.synthesis.options import SynthesisOptions
 from controllers.arith.floats import numpy_namespace
 from controllers.arith.forward import ForwardNamespace

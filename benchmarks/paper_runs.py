@@ -19,7 +19,8 @@ from unittest import mock
 from timing import best_of  # benchmarks/timing.py: the scripts' folder is on sys.path
 
 from certify.paper import REFERENCE, PaperOptions, confirm_reference
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.pipeline import check_tuning
+from certify.sampled.stage import CheckOptions
 from certify.simulation.bundle import simulate_bundle
 from certify.simulation.integrators import simulate
 from certify.simulation.loops import scenario_loops

@@ -24,10 +24,11 @@ import time
 
 from certify.api import certify_tuning, prove_sampled
 from certify.core.workers import LocalPool, serial_map
+from certify.pipeline import check_tuning
 from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.rigorous.optimise import Outcome, SignClaim, minimise
 from certify.rigorous.stage import RigorOptions
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.sampled.stage import CheckOptions
 from controllers import make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT

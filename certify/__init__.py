@@ -15,8 +15,9 @@ Bad input raises :class:`InvalidParameterError` (a ``ValueError``).
 from importlib.metadata import version
 
 from certify.core.results import CheckResult, Proof, Status
+from certify.pipeline import check_tuning
 from certify.rigorous.stage import RigorOptions
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.sampled.stage import CheckOptions
 from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions, SynthesisStatus
 from controllers.plants import PAPER_PLANT, PlantBounds
 from controllers.validation import InvalidParameterError

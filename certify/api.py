@@ -8,9 +8,10 @@ import numpy as np
 
 from certify.core.problem import Problem
 from certify.core.results import CheckResult, Outcome, Status
+from certify.pipeline import check_tuning, family_synthesis
 from certify.rigorous.certificate import certificate_data
 from certify.rigorous.stage import RigorOptions, certify_result
-from certify.sampled.stage import CheckOptions, check_tuning, family_synthesis, lyapunov_controller
+from certify.sampled.stage import CheckOptions, lyapunov_controller
 from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions, synthesise
 from certify.synthesis.guided import findings, proof_closed
 from controllers import InvalidParameterError, make_controller

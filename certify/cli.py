@@ -335,7 +335,8 @@ def _run_simulate(args) -> int:
         check_folder(args.out, "summary.json", "--out")
     cert = {}
     if args.certificate:
-        from certify.sampled.stage import CheckOptions, check_tuning
+        from certify.pipeline import check_tuning
+        from certify.sampled.stage import CheckOptions
 
         res = check_tuning(
             args.order,

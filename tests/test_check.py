@@ -8,9 +8,10 @@ import pytest
 
 from certify.cli import main
 from certify.core.results import Status
+from certify.pipeline import check_tuning
 from certify.sampled import extrema as K
 from certify.sampled.box_program import SolverError, largest_box
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.sampled.stage import CheckOptions
 from controllers import make_controller
 from controllers.arith.floats import mpmath_namespace
 
@@ -221,7 +222,7 @@ def test_hongs_V1_fails_H1_for_the_large_gain_tuning_of_order_four():
 
 def test_a_grid_of_integral_gains_gives_the_results_of_separate_checks():
     """H1-H3 are sampled once for the grid; every result is the one check_tuning gives for its (kP, kI)."""
-    from certify.sampled.stage import check_integral_gains
+    from certify.pipeline import check_integral_gains
 
     options, grid = CheckOptions(samples=3000), [(1.0, 0.5), (2.0, 1.0)]
     together = check_integral_gains(2, "hong", [1, 2], grid, options=options)

@@ -139,9 +139,6 @@ STAGES = (
     "reports",  # report
     "certify.tuning",  # the tuning search, over all of the above
 )
-# The edges still against the order, each to be removed, never added to: the sampled stage starts the synthesis
-# (check_tuning synthesises V1 before it samples).
-AGAINST_THE_ORDER = {("certify.sampled.stage", "certify.synthesis.cutting_planes")}
 
 
 def _stage(name: str) -> int | None:
@@ -168,4 +165,4 @@ def test_the_finder_of_backward_edges_finds_an_earlier_stage_importing_a_later_o
 def test_no_stage_imports_a_later_one():
     modules = _modules()
     graph = {name: _runtime_imports(name, path, modules) for name, path in modules.items()}
-    assert backward_edges(graph) == AGAINST_THE_ORDER
+    assert backward_edges(graph) == set()

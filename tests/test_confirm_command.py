@@ -6,7 +6,8 @@ import pytest
 
 from certify.cli import main
 from certify.core.outputs import ConfirmationOutput, SimulationOutput
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.pipeline import check_tuning
+from certify.sampled.stage import CheckOptions
 from certify.simulation.tuned import confirm_tuning
 from certify.synthesis.options import SynthesisOptions
 from certify.tuning import TuningRecord

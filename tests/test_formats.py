@@ -20,8 +20,9 @@ from certify.api import certify_tuning
 from certify.core.formats import FORMATS
 from certify.core.records import RecordError
 from certify.core.results import CheckResult, Status
+from certify.pipeline import check_tuning
 from certify.rigorous.stage import RigorOptions
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.sampled.stage import CheckOptions
 
 FINITE = st.floats(allow_nan=False, allow_infinity=False)
 

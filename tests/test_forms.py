@@ -215,7 +215,8 @@ def test_the_monotonicity_test_refines_only_the_ends_and_rows_asked_for():
 
 @pytest.fixture(scope="module")
 def hong2_theorem1():
-    from certify.sampled.stage import CheckOptions, check_tuning
+    from certify.pipeline import check_tuning
+    from certify.sampled.stage import CheckOptions
 
     res = check_tuning(2, "hong", [1.0, 2.0], options=CheckOptions(samples=20_000)).theorem1
     return make_controller("hong", 2, [1.0, 2.0]), res.A, res.d

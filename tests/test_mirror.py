@@ -7,10 +7,10 @@ import mpmath
 import numpy as np
 import pytest
 
+from certify.pipeline import check_tuning
 from certify.rigorous.charts import extended_charts, mirror, mirror_params, one_of_each_mirror_pair, sphere_charts
 from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.rigorous.optimise import Outcome, SignClaim, minimise
-from certify.sampled.stage import check_tuning
 from controllers import make_controller
 from controllers.host import HostGains
 from controllers.synthesised import Monomial, Synthesised, default_basis

@@ -15,11 +15,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from certify.core.problem import Problem
+from certify.pipeline import check_tuning
 from certify.rigorous.charts import box_params, extended_charts, point_params, sphere_charts
 from certify.rigorous.objectives import Constant, ConstantObjective, Sense
 from certify.rigorous.optimise import Outcome, SignClaim, bounds, lower_bound, minimise, point_upper_bound
 from certify.rigorous.prover import Prover
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.sampled.stage import CheckOptions
 from certify.theorems.hypotheses import h1_ratio
 from certify.theorems.theorem1 import decay_ratio
 from controllers import make_controller

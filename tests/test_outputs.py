@@ -18,7 +18,8 @@ from certify.core.outputs import ConfirmationOutput, PaperRuns, SimulationOutput
 from certify.core.records import RecordError, header
 from certify.core.results import CheckResult, Prop1, Status, Theorem3
 from certify.core.table import SHOWN
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.pipeline import check_tuning
+from certify.sampled.stage import CheckOptions
 from certify.tuning.record import TuningRecord
 from reports.model import Report
 from reports.system_report import SystemReportFile

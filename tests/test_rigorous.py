@@ -132,8 +132,8 @@ def test_certified_constants_do_not_depend_on_an_optimistic_sampled_estimate():
     """A sampled c = 2 and d = 3 (the true ones are about 0.59 and 0.89 for l = (1, 2)) change nothing: the
     rigorous stage computes each constant itself, certified within the gap below the best point value."""
     from certify.core.problem import Problem
+    from certify.pipeline import check_tuning
     from certify.rigorous.stage import certify_result
-    from certify.sampled.stage import check_tuning
     from controllers import make_controller
     from controllers.host import HostGains
     from controllers.plants import PAPER_PLANT

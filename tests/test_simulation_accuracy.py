@@ -96,7 +96,8 @@ def _tuned_loop(controller, kP, kI, time_scale, theorem="prop1", phases=2, per_r
 @pytest.mark.slow
 def test_an_order_2_tuning_agrees_with_a_fixed_step_100_times_finer():
     """r = 2, Hong (1, 2), kP = kI = 1, Proposition 1's loop at lambda = 2 on the paper's plant, two phase pairs."""
-    from certify.sampled.stage import CheckOptions, check_tuning
+    from certify.pipeline import check_tuning
+    from certify.sampled.stage import CheckOptions
 
     result = check_tuning(2, "hong", (1.0, 2.0), 1.0, 1.0, PAPER_PLANT, CheckOptions(samples=4_000))
     loop, z0 = _tuned_loop(make_controller("hong", 2, (1.0, 2.0)), 1.0, 1.0, 2.0)
@@ -108,7 +109,8 @@ def test_an_order_2_tuning_agrees_with_a_fixed_step_100_times_finer():
 @pytest.mark.slow
 def test_an_order_3_tuning_agrees_with_a_fixed_step_100_times_finer():
     """r = 3, Hong (1, 2, 40), kP = kI = 1, Theorem 2's loop (gamma = gamma_m) at its sampled lambda0."""
-    from certify.sampled.stage import CheckOptions, check_tuning
+    from certify.pipeline import check_tuning
+    from certify.sampled.stage import CheckOptions
 
     result = check_tuning(3, "hong", (1.0, 2.0, 40.0), 1.0, 1.0, PAPER_PLANT, CheckOptions(samples=20_000))
     lam = result.theorem2.lambda0

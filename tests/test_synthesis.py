@@ -16,11 +16,12 @@ from certify.api import certify_tuning
 from certify.core.problem import Problem
 from certify.core.results import Status
 from certify.core.sphere import subsphere_points
+from certify.pipeline import check_tuning
 from certify.rigorous.certificate import recheck
 from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.rigorous.optimise import Outcome, SignClaim, minimise
 from certify.rigorous.stage import RigorOptions
-from certify.sampled.stage import CheckOptions, check_tuning, lyapunov_controller
+from certify.sampled.stage import CheckOptions, lyapunov_controller
 from certify.simulation.confirmation import certificate_root, check_envelope, converged
 from certify.simulation.integrators import simulate, sphere_initial_conditions
 from certify.simulation.loops import ClosedLoop

@@ -9,7 +9,8 @@ from budgets import CEILING
 import certify.tuning.admissible as admissible
 from certify.core.results import Status
 from certify.core.workers import LocalPool, serial_map
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.pipeline import check_tuning
+from certify.sampled.stage import CheckOptions
 from certify.simulation.tuned import confirm_tuning, perturbation_scenario
 from certify.tuning import TuningOptions, admissible_tuning, tuning_to_dict
 from certify.tuning.candidates import Candidate

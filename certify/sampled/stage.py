@@ -1,6 +1,7 @@
 """The sampled certificate of a tuning: hypotheses H1-H3, Theorems 1-3 and Proposition 1 (docs/theory.md §2-6).
 
-:func:`check_tuning` samples both spheres, refines every extremum locally
+:func:`sample_integral_gains` samples both spheres for a controller and its ``V1`` (Hong's, or one the
+synthesis found: :mod:`certify.pipeline` runs it first), refines every extremum locally
 (:mod:`.hypotheses`, :mod:`.theorem1`, :mod:`.perturbed`), confirms counterexamples in
 50-digit arithmetic and returns a frozen :class:`~certify.core.results.CheckResult` in
 which every value is labelled ``sampled``, ``refuted`` or ``not_applicable``
@@ -29,7 +30,6 @@ from certify.core.results import (
     Theorem3,
 )
 from certify.core.sphere import sample_sphere
-from certify.synthesis.cutting_planes import Synthesis, SynthesisOptions, synthesise
 from controllers import make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_EXAMPLE, PAPER_PLANT, PlantBounds
@@ -40,9 +40,7 @@ from .hypotheses import sample_h1, sample_hypotheses
 from .perturbed import sample_prop1, sample_theorem2, sample_theorem3
 from .theorem1 import AChoice, extended_samples, sample_theorem1
 
-__all__ = ["CheckOptions", "LYAPUNOV", "check_h1", "check_integral_gains", "check_tuning", "lyapunov_controller"]
-
-LYAPUNOV = ("hong", "synthesised")
+__all__ = ["CheckOptions", "check_h1", "lyapunov_controller", "sample_integral_gains"]
 
 
 @dataclass(frozen=True)
@@ -78,79 +76,38 @@ class CheckOptions:
             raise InvalidParameterError("give `A` or `A_above`, not both.")
 
 
-def check_tuning(
-    order: int,
-    controller: str,
-    gains,
-    kP: float = 1.0,
-    kI: float = 1.0,
-    plant: PlantBounds = PAPER_PLANT,
-    options: CheckOptions = CheckOptions(),
-    lyapunov: str = "hong",
-    synthesis: SynthesisOptions | Synthesis | None = None,
-) -> CheckResult:
-    """The sampled certificate of the HOST tuning ``(controller, l = gains, kP, kI)`` for ``plant``.
-
-    ``lyapunov``: ``hong`` (Hong's ``V1``) or ``synthesised`` (``V = F + W_r`` found by
-    :func:`certify.synthesis.cutting_planes.synthesise` with ``synthesis`` (default :class:`SynthesisOptions`),
-    or given as a :class:`Synthesis` for this controller; the result's ``synthesis`` records it). ``synthesis``
-    with Hong's ``V1`` is an input error.
-
-    **Returns:** a :class:`CheckResult`; hypotheses that fail are ``refuted`` with a counterexample
-    confirmed in 50-digit arithmetic, and whatever depends on them is ``not_applicable``.
-    """
-    return check_integral_gains(
-        order,
-        controller,
-        gains,
-        integral_gains=((kP, kI),),
-        plant=plant,
-        options=options,
-        lyapunov=lyapunov,
-        synthesis=synthesis,
-    )[0]
-
-
 def check_h1(order: int, controller: str, gains, options: CheckOptions = CheckOptions()) -> H1:
-    """H1 of Hong's ``V1`` on samples alone: the ``hypotheses.H1`` that :func:`check_tuning` gives for these
-    gains (the same samples and refinement), without H2, H3 and the theorems."""
+    """H1 of Hong's ``V1`` on samples alone: the ``hypotheses.H1`` that :func:`certify.pipeline.check_tuning`
+    gives for these gains (the same samples and refinement), without H2, H3 and the theorems."""
     ctrl = make_controller(controller, order, gains)
     z = sample_sphere(ctrl, max(options.samples // 2, 50), np.random.default_rng(options.seed)).z
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         return sample_h1(Problem(ctrl, HostGains(), PAPER_PLANT), z, options.refine_starts)
 
 
-def check_integral_gains(
+def sample_integral_gains(
     order: int,
     controller: str,
     gains,
     integral_gains,
     plant: PlantBounds = PAPER_PLANT,
     options: CheckOptions = CheckOptions(),
-    lyapunov: str = "hong",
-    synthesis: SynthesisOptions | Synthesis | None = None,
+    *,
+    synthesis: dict | None = None,
+    v1=None,
 ) -> list[CheckResult]:
-    """:func:`check_tuning` for each pair ``(kP, kI)`` of ``integral_gains``, in order; each result is the
-    one :func:`check_tuning` returns for it. ``V1`` and the hypotheses H1-H3 do not depend on ``kP, kI``
-    (docs/theory.md §2): they are sampled, refined and confirmed once for all pairs."""
-    synthesis = family_synthesis(lyapunov, synthesis)
+    """The sampled certificate of ``(controller, l = gains, kP, kI)`` for ``plant``, for each pair ``(kP, kI)``
+    of ``integral_gains`` in order. ``synthesis``: ``None`` for Hong's ``V1``, else the record of the synthesis
+    of ``V1`` (``to_dict`` of :class:`certify.synthesis.cutting_planes.Synthesis`, run by :mod:`certify.pipeline`)
+    with ``v1`` the :class:`~controllers.synthesised.Synthesised` it found (``None``: it found none, and H1 is
+    refuted or not applicable). ``V1`` and the hypotheses H1-H3 do not depend on ``kP, kI`` (docs/theory.md §2):
+    they are sampled, refined and confirmed once for all pairs.
+
+    **Returns:** one :class:`CheckResult` per pair; hypotheses that fail are ``refuted`` with a counterexample
+    confirmed in 50-digit arithmetic, and whatever depends on them is ``not_applicable``."""
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # singular sets are data here
-        base = _sample_hypotheses(
-            order, controller, gains, options=options, lyapunov=lyapunov, synthesis_options=synthesis
-        )
+        base = _sample_hypotheses(order, controller, gains, options=options, synthesis=synthesis, v1=v1)
         return [_check(base, float(kP), float(kI), plant) for kP, kI in integral_gains]
-
-
-def family_synthesis(lyapunov: str, synthesis: SynthesisOptions | Synthesis | None):
-    """The synthesis a check of ``lyapunov`` runs: ``None`` for Hong's ``V1`` (where a ``synthesis`` is an
-    input error: there is nothing to synthesise), the given one or the default options otherwise."""
-    if lyapunov not in LYAPUNOV:
-        raise InvalidParameterError(f"`lyapunov` must be one of {', '.join(LYAPUNOV)}, got {lyapunov!r}.")
-    if lyapunov == "hong":
-        if synthesis is not None:
-            raise InvalidParameterError("`synthesis` is for lyapunov='synthesised'; Hong's V1 is not synthesised.")
-        return None
-    return SynthesisOptions() if synthesis is None else synthesis
 
 
 def lyapunov_controller(result: CheckResult):
@@ -166,10 +123,10 @@ def lyapunov_controller(result: CheckResult):
     return Synthesised.from_spec(base, result.synthesis)
 
 
-def _no_synthesis(inputs, syn) -> CheckResult:
+def _no_synthesis(inputs, record: dict) -> CheckResult:
     """H1 for the family: ``refuted`` with an exactly checked Farkas certificate, else ``not_applicable``."""
-    status = Status.REFUTED if syn.status == "infeasible" else Status.NOT_APPLICABLE
-    reason = f"synthesis {syn.status}: {syn.message}"
+    status = Status.REFUTED if record["status"] == "infeasible" else Status.NOT_APPLICABLE
+    reason = f"synthesis {record['status']}: {record['message']}"
     h1 = H1(status, c=None, argmin=None, reason=reason)
     na = H2(Status.NOT_APPLICABLE, max_drV1_u0=None, argmax=())
     h3 = H3(Status.NOT_APPLICABLE, v1=None, argmax=())
@@ -181,8 +138,8 @@ def _no_synthesis(inputs, syn) -> CheckResult:
         theorem2=Theorem2(Status.NOT_APPLICABLE, reason=why),
         theorem3=Theorem3(Status.NOT_APPLICABLE, reason=why),
         prop1=Prop1(Status.NOT_APPLICABLE, reason=why),
-        timings={"synthesis": syn.seconds},
-        synthesis=syn.to_dict(),
+        timings={"synthesis": record["seconds"]},
+        synthesis=dict(record),
     )
 
 
@@ -200,10 +157,10 @@ class _Sampled:
     rng_state: dict | None
     timings: dict
     record: dict | None
-    no_synthesis: Synthesis | None = None
+    no_synthesis: dict | None = None
 
 
-def _sample_hypotheses(order, controller, gains, options, lyapunov, synthesis_options) -> _Sampled:
+def _sample_hypotheses(order, controller, gains, options, synthesis, v1) -> _Sampled:
     ctrl = make_controller(controller, order, gains)
     if options.initial_state is None and order == 4:
         options = CheckOptions(**{**options.__dict__, "initial_state": PAPER_EXAMPLE.z0})
@@ -215,20 +172,14 @@ def _sample_hypotheses(order, controller, gains, options, lyapunov, synthesis_op
         seed=options.seed,
         decay_fraction=options.decay_fraction,
         reset_period=options.reset_period,
-        lyapunov=lyapunov,
+        lyapunov="hong" if synthesis is None else "synthesised",
         initial_state=None if options.initial_state is None else list(options.initial_state),
     )
     inputs.update({k: getattr(options, k) for k in ("A", "A_above") if getattr(options, k) is not None})
     timings, record = {}, None
-    if lyapunov == "synthesised":
-        if isinstance(synthesis_options, Synthesis):
-            syn = synthesis_options
-            if syn.lyapunov is not None and (syn.lyapunov.name, syn.lyapunov.gains) != (ctrl.name, ctrl.gains):
-                raise InvalidParameterError("`synthesis` was found for another controller or other gains.")
-        else:
-            syn = synthesise(ctrl, synthesis_options)
-        timings["synthesis"] = syn.seconds
-        if syn.lyapunov is None:
+    if synthesis is not None:
+        timings["synthesis"] = synthesis["seconds"]
+        if v1 is None:
             return _Sampled(
                 inputs,
                 ctrl,
@@ -239,9 +190,9 @@ def _sample_hypotheses(order, controller, gains, options, lyapunov, synthesis_op
                 rng_state=None,
                 timings=timings,
                 record=None,
-                no_synthesis=syn,
+                no_synthesis=synthesis,
             )
-        ctrl, record = syn.lyapunov, syn.to_dict()
+        ctrl, record = v1, synthesis
     rng = np.random.default_rng(options.seed)
     clock = time.perf_counter()
     z = sample_sphere(ctrl, max(options.samples // 2, 50), rng).z

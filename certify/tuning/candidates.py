@@ -2,7 +2,7 @@
 
 :func:`evaluate` is a pure function of a picklable :class:`Candidate`: the search sends candidates to an
 executor's ``map`` (this process, a local process pool, a cluster). Each evaluation is the sampled check
-(:func:`certify.sampled.stage.check_tuning`) with its sweep over the decay fraction ``d'/d``
+(:func:`certify.pipeline.check_tuning`) with its sweep over the decay fraction ``d'/d``
 (:mod:`certify.sampled.decay_sweep`), so the fraction is chosen per candidate, exactly on the samples.
 """
 
@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from certify.core.results import CheckResult
-from certify.sampled.stage import CheckOptions, check_tuning
+from certify.pipeline import check_tuning
+from certify.sampled.stage import CheckOptions
 from certify.synthesis.options import SynthesisOptions
 from controllers.plants import PlantBounds
 
