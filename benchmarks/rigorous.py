@@ -22,9 +22,9 @@ engine certified (a sign claim at it): its box count beside the engine's is the 
 import argparse
 import time
 
-from certify.api import certify_tuning, prove_sampled
+from certify.api import certify_tuning
 from certify.core.workers import LocalPool, serial_map
-from certify.pipeline import check_tuning
+from certify.pipeline import check_tuning, prove_sampled
 from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.rigorous.optimise import Outcome, SignClaim, minimise
 from certify.rigorous.stage import RigorOptions

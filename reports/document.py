@@ -128,7 +128,7 @@ def lyapunov_lines(check: dict) -> list[str]:
 
 
 def _attempt(a: dict) -> str:
-    """One family of a search (:func:`certify.api.family_attempt`): the LP's verdict, then H1's."""
+    """One family of a search (:func:`certify.pipeline.family_attempt`): the LP's verdict, then H1's."""
     head = f"{a['family']} ({a['coefficients']} coefficients): synthesis {a['synthesis']}"
     if a.get("farkas_bound") is not None:
         return f"{head}, exact Farkas bound {number(a['farkas_bound'])} (no member of the family)"

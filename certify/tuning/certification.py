@@ -1,5 +1,5 @@
 """The proof of a candidate: a sampled check on more points at its decay fraction, then the rigorous stage
-(certify.api.prove_sampled), and the numbers the tuning reports (docs/theory.md §5.1-5.3, §6)."""
+(certify.pipeline.prove_sampled), and the numbers the tuning reports (docs/theory.md §5.1-5.3, §6)."""
 
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from certify.api import prove_sampled
 from certify.core.problem import Problem
 from certify.core.results import CheckResult, Status
 from certify.core.workers import LocalPool, serial_map
+from certify.pipeline import prove_sampled
 from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.rigorous.prover import Prover
 from certify.rigorous.stage import RigorOptions, v_floor
