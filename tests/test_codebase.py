@@ -137,13 +137,15 @@ STAGES = (
     "certify.rigorous",  # prove
     "certify.simulation",  # simulate
     "reports",  # report
+    "certify.pipeline",  # the driver: the steps above in order (sample, synthesise, prove, guided rounds)
     "certify.tuning",  # the tuning search, over all of the above
 )
+# A module of the code base in no stage is the product (api, cli*, paper, systems, ...): it comes after them all.
 
 
-def _stage(name: str) -> int | None:
+def _stage(name: str) -> int:
     found = [i for i, s in enumerate(STAGES) if name == s or name.startswith(s + ".")]
-    return max(found) if found else None
+    return max(found) if found else len(STAGES)
 
 
 def backward_edges(graph: dict[str, set[str]]) -> set[tuple[str, str]]:
@@ -151,15 +153,30 @@ def backward_edges(graph: dict[str, set[str]]) -> set[tuple[str, str]]:
     edges = set()
     for name, imported in graph.items():
         for m in imported:
-            a, b = _stage(name), _stage(m)
-            if a is not None and b is not None and b > a:
+            if _stage(m) > _stage(name):
                 edges.add((name, m))
     return edges
 
 
 def test_the_finder_of_backward_edges_finds_an_earlier_stage_importing_a_later_one():
-    graph = {"certify.sampled.x": {"certify.core.y", "reports.z"}, "reports.z": {"certify.sampled.x"}, "other": {"a"}}
-    assert backward_edges(graph) == {("certify.sampled.x", "reports.z")}
+    graph = {
+        "certify.sampled.x": {"certify.core.y", "reports.z"},
+        "reports.z": {"certify.sampled.x"},
+        "certify.rigorous.w": {"certify.api"},
+        "certify.api": {"certify.rigorous.w", "certify.cli"},
+    }
+    assert backward_edges(graph) == {("certify.sampled.x", "reports.z"), ("certify.rigorous.w", "certify.api")}
+
+
+def test_the_import_finder_sees_imports_inside_functions_and_not_those_only_for_annotations(tmp_path):
+    """The stage order holds for lazy imports too (issue 30, item 2): an import inside a function is an edge."""
+    path = tmp_path / "m.py"
+    path.write_text(
+        "from typing import TYPE_CHECKING\n\nif TYPE_CHECKING:\n    import reports.a\n\n\n"
+        "def f():\n    from certify.rigorous import b\n"
+    )
+    modules = dict.fromkeys(("certify.sampled.m", "reports.a", "certify.rigorous", "certify.rigorous.b"), path)
+    assert _runtime_imports("certify.sampled.m", path, modules) == {"certify.rigorous", "certify.rigorous.b"}
 
 
 def test_no_stage_imports_a_later_one():
