@@ -410,7 +410,8 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("numpy", "compiled"),
         default="numpy",
         help="who re-evaluates the boxes: the numpy reference arithmetic (default: independent of the compiled "
-        "kernels that proved the certificate) or the compiled kernels (faster)",
+        "kernels that proved the certificate) or the compiled kernels (faster; the leaves they leave open are "
+        "evaluated again by the reference, and counted)",
     )
     _add_paper(sub, common)
     _add_tune(sub, common)

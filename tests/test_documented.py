@@ -56,6 +56,25 @@ def test_the_pinned_certificates_hypotheses_recheck(tmp_path):
     assert result.confirmed and result.claims == 4, result.message
 
 
+@pytest.mark.parametrize("kernel", ["numpy", "compiled"])
+def test_the_pinned_decay_claim_rechecks_with_either_kernel_and_a_higher_bound_is_refused(tmp_path, kernel):
+    """Theorem 1's ``d`` with its lemmas (``V``'s floor, ``c``): stated at the reference's smallest bound, so some
+    leaves sit exactly at it. The compiled kernels' powers round apart from the reference's and leave such leaves
+    open; the reference closes them, and says so (docs/theory.md §6.11). A bound one float higher is refused by
+    both."""
+    certificate = _load("certificate.json")
+    small = [c for c in certificate["claims"] if c["objective"]["constant"] in ("V", "c", "d")]
+    path = tmp_path / "decay.json"
+    path.write_text(json.dumps(dict(format=certificate["format"], claims=small)))
+    result = recheck(path, kernel=kernel)
+    assert result.confirmed and result.claims == 3, result.message
+    assert ("left open, by the numpy reference" in result.message) == (kernel == "compiled"), result.message
+    small[2] = dict(small[2], bound=small[2]["bound"] * 1.001)
+    path.write_text(json.dumps(dict(format=certificate["format"], claims=small)))
+    forged = recheck(path, kernel=kernel)
+    assert not forged.confirmed and forged.message.startswith("claim 2 (d)"), forged.message
+
+
 @pytest.mark.slow
 def test_the_pinned_r3_proposition_1_certificate_rechecks(capsys):
     """Every claim, 844 313 leaves: about 2 minutes on 2 shared cores."""

@@ -15,7 +15,7 @@ or a leaf whose lower bound does not prove the statement, rejects the certificat
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -81,13 +81,29 @@ class RecheckResult:
     message: str
 
 
+def _unproved(objective: ConstantObjective, chart, lo: np.ndarray, hi: np.ndarray, statement: dict, kernel: str):
+    """Where the lower bound of ``f`` on the leaves, by the statement's enclosure form evaluated by ``kernel``,
+    does not prove the statement."""
+    low = bounds(objective, chart, lo, hi=hi, form=statement["form"], kernel=kernel)
+    return ~(low > statement["bound"]) if statement["strict"] else ~(low >= statement["bound"])
+
+
 def _replay(
-    objective: ConstantObjective, chart, lo: np.ndarray, hi: np.ndarray, statement: dict, kernel: str = "numpy"
+    objective: ConstantObjective,
+    chart,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    *,
+    statement: dict,
+    kernel: str,
+    referred: list[int],
 ) -> str | None:
     """``None`` when the denominator of ``f`` is ``>= 0`` on each leaf of ``chart`` (what the lower bound of
     ``num / den`` assumes, :func:`~certify.rigorous.bounding.lower_bound`: proved here by its natural enclosure in
     the numpy reference, not trusted) and each one's lower bound of ``f``, by the statement's enclosure form
-    evaluated by ``kernel``, proves the statement."""
+    evaluated by ``kernel``, proves the statement. The statement is what the reference proves
+    (:func:`certificate_data`): a leaf the compiled kernels leave open (their powers round apart from the
+    reference's, docs/theory.md §6.11) is evaluated again by the reference, and counted in ``referred``."""
     bound, strict, form = statement["bound"], statement["strict"], statement["form"]
     if kernel == "compiled" and form not in COMPILED_FORMS:
         return f"the {form} form has no compiled kernel: recheck with the numpy kernel"
@@ -97,8 +113,11 @@ def _replay(
         _, den = objective.ratio(chart, box_params(a, b))
         if den is not None:
             negative += int(np.sum(~(den.lo >= 0)))
-        low = bounds(objective, chart, a, hi=b, form=form, kernel=kernel)
-        bad += int(np.sum(~(low > bound) if strict else ~(low >= bound)))
+        open_ = np.flatnonzero(_unproved(objective, chart, a, b, statement, kernel))
+        if kernel == "compiled" and len(open_):
+            referred.append(len(open_))
+            open_ = open_[_unproved(objective, chart, a[open_], b[open_], statement, "numpy")]
+        bad += len(open_)
     if negative:
         return f"{negative} boxes where the denominator of {objective.name} may be negative"
     what = f"f {'>' if strict else '>='} `bound` = {bound!r}"
@@ -149,7 +168,14 @@ def _check(data, kernel: str) -> RecheckResult:
     why = _unproved_lemma(claims, objectives)
     if why is not None:
         return RecheckResult(False, len(claims), 0, why)
-    return replay_claims(claims, objectives, lambda o, c, b, item: _replay(o, c, *b, statement=item, kernel=kernel))
+    referred = []
+    outcome = replay_claims(
+        claims, objectives, lambda o, c, b, item: _replay(o, c, *b, statement=item, kernel=kernel, referred=referred)
+    )
+    if outcome.confirmed and referred:
+        message = f"{outcome.message} ({sum(referred)} boxes the compiled kernels left open, by the numpy reference)"
+        return replace(outcome, message=message)
+    return outcome
 
 
 def replay_claims(claims: list, objectives: list, replay) -> RecheckResult:
