@@ -156,7 +156,7 @@ def test_a_sign_flipped_unit_with_a_huge_bound_is_rejected_naming_unit(hong, tmp
     assert not result.confirmed and "`unit`" in result.message
     # Even were the field check to miss it, the recheck proves den >= 0 on every leaf instead of assuming it.
     lo, hi = leaves_of(forged_objective, claim)[chart.label]
-    why = C._replay(forged_objective, chart, lo, hi, claim)
+    why = C._replay(forged_objective, chart, lo, hi, statement=claim, kernel="numpy", referred=[])
     assert why is not None and "denominator" in why
 
 

@@ -81,10 +81,10 @@ class RecheckResult:
     message: str
 
 
-def _unproved(objective: ConstantObjective, chart, lo: np.ndarray, hi: np.ndarray, statement: dict, kernel: str):
+def _unproved(objective: ConstantObjective, chart, boxes: tuple, *, statement: dict, kernel: str):
     """Where the lower bound of ``f`` on the leaves, by the statement's enclosure form evaluated by ``kernel``,
     does not prove the statement."""
-    low = bounds(objective, chart, lo, hi=hi, form=statement["form"], kernel=kernel)
+    low = bounds(objective, chart, boxes[0], hi=boxes[1], form=statement["form"], kernel=kernel)
     return ~(low > statement["bound"]) if statement["strict"] else ~(low >= statement["bound"])
 
 
@@ -113,10 +113,10 @@ def _replay(
         _, den = objective.ratio(chart, box_params(a, b))
         if den is not None:
             negative += int(np.sum(~(den.lo >= 0)))
-        open_ = np.flatnonzero(_unproved(objective, chart, a, b, statement, kernel))
+        open_ = np.flatnonzero(_unproved(objective, chart, (a, b), statement=statement, kernel=kernel))
         if kernel == "compiled" and len(open_):
             referred.append(len(open_))
-            open_ = open_[_unproved(objective, chart, a[open_], b[open_], statement, "numpy")]
+            open_ = open_[_unproved(objective, chart, (a[open_], b[open_]), statement=statement, kernel="numpy")]
         bad += len(open_)
     if negative:
         return f"{negative} boxes where the denominator of {objective.name} may be negative"
