@@ -40,7 +40,7 @@ from .objectives import chart_point
 from .sampling import chart_samples
 from .system import System
 
-__all__ = ["SynthesisResult", "farkas_bound", "synthesise_lyapunov"]
+__all__ = ["CuttingPlaneLoop", "SynthesisResult", "farkas_bound", "synthesise_lyapunov"]
 
 _NEAR = 1e-9  # points this close to a switching surface give no row
 
@@ -195,7 +195,7 @@ def _infeasible(rows: _Rows, lp, common: dict, opts: SynthesisOptions) -> Synthe
     return _result("not_converged", common, eta=eta, message=message)
 
 
-class _Loop:
+class CuttingPlaneLoop:
     """The cutting-plane loop's state: the points and rows of the LP (module docstring)."""
 
     def __init__(self, system: System, rng, *, samples: int, positivity_samples: int):
@@ -258,7 +258,7 @@ def synthesise_lyapunov(
     if not system.basis:
         raise InvalidParameterError("`lyapunov.basis`: the system has no basis to synthesise V from")
     clock, opts = time.perf_counter(), SynthesisOptions(bound=bound, eps=eps)
-    loop = _Loop(system, np.random.default_rng(seed), samples=samples, positivity_samples=positivity_samples)
+    loop = CuttingPlaneLoop(system, np.random.default_rng(seed), samples=samples, positivity_samples=positivity_samples)
     bar = Progress(f"synthesising V from {len(system.basis)} functions", rounds, enabled=progress, estimate=False)
     validated, rate = 0, None
     for r in range(1, rounds + 1):

@@ -3,9 +3,10 @@
 ``V >= eps`` alone. A margin ``<= 0`` says that no ``V`` of the basis decreasing at the LP's flow points has
 ``max V / min V <= 1 / eps`` over the positivity points: a sampled statement about the basis (no Farkas
 certificate is checked here), and a lower bound on the ratio the rigorous stage must resolve (its enclosures of
-``V`` and ``Vdot`` lose that much relative accuracy where ``V`` is smallest).
+``V`` and ``Vdot`` lose that much relative accuracy where ``V`` is smallest). A diagnostic of a problem, not a
+benchmark of the code (benchmarks/ times the engine); tests/test_tools.py runs it.
 
-    .venv/bin/python benchmarks/system_conditioning.py examples/discontinuous_integral.py [--system SYSTEM]
+    .venv/bin/python tools/system_conditioning.py examples/discontinuous_integral.py [--system SYSTEM]
         [--degree 8] [--eps 1e-3,1e-4,1e-5] [--samples 20000] [--seed 0]
 
 ``--degree``: the basis of :func:`certify.systems.monomials` of that degree (three factors, exponents on a grid
@@ -23,7 +24,7 @@ from certify.synthesis.lp import solve_margin_lp
 from certify.synthesis.options import SynthesisOptions
 from certify.systems import load_system, monomials
 from certify.systems.symbolic import SymbolicNamespace, variables
-from certify.systems.synthesis import _Loop
+from certify.systems.synthesis import CuttingPlaneLoop
 
 
 def _with_degree(system, degree: int):
@@ -47,7 +48,9 @@ def main() -> None:
     if args.degree is not None:
         system = _with_degree(system, args.degree)
     clock = time.process_time()
-    loop = _Loop(system, np.random.default_rng(args.seed), samples=args.samples, positivity_samples=args.samples // 4)
+    loop = CuttingPlaneLoop(
+        system, np.random.default_rng(args.seed), samples=args.samples, positivity_samples=args.samples // 4
+    )
     print(f"{system.name}: {len(system.basis)} functions, {len(loop.D)} flow and {len(loop.Phi)} positivity points")
     m = len(loop.Phi)
     for eps in (float(e) for e in args.eps.split(",")):
