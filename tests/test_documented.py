@@ -56,6 +56,29 @@ def test_the_pinned_certificates_hypotheses_recheck(tmp_path):
     assert result.confirmed and result.claims == 4, result.message
 
 
+R4_56 = ROOT / "certificates" / "r4-errors-56"
+
+
+def test_the_pinned_r4_V1_at_l4_56_is_an_errors_V1_whose_samples_give_the_recorded_c(tmp_path):
+    """certificates/r4-errors-56/: the smallest l_4 certified (docs/theory.md §1.4). Its check certifies H1-H3 and
+    Theorems 1-2 with the pinned V1, and the sampled stage on that V1 finds the sampled c the check recorded (its
+    proof, 20 M boxes, is the folder's command: minutes, not run here)."""
+    check, v1 = (json.loads((R4_56 / name).read_text()) for name in ("check.json", "v1.json"))
+    assert check["input"]["gains"] == [1.0, 1.0, 4.0, 56.0] and check["synthesis"]["family"] == v1["family"] == "errors"
+    assert {k: check["synthesis"][k] for k in ("basis", "names", "theta")} == {
+        k: v1[k] for k in ("basis", "names", "theta")
+    }
+    assert all(check["hypotheses"][h]["status"] == "certified" for h in ("H1", "H2", "H3"))
+    assert check["theorem1"]["status"] == check["theorem2"]["status"] == "certified"
+    assert 0 < check["hypotheses"]["H1"]["c_certified"] < check["hypotheses"]["H1"]["c_sampled"]
+    out = tmp_path / "sampled.json"
+    command = ["check", "--order", "4", "--gains", "1,1,4,56", "--lyapunov", "synthesised", "--quiet"]
+    command += ["--lyapunov-from", str(R4_56 / "v1.json"), "--no-rigorous", "--json", str(out)]
+    main(command)
+    sampled = json.loads(out.read_text())
+    assert sampled["hypotheses"]["H1"]["c"] == check["hypotheses"]["H1"]["c_sampled"]
+
+
 @pytest.mark.parametrize("kernel", ["numpy", "compiled"])
 def test_the_pinned_decay_claim_rechecks_with_either_kernel_and_a_higher_bound_is_refused(tmp_path, kernel):
     """Theorem 1's ``d`` with its lemmas (``V``'s floor, ``c``): stated at the reference's smallest bound, so some
