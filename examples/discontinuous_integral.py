@@ -9,8 +9,8 @@ degree -1):
 
 the controller of J. A. Moreno, "Discontinuous integral control for mechanical systems", 14th International
 Workshop on Variable Structure Systems (VSS 2016), arXiv:1511.09139, written in the coordinates where the
-perturbation's derivative is `delta`. Gains k1 = 2.7 L^(2/3), k2 = 5.345 L^(1/2), k3 = 1.1 L at L = 1: the gains
-issue 31 of this project gives as published for this loop in 2025 (that publication is not quoted here; its own
+perturbation's derivative is `delta`. Gains k1 = 2.7 L^(2/3), k2 = 5.345 L^(1/2), k3 = 1.1 L at L = 1: gains
+reported as published for this loop in 2025 (that publication could not be obtained and is not quoted here; its
 claims are for its authors to state).
 
 V is synthesised by linear programming from the even C^1 monomials of one degree in these weights, with at most
