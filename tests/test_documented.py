@@ -56,15 +56,17 @@ def test_the_pinned_certificates_hypotheses_recheck(tmp_path):
     assert result.confirmed and result.claims == 4, result.message
 
 
-R4_56 = ROOT / "certificates" / "r4-errors-56"
+R4_PINNED = ROOT / "certificates"
 
 
-def test_the_pinned_r4_V1_at_l4_56_is_an_errors_V1_whose_samples_give_the_recorded_c(tmp_path):
-    """certificates/r4-errors-56/: the smallest l_4 certified (docs/theory.md §1.4). Its check certifies H1-H3 and
-    Theorems 1-2 with the pinned V1, and the sampled stage on that V1 finds the sampled c the check recorded (its
-    proof, 20 M boxes, is the folder's command: minutes, not run here)."""
-    check, v1 = (json.loads((R4_56 / name).read_text()) for name in ("check.json", "v1.json"))
-    assert check["input"]["gains"] == [1.0, 1.0, 4.0, 56.0] and check["synthesis"]["family"] == v1["family"] == "errors"
+@pytest.mark.parametrize("l4", [56, 48])
+def test_a_pinned_r4_errors_V1_certifies_and_its_samples_give_the_recorded_c(tmp_path, l4):
+    """certificates/r4-errors-L4/ (docs/theory.md §1.4; 48 is the smallest l_4 certified). Its check certifies
+    H1-H3 and Theorems 1-2 with the pinned V1, and the sampled stage on that V1 finds the sampled c the check
+    recorded (its proof, 20 M boxes, is the folder's command: minutes, not run here)."""
+    folder = R4_PINNED / f"r4-errors-{l4}"
+    check, v1 = (json.loads((folder / name).read_text()) for name in ("check.json", "v1.json"))
+    assert check["input"]["gains"] == [1.0, 1.0, 4.0, l4] and check["synthesis"]["family"] == v1["family"] == "errors"
     assert {k: check["synthesis"][k] for k in ("basis", "names", "theta")} == {
         k: v1[k] for k in ("basis", "names", "theta")
     }
@@ -72,8 +74,8 @@ def test_the_pinned_r4_V1_at_l4_56_is_an_errors_V1_whose_samples_give_the_record
     assert check["theorem1"]["status"] == check["theorem2"]["status"] == "certified"
     assert 0 < check["hypotheses"]["H1"]["c_certified"] < check["hypotheses"]["H1"]["c_sampled"]
     out = tmp_path / "sampled.json"
-    command = ["check", "--order", "4", "--gains", "1,1,4,56", "--lyapunov", "synthesised", "--quiet"]
-    command += ["--lyapunov-from", str(R4_56 / "v1.json"), "--no-rigorous", "--json", str(out)]
+    command = ["check", "--order", "4", "--gains", f"1,1,4,{l4}", "--lyapunov", "synthesised", "--quiet"]
+    command += ["--lyapunov-from", str(folder / "v1.json"), "--no-rigorous", "--json", str(out)]
     main(command)
     sampled = json.loads(out.read_text())
     assert sampled["hypotheses"]["H1"]["c"] == check["hypotheses"]["H1"]["c_sampled"]
