@@ -59,9 +59,9 @@ def test_the_pinned_certificates_hypotheses_recheck(tmp_path):
 R4_PINNED = ROOT / "certificates"
 
 
-@pytest.mark.parametrize("l4", [56, 48])
+@pytest.mark.parametrize("l4", [56, 48, 44])
 def test_a_pinned_r4_errors_V1_certifies_and_its_samples_give_the_recorded_c(tmp_path, l4):
-    """certificates/r4-errors-L4/ (docs/theory.md §1.4; 48 is the smallest l_4 certified). Its check certifies
+    """certificates/r4-errors-L4/ (docs/theory.md §1.4; 44 is the smallest l_4 certified). Its check certifies
     H1-H3 and Theorems 1-2 with the pinned V1, and the sampled stage on that V1 finds the sampled c the check
     recorded (its proof, 20 M boxes, is the folder's command: minutes, not run here)."""
     folder = R4_PINNED / f"r4-errors-{l4}"
