@@ -7,6 +7,13 @@ must cover the perturbation terms, each also divided by ``W^{2/3}`` (``W`` from 
 of :mod:`.extrema`, as in Theorem 1). Each constant is then an extremum of
 a ratio over the samples; a sampled ``delta0`` is attained, so the true one is no larger, and a plant
 with ``rho >= delta0`` refutes the theorem already on samples.
+
+Only ``c2`` is taken as one extremum of its specification (:func:`~.extremum.sampled_extremum`). ``delta0`` is
+no specification (the ratio ``slack / gain`` has no finite bound where the gain vanishes; the flow margin decides
+``rho < delta0``), and the flow margins ``m``, ``m'``, ``phi*``, ``1/lambda0`` and ``Phi*`` keep the
+``W^{2/3}``-scaled forms ``beta - rho alpha`` and ``(beta - rho alpha) / (load / W^{2/3})`` that the decay sweep
+shares (:mod:`.decay_sweep`): their specifications' ``slack / W^{2/3}`` and ``slack / |d_xi W|`` round differently
+in the last bits, and the sampled numbers the tool prints stay as they were (issue 30).
 """
 
 from __future__ import annotations
@@ -15,8 +22,10 @@ import numpy as np
 
 from certify.core.problem import Problem
 from certify.core.results import Prop1, Status, Theorem1, Theorem2, Theorem3
+from certify.theorems.constants import SPECIFICATIONS
 from certify.theorems.flow import Perturbation, Theorem, flow_margin, per_W23
 from certify.theorems.prop1 import prop1_Phi
+from certify.theorems.specification import Constant
 from certify.theorems.theorem1 import W23
 from certify.theorems.theorem2 import lambda0, settling_time_bound
 from certify.theorems.theorem3 import reset_margin, theorem3_drift
@@ -24,6 +33,7 @@ from controllers.host import HostTerms
 
 from .box_program import SolverError, largest_box
 from .extrema import LyapunovPieces
+from .extremum import SampledParameters, sampled_extremum
 
 __all__ = ["sample_theorem2", "sample_theorem3", "sample_prop1", "initial_settling_bound"]
 
@@ -55,13 +65,20 @@ def sample_theorem2(
     decay_fraction: float,
     initial_state=None,
 ) -> Theorem2:
-    """``phi* = min beta / (|d_xi W| / W^{2/3})`` at ``d' = decay_fraction d``, ``c2``, ``lambda0 = phibar / phi*``."""
+    """``phi* = min beta / (|d_xi W| / W^{2/3})`` at ``d' = decay_fraction d``, ``c2``, ``lambda0 = phibar / phi*``.
+
+    ``c2`` is one extremum of its specification (:func:`~.extremum.sampled_extremum`, not refined). ``phi*`` keeps
+    the form ``beta / tau`` of the decay sweep (:mod:`.decay_sweep`), both ``W^{2/3}``-scaled, in place of its
+    specification's ``slack / |d_xi W|``: the two differ in the last bits, and the sampled numbers the tool prints
+    stay as they were (issue 30)."""
     A, d = th1.A, th1.d
     decay = decay_fraction * d
     beta, tau = flow_margin(pieces, A, decay), np.abs(h.dxi_W(A)) / W23(pieces, A)
     phi = _min_ratio(beta, tau)
     i = int(np.argmin(phi))
-    phi_star, c2 = float(phi[i]), float(tau.max())
+    c2_spec, p = SPECIFICATIONS[Constant.C2], SampledParameters(problem.controller, A=A)
+    phi_star = float(phi[i])
+    c2 = sampled_extremum(c2_spec, p, problem.host_at, pts, starts=0, terms=pieces).value
     lam0 = lambda0(problem.plant.phibar, phi_star, certified=False)
     bound, time_scale = None, None
     if initial_state is not None:

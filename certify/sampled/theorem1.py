@@ -6,6 +6,9 @@
 ``A_dec`` and ``d`` are refined locally; points within rounding of a switching surface are left out,
 as a float evaluation there (``sign(0) = 0``) is no Filippov selection (docs/theory.md §7): the
 rigorous stage covers them.
+
+``A`` is an optimisation over ``A`` on top of the extrema of three specifications, not one extremum
+(:mod:`.extrema`): their ratios come from the specifications (:func:`~.extrema.theorem1_ratio`).
 """
 
 from __future__ import annotations
@@ -18,12 +21,12 @@ from certify.core.problem import Problem
 from certify.core.refine import refine_minimum
 from certify.core.results import Status, Theorem1
 from certify.core.sphere import polar_to_points, sample_extended
-from certify.theorems.theorem1 import decay_ratio, decrease_ratio, positivity_ratio
+from certify.theorems.specification import Constant
 from controllers import components
 from controllers.host import HostTerms, host_terms
 
 from . import extrema as K
-from .hypotheses import best, finite
+from .extremum import best, finite
 
 __all__ = ["AChoice", "extended_samples", "sample_theorem1", "select_host", "concat_host", "refine_A_bounds"]
 
@@ -117,16 +120,16 @@ def refine_A_bounds(problem: Problem, pts, h: HostTerms, starts: int) -> np.ndar
     a sliver where ``b / (-a)`` peaks would make ``A`` too small."""
 
     def pos(points):
-        return -positivity_ratio(problem.host_at(points))
+        return -K.theorem1_ratio(Constant.A_POS, problem.host_at(points))
 
     def dec(points):
         hh = problem.host_at(points)
-        return np.where(hh.a < 0, -decrease_ratio(hh), np.inf)
+        return np.where(hh.a < 0, -K.theorem1_ratio(Constant.A_DEC, hh), np.inf)
 
     with np.errstate(divide="ignore", invalid="ignore"):
-        dec_values = np.where(h.a < 0, decrease_ratio(h), -np.inf)
+        dec_values = np.where(h.a < 0, K.theorem1_ratio(Constant.A_DEC, h), -np.inf)
         found = []
-        for values, fun in ((positivity_ratio(h), pos), (dec_values, dec)):
+        for values, fun in ((K.theorem1_ratio(Constant.A_POS, h), pos), (dec_values, dec)):
             x0 = pts[best(-finite(values, -1e300), starts)]
             x0 = x0[np.max(np.abs(x0[:, : problem.r]), axis=1) > 0]
             if len(x0):
@@ -152,9 +155,9 @@ def sample_theorem1(problem: Problem, pts: np.ndarray, h: HostTerms, samples: in
         return _no_A(pts, pieces, A_pos, blocked, A=A), pts, h, pieces
 
     def ratio_at(points, A=A):
-        return decay_ratio(problem.host_at(points), A)
+        return K.theorem1_ratio(Constant.DECAY, problem.host_at(points), A)
 
-    x0 = pts[best(finite(decay_ratio(pieces, A), 1e300), starts)]
+    x0 = pts[best(finite(K.theorem1_ratio(Constant.DECAY, pieces, A), 1e300), starts)]
     x0 = x0[np.max(np.abs(x0[:, : problem.r]), axis=1) > 0]  # z = 0 is kept as sampled
     if len(x0):
         refined = _off_surface(problem, refine_minimum(ratio_at, x0))

@@ -112,6 +112,7 @@ def margin_specification(constant: Constant, theorem: Theorem) -> Specification:
         lambda h, p, xp: (slack(h, p, xp), W23(h, p.A, xp)),
         uses=("A", "decay", "rho"),
         theorem=theorem,
+        threshold=0.0,
     )
 
 
@@ -127,7 +128,13 @@ def drift_specification(constant: Constant, theorem: Theorem, uses: tuple[str, .
             Sphere.EXTENDED,
             lambda h, p, xp: (slack(h, p, xp), p.unit * xp.abs(h.dxi_W(p.A, xp))),
             uses=uses,
+            threshold=0.0,
         )
     return Specification(
-        constant, Sense.MIN, Sphere.EXTENDED, lambda h, p, xp: (slack(h, p, xp), xp.abs(h.dxi_W(p.A, xp))), uses=uses
+        constant,
+        Sense.MIN,
+        Sphere.EXTENDED,
+        lambda h, p, xp: (slack(h, p, xp), xp.abs(h.dxi_W(p.A, xp))),
+        uses=uses,
+        threshold=0.0,
     )

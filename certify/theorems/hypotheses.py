@@ -44,10 +44,16 @@ def h3_inequality(t, v1: float, xp=numpy_namespace):
 _R = Sphere.STATE
 
 SPECIFICATIONS = (
-    Specification(Constant.C, Sense.MIN, _R, lambda t, p, xp: h1_parts(t, xp), lemmas=("floor",)),
-    Specification(Constant.POSITIVITY, Sense.MIN, _R, lambda t, p, xp: (t.V0, None), lemmas=()),
+    Specification(Constant.C, Sense.MIN, _R, lambda t, p, xp: h1_parts(t, xp), lemmas=("floor",), threshold=0.0),
+    Specification(Constant.POSITIVITY, Sense.MIN, _R, lambda t, p, xp: (t.V0, None), lemmas=(), threshold=0.0),
     Specification(
-        Constant.H2, Sense.MAX, _R, lambda t, p, xp: (h2_product(p.controller, t, xp), None), lemmas=("floor",)
+        Constant.H2,
+        Sense.MAX,
+        _R,
+        lambda t, p, xp: (h2_product(p.controller, t, xp), None),
+        lemmas=("floor",),
+        threshold=0.0,
+        strict=False,
     ),
     Specification(Constant.V1, Sense.MAX, _R, lambda t, p, xp: (xp.abs(t.drV1), None), lemmas=("floor",)),
 )

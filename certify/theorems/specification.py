@@ -8,6 +8,12 @@ object with ``controller``, ``A``, ``decay``, ``rho``, ``unit`` and ``c``, such 
 :class:`certify.rigorous.objectives.ConstantObjective`); ``uses`` names those that enter ``f``, ``lemmas`` the
 lemmas (floor of ``V``, H1's ``c``) the rigorous stage may apply to its enclosures (docs/theory.md §6.7-6.9).
 A name (the enum's value) is what a certificate stores: it never changes.
+
+Its rule (``threshold``, ``strict``; :meth:`Specification.holds`) is what the theorems need of it: a minimum must
+exceed the threshold (``c > 0``, ``V > 0``, ``d > 0``, ``phi* > 0``, a flow margin ``> 0``), a maximum stay below it
+(``H2 <= 0``); a constant without a threshold is a bound, which holds where it is finite (``v1``, ``c2``, ``K``, and
+``A_pos``, ``A_dec``, ``A_c``, which the chosen ``A`` must exceed). The sampled stage, the rigorous stage and the
+reports read the rule and the sign of a claim (:attr:`Specification.claim_sign`) from here.
 """
 
 from __future__ import annotations
@@ -15,6 +21,8 @@ from __future__ import annotations
 import enum
 from collections.abc import Callable
 from dataclasses import dataclass
+
+import numpy as np
 
 __all__ = ["Constant", "Sense", "Specification", "Sphere"]
 
@@ -54,9 +62,9 @@ class Sphere(enum.StrEnum):
 @dataclass(frozen=True)
 class Specification:
     """One constant: ``f = num / den`` from ``parts`` (``den`` ``None`` for 1), its ``sense`` and ``sphere``, the
-    parameters it ``uses`` (``A``, ``decay``, ``rho``, ``unit``, ``c``), the ``lemmas`` it may rest on, and for a
-    flow margin the ``theorem`` (a :class:`~certify.theorems.flow.Theorem`) whose flow condition it measures
-    (module docstring)."""
+    parameters it ``uses`` (``A``, ``decay``, ``rho``, ``unit``, ``c``), the ``lemmas`` it may rest on, for a
+    flow margin the ``theorem`` (a :class:`~certify.theorems.flow.Theorem`) whose flow condition it measures, and
+    its rule: ``threshold`` and ``strict`` (module docstring)."""
 
     constant: Constant
     sense: Sense
@@ -65,10 +73,27 @@ class Specification:
     uses: tuple[str, ...] = ()
     lemmas: tuple[str, ...] = ("floor", "c")
     theorem: str | None = None
+    threshold: float | None = None
+    strict: bool = True
 
     @property
     def name(self) -> str:
         return self.constant.value
+
+    @property
+    def claim_sign(self) -> str:
+        """How a claim about the constant reads: a minimum is claimed ``>=`` a value, a maximum ``<=``."""
+        return ">=" if self.sense is Sense.MIN else "<="
+
+    def holds(self, value):
+        """Whether the rule holds at ``value`` (the extremum, a bound of it, or ``f`` at points; elementwise on
+        arrays): ``value > threshold`` for a minimum (``>=`` unless ``strict``), ``<`` (``<=``) for a maximum;
+        finite without a threshold."""
+        if self.threshold is None:
+            return np.isfinite(value)
+        if self.sense is Sense.MIN:
+            return value > self.threshold if self.strict else value >= self.threshold
+        return value < self.threshold if self.strict else value <= self.threshold
 
     def ratio(self, terms, p, xp) -> tuple:
         """``(num, den)`` of the minimised function: ``f`` for a minimum, ``-f`` for a maximum."""

@@ -95,6 +95,6 @@ SPECIFICATIONS = (
     Specification(Constant.A_POS, Sense.MAX, _R1, lambda h, p, xp: positivity_parts(h, xp)),
     Specification(Constant.A_DEC, Sense.MAX, _R1, lambda h, p, xp: decrease_parts(h, xp)),
     Specification(Constant.A_H1, Sense.MAX, _R1, lambda h, p, xp: h1_cap_parts(h, p.c, xp), uses=("c",)),
-    Specification(Constant.DECAY, Sense.MIN, _R1, lambda h, p, xp: decay_parts(h, p.A, xp), uses=("A",)),
+    Specification(Constant.DECAY, Sense.MIN, _R1, lambda h, p, xp: decay_parts(h, p.A, xp), uses=("A",), threshold=0.0),
     Specification(Constant.CONTROL, Sense.MAX, _R1, lambda h, p, xp: control_parts(h, p.A, xp), uses=("A",)),
 )
