@@ -87,4 +87,4 @@ def sampled_extremum(
         points = np.concatenate([samples, refined])
         every = np.concatenate([values, _extreme(spec, spec.value(terms_at(refined), p, numpy_namespace))])
     i = int(np.argmin(every) if spec.sense is Sense.MIN else np.argmax(every))
-    return SampledExtremum(float(every[i]), tuple(points[i]), history, points, every)
+    return SampledExtremum(float(every[i]), tuple(points[i]), history, points=points, values=every)
