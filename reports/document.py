@@ -9,6 +9,8 @@ renderers draw this list, so the Markdown and the HTML hold the same items.
 from __future__ import annotations
 
 from certify.core.table import SHOWN
+from certify.theorems.constants import SPECIFICATIONS
+from certify.theorems.specification import Constant
 
 from .blocks import Block, Bullets, Heading, Image, Paragraph, Table
 from .decay import decay_lines
@@ -23,6 +25,7 @@ __all__ = [
     "check_blocks",
     "summary_rows",
     "claim_rows",
+    "claim_sign",
     "value_status",
     "lyapunov_lines",
     "LOOP_NAMES",
@@ -80,7 +83,10 @@ def summary_rows(check: dict) -> list[tuple[str, str, str, str, str]]:
     return rows
 
 
-CLAIM_SIGNS = {"c": ">=", "v1": "<=", "A": "=", "d": ">=", "phi_star": ">="}
+def claim_sign(name: str) -> str:
+    """How the claim ``name = value`` reads: its constant's specification's sign (a minimum is claimed ``>=``, a
+    maximum ``<=``, as :func:`certify.rigorous.claims.decide` decides it); ``A`` is chosen, no specification: ``=``."""
+    return "=" if name == "A" else SPECIFICATIONS[Constant(name)].claim_sign
 
 
 def claim_rows(check: dict) -> list[tuple[str, str, str, str, str]]:
@@ -88,7 +94,7 @@ def claim_rows(check: dict) -> list[tuple[str, str, str, str, str]]:
     own verdict, apart from that of the hypothesis or theorem it is about (docs/theory.md §6.2)."""
     return [
         (
-            f"{c['name']} {CLAIM_SIGNS.get(c['name'], '=')} {number(c['value'])}",
+            f"{c['name']} {claim_sign(c['name'])} {number(c['value'])}",
             c["status"],
             number(c.get("bound")),
             number(c.get("point_value")),

@@ -9,7 +9,12 @@ import pytest
 
 from certify.core.problem import Problem
 from certify.core.refine import refine_minimum
+from certify.core.results import Outcome, Proof, Status
 from certify.core.sphere import sample_sphere
+from certify.rigorous.claims import decide
+from certify.rigorous.objectives import ConstantObjective
+from certify.rigorous.stage import CLAIMABLE
+from certify.rigorous.verdicts import rule_claim, rule_holds
 from certify.sampled import extrema as K
 from certify.sampled.extremum import SampledParameters, best, finite, sampled_extremum
 from certify.sampled.hypotheses import sample_hypotheses
@@ -21,6 +26,7 @@ from certify.theorems.theorem1 import W23, decay_ratio, decrease_ratio, positivi
 from controllers import make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT
+from reports.document import claim_rows, claim_sign
 
 CASES = [("hong", 2, (1, 2)), ("hong", 3, (1, 2, 40)), ("modified-hong", 2, (1, 2)), ("modified-hong", 3, (1, 2, 8))]
 
@@ -138,3 +144,33 @@ def test_the_rule_of_a_constant_reads_its_sense(constant):
     good, bad = (up, down) if spec.sense is Sense.MIN else (down, up)
     assert spec.holds(good) and not spec.holds(bad)
     assert bool(spec.holds(spec.threshold)) is (not spec.strict)
+
+
+@pytest.mark.parametrize("name", [n for n in CLAIMABLE if n != "A"])
+def test_the_report_writes_each_claim_with_the_sign_decide_uses(name):
+    """``name >= value`` in the report iff a certified bound above the value certifies the claim, ``<=`` iff one
+    below does (:func:`certify.rigorous.claims.decide`); ``A`` alone is written ``=``."""
+    ctrl = make_controller("hong", 2, [1, 2])
+    spec = SPECIFICATIONS[Constant(name)]
+    obj = ConstantObjective(spec.constant, ctrl, HostGains(1.2, 1.5), A=3.0)
+    verdicts = {}
+    for bound in (2.0, 0.5):
+        proof = Proof(name, "", Outcome.CONVERGED, bound=bound, best=bound, gap=0.0, boxes=1, seconds=0.0, point=(0.5,))
+        verdicts[bound] = decide(name, 1.0, obj, proof=proof, prover=None, statement="").status
+    above = claim_sign(name) == ">="
+    assert claim_sign(name) in (">=", "<=")
+    assert verdicts[2.0 if above else 0.5] is Status.CERTIFIED
+    assert verdicts[0.5 if above else 2.0] is Status.REFUTED  # its point has the value beyond the claim
+    assert claim_sign("A") == "="
+    rows = claim_rows({"claims": [{"name": name, "value": 1.0, "status": "certified", "statement": "s"}]})
+    assert rows[0][0] == f"{name} {claim_sign(name)} 1"
+
+
+@pytest.mark.parametrize("constant", [k for k in Constant if SPECIFICATIONS[k].threshold is not None])
+def test_the_rigorous_rule_is_the_specifications(constant):
+    """The claim the rigorous stage proves a rule with, read back on the minimised ``f``, is the rule itself."""
+    spec = SPECIFICATIONS[constant]
+    claim = rule_claim(spec)
+    for f in (spec.threshold - 1.0, spec.threshold, spec.threshold + 1.0):
+        lower = f if spec.sense is Sense.MIN else -f
+        assert claim.holds(lower) == bool(spec.holds(f)) == rule_holds(spec, lower)

@@ -17,6 +17,7 @@ import numpy as np
 
 from certify.core.problem import Problem
 from certify.core.results import Proof, Prop1, Status, Theorem1, Theorem2, Theorem3
+from certify.theorems.constants import SPECIFICATIONS
 from certify.theorems.prop1 import prop1_Phi
 from certify.theorems.rounding import down_float, rational
 from certify.theorems.theorem2 import lambda0
@@ -25,9 +26,9 @@ from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import host_terms
 
 from .objectives import Constant, ConstantObjective
-from .optimise import Minimum, Outcome, SignClaim
+from .optimise import Minimum, Outcome
 from .prover import Prover
-from .verdicts import certified_or_sampled, status_of
+from .verdicts import certified_or_sampled, rule_claim, rule_holds, status_of
 
 __all__ = ["certified_settling_bound", "certify_prop1", "certify_theorem2", "certify_theorem3", "perturbed_objective"]
 
@@ -74,8 +75,8 @@ def certify_theorem2(
     c2 = (-mc.lower if np.isfinite(mc.lower) else None, -mc.upper if np.isfinite(mc.upper) else None)
     obj = perturbed_objective(Constant.PHI_STAR, problem, t1, decay)
     statement = f"Wdot + phi* |d_xi W| <= -{decay:.6g} W^(2/3), phi* = min (-Wdot - d' W^(2/3)) / |d_xi W|"
-    m, rec = prover(obj, statement, SignClaim(0.0), t2.argmin)
-    holds, phi_cert = m.lower > 0, m.lower
+    m, rec = prover(obj, statement, rule_claim(obj.specification), t2.argmin)
+    holds, phi_cert = rule_holds(obj.specification, m.lower), m.lower
     status = status_of(holds, m.outcome)
     ok = status is Status.CERTIFIED
     time_scale = lambda0(plant.phibar, phi_cert, certified=True) if ok else None
@@ -115,7 +116,7 @@ def _flow_margin(
         f"{name} > rho = {rho:.6g}: {m_name} = min (-Wdot - d' W^(2/3) - rho {what}) / W^(2/3) > 0 with "
         f"d' = {decay:.6g}"
     )
-    m, rec = prover(obj, statement, SignClaim(0.0))
+    m, rec = prover(obj, statement, rule_claim(obj.specification))
     if m.outcome is not Outcome.REFUTED:
         return m, rec, ""
     chart = next(c for c in obj.charts() if c.label == m.chart)
@@ -172,7 +173,7 @@ def certify_theorem3(
     common = dict(decay=decay, delta0_sampled=t3.delta0, lambda0_sampled=t3.lambda0, flow_margin_sampled=t3.flow_margin)
     if refuted:
         return replace(t3, status=Status.REFUTED, reason=refuted, proofs=tuple(proofs), **common)
-    if not m.lower > 0:
+    if not rule_holds(SPECIFICATIONS[Constant.THEOREM3_MARGIN], m.lower):
         return replace(
             t3, status=Status.UNCERTIFIED, reason="rho < delta0 was not proved", proofs=tuple(proofs), **common
         )
@@ -181,12 +182,14 @@ def certify_theorem3(
     ml, rec_l = prover(
         perturbed_objective(Constant.THEOREM3_SCALE, problem, t1, decay, rho=rho, unit=unit),
         f"flow condition (F) for the plant: 1/lambda0 = min (...) with d' = {decay:.6g}",
-        SignClaim(0.0),
+        rule_claim(SPECIFICATIONS[Constant.THEOREM3_SCALE]),
     )
     proofs.append(rec_l)
     floor = _drift_floor(m.lower, c2[0], unit)
     scale = max(ml.lower, floor)
-    time_scale = lambda0(1.0, scale, certified=True) if scale > 0 else None
+    time_scale = (
+        lambda0(1.0, scale, certified=True) if rule_holds(SPECIFICATIONS[Constant.THEOREM3_SCALE], scale) else None
+    )
     margin = reset_margin(decay, c2[0], plant, kI=gains.kI, v1=v1_cert) if c2[0] is not None else None
     attained = None not in (c2[1], v1_lo)  # c2 and v1 attained at points: an upper bound of m_R, for a refutation
     best_margin = reset_margin(decay, c2[1], plant, kI=gains.kI, v1=v1_lo, upper=True) if attained else None
@@ -228,16 +231,16 @@ def certify_prop1(pr: Prop1, prover: Prover, problem: Problem, t1: Theorem1, t2:
     common = dict(decay=decay, delta0_sampled=pr.delta0, lambda0_sampled=pr.lambda0, flow_margin_sampled=pr.flow_margin)
     if refuted:
         return replace(pr, status=Status.REFUTED, reason=refuted, proofs=(rec,), **common)
-    if not m.lower > 0:
+    if not rule_holds(SPECIFICATIONS[Constant.PROP1_MARGIN], m.lower):
         return replace(pr, status=Status.UNCERTIFIED, reason="rho < delta0' was not proved", proofs=(rec,), **common)
     mp, rec_p = prover(
         perturbed_objective(Constant.PROP1_PHI_STAR, problem, t1, decay, rho=rho),
         f"Proposition 1's flow condition for the plant: Phi* = min (...) with d' = {decay:.6g}",
-        SignClaim(0.0),
+        rule_claim(SPECIFICATIONS[Constant.PROP1_PHI_STAR]),
     )
     floor = _drift_floor(m.lower, c2[0])
     phi = max(mp.lower, floor)
-    ok = phi > 0
+    ok = rule_holds(SPECIFICATIONS[Constant.PROP1_PHI_STAR], phi)
     time_scale = lambda0(prop1_Phi(plant), phi, certified=True) if ok else None
     return replace(
         pr,

@@ -33,6 +33,7 @@ from certify.core.results import (
     Theorem3,
 )
 from certify.core.workers import Engine, LocalPool, serial_map
+from certify.theorems.constants import SPECIFICATIONS
 from controllers.validation import InvalidParameterError, check_nonnegative, check_positive
 
 from .checkpoint import Checkpoint
@@ -41,12 +42,14 @@ from .objectives import Constant, ConstantObjective
 from .optimise import Outcome, SignClaim
 from .perturbed import certify_prop1, certify_theorem2, certify_theorem3, perturbed_objective
 from .prover import Prover, counterexample_at
-from .verdicts import certified_or_sampled, status_of
+from .verdicts import certified_or_sampled, rule_claim, rule_holds, status_of
 
 __all__ = ["CLAIMABLE", "NONNEGATIVE_CLAIMS", "RigorOptions", "certify_result"]
 
-CLAIMABLE = ("c", "v1", "A", "d", "phi_star")
-NONNEGATIVE_CLAIMS = ("v1",)  # a bound on |d_r V1|; c, A, d and phi* must be positive for the theorems to say anything
+CLAIMABLE = ("c", "v1", "A", "d", "phi_star")  # constants by the names certificates store, and the chosen A
+# A claim on a bound without a rule (v1 bounds |d_r V1|) may be 0; c, d and phi* must pass their rules' threshold 0,
+# and A must be positive, for the theorems to say anything
+NONNEGATIVE_CLAIMS = tuple(n for n in CLAIMABLE if n != "A" and SPECIFICATIONS[Constant(n)].threshold is None)
 A_RETRIES = 3  # a sampled A that a point shows too small is raised past it, at most this many times
 A_C_MARGIN = 1.25  # A is at least this many times A_c (_past_A_c)
 FIRST_SHARE = 0.25  # the budget share of d at the sampled A, and of A_c, where A_c may follow (_theorem1)
@@ -116,19 +119,20 @@ def _h1(h1, prover: Prover, problem: Problem):
     if ctrl.lyapunov == "synthesised":
         obj = ConstantObjective(Constant.POSITIVITY, ctrl)
         # The minimum itself (not only its sign): the floor of V in the later objectives (v_floor).
-        m, rec = prover(obj, V_POSITIVE, SignClaim(0.0, strict=True))
+        m, rec = prover(obj, V_POSITIVE, rule_claim(obj.specification))
         proofs.append(rec)
         if m.outcome is Outcome.REFUTED:
             ce = counterexample_at(problem, prover.point_of(obj, m), "V", "V > 0")
             reason = "V > 0 is refuted at a point"
             return replace(h1, status=Status.REFUTED, c=None, counterexample=ce, proofs=tuple(proofs), reason=reason)
-        if not m.lower > 0:
+        if not rule_holds(obj.specification, m.lower):
             reason = "the budget ended before V > 0 was proved"
             return replace(h1, status=Status.UNCERTIFIED, proofs=tuple(proofs), reason=reason)
         floor = float(m.lower)
     obj = ConstantObjective(Constant.C, ctrl, floor=floor)
-    m, rec = prover(obj, "V1dot <= -c V1^(1/2) on the sphere, c = min(-V1dot / V1^(1/2))", SignClaim(0.0), h1.argmin)
-    status, c_cert = status_of(m.lower > 0, m.outcome), m.lower
+    statement = "V1dot <= -c V1^(1/2) on the sphere, c = min(-V1dot / V1^(1/2))"
+    m, rec = prover(obj, statement, rule_claim(obj.specification), h1.argmin)
+    status, c_cert = status_of(rule_holds(obj.specification, m.lower), m.outcome), m.lower
     proofs.append(rec)
     counterexample = h1.counterexample
     if status is Status.REFUTED:  # V1dot >= 0 at the point, for every Filippov selection
@@ -146,8 +150,8 @@ def _h2(h2, prover: Prover, problem: Problem):
     if h2.status is not Status.SAMPLED:
         return h2
     obj = ConstantObjective(Constant.H2, problem.controller)
-    m, rec = prover(obj, "d_r V1 u0 <= 0 on the sphere", SignClaim(0.0, strict=False, stop=True), h2.argmax)
-    status = status_of(m.lower >= 0, m.outcome)
+    m, rec = prover(obj, "d_r V1 u0 <= 0 on the sphere", rule_claim(obj.specification, stop=True), h2.argmax)
+    status = status_of(rule_holds(obj.specification, m.lower), m.outcome)
     counterexample = h2.counterexample
     if status is Status.REFUTED:
         counterexample = counterexample_at(problem, prover.point_of(obj, m), "H2", "d_r V1 u0 <= 0")
@@ -159,7 +163,7 @@ def _h3(h3, prover: Prover, problem: Problem):
         return h3
     obj = ConstantObjective(Constant.V1, problem.controller)
     m, rec = prover(obj, "|d_r V1| <= v1 on the sphere, v1 = max |d_r V1|", None, h3.argmax)
-    status, v1_cert = status_of(bool(np.isfinite(m.lower)), m.outcome), -m.lower
+    status, v1_cert = status_of(rule_holds(obj.specification, m.lower), m.outcome), -m.lower
     return replace(h3, status=status, **certified_or_sampled(h3, "v1", v1_cert, status), proofs=(rec,))
 
 
@@ -195,6 +199,7 @@ def _theorem1(t1: Theorem1, prover: Prover, problem: Problem, fixed_A: float | N
     lemma = free_A and problem.h1_c > 0
     for _ in range(A_RETRIES + 2):
         pos = ConstantObjective(Constant.A_POS, ctrl, gains, floor=problem.v_floor)
+        # A_pos is a bound without a rule of its own: the chosen A is its threshold
         m, rec = prover(pos, f"W > 0: z_r xi < A V^(3/2) with A = {A:.6g}", SignClaim(-A, strict=True, stop=True))
         proofs.append(rec)
         if m.outcome is Outcome.REFUTED and free_A:
@@ -205,8 +210,8 @@ def _theorem1(t1: Theorem1, prover: Prover, problem: Problem, fixed_A: float | N
             return replace(t1, status=status_of(False, m.outcome), A=A, proofs=tuple(proofs), reason=why), c
         obj = ConstantObjective(Constant.DECAY, ctrl, gains, A=A, floor=problem.v_floor, c=c)
         statement = f"Wdot <= -d W^(2/3) with A = {A:.6g}, d = min(-Wdot / W^(2/3)) (so A > A_dec)"
-        m, rec = prover(obj, statement, SignClaim(0.0), t1.argmin, share=FIRST_SHARE if lemma else 1.0)
-        holds, d_cert = m.lower > 0, m.lower
+        m, rec = prover(obj, statement, rule_claim(obj.specification), t1.argmin, share=FIRST_SHARE if lemma else 1.0)
+        holds, d_cert = rule_holds(obj.specification, m.lower), m.lower
         proofs.append(rec)
         if m.outcome is Outcome.REFUTED and free_A:
             A = _raised_A(problem, prover.point_of(obj, m), A)
