@@ -1,8 +1,12 @@
 """The sampled stage is generic over the specifications (issue 30, item 1; certify/sampled/extremum.py): its one
 extremum gives, on random samples, what the per-constant code it replaced gave (copied here as it stood), bit for
-bit where the formula is the same; the rules of the constants are their specifications'."""
+bit where the formula is the same; the rules of the constants and the signs of claims are their specifications';
+every specification has a row in the tables of a check (certify/core/table.py)."""
 
 from __future__ import annotations
+
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +15,7 @@ from certify.core.problem import Problem
 from certify.core.refine import refine_minimum
 from certify.core.results import Outcome, Proof, Status
 from certify.core.sphere import sample_sphere
+from certify.core.table import NOT_TABULATED, SHOWN
 from certify.rigorous.claims import decide
 from certify.rigorous.objectives import ConstantObjective
 from certify.rigorous.stage import CLAIMABLE
@@ -174,3 +179,37 @@ def test_the_rigorous_rule_is_the_specifications(constant):
     for f in (spec.threshold - 1.0, spec.threshold, spec.threshold + 1.0):
         lower = f if spec.sense is Sense.MIN else -f
         assert claim.holds(lower) == bool(spec.holds(f)) == rule_holds(spec, lower)
+
+
+def test_every_specification_has_a_row_or_a_reason_for_none():
+    """Each constant is a row's, or one an assembled row rests on, or not tabulated for a stated reason."""
+    shown = {c.constant for c in SHOWN if c.constant is not None}
+    rests = {k for c in SHOWN for k in c.rests_on}
+    assert all((c.constant is None) == bool(c.assembled) for c in SHOWN)  # an assembled row says what it is
+    assert all(c.rests_on for c in SHOWN if c.constant is None)
+    assert not shown & set(NOT_TABULATED) and all(NOT_TABULATED.values())
+    assert shown | rests | set(NOT_TABULATED) == set(Constant)
+
+
+@pytest.mark.parametrize("folder", ["r3-prop1", "r4-errors-56"])
+def test_every_constant_a_check_proves_is_shown_with_its_sense(folder):
+    """In the pinned checks, every proof's constant has a row (or rests under one), and a row's certified value is
+    its proof's bound, on the side of the sampled value that the sense says (below a minimum, above a maximum)."""
+    check = json.loads((Path(__file__).parents[1] / "certificates" / folder / "check.json").read_text())
+    linked = {c.constant for c in SHOWN if c.constant} | {k for c in SHOWN for k in c.rests_on}
+    groups = [check["hypotheses"][h] for h in ("H1", "H2", "H3")] + [check[g] for g in ("theorem1", "theorem2")]
+    groups += [check["theorem3"], check["prop1"]]
+    proved = {p["constant"] for g in groups for p in g.get("proofs") or ()}
+    assert proved and proved <= {k.value for k in linked}
+    compared = 0
+    for c in SHOWN:
+        record = c.record(check)
+        certified, sampled = record.get(f"{c.key}_certified"), record.get(f"{c.key}_sampled")
+        if c.constant is None or certified is None:
+            continue
+        proof = [p for p in record["proofs"] if p["constant"] == c.constant.value][-1]
+        assert proof["bound"] == certified
+        if sampled is not None:
+            assert certified <= sampled if c.sense is Sense.MIN else certified >= sampled
+            compared += 1
+    assert compared >= 3
