@@ -213,3 +213,26 @@ def test_every_constant_a_check_proves_is_shown_with_its_sense(folder):
             assert certified <= sampled if c.sense is Sense.MIN else certified >= sampled
             compared += 1
     assert compared >= 3
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_the_rigorous_counterexamples_quote_the_old_50_digit_values(case):
+    """counterexample_at evaluates the specifications: H1's quoted ``V1dot / V1^{1/2}``, ``d_r V1 u0``, ``V``."""
+    import mpmath
+
+    from certify.rigorous.prover import counterexample_at
+    from certify.theorems.hypotheses import h2_product
+    from controllers.arith.floats import mpmath_namespace
+
+    problem = _problem(*case)
+    for point in _samples(problem, 4, n=40)[::7]:
+        with mpmath.workdps(50):
+            t = problem.mp_terms(point)
+            old = {
+                Constant.POSITIVITY: t.V0,
+                Constant.C: h1_ratio(t, mpmath_namespace),
+                Constant.H2: h2_product(problem.controller, t, mpmath_namespace),
+            }
+        for constant, value in old.items():
+            ce = counterexample_at(problem, point, constant, "claim")
+            assert (ce.value, ce.value_high_precision) == (float(value), mpmath.nstr(value, 20))

@@ -19,10 +19,11 @@ import numpy as np
 
 from certify.core.problem import Problem
 from certify.core.results import Counterexample, Proof
+from certify.theorems.constants import SPECIFICATIONS
 
 from .charts import locate, point_params
 from .checkpoint import Checkpoint
-from .objectives import ConstantObjective, Sense
+from .objectives import Constant, ConstantObjective, Sense
 from .optimise import Minimum, Outcome, Search, SignClaim, minimise, point_upper_bound
 
 __all__ = ["Evidence", "Prover", "counterexample_at"]
@@ -43,18 +44,16 @@ class Evidence:
     value: bool = True
 
 
-def counterexample_at(problem: Problem, point, what: str, claim: str) -> Counterexample:
-    """The 50-digit value of ``what`` (``V``, ``H1`` ratio, ``d_r V1 u0``) at a point of the sphere of ``R^r``."""
-    from certify.theorems.hypotheses import h1_ratio, h2_product
+def counterexample_at(problem: Problem, point, constant: Constant, claim: str) -> Counterexample:
+    """The 50-digit value of ``constant``'s ``f`` (its specification's: ``V``, ``d_r V1 u0``) at a point of the
+    sphere of ``R^r``; H1's is quoted as ``V1dot / V1^{1/2} = -f``, the form of its claim (``< 0``)."""
     from controllers.arith.floats import mpmath_namespace
 
     with mpmath.workdps(50):
-        t = problem.mp_terms(point)
-        value = {
-            "V": lambda: t.V0,
-            "H1": lambda: h1_ratio(t, mpmath_namespace),
-            "H2": lambda: h2_product(problem.controller, t, mpmath_namespace),
-        }[what]()
+        f = SPECIFICATIONS[constant].value(
+            problem.mp_terms(point), ConstantObjective(constant, problem.controller), mpmath_namespace
+        )
+        value = -f if constant is Constant.C else f
         return Counterexample(tuple(float(c) for c in point), float(value), mpmath.nstr(value, 20), claim)
 
 

@@ -122,7 +122,7 @@ def _h1(h1, prover: Prover, problem: Problem):
         m, rec = prover(obj, V_POSITIVE, rule_claim(obj.specification))
         proofs.append(rec)
         if m.outcome is Outcome.REFUTED:
-            ce = counterexample_at(problem, prover.point_of(obj, m), "V", "V > 0")
+            ce = counterexample_at(problem, prover.point_of(obj, m), Constant.POSITIVITY, "V > 0")
             reason = "V > 0 is refuted at a point"
             return replace(h1, status=Status.REFUTED, c=None, counterexample=ce, proofs=tuple(proofs), reason=reason)
         if not rule_holds(obj.specification, m.lower):
@@ -136,7 +136,7 @@ def _h1(h1, prover: Prover, problem: Problem):
     proofs.append(rec)
     counterexample = h1.counterexample
     if status is Status.REFUTED:  # V1dot >= 0 at the point, for every Filippov selection
-        counterexample = counterexample_at(problem, prover.point_of(obj, m), "H1", "V1dot / V1^(1/2) < 0")
+        counterexample = counterexample_at(problem, prover.point_of(obj, m), Constant.C, "V1dot / V1^(1/2) < 0")
     return replace(
         h1,
         status=status,
@@ -154,7 +154,7 @@ def _h2(h2, prover: Prover, problem: Problem):
     status = status_of(rule_holds(obj.specification, m.lower), m.outcome)
     counterexample = h2.counterexample
     if status is Status.REFUTED:
-        counterexample = counterexample_at(problem, prover.point_of(obj, m), "H2", "d_r V1 u0 <= 0")
+        counterexample = counterexample_at(problem, prover.point_of(obj, m), Constant.H2, "d_r V1 u0 <= 0")
     return replace(h2, status=status, counterexample=counterexample, proofs=(rec,))
 
 
