@@ -27,7 +27,7 @@ from certify.sampled.theorem1 import extended_samples
 from certify.theorems.constants import SPECIFICATIONS
 from certify.theorems.hypotheses import h1_ratio
 from certify.theorems.specification import Constant, Sense, Specification, Sphere
-from certify.theorems.theorem1 import W23, decay_ratio, decrease_ratio, positivity_ratio
+from certify.theorems.theorem1 import W23, control_ratio, decay_ratio, decrease_ratio, positivity_ratio
 from controllers import make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT
@@ -109,7 +109,7 @@ def test_h2_is_the_old_maximum_of_the_product(case, seed):
 
 
 @pytest.mark.parametrize("case", CASES[:2])
-def test_theorem1_ratios_and_c2_are_the_old_ones_bit_for_bit(case):
+def test_theorem1_ratios_c2_and_K_are_the_old_ones_bit_for_bit(case):
     problem = _problem(*case, kP=1.2, kI=1.5)
     rng = np.random.default_rng(5)
     z = _samples(problem, 5)
@@ -123,6 +123,8 @@ def test_theorem1_ratios_and_c2_are_the_old_ones_bit_for_bit(case):
     p = SampledParameters(problem.controller, A=A)
     ext = sampled_extremum(SPECIFICATIONS[Constant.C2], p, problem.host_at, pts, starts=0, terms=pieces)
     assert ext.value == float(tau.max()) and ext.point == tuple(pts[int(np.argmax(tau))])
+    ext = sampled_extremum(SPECIFICATIONS[Constant.CONTROL], p, problem.host_at, pts, starts=0, terms=h)
+    assert ext.value == float(np.max(control_ratio(h, A)))  # the decay sweep's K
 
 
 @pytest.mark.parametrize("sense", list(Sense))

@@ -18,6 +18,11 @@ grows as ``d'`` shrinks; the sweep gives both on a grid of ``f`` (:data:`DECAY_F
 A sampled ``min`` is attained at a point, so a sampled ``f_P`` or ``f_F`` is at least the true one, and
 the sampled ``c2``, ``v1`` and ``d`` make ``f_R`` at most the true one: an empty range on the samples is a
 refutation for every ``d'``.
+
+The control gain ``K`` is one extremum of its specification (:func:`~.extremum.sampled_extremum`, not refined) and
+``D`` its specification's ratio; the rest is no single extremum: each fraction's ``phi*``, ``delta0``,
+``1/lambda0`` and ``Phi*`` is a minimum over the samples of an ``(F, N)`` array, in the ``W^{2/3}``-scaled forms
+that Theorem 2 at ``d' = d/2`` shares (:mod:`.perturbed`, which says why they keep them).
 """
 
 from __future__ import annotations
@@ -28,14 +33,17 @@ import numpy as np
 
 from certify.core.problem import Problem
 from certify.core.results import DecaySweep, Prop1, Status, Theorem1, Theorem3, TheoremSweep
+from certify.theorems.constants import SPECIFICATIONS
 from certify.theorems.flow import Perturbation, Theorem, per_W23
 from certify.theorems.prop1 import prop1_Phi
-from certify.theorems.theorem1 import W23, control_ratio, decay_ratio
+from certify.theorems.specification import Constant
+from certify.theorems.theorem1 import W23
 from certify.theorems.theorem2 import lambda0
 from certify.theorems.theorem3 import reset_jump, theorem3_drift
 from controllers.host import HostTerms
 
-from .extrema import LyapunovPieces
+from .extrema import LyapunovPieces, theorem1_ratio
+from .extremum import SampledParameters, sampled_extremum
 
 __all__ = ["DECAY_FRACTIONS", "initial_roots", "scoped", "sweep_decay"]
 
@@ -96,6 +104,7 @@ def _theorem(name, fractions, span, delta0, time_scale, bounds, reason) -> Theor
 
 def sweep_decay(
     problem: Problem,
+    pts: np.ndarray,
     h: HostTerms,
     pieces: LyapunovPieces,
     th1: Theorem1,
@@ -105,14 +114,16 @@ def sweep_decay(
     initial_state=None,
     fractions=DECAY_FRACTIONS,
 ) -> DecaySweep:
-    """Theorems 2, 3 and Proposition 1 at every ``d' = f d`` of ``fractions``, from one set of sampled pieces."""
+    """Theorems 2, 3 and Proposition 1 at every ``d' = f d`` of ``fractions``, from one set of sampled pieces
+    ``pieces`` and closed-loop terms ``h`` at the points ``pts``."""
     A, d = th1.A, th1.d
     f = np.asarray(fractions, dtype=float)
     w23 = W23(pieces, A)
-    D = decay_ratio(pieces, A)
+    D = theorem1_ratio(Constant.DECAY, pieces, A)
     beta = D[None, :] - (f * d)[:, None]  # (F, N): the slack of each fraction at each sample
     tau = np.abs(h.dxi_W(A)) / w23
-    K = float(np.max(control_ratio(h, A)))
+    p = SampledParameters(problem.controller, A=A)
+    K = sampled_extremum(SPECIFICATIONS[Constant.CONTROL], p, problem.host_at, pts, starts=0, terms=h).value
     common = dict(problem=problem, h=h, A=A, f=f, d=d, beta=beta, w23=w23, initial_state=initial_state)
     th2 = _theorem2_sweep(**common, tau=tau, K=K)
     th3, f_R, f_F = _theorem3_sweep(**common, D=D, c2=c2, v1=v1, reset_period=reset_period)

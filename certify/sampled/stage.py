@@ -265,6 +265,7 @@ def _check(base: _Sampled, kP: float, kI: float, plant: PlantBounds) -> CheckRes
     pr1 = sample_prop1(problem, h, pieces, th1=th1, th2=th2)
     sweep = sweep_decay(
         problem,
+        pts,
         h,
         pieces,
         th1=th1,
