@@ -379,31 +379,32 @@ def _claims(claims: dict, out: CheckResult, prover: Prover, problem: Problem) ->
     ctrl, gains = problem.controller, problem.gains
     decided = []
     for name, value in claims.items():
-        if name == "c":
+        constant = None if name == "A" else Constant(name)  # a claim names its constant (or the chosen A)
+        if constant is Constant.C:
             statement = f"V1dot <= -{value:.6g} V1^(1/2) on the sphere"
-            proof, obj = _last(hyp.H1, "c"), ConstantObjective(Constant.C, ctrl, floor=problem.v_floor)
+            proof, obj = _last(hyp.H1, constant), ConstantObjective(constant, ctrl, floor=problem.v_floor)
             why = f"H1's c was not proved ({hyp.H1.reason or hyp.H1.status})"
-        elif name == "v1":
+        elif constant is Constant.V1:
             statement = f"|d_r V1| <= {value:.6g} on the sphere"
-            proof, obj = _last(hyp.H3, "v1"), ConstantObjective(Constant.V1, ctrl)
+            proof, obj = _last(hyp.H3, constant), ConstantObjective(constant, ctrl)
             why = f"H3 was not proved ({hyp.H3.status})"
-        elif name == "d":
+        elif constant is Constant.DECAY:
             statement = f"Wdot <= -{value:.6g} W^(2/3) with A = {t1.A:.6g}" if t1.A else f"d >= {value:.6g}"
-            obj = ConstantObjective(Constant.DECAY, ctrl, gains, A=t1.A, floor=problem.v_floor, c=theorem1_c)
-            proof = _last(t1, "d") if t1.proofs and t1.proofs[-1].constant == "d" else None
+            obj = ConstantObjective(constant, ctrl, gains, A=t1.A, floor=problem.v_floor, c=theorem1_c)
+            proof = _last(t1, constant) if t1.proofs and t1.proofs[-1].constant == constant else None
             why = f"Theorem 1's d was not proved ({t1.reason or t1.status})"
-        elif name == "phi_star":
+        elif constant is Constant.PHI_STAR:
             decay = t2.decay or 0.0
             statement = f"Wdot + {value:.6g} |d_xi W| <= -{decay:.6g} W^(2/3) with A = {t1.A or 0:.6g}"
             p = replace(problem, h1_c=theorem1_c)
-            obj = perturbed_objective(Constant.PHI_STAR, p, t1, decay) if t2.proofs else None
-            proof = _last(t2, "phi_star")
+            obj = perturbed_objective(constant, p, t1, decay) if t2.proofs else None
+            proof = _last(t2, constant)
             why = f"Theorem 2's phi* was not proved ({t2.reason or t2.status})"
         else:  # "A": Theorem 1 at A = value, apart from the check's own A
             decided.append(_claim_A(value, out, prover, problem))
             continue
         ce = hyp.H1.counterexample
-        if proof is None and name == "c" and ce is not None and ce.claim == "V1dot / V1^(1/2) < 0":
+        if proof is None and constant is Constant.C and ce is not None and ce.claim == "V1dot / V1^(1/2) < 0":
             why = f"H1's counterexample: V1dot / V1^(1/2) = {ce.value_high_precision} >= 0 there (50 digits)"
             decided.append(
                 Claim(name, value, Status.REFUTED, statement, point=ce.point, point_value=-ce.value, reason=why)
