@@ -42,6 +42,7 @@ __all__ = [
     "family",
     "flow_rows",
     "free_basis",
+    "smallest_family",
 ]
 
 
@@ -303,6 +304,15 @@ def family(name: str) -> Family:
         raise InvalidParameterError(f"`family` must be one of {', '.join(FAMILIES)}, got {name!r}.") from None
 
 
+def smallest_family(basis, r: int) -> str:
+    """The first family of :data:`FAMILIES` whose kinds of terms hold ``basis``: ``free`` if a term holds ``z_r``
+    or ``w_r``, ``errors`` if one is a chain monomial, else ``energies`` (the label of a ``V`` read back without
+    one, docs/theory.md §1.4)."""
+    if any(_uses_last(phi, r) for phi in basis):
+        return "free"
+    return "errors" if any(isinstance(phi, ChainMonomial) for phi in basis) else "energies"
+
+
 def _term(phi, point: ChainPoint, xp):
     """``(phi, (d_1 phi, ..., d_r phi), d_r phi u0 or None)`` at the point: the terms of ``z_1..z_{r-1}`` have
     ``d_r phi = 0``."""
@@ -345,7 +355,7 @@ class Synthesised:
 
     Same interface as the controllers (``terms``, ``feedback``, ``u0``): the feedback ``u0`` is the
     base controller's; only the Lyapunov function changes. ``family``: the name of the family of
-    :data:`FAMILIES` the basis comes from (recorded, not checked).
+    :data:`FAMILIES` the basis comes from (read back, it must hold the basis: :func:`smallest_family`).
     """
 
     lyapunov = "synthesised"
@@ -398,9 +408,12 @@ class Synthesised:
         names = spec.get("names")
         if names is not None and list(names) != [phi.name for phi in terms]:
             raise InvalidParameterError("`lyapunov.names` are not the names of its basis functions")
-        name = spec.get("family", "energies")
+        least = smallest_family(terms, base.r)
+        name = spec.get("family", least)
         if name not in FAMILIES:
             raise InvalidParameterError(f"`lyapunov.family` must be one of {', '.join(FAMILIES)}, got {name!r}")
+        if list(FAMILIES).index(name) < list(FAMILIES).index(least):
+            raise InvalidParameterError(f"`lyapunov.family` is {name!r}, but its basis has terms only {least!r} holds")
         return cls(base, terms, theta, family=name)
 
     def _F(self, z, v, w, top, grad_r, xp):

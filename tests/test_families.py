@@ -21,7 +21,7 @@ from controllers import Weights, components, make_controller
 from controllers.arith.floats import mpmath_namespace, numpy_namespace
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.chain_monomials import ChainMonomial, ChainPoint
-from controllers.synthesised import FAMILIES, Synthesised, error_basis, free_basis
+from controllers.synthesised import FAMILIES, Synthesised, default_basis, error_basis, free_basis
 from controllers.validation import InvalidParameterError
 
 FAST = S.SynthesisOptions(samples=4_000, positivity_samples=1_000, batch=20_000, fresh=40_000, cuts=200)
@@ -188,6 +188,23 @@ def test_chain_monomials_reject_non_C1_factors():
         ChainMonomial((("w", 1, Fraction(2), True),))  # w_1 = sig(z_1)^{beta_0} is not C^1
     with pytest.raises(InvalidParameterError):
         ChainMonomial((("z", 2, Fraction(1, 2), True),))
+
+
+@pytest.mark.parametrize("r", [3, 4])
+def test_a_V_read_back_without_its_family_is_labelled_by_the_least_family_holding_its_basis(r):
+    base = make_controller("hong", r, [1.0, 2.0, 4.0, 8.0][:r])
+    for name, basis in (("energies", default_basis), ("errors", error_basis), ("free", free_basis)):
+        terms = basis(base)
+        spec = Synthesised(base, terms, [0.0] * len(terms), name).spec()
+        del spec["family"]
+        assert Synthesised.from_spec(base, spec).family == name
+        for label in FAMILIES:
+            spec["family"] = label
+            if list(FAMILIES).index(label) < list(FAMILIES).index(name):
+                with pytest.raises(InvalidParameterError, match=f"only '{name}' holds"):
+                    Synthesised.from_spec(base, spec)
+            else:
+                assert Synthesised.from_spec(base, spec).family == label
 
 
 def test_free_synthesised_V_round_trips_through_its_spec_and_is_mirror_symmetric():
