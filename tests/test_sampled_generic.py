@@ -1,15 +1,25 @@
 """The sampled stage is generic over the specifications (issue 30, item 1; certify/sampled/extremum.py): its one
 extremum gives, on random samples, what the per-constant code it replaced gave (copied here as it stood), bit for
-bit where the formula is the same; the rules of the constants are their specifications'."""
+bit where the formula is the same; the rules of the constants and the signs of claims are their specifications';
+every specification has a row in the tables of a check (certify/core/table.py)."""
 
 from __future__ import annotations
+
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from certify.core.problem import Problem
 from certify.core.refine import refine_minimum
+from certify.core.results import Outcome, Proof, Status
 from certify.core.sphere import sample_sphere
+from certify.core.table import NOT_TABULATED, SHOWN
+from certify.rigorous.claims import decide
+from certify.rigorous.objectives import ConstantObjective
+from certify.rigorous.stage import CLAIMABLE
+from certify.rigorous.verdicts import rule_claim, rule_holds
 from certify.sampled import extrema as K
 from certify.sampled.extremum import SampledParameters, best, finite, sampled_extremum
 from certify.sampled.hypotheses import sample_hypotheses
@@ -21,6 +31,7 @@ from certify.theorems.theorem1 import W23, decay_ratio, decrease_ratio, positivi
 from controllers import make_controller
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT
+from reports.document import claim_rows, claim_sign
 
 CASES = [("hong", 2, (1, 2)), ("hong", 3, (1, 2, 40)), ("modified-hong", 2, (1, 2)), ("modified-hong", 3, (1, 2, 8))]
 
@@ -138,3 +149,90 @@ def test_the_rule_of_a_constant_reads_its_sense(constant):
     good, bad = (up, down) if spec.sense is Sense.MIN else (down, up)
     assert spec.holds(good) and not spec.holds(bad)
     assert bool(spec.holds(spec.threshold)) is (not spec.strict)
+
+
+@pytest.mark.parametrize("name", [n for n in CLAIMABLE if n != "A"])
+def test_the_report_writes_each_claim_with_the_sign_decide_uses(name):
+    """``name >= value`` in the report iff a certified bound above the value certifies the claim, ``<=`` iff one
+    below does (:func:`certify.rigorous.claims.decide`); ``A`` alone is written ``=``."""
+    ctrl = make_controller("hong", 2, [1, 2])
+    spec = SPECIFICATIONS[Constant(name)]
+    obj = ConstantObjective(spec.constant, ctrl, HostGains(1.2, 1.5), A=3.0)
+    verdicts = {}
+    for bound in (2.0, 0.5):
+        proof = Proof(name, "", Outcome.CONVERGED, bound=bound, best=bound, gap=0.0, boxes=1, seconds=0.0, point=(0.5,))
+        verdicts[bound] = decide(name, 1.0, obj, proof=proof, prover=None, statement="").status
+    above = claim_sign(name) == ">="
+    assert claim_sign(name) in (">=", "<=")
+    assert verdicts[2.0 if above else 0.5] is Status.CERTIFIED
+    assert verdicts[0.5 if above else 2.0] is Status.REFUTED  # its point has the value beyond the claim
+    assert claim_sign("A") == "="
+    rows = claim_rows({"claims": [{"name": name, "value": 1.0, "status": "certified", "statement": "s"}]})
+    assert rows[0][0] == f"{name} {claim_sign(name)} 1"
+
+
+@pytest.mark.parametrize("constant", [k for k in Constant if SPECIFICATIONS[k].threshold is not None])
+def test_the_rigorous_rule_is_the_specifications(constant):
+    """The claim the rigorous stage proves a rule with, read back on the minimised ``f``, is the rule itself."""
+    spec = SPECIFICATIONS[constant]
+    claim = rule_claim(spec)
+    for f in (spec.threshold - 1.0, spec.threshold, spec.threshold + 1.0):
+        lower = f if spec.sense is Sense.MIN else -f
+        assert claim.holds(lower) == bool(spec.holds(f)) == rule_holds(spec, lower)
+
+
+def test_every_specification_has_a_row_or_a_reason_for_none():
+    """Each constant is a row's, or one an assembled row rests on, or not tabulated for a stated reason."""
+    shown = {c.constant for c in SHOWN if c.constant is not None}
+    rests = {k for c in SHOWN for k in c.rests_on}
+    assert all((c.constant is None) == bool(c.assembled) for c in SHOWN)  # an assembled row says what it is
+    assert all(c.rests_on for c in SHOWN if c.constant is None)
+    assert not shown & set(NOT_TABULATED) and all(NOT_TABULATED.values())
+    assert shown | rests | set(NOT_TABULATED) == set(Constant)
+
+
+@pytest.mark.parametrize("folder", ["r3-prop1", "r4-errors-56"])
+def test_every_constant_a_check_proves_is_shown_with_its_sense(folder):
+    """In the pinned checks, every proof's constant has a row (or rests under one), and a row's certified value is
+    its proof's bound, on the side of the sampled value that the sense says (below a minimum, above a maximum)."""
+    check = json.loads((Path(__file__).parents[1] / "certificates" / folder / "check.json").read_text())
+    linked = {c.constant for c in SHOWN if c.constant} | {k for c in SHOWN for k in c.rests_on}
+    groups = [check["hypotheses"][h] for h in ("H1", "H2", "H3")] + [check[g] for g in ("theorem1", "theorem2")]
+    groups += [check["theorem3"], check["prop1"]]
+    proved = {p["constant"] for g in groups for p in g.get("proofs") or ()}
+    assert proved and proved <= {k.value for k in linked}
+    compared = 0
+    for c in SHOWN:
+        record = c.record(check)
+        certified, sampled = record.get(f"{c.key}_certified"), record.get(f"{c.key}_sampled")
+        if c.constant is None or certified is None:
+            continue
+        proof = [p for p in record["proofs"] if p["constant"] == c.constant.value][-1]
+        assert proof["bound"] == certified
+        if sampled is not None:
+            assert certified <= sampled if c.sense is Sense.MIN else certified >= sampled
+            compared += 1
+    assert compared >= 3
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_the_rigorous_counterexamples_quote_the_old_50_digit_values(case):
+    """counterexample_at evaluates the specifications: H1's quoted ``V1dot / V1^{1/2}``, ``d_r V1 u0``, ``V``."""
+    import mpmath
+
+    from certify.rigorous.prover import counterexample_at
+    from certify.theorems.hypotheses import h2_product
+    from controllers.arith.floats import mpmath_namespace
+
+    problem = _problem(*case)
+    for point in _samples(problem, 4, n=40)[::7]:
+        with mpmath.workdps(50):
+            t = problem.mp_terms(point)
+            old = {
+                Constant.POSITIVITY: t.V0,
+                Constant.C: h1_ratio(t, mpmath_namespace),
+                Constant.H2: h2_product(problem.controller, t, mpmath_namespace),
+            }
+        for constant, value in old.items():
+            ce = counterexample_at(problem, point, constant, "claim")
+            assert (ce.value, ce.value_high_precision) == (float(value), mpmath.nstr(value, 20))
