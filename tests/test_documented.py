@@ -59,6 +59,7 @@ def test_the_pinned_certificates_hypotheses_recheck(tmp_path):
 R4_56 = ROOT / "certificates" / "r4-errors-56"
 
 
+@pytest.mark.slow
 def test_the_pinned_r4_V1_at_l4_56_is_an_errors_V1_whose_samples_give_the_recorded_c(tmp_path):
     """certificates/r4-errors-56/: the smallest l_4 certified (docs/theory.md §1.4). Its check certifies H1-H3 and
     Theorems 1-2 with the pinned V1, and the sampled stage on that V1 finds the sampled c the check recorded (its
@@ -79,7 +80,7 @@ def test_the_pinned_r4_V1_at_l4_56_is_an_errors_V1_whose_samples_give_the_record
     assert sampled["hypotheses"]["H1"]["c"] == check["hypotheses"]["H1"]["c_sampled"]
 
 
-@pytest.mark.parametrize("kernel", ["numpy", "compiled"])
+@pytest.mark.parametrize("kernel", [pytest.param("numpy", marks=pytest.mark.slow), "compiled"])
 def test_the_pinned_decay_claim_rechecks_with_either_kernel_and_a_higher_bound_is_refused(tmp_path, kernel):
     """Theorem 1's ``d`` with its lemmas (``V``'s floor, ``c``): stated at the reference's smallest bound, so some
     leaves sit exactly at it. The compiled kernels' powers round apart from the reference's and leave such leaves

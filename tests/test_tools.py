@@ -6,9 +6,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_the_conditioning_script_finds_the_nominal_loops_V_within_1e3_and_none_within_1e2():
     """docs/theory.md §10.6: the nominal discontinuous integral loop has a decreasing ``V`` of its basis with
     ``max V / min V <= 1e3`` at the LP's points, none with ``<= 1e2``."""

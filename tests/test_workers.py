@@ -131,10 +131,7 @@ def test_closing_a_pool_terminates_busy_workers(tmp_path):
 
 @pytest.mark.parametrize(
     "sig",
-    [
-        signal.SIGTERM,
-        *(pytest.param(s, marks=pytest.mark.slow) for s in (signal.SIGINT, signal.SIGHUP, signal.SIGKILL)),
-    ],
+    [pytest.param(s, marks=pytest.mark.slow) for s in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGKILL)],
 )
 def test_killing_a_running_proof_leaves_no_worker(tmp_path, sig):
     """A long r = 3 proof on two workers; the main process gets ``sig``; a second later no worker is left (a signal
