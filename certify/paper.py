@@ -2,7 +2,8 @@
 
 1. The certificate check of the paper's tuning (r = 4, ``l = (1, 1, 4, 8)``,
    ``kP = kI = 1``, the paper's plant) for Hong's controller, both readings of
-   the modified one and the synthesised family; as a certified reference,
+   the modified one, and the synthesised families with Hong's ``u0`` and with the
+   modified one's ``v``-reading (docs/theory.md §1.4); as a certified reference,
    r = 2 Hong ``l = (1, 2)``; and an r = 4 loop proved live: Hong's controller with
    ``l = (1, 1, 4, 80)``, ``kP = kI = 1`` and its synthesised ``V1`` (pinned in
    ``certify/pinned/``), H1-H3 and Theorems 1 and 2 on the whole sphere (docs/theory.md §6.11).
@@ -57,6 +58,9 @@ REFERENCE = (2, "hong", (1.0, 2.0))
 # in seconds. `free` is left out: at (1, 1, 4, 8) its cutting-plane loop runs 25 rounds (25 min) without
 # converging, so it gives no V to prove (docs/theory.md §1.4).
 EXAMPLE_FAMILIES = ("energies", "errors")
+# The controllers whose u0 the synthesised families are searched with at the paper's example (issue 29: Hong's, and
+# the v-reading of the modified one, whose simulations also converge).
+SYNTHESISED_CONTROLLERS = ("hong", "modified-hong-v")
 TUNING_INITIAL_STATE = (1.0, -1.0)
 TUNING_KI_MAX = 10.0  # the recommended tuning's integral gains stay moderate
 
@@ -129,14 +133,15 @@ def _tuning_search(options: PaperOptions) -> dict:
 
 
 def _checks(options: PaperOptions, show: bool, engine: Engine | None):
-    """The paper's tuning for each controller and for the synthesised family, the reference, and the r = 4 loop of
-    :mod:`certify.order_four` (its own seconds per constant, ``order_four_seconds``)."""
+    """The paper's tuning for each controller and for the synthesised families with each of
+    :data:`SYNTHESISED_CONTROLLERS` (by controller), the reference, and the r = 4 loop of :mod:`certify.order_four`
+    (its own seconds per constant, ``order_four_seconds``)."""
     check = CheckOptions(samples=options.samples, seed=options.seed)
     rigor = RigorOptions(
         seconds=options.rigorous_seconds, workers=options.workers, progress=bool(options.progress), engine=engine
     )
     jobs = [(PAPER_EXAMPLE.order, name, PAPER_EXAMPLE.gains, "hong") for name in CONTROLLERS] + [
-        (PAPER_EXAMPLE.order, "hong", PAPER_EXAMPLE.gains, "synthesised"),
+        *((PAPER_EXAMPLE.order, name, PAPER_EXAMPLE.gains, "synthesised") for name in SYNTHESISED_CONTROLLERS),
         (*REFERENCE, "hong"),
         (*ORDER_FOUR, "synthesised"),
     ]
@@ -158,7 +163,9 @@ def _checks(options: PaperOptions, show: bool, engine: Engine | None):
                 note=f"r = {r} {name}, {family}, l = {fmt_gains(gains)}: H1 {res.hypotheses.H1.status.value}, "
                 f"Theorem 1 {res.theorem1.status.value}, {time.perf_counter() - clock:.0f} s"
             )
-    return dict(zip(CONTROLLERS, results[:3])), results[3], results[4], results[5]
+    n, k = len(CONTROLLERS), len(SYNTHESISED_CONTROLLERS)
+    synthesised = dict(zip(SYNTHESISED_CONTROLLERS, results[n : n + k]))
+    return dict(zip(CONTROLLERS, results[:n])), synthesised, results[n + k], results[n + k + 1]
 
 
 def confirm_reference(
@@ -237,7 +244,7 @@ def run_paper(
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # the maps cross singular sets
         figures = [*check_figures(checks["hong"], reference, options.seed), *run_figures, *confirm_figures]
     figures += [f for f in (pareto_figure(tuning),) if f is not None]
-    example = [dict(c.to_dict(), role="the paper's example") for c in (*checks.values(), synthesised)]
+    example = [dict(c.to_dict(), role="the paper's example") for c in (*checks.values(), *synthesised.values())]
     reference_dict = dict(reference.to_dict(), role="the reference tuning")
     order_four_dict = dict(order_four.to_dict(), role="an r = 4 loop, proved live")
     tuning_dict = tuning

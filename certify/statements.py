@@ -141,7 +141,9 @@ def _runs(paper_runs: list) -> list[Statement]:
     return out
 
 
-def _claims(checks, synthesised, reference, confirmation, tuning) -> list[Statement]:
+def _claims(checks, synthesised, reference, confirmation, tuning) -> tuple[list[Statement], list[Statement]]:
+    """The statements before the paper's runs (the hypotheses for the paper's tuning and the reference's Theorem 1)
+    and those after them (the confirmation and the tuning search)."""
     hong, mh, mhv = checks["hong"], checks["modified-hong"], checks["modified-hong-v"]
     t1 = reference.theorem1
     out = [
@@ -159,7 +161,12 @@ def _claims(checks, synthesised, reference, confirmation, tuning) -> list[Statem
         Statement(
             "Section III (Simulations)",
             "... with some V1 = (F + W_r)^lam / lam of the synthesised family (Hong's u0; this tool's own search)",
-            *_family_verdict(synthesised),
+            *_family_verdict(synthesised["hong"]),
+        ),
+        Statement(
+            "Section III (Simulations)",
+            "... with some V1 of the synthesised family and the v-reading of modified Hong's u0 (this tool's search)",
+            *_family_verdict(synthesised["modified-hong-v"]),
         ),
         Statement(
             "Theorem 1",
@@ -168,9 +175,10 @@ def _claims(checks, synthesised, reference, confirmation, tuning) -> list[Statem
             f"Theorem 1 {t1.status.value}: A = {number(t1.A, 6)}, d = {number(t1.d, 6)}",
         ),
     ]
+    later = []
     if confirmation:
         env = all(s.get("envelope_ok") for s in confirmation)
-        out.append(
+        later.append(
             Statement(
                 "Theorem 2",
                 "trajectories respect the certified decay envelope (reference tuning)",
@@ -182,7 +190,7 @@ def _claims(checks, synthesised, reference, confirmation, tuning) -> list[Statem
                 ),
             )
         )
-    return out + _tuning_claims(tuning)
+    return out, later + _tuning_claims(tuning)
 
 
 def _tuning_claims(tuning: dict) -> list[Statement]:
@@ -217,7 +225,8 @@ def _tuning_claims(tuning: dict) -> list[Statement]:
 
 
 def statements(checks, synthesised, reference, paper_runs, confirmation, tuning) -> list[Statement]:
-    """Every statement the main job reports: the corrections, the hypotheses for the paper's tuning and the
-    reference, the paper's runs, then the confirmation and the tuning search."""
-    claims = _claims(checks, synthesised, reference, confirmation=confirmation, tuning=tuning)
-    return corrections(reference) + claims[:5] + _runs(paper_runs) + claims[5:]
+    """Every statement the main job reports: the corrections, the hypotheses for the paper's tuning (``checks`` and
+    ``synthesised`` by controller) and the reference, the paper's runs, then the confirmation and the tuning
+    search."""
+    before, after = _claims(checks, synthesised, reference, confirmation=confirmation, tuning=tuning)
+    return corrections(reference) + before + _runs(paper_runs) + after

@@ -170,17 +170,23 @@ def test_simulate_command_writes_the_fields(tmp_path):
 
 @pytest.mark.slow  # the main job (paper_report)
 def test_papers_tuning_has_no_synthesised_V1_and_the_report_says_why(paper_report):
-    """The synthesised families for l = (1, 1, 4, 8) (docs/theory.md §1.4): each searched family without a member,
-    backed by an exactly checked Farkas certificate, and the report names them with their bounds."""
+    """The synthesised families for l = (1, 1, 4, 8) (docs/theory.md §1.4), with Hong's u0 and with the v-reading of
+    the modified controller: each searched family without a member, backed by an exactly checked Farkas
+    certificate, and the report names them with their bounds."""
     _, out = paper_report
     data = json.loads((out / "report.json").read_text())
-    check = next(c for c in data["checks"] if c["input"]["lyapunov"] == "synthesised")
-    assert check["synthesis"]["status"] == "infeasible" and check["synthesis"]["certificate_check"] <= 0
-    search = check["synthesis"]["search"]
-    assert [a["family"] for a in search] == ["energies", "errors"] and all(a["farkas_bound"] < 0 for a in search)
-    statement = next(s for s in data["statements"] if "synthesised family" in s["text"])
-    assert statement["verdict"] == "refuted" and "Farkas" in statement["evidence"]
-    assert all(a["family"] in statement["evidence"] for a in search)
+    example_checks = [c for c in data["checks"] if c["role"] == "the paper's example"]
+    checks = {c["input"]["controller"]: c for c in example_checks if c["input"]["lyapunov"] == "synthesised"}
+    assert list(checks) == ["hong", "modified-hong-v"]
     example = next(f for f in data["verdict"] if f["subject"] == "The paper's example")
+    texts = [s for s in data["statements"] if "of the synthesised family" in s["text"]]
+    for (controller, check), statement in zip(checks.items(), texts, strict=True):
+        assert check["synthesis"]["status"] == "infeasible" and check["synthesis"]["certificate_check"] <= 0
+        search = check["synthesis"]["search"]
+        assert [a["family"] for a in search] == ["energies", "errors"] and all(a["farkas_bound"] < 0 for a in search)
+        assert ("v-reading" in statement["text"]) == (controller == "modified-hong-v")
+        assert statement["verdict"] == "refuted" and "Farkas" in statement["evidence"]
+        assert all(a["family"] in statement["evidence"] for a in search)
     assert "energies -171.2" in example["text"] and "errors -161.7" in example["text"]
+    assert "energies -1251" in example["text"] and "errors -1219" in example["text"]
     assert "Lyapunov function: synthesised" in (out / "report.md").read_text()
