@@ -238,3 +238,12 @@ def test_the_rigorous_counterexamples_quote_the_old_50_digit_values(case):
         for constant, value in old.items():
             ce = counterexample_at(problem, point, constant, "claim")
             assert (ce.value, ce.value_high_precision) == (float(value), mpmath.nstr(value, 20))
+
+
+def test_the_sampled_parameters_hold_every_parameter_a_specification_uses():
+    """The sampled stage's parameters are the rigorous objective's, by name: each a specification ``uses``."""
+    from dataclasses import fields
+
+    sampled = {f.name for f in fields(SampledParameters)}
+    assert {u for s in SPECIFICATIONS.values() for u in s.uses} | {"controller"} <= sampled
+    assert sampled <= {f.name for f in fields(ConstantObjective)}
