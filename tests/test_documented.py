@@ -57,15 +57,19 @@ def test_the_pinned_certificates_hypotheses_recheck(tmp_path):
 
 
 R4_PINNED = ROOT / "certificates"
+R4_ERRORS = [56, 48, 44]  # the l_4 of certificates/r4-errors-L4/; 44 is the smallest certified (docs/theory.md §1.4)
 
 
-@pytest.mark.parametrize("l4", [56, 48, 44])
-def test_a_pinned_r4_errors_V1_certifies_and_its_samples_give_the_recorded_c(tmp_path, l4):
-    """certificates/r4-errors-L4/ (docs/theory.md §1.4; 44 is the smallest l_4 certified). Its check certifies
-    H1-H3 and Theorems 1-2 with the pinned V1, and the sampled stage on that V1 finds the sampled c the check
-    recorded (its proof, 20 M boxes, is the folder's command: minutes, not run here)."""
+def _r4_pinned(l4: int) -> tuple[dict, dict]:
     folder = R4_PINNED / f"r4-errors-{l4}"
-    check, v1 = (json.loads((folder / name).read_text()) for name in ("check.json", "v1.json"))
+    return tuple(json.loads((folder / name).read_text()) for name in ("check.json", "v1.json"))
+
+
+@pytest.mark.parametrize("l4", R4_ERRORS)
+def test_a_pinned_r4_errors_check_certifies_H1_to_H3_and_theorems_1_2_with_its_V1(l4):
+    """certificates/r4-errors-L4/: its check is of the pinned V1 at l = (1, 1, 4, L4) and certifies H1-H3 and
+    Theorems 1-2 (its proof, 20 M boxes, is the folder's command: minutes, not run here)."""
+    check, v1 = _r4_pinned(l4)
     assert check["input"]["gains"] == [1.0, 1.0, 4.0, l4] and check["synthesis"]["family"] == v1["family"] == "errors"
     assert {k: check["synthesis"][k] for k in ("basis", "names", "theta")} == {
         k: v1[k] for k in ("basis", "names", "theta")
@@ -73,15 +77,22 @@ def test_a_pinned_r4_errors_V1_certifies_and_its_samples_give_the_recorded_c(tmp
     assert all(check["hypotheses"][h]["status"] == "certified" for h in ("H1", "H2", "H3"))
     assert check["theorem1"]["status"] == check["theorem2"]["status"] == "certified"
     assert 0 < check["hypotheses"]["H1"]["c_certified"] < check["hypotheses"]["H1"]["c_sampled"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("l4", R4_ERRORS)
+def test_the_sampled_stage_on_a_pinned_r4_errors_V1_gives_the_recorded_c(tmp_path, l4):
+    """The sampled stage on certificates/r4-errors-L4/v1.json finds the sampled c its check recorded."""
+    check, _ = _r4_pinned(l4)
     out = tmp_path / "sampled.json"
     command = ["check", "--order", "4", "--gains", f"1,1,4,{l4}", "--lyapunov", "synthesised", "--quiet"]
-    command += ["--lyapunov-from", str(folder / "v1.json"), "--no-rigorous", "--json", str(out)]
+    command += ["--lyapunov-from", str(R4_PINNED / f"r4-errors-{l4}" / "v1.json"), "--no-rigorous", "--json", str(out)]
     main(command)
     sampled = json.loads(out.read_text())
     assert sampled["hypotheses"]["H1"]["c"] == check["hypotheses"]["H1"]["c_sampled"]
 
 
-@pytest.mark.parametrize("kernel", ["numpy", "compiled"])
+@pytest.mark.parametrize("kernel", [pytest.param("numpy", marks=pytest.mark.slow), "compiled"])
 def test_the_pinned_decay_claim_rechecks_with_either_kernel_and_a_higher_bound_is_refused(tmp_path, kernel):
     """Theorem 1's ``d`` with its lemmas (``V``'s floor, ``c``): stated at the reference's smallest bound, so some
     leaves sit exactly at it. The compiled kernels' powers round apart from the reference's and leave such leaves
