@@ -57,20 +57,21 @@ def test_the_pinned_certificates_hypotheses_recheck(tmp_path):
 
 
 R4_PINNED = ROOT / "certificates"
-R4_ERRORS = [56, 48, 44]  # the l_4 of certificates/r4-errors-L4/; 44 is the smallest certified (docs/theory.md §1.4)
+# (family, l_4) of certificates/r4-FAMILY-L4/; energies at 40 is the smallest l_4 certified (docs/theory.md §1.4)
+R4_FOLDERS = [("errors", 56), ("errors", 48), ("errors", 44), ("energies", 40)]
 
 
-def _r4_pinned(l4: int) -> tuple[dict, dict]:
-    folder = R4_PINNED / f"r4-errors-{l4}"
+def _r4_pinned(family: str, l4: int) -> tuple[dict, dict]:
+    folder = R4_PINNED / f"r4-{family}-{l4}"
     return tuple(json.loads((folder / name).read_text()) for name in ("check.json", "v1.json"))
 
 
-@pytest.mark.parametrize("l4", R4_ERRORS)
-def test_a_pinned_r4_errors_check_certifies_H1_to_H3_and_theorems_1_2_with_its_V1(l4):
-    """certificates/r4-errors-L4/: its check is of the pinned V1 at l = (1, 1, 4, L4) and certifies H1-H3 and
+@pytest.mark.parametrize(("family", "l4"), R4_FOLDERS)
+def test_a_pinned_r4_check_certifies_H1_to_H3_and_theorems_1_2_with_its_V1(family, l4):
+    """certificates/r4-FAMILY-L4/: its check is of the pinned V1 at l = (1, 1, 4, L4) and certifies H1-H3 and
     Theorems 1-2 (its proof, 20 M boxes, is the folder's command: minutes, not run here)."""
-    check, v1 = _r4_pinned(l4)
-    assert check["input"]["gains"] == [1.0, 1.0, 4.0, l4] and check["synthesis"]["family"] == v1["family"] == "errors"
+    check, v1 = _r4_pinned(family, l4)
+    assert check["input"]["gains"] == [1.0, 1.0, 4.0, l4] and check["synthesis"]["family"] == v1["family"] == family
     assert {k: check["synthesis"][k] for k in ("basis", "names", "theta")} == {
         k: v1[k] for k in ("basis", "names", "theta")
     }
@@ -80,13 +81,14 @@ def test_a_pinned_r4_errors_check_certifies_H1_to_H3_and_theorems_1_2_with_its_V
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("l4", R4_ERRORS)
-def test_the_sampled_stage_on_a_pinned_r4_errors_V1_gives_the_recorded_c(tmp_path, l4):
-    """The sampled stage on certificates/r4-errors-L4/v1.json finds the sampled c its check recorded."""
-    check, _ = _r4_pinned(l4)
+@pytest.mark.parametrize(("family", "l4"), R4_FOLDERS)
+def test_the_sampled_stage_on_a_pinned_r4_V1_gives_the_recorded_c(tmp_path, family, l4):
+    """The sampled stage on certificates/r4-FAMILY-L4/v1.json finds the sampled c its check recorded."""
+    check, _ = _r4_pinned(family, l4)
     out = tmp_path / "sampled.json"
     command = ["check", "--order", "4", "--gains", f"1,1,4,{l4}", "--lyapunov", "synthesised", "--quiet"]
-    command += ["--lyapunov-from", str(R4_PINNED / f"r4-errors-{l4}" / "v1.json"), "--no-rigorous", "--json", str(out)]
+    v1 = R4_PINNED / f"r4-{family}-{l4}" / "v1.json"
+    command += ["--lyapunov-from", str(v1), "--no-rigorous", "--json", str(out)]
     main(command)
     sampled = json.loads(out.read_text())
     assert sampled["hypotheses"]["H1"]["c"] == check["hypotheses"]["H1"]["c_sampled"]
