@@ -510,7 +510,8 @@ EXAMPLES = dict(check=60, simulate=50, tune=20, recheck=30, paper=40)  # 15-60 s
 
 
 @pytest.mark.parametrize(
-    "command", [pytest.param(c, marks=pytest.mark.slow) if c in ("check", "tune") else c for c in sorted(EXAMPLES)]
+    "command",
+    [pytest.param(c, marks=pytest.mark.slow) if c in ("check", "recheck", "tune") else c for c in sorted(EXAMPLES)],
 )  # tune: its searches take seconds each
 def test_generated_command_lines_exit_cleanly_and_bad_input_names_its_option(command, capfd, genuine_certificate):
     """Every run exits 0, 1 or 2 without a traceback; a bad value exits 1 with one line on stderr naming

@@ -94,7 +94,7 @@ def test_the_sampled_stage_on_a_pinned_r4_V1_gives_the_recorded_c(tmp_path, fami
     assert sampled["hypotheses"]["H1"]["c"] == check["hypotheses"]["H1"]["c_sampled"]
 
 
-@pytest.mark.parametrize("kernel", [pytest.param("numpy", marks=pytest.mark.slow), "compiled"])
+@pytest.mark.parametrize("kernel", [pytest.param(k, marks=pytest.mark.slow) for k in ("numpy", "compiled")])
 def test_the_pinned_decay_claim_rechecks_with_either_kernel_and_a_higher_bound_is_refused(tmp_path, kernel):
     """Theorem 1's ``d`` with its lemmas (``V``'s floor, ``c``): stated at the reference's smallest bound, so some
     leaves sit exactly at it. The compiled kernels' powers round apart from the reference's and leave such leaves

@@ -110,6 +110,7 @@ def test_implicit_step_solves_the_implicit_equation(kind, name, r):
     assert name == "modified-hong-v" or solved.all()
 
 
+@pytest.mark.slow
 def test_implicit_euler_goes_below_the_explicit_floor():
     """docs/theory.md §8: explicit Euler stalls at |z_i| ~ h^{r+2-i}; implicit Euler takes z far lower (its eta still
     moves by ~ kI v1 h per step, d_r V1 being discontinuous at z = 0, and re-excites z now and then)."""

@@ -99,6 +99,7 @@ def test_with_the_perturbation_no_V_of_degree_5_is_found_and_a_farkas_certificat
     assert result.synthesis.status == "infeasible" and result.synthesis.farkas["checked_bound"] <= 0
 
 
+@pytest.mark.slow
 def test_a_synthesised_V_proves_the_super_twisting_gains_for_every_delta_up_to_one():
     """examples/super_twisting.py PERTURBED: where the Moreno-Osorio V stops (|delta| < 0.684), a V of degree 4
     from eight monomials is certified on the whole sphere for |delta| <= 1 (Seeber and Horn's setting)."""
