@@ -55,7 +55,9 @@ def _ratio_at(objective: ConstantObjective, chart, point) -> tuple:
         return slack, gain, w23
 
 
-@pytest.mark.parametrize("constant", MARGINS)
+@pytest.mark.parametrize(
+    "constant", [pytest.param(k, marks=pytest.mark.slow) if k is Constant.PROP1_MARGIN else k for k in MARGINS]
+)
 def test_the_margins_enclosures_contain_its_50_digit_values_on_random_boxes(constant):
     """Every chart, clusters of points inside boxes (near coordinate zeros and ``e = 0``): the quotient's
     enclosure and the search's lower bound (natural and monotone forms) hold the 50-digit value of ``m``."""

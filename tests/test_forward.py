@@ -119,7 +119,7 @@ def test_derivative_rules_contain_every_slope_between_two_points_of_the_interval
     assert not bad, bad[:5]
 
 
-@pytest.mark.parametrize("kind", ["abs", "sign", "pow_abs", "sig"])
+@pytest.mark.parametrize("kind", ["abs", "sign", "pow_abs", pytest.param("sig", marks=pytest.mark.slow)])
 def test_slope_rules_contain_every_slope_from_the_centre_enclosure(kind):
     """``A`` a narrow interval inside ``B`` (the centre's and the box's values) or any two intervals; points
     include the worst case of ``sig(x)^e`` across 0, ``b = -0.17 a``."""

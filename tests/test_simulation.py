@@ -73,7 +73,9 @@ class LinearFeedback:
         return -sum(k * zi for k, zi in zip(self.gains, z)), z[-1]
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize(
+    "method", [pytest.param(m, marks=pytest.mark.slow) if METHODS[m].implicit else m for m in METHODS]
+)
 def test_order_on_a_smooth_problem(method):
     """Error at t = 2 on a linear HOST loop (lambda = 1.3) against h: the slope is the scheme's declared order."""
     time_scale = 1.3
@@ -150,6 +152,7 @@ def test_the_origin_is_an_equilibrium_of_the_pure_and_host_loops(name):
         assert np.array_equal(sim.solution.X[-1], np.zeros((1, loop.n)))
 
 
+@pytest.mark.slow
 def test_batch_single_and_workers_give_the_same_trajectories():
     loop = make_loop("theorem3", make_controller("hong", 2, (1.0, 2.0)), time_scale=1.3)
     z0 = sphere_initial_conditions(2, (0.5, 2.0), 3, seed=4)

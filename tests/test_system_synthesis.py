@@ -113,6 +113,7 @@ def test_a_synthesised_V_proves_the_super_twisting_gains_for_every_delta_up_to_o
     assert result.system.perturbations[0].lo == -1 and result.system.perturbations[0].hi == 1
 
 
+@pytest.mark.slow
 def test_rounds_that_run_out_hand_the_last_V_to_the_proof_as_a_candidate():
     """One round on the perturbed discontinuous integral loop leaves violations of the strict cut: the status says
     not converged, and the last V (positive margin on the LP's points) is the candidate the proof judges."""
