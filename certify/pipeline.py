@@ -31,7 +31,7 @@ from dataclasses import replace
 import numpy as np
 
 from certify.core.problem import Problem
-from certify.core.results import CheckResult, Outcome, Status
+from certify.core.results import CheckResult, Outcome, Status, carries_v
 from certify.rigorous.certificate import certificate_data
 from certify.rigorous.stage import RigorOptions, certify_result
 from certify.sampled.stage import CheckOptions, lyapunov_controller, sample_integral_gains
@@ -247,8 +247,8 @@ def _guided(result, evidence, check_args, opts: SynthesisOptions, rigor: RigorOp
 def prove_sampled(result: CheckResult, plant: PlantBounds, rigor: RigorOptions) -> tuple[CheckResult, list | None]:
     """The rigorous stage on a sampled ``result`` of :func:`check_tuning` for ``plant``. **Returns:** the
     result and the proofs' evidence (``None``, and the result unchanged, without a ``V1`` to prove: a
-    synthesis that found none)."""
-    if result.input.lyapunov != "hong" and result.synthesis.get("status") != "found":
+    synthesis that gave none; a not-converged synthesis's candidate is proved like a found ``V``)."""
+    if result.input.lyapunov != "hong" and not carries_v(result.synthesis):
         return result, None
     problem = Problem(lyapunov_controller(result), HostGains(result.input.kP, result.input.kI), plant)
     return certify_result(result, problem, rigor)

@@ -57,6 +57,7 @@ __all__ = [
     "DecaySweep",
     "CheckResult",
     "FORMAT",
+    "carries_v",
     "plain",
 ]
 
@@ -449,6 +450,12 @@ class CheckResult:
             if said != carried:
                 raise RecordError(f"{c.path}.statuses.{c.key}: {said!r}, but its record's status is {carried!r}")
         return result
+
+
+def carries_v(synthesis: dict | None) -> bool:
+    """Whether a synthesis record (``Synthesis.to_dict``) holds a ``V`` to sample and prove: one ``found``, or the
+    last ``V`` of a synthesis whose rounds ran out (``not_converged``, a candidate; docs/theory.md §1.3)."""
+    return synthesis is not None and synthesis.get("status") in ("found", "not_converged") and "theta" in synthesis
 
 
 def plain(obj):

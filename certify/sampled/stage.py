@@ -28,6 +28,7 @@ from certify.core.results import (
     Theorem1,
     Theorem2,
     Theorem3,
+    carries_v,
 )
 from certify.core.sphere import sample_sphere
 from controllers import make_controller
@@ -118,7 +119,7 @@ def lyapunov_controller(result: CheckResult):
         return base
     from controllers.synthesised import Synthesised
 
-    if result.synthesis is None or result.synthesis.get("status") != "found":
+    if not carries_v(result.synthesis):
         raise InvalidParameterError("this result has no synthesised Lyapunov function.")
     return Synthesised.from_spec(base, result.synthesis)
 

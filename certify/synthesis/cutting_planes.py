@@ -15,7 +15,8 @@ maximised from its solution (:func:`certify.synthesis.lp.solve_rate_lp`), and a 
 ``V`` large, where the ratio is small (at r = 4 it ranged over four decades). Fresh samples that violate
 the constraints at half the kept values (``Vdot > -rate V / 2`` or ``F < eps/2``) are added as cutting
 planes until ``fresh`` new samples show none, and neither does a local maximisation of the violation
-from the worst of them. Everything here is *sampled*: the rigorous stage proves the resulting ``V1`` or not.
+from the worst of them; when the rounds run out first, the last ``V`` goes on as a candidate (``not_converged``).
+Everything here is *sampled*: the rigorous stage proves the resulting ``V1`` or not.
 
 When the margin is ``<= 0`` the LP's dual is a Farkas certificate, checked in exact
 rationals (:mod:`certify.synthesis.farkas`): no member of the family makes ``Vdot < 0`` at its
@@ -56,7 +57,9 @@ __all__ = [
 
 class SynthesisStatus(enum.StrEnum):
     """``found``: margin > 0 and no violation on the fresh points; ``infeasible``: margin <= 0 on the samples,
-    with a Farkas certificate that checks; ``not_converged``: neither within the rounds."""
+    with a Farkas certificate that checks; ``not_converged``: neither within the rounds -- with the last ``V`` as a
+    candidate when the rounds ran out at a positive margin (its violations are of the stricter
+    ``Vdot <= -(rate/2) V``; the proofs decide), without one when the dual of a margin <= 0 did not check."""
 
     FOUND = "found"
     INFEASIBLE = "infeasible"
@@ -284,15 +287,32 @@ def synthesise(
                 pos = tuple(np.concatenate([a, b]) for a, b in zip(pos, new))
                 y = np.concatenate([y, fy[iy]])
     bar.close()
+    last = dict(theta=theta, eta=eta, rate=rate, checked=checked, scores=(sz, sy))
+    return _candidate(base, basis, opts, last=last, record=(clock, lp_seconds, history, common))
+
+
+def _candidate(base, basis, opts: SynthesisOptions, *, last: dict, record: tuple) -> Synthesis:
+    """The rounds ran out at a positive margin: the last ``V`` goes on as a candidate (``not_converged``), its
+    violations of the stricter ``Vdot <= -(rate/2) V`` (or of the floor ``eps/2``) counted; the proofs decide
+    (docs/theory.md §1.3)."""
+    (clock, lp_seconds, history, common), (sz, sy) = record, last["scores"]
+    flow_bad, positivity_bad = int((sz > 0).sum()), int((sy > 0).sum())
+    floor = "F" if _positivity_dim(base, opts) < base.r else "V"
     return Synthesis(
         SynthesisStatus.NOT_CONVERGED,
-        None,
-        eta,
+        Synthesised(base, basis, last["theta"], opts.family),
+        last["eta"],
+        rate=last["rate"],
+        validated=last["checked"],
         seconds=time.perf_counter() - clock,
         lp_seconds=lp_seconds,
         history=tuple(history),
-        violations=bad,
-        message=f"{opts.rounds} rounds left {bad} violations in a fresh batch",
+        violations=flow_bad + positivity_bad,
+        message=(
+            f"{opts.rounds} rounds left {flow_bad} violations of Vdot <= -(rate/2) V and {positivity_bad} of "
+            f"{floor} >= eps/2 in a fresh batch; the last V (rate {last['rate']:.3g} at the LP's points) goes on "
+            "as a candidate, sampled"
+        ),
         **common,
     )
 

@@ -15,18 +15,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from certify.core.results import CheckResult, Outcome, Status
+from certify.core.results import CheckResult, Outcome, Status, carries_v
 from controllers import Weights
 
 __all__ = ["findings", "proof_closed"]
 
 
 def proof_closed(result: CheckResult) -> bool:
-    """Whether the rigorous stage proved H1 (and ``V > 0``) for the synthesised ``V``, or the family is refuted
-    (no ``V`` to prove): either way there is nothing left to guide."""
-    h1 = result.hypotheses.H1
-    found = (result.synthesis or {}).get("status") == "found"
-    return h1.status is Status.CERTIFIED or not found
+    """Whether the rigorous stage proved H1 (and ``V > 0``) for the synthesised ``V`` (found, or a not-converged
+    synthesis's candidate), or there is no ``V`` to prove (the family refuted): either way nothing is left to guide."""
+    return result.hypotheses.H1.status is Status.CERTIFIED or not carries_v(result.synthesis)
 
 
 def _subsphere(z: np.ndarray, r: int) -> np.ndarray | None:
