@@ -227,7 +227,7 @@ def _guided(result, evidence, check_args, opts: SynthesisOptions, rigor: RigorOp
             base,
             opts,
             cuts=np.array(cuts).reshape(-1, order),
-            positivity_cuts=np.array(positivity, dtype=float).reshape(len(positivity), max(order - 1, 0)),
+            positivity_cuts=np.array(positivity, dtype=float).reshape(len(positivity), -1) if positivity else None,
         )
         result = check_tuning(
             order, controller, gains, kP=kP, kI=kI, plant=plant, options=options, lyapunov="synthesised", synthesis=syn

@@ -6,7 +6,8 @@ samples) or the rigorous stage then refutes H1 for the synthesised ``V`` (a poin
 ``V <= 0``, confirmed in 50 digits or proved for every Filippov selection) or the rigorous stage cannot prove it
 within its budget (the point where ``V1dot / V1^{1/2}`` came closest to 0),
 that point is added to the LP's constraints -- a ``Vdot`` row for a point of the sphere of ``R^r``, a
-positivity row for the projection of ``(z_1..z_{r-1})`` onto the sphere of ``R^{r-1}`` where ``V <= 0`` -- and
+positivity row where ``V <= 0``, at the projection of ``(z_1..z_{r-1})`` onto the sphere of ``R^{r-1}`` (at the
+point itself for ``free``, whose positivity rows live on the sphere of ``R^r``, docs/theory.md §1.4) -- and
 the family is synthesised and proved again, until the proof closes, the family is refuted (the LP's Farkas
 certificate checks), or the rounds are spent.
 """
@@ -17,6 +18,7 @@ import numpy as np
 
 from certify.core.results import CheckResult, Outcome, Status, carries_v
 from controllers import Weights
+from controllers.synthesised import family
 
 __all__ = ["findings", "proof_closed"]
 
@@ -40,10 +42,13 @@ def findings(result: CheckResult) -> tuple[list, list]:
     see -- where ``V`` or H1 failed, or where the proof got closest to failing before its budget ended."""
     r = result.input.order
     cuts, positivity = [], []
+    separable = family((result.synthesis or {}).get("family", "energies")).separable
 
     def add(point, on_positivity: bool):
         if not on_positivity:
             cuts.append(tuple(float(c) for c in point))
+        elif not separable:  # the positivity rows of a family with terms in z_r: V >= eps on S_r (docs §1.4)
+            positivity.append(tuple(float(c) for c in point))
         elif r > 1 and (y := _subsphere(np.asarray(point), r)) is not None:
             positivity.append(tuple(y))
 
