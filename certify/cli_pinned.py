@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from certify.synthesis.cutting_planes import Synthesis, SynthesisStatus
+from certify.synthesis.cutting_planes import Synthesis, given_status
 from controllers import make_controller
 from controllers.synthesised import Synthesised
 from controllers.validation import InvalidParameterError
@@ -17,7 +17,9 @@ __all__ = ["given_v1"]
 
 
 def given_v1(args) -> Synthesis:
-    """The synthesised ``V1`` of ``--lyapunov-from FILE`` as a found synthesis (no LP runs), every term checked."""
+    """The synthesised ``V1`` of ``--lyapunov-from FILE`` as a found synthesis (no LP runs; ``not_converged`` for the
+    candidate of a synthesis that did not converge, :func:`~certify.synthesis.cutting_planes.given_status`), every
+    term checked."""
     path, option = args.lyapunov_from, "`--lyapunov-from`"
     try:
         data = json.loads(Path(path).read_text())
@@ -35,10 +37,11 @@ def given_v1(args) -> Synthesis:
         lyapunov = Synthesised.from_spec(base, spec)
     except InvalidParameterError as exc:
         raise UsageError(f"{option}: `{path}`: {exc}") from None
-    n = len(lyapunov.basis)
-    message = f"V1 given by --lyapunov-from {path} (not synthesised here)"
+    n, status = len(lyapunov.basis), given_status(spec)
+    candidate = "; a not-converged synthesis's candidate" if status == "not_converged" else ""
+    message = f"V1 given by --lyapunov-from {path} (not synthesised here{candidate})"
     return Synthesis(
-        SynthesisStatus.FOUND,
+        status,
         lyapunov,
         eta=None,
         rounds=0,

@@ -18,7 +18,7 @@ from certify.api import certify_tuning
 from certify.core.results import CheckResult
 from certify.rigorous.stage import RigorOptions
 from certify.sampled.stage import CheckOptions
-from certify.synthesis.cutting_planes import Synthesis, SynthesisStatus
+from certify.synthesis.cutting_planes import Synthesis, given_status
 from controllers import make_controller
 from controllers.plants import PlantBounds
 from controllers.synthesised import Synthesised
@@ -33,12 +33,13 @@ BOXES = 20_000_000
 
 def pinned_v1(path: Path = PINNED) -> Synthesis:
     """The synthesised ``V1`` pinned in ``path`` (every term validated on reading: homogeneous of Hong's degree,
-    C^1), as a found synthesis: it is proved, not synthesised again."""
+    C^1), as a found synthesis (:func:`~certify.synthesis.cutting_planes.given_status`): it is proved, not
+    synthesised again."""
     data = json.loads(Path(path).read_text())
     r, name, gains = data["input"]["order"], data["input"]["controller"], data["input"]["gains"]
     lyapunov = Synthesised.from_spec(make_controller(name, r, list(gains)), data["synthesis"])
     return Synthesis(
-        SynthesisStatus.FOUND,
+        given_status(data["synthesis"]),
         lyapunov,
         eta=None,
         rounds=0,

@@ -9,7 +9,7 @@ counterexample, a Farkas certificate or a simulated run, named in the evidence.
 
 from __future__ import annotations
 
-from certify.core.results import CheckResult, Status
+from certify.core.results import CheckResult, Status, carries_v
 from reports.model import Statement, Verdict
 from reports.text import gains as fmt_gains
 from reports.text import number, point
@@ -103,19 +103,26 @@ def _h1_verdict(c: CheckResult) -> tuple[Verdict, str]:
 def _family_verdict(c: CheckResult) -> tuple[Verdict, str]:
     """Refuted only by an exactly checked Farkas certificate; confirmed only when H1-H3 are certified."""
     h, syn = c.hypotheses, c.synthesis
-    if syn["status"] != "found":
+    if not carries_v(syn):
         verdict = Verdict.REFUTED if h.H1.status is Status.REFUTED else Verdict.UNCERTIFIED
         tried = [a for a in syn.get("search", ()) if a.get("farkas_bound") is not None]
         if tried and len(tried) == len(syn["search"]):  # every family of the search refuted by its certificate
             bounds = ", ".join(f"{a['family']} {number(a['farkas_bound'], 4)}" for a in tried)
             return verdict, f"every family tried is refuted by an exact Farkas certificate (bounds {bounds})"
         return verdict, f"synthesis {syn['status']}: {syn['message']}"
+    found = syn["status"] == "found"
+    what = "the synthesised V" if found else "the candidate V (synthesis not converged)"
     if h.H1.status is Status.REFUTED:
-        return Verdict.REFUTED, f"the synthesised V fails H1 at z = {point(h.H1.counterexample.point, 5)}"
+        return Verdict.REFUTED, f"{what} fails H1 at z = {point(h.H1.counterexample.point, 5)}"
     proved = all(g.status is Status.CERTIFIED for g in (h.H1, h.H2, h.H3))
+    rate = (
+        f"V found with decay rate {number(syn['rate'], 3)} (Vdot <= -rate V on samples)"
+        if found
+        else f"candidate V (synthesis not converged) with decay rate {number(syn['rate'], 3)} at the LP's points, "
+        f"{syn['violations']} violations of Vdot <= -(rate/2) V or of the floor eps/2 in its last fresh batch"
+    )
     return (Verdict.CONFIRMED if proved else Verdict.UNCERTIFIED), (
-        f"V found with decay rate {number(syn['rate'], 3)} (Vdot <= -rate V on samples); H1 {h.H1.status.value}"
-        f" (c = {number(h.H1.c, 4)})"
+        f"{rate}; H1 {h.H1.status.value} (c = {number(h.H1.c, 4)})"
     )
 
 

@@ -143,8 +143,9 @@ def test_cutting_planes_never_report_success_while_a_fresh_sample_violates(monke
 
     monkeypatch.setattr(S, "sample_sphere", poisoned)
     syn = S.synthesise(make_controller("hong", 2, (1.0, 2.0)), replace(FAST, rounds=3))
-    assert syn.status == "not_converged" and syn.lyapunov is None and syn.rounds == 3
+    assert syn.status == "not_converged" and syn.rounds == 3 and syn.violations > 0
     assert all(bad > 0 for _, _, bad in syn.history)
+    assert "goes on as a candidate" in syn.message  # the last V, labelled as such (tests/test_synthesis_candidate.py)
 
 
 def test_cutting_planes_add_violations_until_fresh_samples_show_none():
@@ -191,7 +192,7 @@ def infeasible():
 
 def test_infeasible_tuning_comes_with_an_exactly_checked_certificate(infeasible):
     base, syn = infeasible
-    assert syn.status == "infeasible" and syn.eta < 0 and syn.certificate_check <= 0
+    assert syn.status == "infeasible" and syn.eta < 0 and syn.certificate_check <= 0 and syn.lyapunov is None
     assert check_infeasibility(base, default_basis(base), syn.infeasibility) <= 0
     # The certificate's statement, checked directly: the best theta on its points alone has Vdot >= 0 somewhere.
     cert = syn.infeasibility

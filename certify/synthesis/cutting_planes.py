@@ -51,6 +51,7 @@ __all__ = [
     "SynthesisOptions",
     "Synthesis",
     "SynthesisStatus",
+    "given_status",
     "synthesise",
 ]
 
@@ -120,6 +121,14 @@ class Synthesis:
                 "eps": inf.eps,
             }
         return out
+
+
+def given_status(record: dict) -> SynthesisStatus:
+    """The status of a ``V`` read back from ``record`` (a pinned or ``--lyapunov-from`` ``V1``, proved, not
+    synthesised again): a not-converged synthesis's candidate stays ``not_converged``, any other ``V`` is ``found``."""
+    if record.get("status") == SynthesisStatus.NOT_CONVERGED:
+        return SynthesisStatus.NOT_CONVERGED
+    return SynthesisStatus.FOUND
 
 
 def _off_switching(base, z: np.ndarray) -> np.ndarray:
