@@ -131,6 +131,7 @@ def _run_check(args) -> int:
             resume=args.resume,
             progress=True if args.verbose else False if args.quiet else None,
             kernel=args.kernel,
+            workers=args.workers,
         )
     check_file(args.json, "--json")
     check_file(args.certificate, "--certificate")
@@ -187,13 +188,17 @@ def _families(args) -> tuple[str, ...] | None:
     return (args.family,) if args.family is not None else tuple(FAMILIES)
 
 
-def _synthesis_options(args, lyapunov: str | None = None):
-    """The synthesis options of a synthesised ``V1`` (``lyapunov``, default ``--lyapunov``); ``None`` for Hong's."""
+def _synthesis_options(args, lyapunov: str | None = None, progress: bool | None = None):
+    """The synthesis options of a synthesised ``V1`` (``lyapunov``, default ``--lyapunov``); ``None`` for Hong's.
+    ``progress`` (one line per cutting-plane round): given, else with ``--verbose``, or on a terminal unless
+    ``--quiet``."""
     if (lyapunov or args.lyapunov) == "hong":
         return None
     from certify.synthesis.options import SynthesisOptions
 
-    return SynthesisOptions(fresh=args.synthesis_fresh, bound=args.synthesis_bound, seed=args.seed)
+    if progress is None:
+        progress = args.verbose or (not args.quiet and sys.stderr.isatty())
+    return SynthesisOptions(fresh=args.synthesis_fresh, bound=args.synthesis_bound, seed=args.seed, progress=progress)
 
 
 def _run_paper(args) -> int:
@@ -268,7 +273,7 @@ def _run_tune(args) -> int:
         rigorous_seconds=args.proof_seconds,
         proofs=args.proofs,
         workers=args.workers,
-        synthesis=_synthesis_options(args, "synthesised"),  # for the synthesised family's candidates
+        synthesis=_synthesis_options(args, "synthesised", progress=args.verbose),  # the synthesised candidates' V
         progress=not args.quiet,
         proof_progress=True if args.verbose else None,
     )

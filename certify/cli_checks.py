@@ -60,6 +60,11 @@ def check_arguments(args) -> None:
                 "`--family` chooses the family a V1 is synthesised in: it needs `--lyapunov synthesised`"
                 " and no `--lyapunov-from`"
             )
+        if args.workers is not None and (args.no_rigorous or args.dask):
+            raise UsageError(
+                "`--workers` counts the local processes of the rigorous stage: it needs the rigorous stage and "
+                "no `--dask` (a cluster has its own workers)"
+            )
         names = [name for name, _ in args.claim]
         if len(set(names)) < len(names):
             raise UsageError(f"`--claim` names each constant once, got {', '.join(names)}")

@@ -13,7 +13,6 @@ import re
 from pathlib import Path
 
 from controllers import CONTROLLERS
-from controllers.synthesised import FAMILIES
 
 from . import __version__
 from .cli_arguments import (
@@ -35,6 +34,7 @@ from .cli_arguments import (
     number,
     number_list,
 )
+from .cli_lyapunov import add_lyapunov
 from .cli_options import dask_option, gains_option, number_option, plant_options, subcommand
 from .cli_system import add_system
 
@@ -82,39 +82,6 @@ def _add_tuning(p: argparse.ArgumentParser) -> None:
     plant_options(g)
 
 
-def _add_lyapunov(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("Lyapunov function V1 (Theorem 1 needs one with H1-H3)")
-    g.add_argument(
-        "--lyapunov",
-        choices=["hong", "synthesised"],
-        default="hong",
-        help="Hong's V1, or V synthesised by linear programming (default hong)",
-    )
-    g.add_argument(
-        "--family",
-        choices=list(FAMILIES),
-        default=None,
-        help="the family of a synthesised V (docs/theory.md §1.3, §1.4; default: each in turn, "
-        f"{', '.join(FAMILIES)}, until one's H1 is proved)",
-    )
-    number_option(
-        g,
-        "--synthesis-fresh",
-        COUNT,
-        default=1_000_000,
-        text="fresh samples that must show no violation of the synthesised V",
-        metavar="N",
-    )
-    number_option(g, "--synthesis-bound", POSITIVE, default=1e3, text="bound on |theta_k|")
-    g.add_argument(
-        "--lyapunov-from",
-        type=Path,
-        metavar="FILE",
-        help="with --lyapunov synthesised: check the V1 of FILE instead of synthesising one (a `check --json`, or "
-        "a JSON object with `basis` and `theta`; each term checked homogeneous of Hong's degree and C^1)",
-    )
-
-
 def _add_check(sub, common) -> None:
     check = subcommand(sub, "check", common, "constants of Theorems 1-3 and Proposition 1 for one tuning")
     _add_tuning(check)
@@ -132,7 +99,7 @@ def _add_check(sub, common) -> None:
     number_option(check, "--seed", SEED, default=0, text="seed of the sphere samples", metavar="N")
     number_option(check, "--reset-period", POSITIVE, default=1.0, text="h of Theorem 3 (resets at n h / lambda)")
     check.add_argument("--json", type=Path, metavar="FILE", help="write the result as JSON to this file")
-    _add_lyapunov(check)
+    add_lyapunov(check)
     rig = check.add_argument_group("rigorous stage (interval branch-and-bound over the whole sphere)")
     rig.add_argument("--no-rigorous", action="store_true", help="stop after sampling (every value stays 'sampled')")
     number_option(
@@ -144,6 +111,7 @@ def _add_check(sub, common) -> None:
     )
     shown = "default {} at r <= 3, {} at r >= 4"
     seconds, boxes = shown.format(120, 600), shown.format(5_000_000, 200_000_000)
+    cores = "default the machine's cores, at most 8"
     number_option(rig, "--time-budget", POSITIVE, None, text="seconds per constant", metavar="SECONDS", shown=seconds)
     number_option(rig, "--max-boxes", COUNT, None, text="boxes per constant", metavar="N", shown=boxes)
     rig.add_argument(
@@ -178,6 +146,7 @@ def _add_check(sub, common) -> None:
         help="who evaluates the interval enclosures: the compiled kernels (default) or the numpy reference "
         "arithmetic (the same enclosures up to the error bound of pow, slower; docs/theory.md §6.11)",
     )
+    number_option(rig, "--workers", COUNT, None, text="local processes evaluating the boxes", metavar="N", shown=cores)
     dask_option(rig, "the boxes")
 
 

@@ -198,7 +198,7 @@ def family_attempt(name: str, result: CheckResult) -> dict:
         farkas_bound=syn.get("certificate_check") if syn.get("status") == "infeasible" else None,
         rate=syn.get("rate"),
         H1=h1.status.value,
-        c_sampled=h1.c,
+        c_sampled=h1.c if h1.c_sampled is None else h1.c_sampled,  # h1.c is the certified c once proved
         c_certified=h1.c_certified,
         reason=h1.reason,
     )

@@ -109,6 +109,14 @@ def test_a_numeric_option_outside_its_domain_exits_one_naming_it(args, name, cap
 
 
 @pytest.mark.parametrize(
+    "args", [[*CHECK, "--no-rigorous", "--workers", "1"], [*CHECK, "--workers", "2", "--dask", "local"]]
+)
+def test_check_workers_without_local_boxes_to_evaluate_is_refused_naming_it(args, capfd, tmp_path):
+    """``--workers`` counts the rigorous stage's local processes: meaningless without it, or on a cluster."""
+    _refused(args, capfd, tmp_path, "`--workers`")
+
+
+@pytest.mark.parametrize(
     "args",
     [
         [*CHECK, "--dask", "local:0"],
@@ -326,6 +334,7 @@ NUMERIC = {
         "--gap": (0, True, 1, True, False),
         "--time-budget": POS,
         "--max-boxes": COUNT,
+        "--workers": COUNT,
     },
     "tune": {
         "--order": ORDER,

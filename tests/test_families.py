@@ -293,6 +293,23 @@ def test_family_search_records_each_refuted_family_and_stops_at_the_first_that_h
     assert result.theorem1.status in (Status.SAMPLED, Status.REFUTED)
 
 
+def test_a_search_attempt_keeps_the_sampled_c_apart_from_the_certified_one():
+    """Once H1 is proved, ``H1.c`` holds the certified bound and ``H1.c_sampled`` the sampled minimum: the
+    search record's ``c_sampled`` must be the latter (it was the certified bound, labelled sampled)."""
+    from types import SimpleNamespace
+
+    from certify.core.results import H1
+    from certify.pipeline import family_attempt
+
+    proved = H1(Status.CERTIFIED, c=0.02, argmin=None, c_sampled=0.09, c_certified=0.02)
+    found = SimpleNamespace(synthesis={"status": "found"}, hypotheses=SimpleNamespace(H1=proved))
+    attempt = family_attempt("energies", found)
+    assert (attempt["c_sampled"], attempt["c_certified"]) == (0.09, 0.02)
+    sampled = H1(Status.SAMPLED, c=0.09, argmin=None)  # no rigorous stage: c is the sampled value
+    attempt = family_attempt("energies", SimpleNamespace(synthesis={}, hypotheses=SimpleNamespace(H1=sampled)))
+    assert (attempt["c_sampled"], attempt["c_certified"]) == (0.09, None)
+
+
 def test_theorem1_uses_H2_only_for_kP_above_one():
     """docs/theory.md §2: ``a = (3/2) V^(1/2) (V1dot + (kP - 1) d_r V1 u0)``: H2 is needed only when kP > 1."""
     from certify.core.results import H1, H2, H3, Hypotheses

@@ -67,3 +67,16 @@ def test_durations_read_as_seconds_then_minutes():
     assert [duration(s) for s in (3.21, 42.4, 125)] == ["3.2 s", "42 s", "2 min 05 s"]
     with pytest.raises(ValueError, match="`total`"):
         Progress("x", 0)
+
+
+@pytest.mark.parametrize("flag, shown", [("--verbose", True), ("--quiet", False)])
+def test_check_verbose_prints_the_synthesis_rounds_and_quiet_does_not(flag, shown, capfd, tmp_path):
+    """A synthesis takes seconds to minutes: ``certify check --verbose`` shows each cutting-plane round."""
+    from certify.cli import main
+
+    args = ["check", "--order", "2", "--gains", "1,2", "--lyapunov", "synthesised", "--family", "energies"]
+    args += ["--no-rigorous", "--samples", "2000", "--synthesis-fresh", "2000", flag]
+    capfd.readouterr()
+    assert main([*args, "--json", str(tmp_path / "check.json")]) == 0
+    err = capfd.readouterr().err
+    assert ("synthesising V1" in err and "round 1:" in err) is shown, err

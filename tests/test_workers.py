@@ -174,3 +174,22 @@ def test_killing_a_running_proof_leaves_no_worker(tmp_path, sig):
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+@pytest.mark.parametrize("workers, pools", [(1, []), (3, [3])])
+def test_check_workers_sets_how_many_processes_the_rigorous_stage_forks(workers, pools, monkeypatch, tmp_path):
+    """``certify check --workers N``: one process (no pool) for 1, a pool of ``N`` forked workers otherwise."""
+    import certify.rigorous.stage as stage
+    from certify.cli import main
+
+    started, real = [], stage.LocalPool
+
+    class Recording(real):
+        def __init__(self, n):
+            started.append(n)
+            super().__init__(n)
+
+    monkeypatch.setattr(stage, "LocalPool", Recording)
+    args = ["check", "--order", "2", "--gains", "1,2", "--samples", "2000", "--max-boxes", "20000", "--quiet"]
+    assert main([*args, "--workers", str(workers), "--json", str(tmp_path / "check.json")]) == 0
+    assert started == pools
