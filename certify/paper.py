@@ -55,8 +55,8 @@ __all__ = ["PaperOptions", "run_paper", "confirm_reference", "CONTROLLERS", "ORD
 CONTROLLERS = ("hong", "modified-hong", "modified-hong-v")
 REFERENCE = (2, "hong", (1.0, 2.0))
 # The synthesised families the paper's example is searched in, each refuted there by an exact Farkas certificate
-# in seconds. `free` is left out: at (1, 1, 4, 8) its cutting-plane loop runs 25 rounds (25 min) without
-# converging, so it gives no V to prove (docs/theory.md §1.4).
+# in seconds. `free` is left out: at (1, 1, 4, 8) its cutting-plane loop does not converge (25 rounds, 25 min),
+# and its candidate V is not proved there in an hour of one process (docs/theory.md §1.4).
 EXAMPLE_FAMILIES = ("energies", "errors")
 # The controllers whose u0 the synthesised families are searched with at the paper's example (issue 29: Hong's, and
 # the v-reading of the modified one, whose simulations also converge).
