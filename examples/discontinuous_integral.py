@@ -25,10 +25,16 @@ perturbation value and every Filippov selection at x1 = 0 (docs/theory.md §10.2
   delta = -1 (exit 2). The perturbed loop is not certified by these bases: an honest limit, not a claim
   about the loop. Every V of degree 6 (or 8) that decreases at the synthesis's points has max V / min V > 1e4
   on the sphere, which the interval enclosures do not resolve in millions of boxes (docs/theory.md §10.6).
+- `PARTIAL` (|delta| <= 0.925, the same gains), degree 6, 33 functions: V found and certified, c >= 0.0037877
+  (best point 0.0039920; the proof stops at its 5 M boxes short of the 1% gap). The largest bound of a bisection
+  at these gains (docs/theory.md §10.6): degree 5 is certified up to 0.475 and refuted at 0.5, degree 6 up to
+  0.925 and refuted at 0.95. A weaker claim than the source's: the gains are designed for |delta| <= L = 1
+  (they scale with L), and this proves the loop for 92.5% of that perturbation, not for all of it.
 
 Run: certify system examples/discontinuous_integral.py --fresh 50000      (the perturbed loop)
      certify system examples/discontinuous_integral.py --system NOMINAL   (delta = 0)
      certify system examples/discontinuous_integral.py --system DEGREE_5  (no V of degree 5: Farkas)
+     certify system examples/discontinuous_integral.py --system PARTIAL   (|delta| <= 0.925: certified)
 """
 
 from fractions import Fraction
@@ -49,7 +55,8 @@ def rhs(x, d, xp):
     return [x2, -K1 * xp.sig(x1, Fraction(1, 3)) - K2 * xp.sig(x2, Fraction(1, 2)) + x3, -K3 * xp.sign(x1) + delta]
 
 
-LOOP = dict(source=SOURCE, states=WEIGHTS, degree=-1, rhs=rhs)  # what the three systems share
+LOOP = dict(source=SOURCE, states=WEIGHTS, degree=-1, rhs=rhs)  # what the systems share
+PARTIAL_BOUND = Fraction(37, 40)  # 0.925: the largest |delta| bound certified at these gains (module docstring)
 
 SYSTEM = define_system(
     name="discontinuous integral control, k = (2.7, 5.345, 1.1), |delta| <= 1, V synthesised",
@@ -71,5 +78,13 @@ DEGREE_5 = define_system(
     perturbations={"delta": (-L, L)},
     basis=BASIS,
     lyapunov_degree=5,
+    **LOOP,
+)
+
+PARTIAL = define_system(
+    name="discontinuous integral control, k = (2.7, 5.345, 1.1), |delta| <= 0.925 (of the design's 1), V synthesised",
+    perturbations={"delta": (-PARTIAL_BOUND, PARTIAL_BOUND)},
+    basis=BASIS_6,
+    lyapunov_degree=6,
     **LOOP,
 )
