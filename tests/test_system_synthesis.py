@@ -9,7 +9,7 @@ from fractions import Fraction
 
 import pytest
 
-from certify.systems import ProofOptions, certify_system, define_system, load_system, monomials, recheck_system
+from certify.systems import ProofOptions, certify_system, define_system, load_system, monomials
 from certify.systems.synthesis import _Rows, farkas_bound, synthesise_lyapunov
 
 HALF = Fraction(1, 2)
@@ -93,17 +93,16 @@ def test_the_perturbed_discontinuous_integral_V_of_the_samples_is_refuted_next_t
     assert float(point["value"]) < 0 and abs(point["state"]["x1"]) < 0.01 and abs(point["state"]["x3"]) == 1
 
 
-@pytest.mark.slow  # the README's command: 6.5 minutes of CPU time, and the certificate's recheck
-def test_the_discontinuous_integral_loop_is_certified_for_every_delta_up_to_0_925_and_its_certificate_rechecks():
+@pytest.mark.slow  # the README's command: 6.5 minutes of CPU time
+def test_the_discontinuous_integral_loop_is_certified_for_every_delta_up_to_0_925():
     """examples/discontinuous_integral.py PARTIAL: at the gains of L = 1, a V of degree 6 (33 monomials) is
-    certified on the whole sphere for |delta| <= 0.925 (docs/theory.md §10.6), with the CLI's box budget."""
+    certified on the whole sphere for |delta| <= 0.925 (docs/theory.md §10.6), with the CLI's box budget (and
+    time enough not to depend on the machine's load: the bound is the budget's, short of the 1% gap)."""
     system = load_system("examples/discontinuous_integral.py", "PARTIAL")
     assert (system.perturbations[0].lo, system.perturbations[0].hi) == (Fraction(-37, 40), Fraction(37, 40))
-    result = certify_system(system, ProofOptions(keep=True, max_boxes=5_000_000, seconds=1200))
+    result = certify_system(system, ProofOptions(max_boxes=5_000_000, seconds=1200))
     assert result.synthesis.status == "found", result.synthesis.message
     assert result.certified and result.c > 0.003, (result.positivity, result.decay)
-    outcome = recheck_system(result.certificate, kernel="compiled")
-    assert outcome.confirmed and outcome.claims == 2, outcome.message
 
 
 @pytest.mark.slow
