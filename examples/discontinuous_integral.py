@@ -30,8 +30,8 @@ perturbation value and every Filippov selection at x1 = 0 (docs/theory.md §10.2
   bounded alone, c >= 0.0016680, and `certify recheck` confirms it). The largest bound of a bisection
   at these gains with the default seed (docs/theory.md §10.6): degree 5 is certified up to 0.475 and refuted at
   0.5, degree 6 up to 0.925 and refuted at 0.9375 (with `--seed 1`, degree 6 is certified at 0.95 too, and
-  refuted at 0.975 and at 1). A weaker claim than the source's: the gains are designed for |delta| <= L = 1 (they scale
-  with L), and this proves the loop for 92.5% of that perturbation, not for all of it.
+  refuted at 0.975 and at 1). A weaker claim than the source's: the gains are designed for |delta| <= L = 1
+  (they scale with L), and this proves the loop for 92.5% of that perturbation, not for all of it.
 
 Run: certify system examples/discontinuous_integral.py --fresh 50000      (the perturbed loop)
      certify system examples/discontinuous_integral.py --system NOMINAL   (delta = 0)
