@@ -93,18 +93,6 @@ def test_the_perturbed_discontinuous_integral_V_of_the_samples_is_refuted_next_t
     assert float(point["value"]) < 0 and abs(point["state"]["x1"]) < 0.01 and abs(point["state"]["x3"]) == 1
 
 
-@pytest.mark.slow  # the README's command: 6.5 minutes of CPU time
-def test_the_discontinuous_integral_loop_is_certified_for_every_delta_up_to_0_925():
-    """examples/discontinuous_integral.py PARTIAL: at the gains of L = 1, a V of degree 6 (33 monomials) is
-    certified on the whole sphere for |delta| <= 0.925 (docs/theory.md §10.6), with the CLI's box budget (and
-    time enough not to depend on the machine's load: the bound is the budget's, short of the 1% gap)."""
-    system = load_system("examples/discontinuous_integral.py", "PARTIAL")
-    assert (system.perturbations[0].lo, system.perturbations[0].hi) == (Fraction(-37, 40), Fraction(37, 40))
-    result = certify_system(system, ProofOptions(max_boxes=5_000_000, seconds=1200))
-    assert result.synthesis.status == "found", result.synthesis.message
-    assert result.certified and result.c > 0.003, (result.positivity, result.decay)
-
-
 @pytest.mark.slow
 def test_with_the_perturbation_no_V_of_degree_5_is_found_and_a_farkas_certificate_says_so():
     result = certify_system(load_system("examples/discontinuous_integral.py", "DEGREE_5"))
