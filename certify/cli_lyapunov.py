@@ -11,7 +11,7 @@ from controllers.synthesised import FAMILIES
 from .cli_arguments import COUNT, POSITIVE
 from .cli_options import number_option
 
-__all__ = ["add_lyapunov"]
+__all__ = ["add_lyapunov", "add_synthesis_budget"]
 
 
 def add_lyapunov(p: argparse.ArgumentParser) -> None:
@@ -29,15 +29,7 @@ def add_lyapunov(p: argparse.ArgumentParser) -> None:
         help="the family of a synthesised V (docs/theory.md §1.3, §1.4; default: each in turn, "
         f"{', '.join(FAMILIES)}, until one's H1 is proved)",
     )
-    number_option(
-        g,
-        "--synthesis-fresh",
-        COUNT,
-        default=1_000_000,
-        text="fresh samples that must show no violation of the synthesised V",
-        metavar="N",
-    )
-    number_option(g, "--synthesis-bound", POSITIVE, default=1e3, text="bound on |theta_k|")
+    add_synthesis_budget(g)
     g.add_argument(
         "--lyapunov-from",
         type=Path,
@@ -45,3 +37,16 @@ def add_lyapunov(p: argparse.ArgumentParser) -> None:
         help="with --lyapunov synthesised: check the V1 of FILE instead of synthesising one (a `check --json`, or "
         "a JSON object with `basis` and `theta`; each term checked homogeneous of Hong's degree and C^1)",
     )
+
+
+def add_synthesis_budget(g) -> None:
+    """The cutting-plane loop's validation and coefficient bound (docs/theory.md §1.3), for ``check`` and ``tune``."""
+    number_option(
+        g,
+        "--synthesis-fresh",
+        COUNT,
+        default=1_000_000,
+        text="fresh samples that must show no violation of a synthesised V",
+        metavar="N",
+    )
+    number_option(g, "--synthesis-bound", POSITIVE, default=1e3, text="bound on |theta_k|")

@@ -34,7 +34,7 @@ from .cli_arguments import (
     number,
     number_list,
 )
-from .cli_lyapunov import add_lyapunov
+from .cli_lyapunov import add_lyapunov, add_synthesis_budget
 from .cli_options import dask_option, gains_option, number_option, plant_options, subcommand
 from .cli_system import add_system
 
@@ -229,15 +229,7 @@ def _add_tune(sub, common) -> None:
         help="write a report of the tuning (JSON, Markdown, HTML, the search's trade-off figure) into this folder: "
         "new, empty, or an earlier report",
     )
-    number_option(
-        tune,
-        "--synthesis-fresh",
-        COUNT,
-        default=1_000_000,
-        text="fresh samples that must show no violation of a synthesised V",
-        metavar="N",
-    )
-    number_option(tune, "--synthesis-bound", POSITIVE, default=1e3, text="bound on |theta_k|")
+    add_synthesis_budget(tune)
     dask_option(tune, "the search's candidates and the boxes of the rigorous proofs")
 
 
