@@ -18,7 +18,8 @@ def add_system(sub, common) -> None:
     p.add_argument("file", type=Path, help="the system: a Python module defining SYSTEM, or a TOML file")
     p.add_argument("--system", metavar="NAME", help="the system of a Python file to run (default: SYSTEM)")
     number_option(p, "--samples", SAMPLES, default=20_000, text="sampled points per statement", metavar="N")
-    number_option(p, "--seed", SEED, default=0, text="seed of the samples and of the synthesis", metavar="N")
+    seed = "seed of the checks, the samples and the synthesis"
+    number_option(p, "--seed", SEED, None, text=seed, metavar="N", shown="default: the system's synthesis.seed, or 0")
     p.add_argument("--json", type=Path, metavar="FILE", help="write the result as JSON to this file")
     p.add_argument("--out", type=Path, metavar="DIR", help="write the report folder (report.json, .md, .html)")
     rig = p.add_argument_group("rigorous stage (interval branch-and-bound over the whole sphere)")
@@ -37,12 +38,36 @@ def add_system(sub, common) -> None:
         help="who evaluates the interval enclosures: the compiled kernels (default) or the numpy reference",
     )
     syn = p.add_argument_group("synthesis of V from the system's basis (docs/theory.md §10.5)")
-    number_option(syn, "--fresh", SAMPLES, default=200_000, text="fresh points a V must satisfy", metavar="N")
-    number_option(syn, "--rounds", COUNT, default=20, text="cutting-plane rounds at most", metavar="N")
+    carried = "default: the system's synthesis.{}, or {}"
+    text = "fresh points a V must satisfy"
+    number_option(syn, "--fresh", SAMPLES, None, text=text, metavar="N", shown=carried.format("fresh", 200_000))
+    text = "cutting-plane rounds at most"
+    number_option(syn, "--rounds", COUNT, None, text=text, metavar="N", shown=carried.format("rounds", 20))
+    text = "re-syntheses with the prover's points as LP rows, while a statement is refuted or not proved"
+    shown = carried.format("guided_rounds", 0)
+    number_option(syn, "--guided-rounds", SEED, None, text=text, metavar="N", shown=shown)
 
 
 def _number(x) -> str:
     return "-" if x is None else f"{x:.6g}"
+
+
+def _guided_lines(rounds: list) -> list[str]:
+    """A line per guided round (docs/theory.md §10.5): the cuts and rows, the synthesis, each statement."""
+    lines = []
+    for r in rounds:
+        syn, cut = r["synthesis"], ""
+        if r["round"]:
+            kinds = ", ".join(f"{c['what']} of {'V > 0' if c['kind'] == 'V' else 'the decay'}" for c in r["cuts"])
+            cut = f"cuts at the {kinds}: {r['rows']['flow']} flow rows, {r['rows']['positivity']} positivity rows; "
+        proved = "; ".join(
+            f"{'min V' if s['kind'] == 'V' else 'c'} {s['status']} (bound {_number(s['lower'])}, "
+            f"sampled {_number(s['sampled'])})"
+            for s in r["statements"]
+        )
+        same = " (V unchanged, not proved again)" if syn["unchanged"] else ""
+        lines.append(f"guided round {r['round']}: {cut}synthesis {syn['status']}{same}; {proved or 'nothing proved'}")
+    return lines
 
 
 def system_summary(result) -> str:
@@ -52,6 +77,7 @@ def system_summary(result) -> str:
         from certify.systems.text import readable
 
         lines.append(f"V = {readable(result.system.lyapunov)}")
+    lines += _guided_lines(result.guided or [])
     if result.synthesis is not None:
         lines.append(f"synthesis: {result.synthesis.status}: {result.synthesis.message}")
     if result.positivity is None:
@@ -101,9 +127,9 @@ def run_system(args: argparse.Namespace) -> int:
         seed=args.seed,
         rigorous=not args.no_rigorous,
     )
-    result = certify_system(
-        system, options, claim_c=args.claim_c, synthesis_options=dict(fresh=args.fresh, rounds=args.rounds)
-    )
+    given = dict(fresh=args.fresh, rounds=args.rounds, guided_rounds=args.guided_rounds)
+    settings = {k: v for k, v in given.items() if v is not None}
+    result = certify_system(system, options, claim_c=args.claim_c, synthesis_options=settings)
     print(system_summary(result))
     if args.json is not None:
         write_json(args.json, result.to_dict(), "--json")

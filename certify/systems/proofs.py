@@ -31,7 +31,8 @@ __all__ = ["ProofOptions", "Statement", "prove_statement"]
 class ProofOptions:
     """Budgets of a system's proofs, per statement: relative ``gap``, ``max_boxes``, ``seconds``; the ``kernel``
     that evaluates the boxes, ``workers`` processes, ``keep`` the leaves for a certificate, ``progress`` lines on
-    stderr, ``samples`` and ``seed`` of the sampled stage, ``rigorous=False`` to stop after sampling."""
+    stderr, ``samples`` and ``seed`` of the sampled stage (``None``: the seed the system carries, 0 if none),
+    ``rigorous=False`` to stop after sampling."""
 
     gap: float = 0.01
     max_boxes: int = 2_000_000
@@ -41,12 +42,14 @@ class ProofOptions:
     keep: bool = False
     progress: bool = False
     samples: int = 20_000
-    seed: int = 0
+    seed: int | None = None
     rigorous: bool = True
 
     def __post_init__(self):
         if not (isinstance(self.gap, float | int) and 0 < self.gap < 1):
             raise InvalidParameterError(f"`gap` must lie in (0, 1), got {self.gap!r}")
+        if self.seed is not None and (isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0):
+            raise InvalidParameterError(f"`seed` must be an integer >= 0 or None, got {self.seed!r}")
         for name in ("max_boxes", "samples", "workers"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -165,7 +168,8 @@ def prove_statement(
 ) -> tuple[Statement, Minimum | None]:
     """Sample, then prove ``f >= claim.threshold`` (module docstring); ``text`` is the statement in words."""
     clock = time.perf_counter()
-    found = sample_minimum(objective, options.samples, options.seed)
+    seed = objective.system.seed if options.seed is None else options.seed
+    found = sample_minimum(objective, options.samples, seed)
     sampled = _sampled(objective, found)
     common = dict(kind=objective.kind, text=text, sampled=sampled, threshold=claim.threshold, strict=claim.strict)
     exact = mpmath.mpf(sampled["at"]["value"]) if sampled["at"]["value"] != "undefined" else None

@@ -40,7 +40,7 @@ from .objectives import chart_point
 from .sampling import chart_samples
 from .system import System
 
-__all__ = ["CuttingPlaneLoop", "SynthesisResult", "farkas_bound", "synthesise_lyapunov"]
+__all__ = ["LOOP_KEYS", "CuttingPlaneLoop", "SynthesisResult", "farkas_bound", "synthesis_loop", "synthesise_lyapunov"]
 
 _NEAR = 1e-9  # points this close to a switching surface give no row
 
@@ -234,10 +234,30 @@ class CuttingPlaneLoop:
         (fz, vz), (fy, vy) = flow, positivity
         iz = np.argsort(-vz)[: min(cuts, int((vz > 0).sum()))]
         iy = np.argsort(-vy)[: min(cuts, int((vy > 0).sum()))]
-        new = self.rows.flow(fz[iz])
+        self.add(fz[iz], fy[iy])
+
+    def add(self, flow_points: np.ndarray, positivity_points: np.ndarray) -> tuple[int, int]:
+        """Rows at given points (the guided rounds' cuts, docs/theory.md §10.5): ``Vdot`` rows at the flow points
+        ``(x, d)`` off the switching surfaces with finite rows, positivity rows at the states ``y``; the numbers
+        of rows added."""
+        fz = np.asarray(flow_points, dtype=float).reshape(-1, self.z.shape[1])
+        fz = fz[self.rows.off_switching(fz)]
+        new = self.rows.flow(fz)
         ok = np.all(np.isfinite(new), axis=1)
-        self.D, self.z = np.concatenate([self.D, new[ok]]), np.concatenate([self.z, fz[iz][ok]])
-        self.Phi, self.yp = np.concatenate([self.Phi, self.rows.value(fy[iy])]), np.concatenate([self.yp, fy[iy]])
+        self.D, self.z = np.concatenate([self.D, new[ok]]), np.concatenate([self.z, fz[ok]])
+        fy = np.asarray(positivity_points, dtype=float).reshape(-1, self.yp.shape[1])
+        self.Phi, self.yp = np.concatenate([self.Phi, self.rows.value(fy)]), np.concatenate([self.yp, fy])
+        return int(ok.sum()), len(fy)
+
+
+LOOP_KEYS = ("seed", "samples", "positivity_samples")  # the keywords of synthesis_loop
+
+
+def synthesis_loop(system: System, *, seed: int = 0, samples: int = 20_000, positivity_samples: int = 5_000):
+    """The loop's first rows: ``samples`` flow points and ``positivity_samples`` points of the sphere, drawn with
+    ``seed`` (what :func:`synthesise_lyapunov` starts from without a ``loop``)."""
+    rng = np.random.default_rng(seed)
+    return CuttingPlaneLoop(system, rng, samples=samples, positivity_samples=positivity_samples)
 
 
 def synthesise_lyapunov(
@@ -253,12 +273,16 @@ def synthesise_lyapunov(
     eps: float = 1e-3,
     keep: float = 0.75,
     progress: bool = False,
+    loop: CuttingPlaneLoop | None = None,
 ) -> SynthesisResult:
-    """Synthesise ``V`` from ``system.basis`` (module docstring)."""
+    """Synthesise ``V`` from ``system.basis`` (module docstring). ``loop``: go on from that loop's rows and random
+    state (a guided round, docs/theory.md §10.5) instead of drawing ``samples`` and ``positivity_samples`` with
+    ``seed``."""
     if not system.basis:
         raise InvalidParameterError("`lyapunov.basis`: the system has no basis to synthesise V from")
     clock, opts = time.perf_counter(), SynthesisOptions(bound=bound, eps=eps)
-    loop = CuttingPlaneLoop(system, np.random.default_rng(seed), samples=samples, positivity_samples=positivity_samples)
+    if loop is None:
+        loop = synthesis_loop(system, seed=seed, samples=samples, positivity_samples=positivity_samples)
     bar = Progress(f"synthesising V from {len(system.basis)} functions", rounds, enabled=progress, estimate=False)
     validated, rate = 0, None
     for r in range(1, rounds + 1):

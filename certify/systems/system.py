@@ -22,8 +22,11 @@ from .text import exact, parse
 
 __all__ = ["Perturbation", "System", "define_system", "system_from_data", "system_to_data"]
 
-_KEYS = {"name", "source", "states", "degree", "rhs", "perturbations", "constants", "lyapunov", "polar"}
+_KEYS = {"name", "source", "states", "degree", "rhs", "perturbations", "constants", "lyapunov", "polar", "synthesis"}
 _LYAPUNOV_KEYS = {"V", "basis", "degree"}
+# What a system may carry for its synthesis (used unless the command line or the caller gives it): the lowest
+# value of each.
+SYNTHESIS_KEYS = {"seed": 0, "fresh": 100, "rounds": 1, "guided_rounds": 0}
 
 
 @dataclass(frozen=True)
@@ -42,7 +45,10 @@ class System:
     ``degree`` that of the vector field (``f_i`` has degree ``degree + weights[i]``); ``lyapunov`` (a candidate
     ``V``) or ``basis`` (functions to synthesise ``V = sum theta_k phi_k`` from) of degree ``lyapunov_degree``;
     ``polar``: states whose faces ``+-1`` are covered in homogeneous polar coordinates of the others
-    (docs/theory.md §10.3); ``declared``: the atoms the formulas wrote a ``sign`` of."""
+    (docs/theory.md §10.3); ``declared``: the atoms the formulas wrote a ``sign`` of; ``synthesis``: the
+    settings it carries (``seed``, ``fresh``, ``rounds``, ``guided_rounds``, docs/systems.md), as pairs. The
+    settings are not part of the system's exact data (a certificate's): they choose how ``V`` is searched for,
+    not what is proved."""
 
     name: str
     states: tuple[str, ...]
@@ -56,6 +62,13 @@ class System:
     polar: tuple[str, ...] = ()
     source: str = ""
     declared: frozenset = field(default=frozenset(), compare=False)
+    synthesis: tuple = field(default=(), compare=False)
+
+    @property
+    def seed(self) -> int:
+        """The seed the system carries (its ``synthesis.seed``), 0 if none: the seed of its checks, samples and
+        synthesis unless one is given (``--seed``)."""
+        return dict(self.synthesis).get("seed", 0)
 
     def key(self) -> str:
         """The canonical text of the system's exact data (:func:`system_to_data`), computed once."""
@@ -147,6 +160,21 @@ def _perturbations(data) -> tuple[Perturbation, ...]:
     return tuple(out)
 
 
+def synthesis_settings(table) -> tuple:
+    """The ``synthesis`` table of a system (``SYNTHESIS_KEYS``), checked: integers at least each key's lowest."""
+    if not isinstance(table, dict):
+        raise InvalidParameterError("`synthesis` must be a table (of seed, fresh, rounds, guided_rounds)")
+    unknown = sorted(set(table) - set(SYNTHESIS_KEYS))
+    if unknown:
+        known = ", ".join(SYNTHESIS_KEYS)
+        raise InvalidParameterError(f"`synthesis`: unknown fields {', '.join(unknown)} (it may have {known})")
+    for key, value in table.items():
+        if isinstance(value, bool) or not isinstance(value, int) or value < SYNTHESIS_KEYS[key]:
+            low = SYNTHESIS_KEYS[key]
+            raise InvalidParameterError(f"`synthesis.{key}` must be an integer >= {low}, got {value!r}")
+    return tuple(sorted(table.items()))
+
+
 def _lyapunov(data, names: dict[str, Expr]) -> tuple[Expr | None, tuple[Expr, ...], Fraction]:
     table = data.get("lyapunov")
     if isinstance(table, dict) and set(table) - _LYAPUNOV_KEYS:
@@ -189,6 +217,9 @@ def system_from_data(data) -> System:
     parsed = tuple(parse(rhs[s], names, f"`rhs.{s}`", xp=xp) for s in states)
     V, basis, m = _lyapunov(data, names)
     polar = data.get("polar", [])
+    settings = synthesis_settings(data.get("synthesis", {}))
+    if basis == () and set(dict(settings)) - {"seed"}:
+        raise InvalidParameterError("`synthesis`: a system with a candidate V may carry a `seed` only")
     if not isinstance(polar, list) or not set(polar) <= set(states) or len(set(polar)) != len(polar):
         raise InvalidParameterError(f"`polar` must be a list of distinct states among {', '.join(states)}")
     return System(
@@ -204,6 +235,7 @@ def system_from_data(data) -> System:
         polar=tuple(polar),
         source=data.get("source", ""),
         declared=frozenset(xp.declared),
+        synthesis=settings,
     )
 
 
@@ -242,12 +274,14 @@ def define_system(
     perturbations: dict | None = None,
     polar: tuple = (),
     source: str = "",
+    synthesis: dict | None = None,
 ) -> System:
     """A system from formulas written over the array namespace (a Python system file, docs/systems.md):
     ``rhs(x, d, xp)`` returns the right-hand side (a sequence, one per state) at the states ``x`` and the
     perturbations ``d`` (tuples of the namespace's values); ``lyapunov(x, xp)`` a candidate ``V``, or
     ``basis(x, xp)`` a sequence of functions to synthesise ``V`` from; ``states`` maps each state's name to its
-    weight, ``perturbations`` each perturbation's name to its bounds ``(lo, hi)``."""
+    weight, ``perturbations`` each perturbation's name to its bounds ``(lo, hi)``, ``synthesis`` the settings the
+    system carries for its synthesis (``seed``, ``fresh``, ``rounds``, ``guided_rounds``; with a ``basis``)."""
     data = dict(
         name=name,
         source=source,
@@ -260,6 +294,7 @@ def define_system(
             ("V" if lyapunov is not None else "basis"): "0" if basis is None else ["0"],
         },
         polar=list(polar),
+        synthesis=dict(synthesis or {}),
     )
     if (lyapunov is None) == (basis is None):
         raise InvalidParameterError("give exactly one of `lyapunov` (a candidate V) and `basis` (to synthesise V)")
@@ -285,6 +320,7 @@ def define_system(
         polar=shell.polar,
         source=shell.source,
         declared=frozenset(xp.declared),
+        synthesis=shell.synthesis,
     )
 
 
