@@ -71,12 +71,13 @@ def test_guided_rounds_record_the_cuts_and_end_with_a_certified_V():
     result = certify_system(_st(), PROOF, synthesis_options=dict(SMALL, guided_rounds=2))
     assert result.certified and result.c > 0
     rounds = json.loads(json.dumps(result.to_dict()))["synthesis"]["guided"]  # the JSON of --json
-    assert [r["round"] for r in rounds] == [0, 1]
+    assert [r["round"] for r in rounds] == list(range(len(rounds))) and 2 <= len(rounds) <= 3
     assert [s["status"] for s in rounds[0]["statements"]] == ["certified", "refuted"]
-    refuted = rounds[0]["statements"][1]["point"]
-    assert rounds[1]["cuts"][0]["state"] == refuted["state"] and rounds[1]["rows"]["flow"] >= 1
-    assert [s["status"] for s in rounds[1]["statements"]] == ["certified", "certified"]
-    assert rounds[1]["statements"][1]["lower"] == result.c
+    for before, after in zip(rounds, rounds[1:]):  # each round cuts at the point of the round before
+        assert after["cuts"][0]["state"] == before["statements"][1]["point"]["state"]
+        assert after["rows"]["flow"] >= 1 and not after["synthesis"]["unchanged"]
+    assert [s["status"] for s in rounds[-1]["statements"]] == ["certified", "certified"]
+    assert rounds[-1]["statements"][1]["lower"] == result.c
 
 
 def _same(a: dict, b: dict) -> bool:
@@ -109,7 +110,8 @@ def test_a_system_carries_its_seed_and_budgets_unless_the_caller_gives_them():
     default = certify_system(_st(), zero, synthesis_options=SMALL)
     assert _same(other.to_dict(), default.to_dict()) and not _same(other.to_dict(), given.to_dict())
     guided = certify_system(_st(synthesis=dict(seed=2, guided_rounds=2)), options, synthesis_options=SMALL)
-    assert guided.certified and len(guided.guided) == 2
+    given = certify_system(_st(), PROOF, synthesis_options=dict(SMALL, guided_rounds=2))
+    assert guided.certified and _same(guided.to_dict(), given.to_dict())
 
 
 @pytest.mark.parametrize(

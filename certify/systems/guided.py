@@ -6,10 +6,11 @@ Filippov selection) or not closed (the best point and the worst box's point when
 are *cuts*: a positivity row ``V(y) >= eps`` at the state ``y`` of a ``V > 0`` finding, and ``Vdot`` rows at the
 state and perturbation values ``(x, d)`` of a decay finding. A ``Vdot`` row needs a point off the switching
 surfaces (there the one-sided rows already bound every Filippov combination), so a finding on or next to one is
-replaced by the nearest admissible points: the state moved by ``h`` (``1e-6``, else ``1e-4``, ``1e-3``) along
-each coordinate of its face, both ways. Each decay point is also taken with the perturbations at every corner of
-their box, and with ``cloud`` points around it (states within ``1e-3`` to ``1e-1`` of it on its face) that
-violate ``Vdot <= -(rate/2) V`` for the ``V`` refuted. The cutting-plane loop then goes on from its own rows.
+replaced by the nearest admissible points: the state moved by ``h`` (``2e-9``, ``1e-7`` and ``1e-5``; ``1e-3`` if
+none of these leaves the surface) along each coordinate of its face, both ways. Each decay point is also taken
+with the perturbations at every corner of their box, and with ``CLOUD`` points around it (states within ``1e-7``
+to ``1e-2`` of it on its face) that violate ``Vdot <= -(rate/2) V`` for the ``V`` refuted. The cutting-plane
+loop then goes on from its own rows.
 
 Nothing here is part of a proof: the cuts only steer the sampled LP, and the rigorous stage proves (or not) the
 final ``V`` on the whole sphere, as for any other ``V``.
@@ -27,8 +28,11 @@ from .system import System
 
 __all__ = ["CLOUD", "cut_points", "findings"]
 
-CLOUD = 200  # points drawn around each decay finding (the violated ones are kept)
-_STEPS = (1e-6, 1e-4, 1e-3)  # how far a finding on a switching surface is moved off it
+CLOUD = 1000  # points drawn around each decay finding (the violated ones are kept)
+# How far a finding on a switching surface is moved off it: just beyond the rows' 1e-9, where the fractional
+# powers of the switching state are near their limit 0 (|x|^(1/3) is 0.01 at 1e-6, 0.0013 at 2e-9), and two
+# steps further; 1e-3 only when none of these leaves the surface.
+_STEPS = ((2e-9, 1e-7, 1e-5), (1e-3,))
 
 
 def findings(positivity: Statement | None, decay: Statement | None) -> list[dict]:
@@ -59,9 +63,9 @@ def _off_surfaces(loop: CuttingPlaneLoop, z: np.ndarray) -> np.ndarray:
         return z[None, :]
     n = len(loop.system.states)
     free = [j for j in range(n) if abs(z[j]) < 1]
-    for h in _STEPS:
+    for steps in _STEPS:
         moved = []
-        for j, sign in itertools.product(free, (-1.0, 1.0)):
+        for j, sign, h in itertools.product(free, (-1.0, 1.0), steps):
             p = z.copy()
             p[j] = np.clip(p[j] + sign * h, -1.0, 1.0)
             moved.append(p)
@@ -81,12 +85,12 @@ def _corners(system: System, z: np.ndarray) -> np.ndarray:
 
 
 def _cloud(loop: CuttingPlaneLoop, z: np.ndarray, theta: np.ndarray, rate: float) -> np.ndarray:
-    """``CLOUD`` points on ``z``'s face within ``1e-3`` to ``1e-1`` of it, perturbations in their box or at its
+    """``CLOUD`` points on ``z``'s face within ``1e-7`` to ``1e-2`` of it, perturbations in their box or at its
     bounds, kept where off the switching surfaces and ``Vdot + (rate/2) V > 0`` for ``theta``."""
     system, rng = loop.system, loop.rng
     n = len(system.states)
     free = np.abs(z[:n]) < 1
-    step = rng.choice([-1.0, 1.0], (CLOUD, n)) * 10.0 ** rng.uniform(-3, -1, (CLOUD, n))
+    step = rng.choice([-1.0, 1.0], (CLOUD, n)) * 10.0 ** rng.uniform(-7, -2, (CLOUD, n))
     x = np.clip(z[:n] + np.where(free, step, 0.0), -1.0, 1.0)
     d = []
     for p in system.perturbations:
