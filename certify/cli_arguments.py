@@ -26,6 +26,7 @@ __all__ = [
     "ORDER",
     "SAMPLES",
     "COUNT",
+    "NONNEGATIVE_COUNT",
     "POPULATION",
     "ABOVE_ONE",
     "SEARCH_SEED",
@@ -92,6 +93,7 @@ PROPORTIONAL_GAIN = Domain(1.0)  # kP >= 1 (ST-feedback, equation (1))
 ORDER = Domain(1, integer=True)
 SAMPLES = Domain(100, integer=True)
 COUNT = Domain(1, integer=True)
+NONNEGATIVE_COUNT = Domain(0, integer=True)
 POPULATION = Domain(2, integer=True)
 ABOVE_ONE = Domain(1, low_open=True)
 SEED = Domain(0, integer=True)

@@ -44,6 +44,25 @@ def _check_simulate(args) -> None:
         raise UsageError("`--dask` runs the Monte-Carlo starts: it needs `--batch N` with N >= 1")
 
 
+def _check_synthesis_rounds(args, synthesises: bool) -> None:
+    """``--synthesis-rounds`` and ``--guided-rounds`` steer a synthesis; the guided rounds feed on the rigorous
+    stage's findings."""
+    named = {"--synthesis-rounds": args.synthesis_rounds, "--guided-rounds": args.guided_rounds}
+    given = [option for option, value in named.items() if value is not None]
+    if given and not synthesises:
+        what = (
+            "`--lyapunov synthesised` and no `--lyapunov-from`"
+            if args.command == "check"
+            else "a synthesised V1 (`--families synthesised` or `both`)"
+        )
+        raise UsageError(f"`{given[0]}` steers the synthesis of a V1: it needs {what}")
+    if args.guided_rounds and args.no_rigorous:
+        raise UsageError(
+            "`--guided-rounds` feeds the rigorous stage's findings back to the synthesis: it needs the rigorous "
+            "stage (drop `--no-rigorous`)"
+        )
+
+
 def check_arguments(args) -> None:
     """The conditions between options (counts of gains, bracketed bounds, exclusive options), in place:
     fills ``simulate``'s default gains."""
@@ -65,6 +84,7 @@ def check_arguments(args) -> None:
                 "`--workers` counts the local processes of the rigorous stage: it needs the rigorous stage and "
                 "no `--dask` (a cluster has its own workers)"
             )
+        _check_synthesis_rounds(args, args.lyapunov == "synthesised" and args.lyapunov_from is None)
         names = [name for name, _ in args.claim]
         if len(set(names)) < len(names):
             raise UsageError(f"`--claim` names each constant once, got {', '.join(names)}")
@@ -81,6 +101,7 @@ def check_arguments(args) -> None:
         lowest = max(args.start or [1.0])
         if args.max_gain < lowest:
             raise UsageError(f"`--max-gain` must be at least every gain of `--start` ({lowest:g}), got {args.max_gain}")
+        _check_synthesis_rounds(args, args.families != "hong")
         if args.no_rigorous and args.dask:
             raise UsageError("`--dask` runs the final rigorous check: it needs it (drop `--no-rigorous`)")
     elif args.command == "simulate":

@@ -6,9 +6,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from certify.synthesis.options import SynthesisOptions
 from controllers.synthesised import FAMILIES
 
-from .cli_arguments import COUNT, POSITIVE
+from .cli_arguments import COUNT, NONNEGATIVE_COUNT, POSITIVE
 from .cli_options import number_option
 
 __all__ = ["add_lyapunov", "add_synthesis_budget"]
@@ -40,7 +41,26 @@ def add_lyapunov(p: argparse.ArgumentParser) -> None:
 
 
 def add_synthesis_budget(g) -> None:
-    """The cutting-plane loop's validation and coefficient bound (docs/theory.md §1.3), for ``check`` and ``tune``."""
+    """The cutting-plane loop's rounds, validation and coefficient bound, and the counterexample-guided rounds
+    (docs/theory.md §1.3), for ``check`` and ``tune``."""
+    number_option(
+        g,
+        "--synthesis-rounds",
+        COUNT,
+        default=None,
+        text="cutting-plane rounds of a synthesis before its last V goes on as a candidate",
+        shown=f"default {SynthesisOptions.rounds}",
+        metavar="N",
+    )
+    number_option(
+        g,
+        "--guided-rounds",
+        NONNEGATIVE_COUNT,
+        default=None,
+        text="re-syntheses with the rigorous stage's failed or closest points as cuts (0: none)",
+        shown=f"default {SynthesisOptions.guided_rounds}",
+        metavar="N",
+    )
     number_option(
         g,
         "--synthesis-fresh",

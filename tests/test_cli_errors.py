@@ -90,6 +90,8 @@ def test_inputs_that_raised_tracebacks_are_one_line_errors(args, name, capfd, tm
         ([*CHECK, "--phi-max", "-0.1"], "`--phi-max`"),
         ([*CHECK, "--synthesis-fresh", "0"], "`--synthesis-fresh`"),
         ([*CHECK, "--synthesis-bound", "inf"], "`--synthesis-bound`"),
+        ([*CHECK, "--lyapunov", "synthesised", "--synthesis-rounds", "0"], "`--synthesis-rounds`"),
+        ([*CHECK, "--lyapunov", "synthesised", "--guided-rounds=-1"], "`--guided-rounds`"),
         (["tune", "--order", "2", "--max-gain", "0.5"], "`--max-gain`"),
         (["tune", "--order", "2", "--time-budget", "nan"], "`--time-budget`"),
         (["tune", "--order", "2", "--spread", "1"], "`--spread`"),
@@ -114,6 +116,25 @@ def test_a_numeric_option_outside_its_domain_exits_one_naming_it(args, name, cap
 def test_check_workers_without_local_boxes_to_evaluate_is_refused_naming_it(args, capfd, tmp_path):
     """``--workers`` counts the rigorous stage's local processes: meaningless without it, or on a cluster."""
     _refused(args, capfd, tmp_path, "`--workers`")
+
+
+@pytest.mark.parametrize(
+    "args, name",
+    [
+        ([*CHECK, "--synthesis-rounds", "3"], "`--synthesis-rounds`"),  # Hong's V1: nothing is synthesised
+        ([*CHECK, "--guided-rounds", "1"], "`--guided-rounds`"),
+        (
+            [*CHECK, "--lyapunov", "synthesised", "--lyapunov-from", "v.json", "--guided-rounds", "0"],
+            "`--guided-rounds`",
+        ),
+        ([*CHECK, "--lyapunov", "synthesised", "--no-rigorous", "--guided-rounds", "2"], "`--guided-rounds`"),
+        (["tune", "--order", "2", "--families", "hong", "--synthesis-rounds", "2"], "`--synthesis-rounds`"),
+    ],
+)
+def test_synthesis_rounds_without_a_synthesis_to_steer_are_refused_naming_the_option(args, name, capfd, tmp_path):
+    """The rounds steer a synthesis (and the guided ones feed on the rigorous stage): given without one, they
+    would be ignored, so they are refused."""
+    _refused(args, capfd, tmp_path, name)
 
 
 @pytest.mark.parametrize(
@@ -318,7 +339,12 @@ PLANT = {
     "--phi-max": NONNEG,
 }
 ORDER, COUNT, SAMPLES = (1, False, None, False, True), (1, False, None, False, True), (100, False, None, False, True)
-LYAPUNOV = {"--synthesis-fresh": COUNT, "--synthesis-bound": POS}
+LYAPUNOV = {
+    "--synthesis-rounds": COUNT,
+    "--guided-rounds": SEED,
+    "--synthesis-fresh": COUNT,
+    "--synthesis-bound": POS,
+}
 NUMERIC = {
     "check": {
         "--order": ORDER,

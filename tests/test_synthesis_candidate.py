@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 from budgets import CEILING
 
+from certify import cli
 from certify.api import certify_tuning
+from certify.cli_parser import build_parser
 from certify.core.results import CheckResult, Status
 from certify.pipeline import check_tuning
 from certify.rigorous.stage import RigorOptions
@@ -109,3 +111,18 @@ def test_a_candidate_is_proved_by_the_rigorous_stage_like_a_found_V():
     assert all(g.status is Status.CERTIFIED for g in (h.H1, h.H2, h.H3, res.theorem1)) and h.H1.c_certified > 0
     verdict, text = _family_verdict(res)
     assert verdict.value == "confirmed" and "candidate V (synthesis not converged)" in text
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["check", "--order", "4", "--gains", "1,1,4,8", "--lyapunov", "synthesised"], ["tune", "--order", "3"]],
+)
+def test_the_rounds_given_on_the_command_line_reach_the_synthesis_and_absent_leave_its_defaults(argv):
+    """``--synthesis-rounds`` bounds the cutting-plane rounds before a candidate goes on, ``--guided-rounds`` the
+    re-syntheses from the prover's findings; without them the synthesis keeps its own defaults."""
+    given = cli._synthesis_options(
+        build_parser().parse_args([*argv, "--synthesis-rounds", "7", "--guided-rounds", "0"]), "synthesised"
+    )
+    assert (given.rounds, given.guided_rounds) == (7, 0)
+    default = cli._synthesis_options(build_parser().parse_args(argv), "synthesised")
+    assert (default.rounds, default.guided_rounds) == (S.SynthesisOptions().rounds, S.SynthesisOptions().guided_rounds)
