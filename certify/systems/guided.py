@@ -5,12 +5,13 @@ When the proof of ``V > 0`` or of the decay claim is refuted (a point, confirmed
 Filippov selection) or not closed (the best point and the worst box's point when the budget ended), those points
 are *cuts*: a positivity row ``V(y) >= eps`` at the state ``y`` of a ``V > 0`` finding, and ``Vdot`` rows at the
 state and perturbation values ``(x, d)`` of a decay finding. A ``Vdot`` row needs a point off the switching
-surfaces (there the one-sided rows already bound every Filippov combination), so a finding on or next to one is
-replaced by the nearest admissible points: the state moved by ``h`` (``2e-9``, ``1e-7`` and ``1e-5``; ``1e-3`` if
-none of these leaves the surface) along each coordinate of its face, both ways. Each decay point is also taken
-with the perturbations at every corner of their box, and with ``CLOUD`` points around it (states within ``1e-7``
-to ``1e-2`` of it on its face) that violate ``Vdot <= -(rate/2) V`` for the ``V`` refuted. The cutting-plane
-loop then goes on from its own rows.
+surfaces (there the one-sided rows already bound every Filippov combination), so a finding within ``1e-9`` of
+one is kept where no switching atom is exactly 0 and joined by the nearest admissible points: the state moved
+by ``h`` (``1e-30``, ``1e-18``, ``1e-12``, ``2e-9``, ``1e-7``, ``1e-5``; ``1e-3`` if none of these leaves the
+surface) along each coordinate of its face, both ways (the rows at ``1e-30`` stand for the one-sided limits).
+Each decay point is also taken with the perturbations at every corner of their box, and with ``CLOUD`` points
+around it (states within ``1e-7`` to ``1e-2`` of it on its face) that violate ``Vdot <= -(rate/2) V`` for the
+``V`` refuted. The cutting-plane loop then goes on from its own rows.
 
 Nothing here is part of a proof: the cuts only steer the sampled LP, and the rigorous stage proves (or not) the
 final ``V`` on the whole sphere, as for any other ``V``.
@@ -29,10 +30,10 @@ from .system import System
 __all__ = ["CLOUD", "cut_points", "findings"]
 
 CLOUD = 1000  # points drawn around each decay finding (the violated ones are kept)
-# How far a finding on a switching surface is moved off it: just beyond the rows' 1e-9, where the fractional
-# powers of the switching state are near their limit 0 (|x|^(1/3) is 0.01 at 1e-6, 0.0013 at 2e-9), and two
-# steps further; 1e-3 only when none of these leaves the surface.
-_STEPS = ((2e-9, 1e-7, 1e-5), (1e-3,))
+# How far a finding on (or within 1e-9 of) a switching surface is moved off it: so near that the fractional
+# powers of the switching state are near their limit 0 (|x|^(1/6) is 0.035 at 2e-9, 1e-5 at 1e-30), and further
+# out; 1e-3 only when none of these leaves the surface.
+_STEPS = ((1e-30, 1e-18, 1e-12, 2e-9, 1e-7, 1e-5), (1e-3,))
 
 
 def findings(positivity: Statement | None, decay: Statement | None) -> list[dict]:
@@ -57,20 +58,20 @@ def findings(positivity: Statement | None, decay: Statement | None) -> list[dict
 
 
 def _off_surfaces(loop: CuttingPlaneLoop, z: np.ndarray) -> np.ndarray:
-    """``z`` itself when it is off the switching surfaces, else the nearest admissible points (module
-    docstring)."""
+    """``z`` itself when it is farther than the rows' ``1e-9`` from the switching surfaces, else ``z`` (unless a
+    switching atom is exactly 0 there) and the points moved off them (module docstring)."""
     if loop.rows.off_switching(z[None, :])[0]:
         return z[None, :]
     n = len(loop.system.states)
     free = [j for j in range(n) if abs(z[j]) < 1]
     for steps in _STEPS:
-        moved = []
+        moved = [z]
         for j, sign, h in itertools.product(free, (-1.0, 1.0), steps):
             p = z.copy()
             p[j] = np.clip(p[j] + sign * h, -1.0, 1.0)
             moved.append(p)
         moved = np.array(moved).reshape(-1, len(z))
-        moved = moved[loop.rows.off_switching(moved)]
+        moved = moved[loop.rows.off_switching(moved, near=0.0)]
         if len(moved):
             return moved
     return np.zeros((0, len(z)))

@@ -100,11 +100,12 @@ class _Rows:
     def value(self, points: np.ndarray, intervals: bool = False):
         return self._columns(list(self.system.basis), points, intervals)
 
-    def off_switching(self, points: np.ndarray) -> np.ndarray:
+    def off_switching(self, points: np.ndarray, near: float = _NEAR) -> np.ndarray:
+        """Where every switching atom is farther than ``near`` from 0 (a guided cut: ``near = 0``)."""
         ev = Evaluation(numpy_namespace, list(points.T))
         keep = np.ones(len(points), dtype=bool)
         for a in self.switching:
-            keep &= np.abs(np.broadcast_to(np.asarray(ev.atom(a), dtype=float), (len(points),))) > _NEAR
+            keep &= np.abs(np.broadcast_to(np.asarray(ev.atom(a), dtype=float), (len(points),))) > near
         return keep
 
 
@@ -238,10 +239,11 @@ class CuttingPlaneLoop:
 
     def add(self, flow_points: np.ndarray, positivity_points: np.ndarray) -> tuple[int, int]:
         """Rows at given points (the guided rounds' cuts, docs/theory.md §10.5): ``Vdot`` rows at the flow points
-        ``(x, d)`` off the switching surfaces with finite rows, positivity rows at the states ``y``; the numbers
-        of rows added."""
+        ``(x, d)`` where no switching atom is 0 (a cut may lie within ``1e-9`` of a surface: it stands for the
+        one-sided limit there) and the rows are finite, positivity rows at the states ``y``; the numbers of rows
+        added."""
         fz = np.asarray(flow_points, dtype=float).reshape(-1, self.z.shape[1])
-        fz = fz[self.rows.off_switching(fz)]
+        fz = fz[self.rows.off_switching(fz, near=0.0)]
         new = self.rows.flow(fz)
         ok = np.all(np.isfinite(new), axis=1)
         self.D, self.z = np.concatenate([self.D, new[ok]]), np.concatenate([self.z, fz[ok]])
