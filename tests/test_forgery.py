@@ -284,9 +284,20 @@ def test_a_forged_synthesised_V_is_rejected_naming_its_term(synthesised, tmp_pat
     assert not result.confirmed and says in result.message and "lyapunov" in result.message, result.message
 
 
+def test_h2_and_h3_of_a_synthesised_V_are_proved_with_the_floor_its_positivity_claim_proves(synthesised):
+    """``d_r V1 = V^(lam-1) d_r V`` has no finite enclosure where a box's enclosure of ``V`` reaches 0; clipped at
+    the proved floor (§6.7) it has, as H1's ``c`` has."""
+    by_constant = {c["objective"]["constant"]: c for c in synthesised["claims"]}
+    floor = by_constant["V"]["bound"]
+    assert floor > 0 and by_constant["V"]["objective"].get("floor", 0.0) == 0.0
+    assert by_constant["H2"]["objective"]["floor"] == by_constant["v1"]["objective"]["floor"] == floor
+
+
 def test_a_synthesised_V_must_be_proved_positive_in_the_certificate(synthesised, tmp_path):
     data = _copy(synthesised)
-    data["claims"] = [c for c in data["claims"] if c["objective"]["constant"] in ("H2", "v1")]  # no floor used
+    data["claims"] = [c for c in data["claims"] if c["objective"]["constant"] in ("H2", "v1")]
+    for claim in data["claims"]:
+        claim["objective"]["floor"] = 0.0  # without the claim V > 0, no floor either
     result = _rechecked(data, tmp_path)
     assert not result.confirmed and "not proved positive" in result.message
 

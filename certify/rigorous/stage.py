@@ -149,7 +149,7 @@ def _h1(h1, prover: Prover, problem: Problem):
 def _h2(h2, prover: Prover, problem: Problem):
     if h2.status is not Status.SAMPLED:
         return h2
-    obj = ConstantObjective(Constant.H2, problem.controller)
+    obj = ConstantObjective(Constant.H2, problem.controller, floor=problem.v_floor)
     m, rec = prover(obj, "d_r V1 u0 <= 0 on the sphere", rule_claim(obj.specification, stop=True), h2.argmax)
     status = status_of(rule_holds(obj.specification, m.lower), m.outcome)
     counterexample = h2.counterexample
@@ -161,7 +161,7 @@ def _h2(h2, prover: Prover, problem: Problem):
 def _h3(h3, prover: Prover, problem: Problem):
     if h3.status is not Status.SAMPLED:
         return h3
-    obj = ConstantObjective(Constant.V1, problem.controller)
+    obj = ConstantObjective(Constant.V1, problem.controller, floor=problem.v_floor)
     m, rec = prover(obj, "|d_r V1| <= v1 on the sphere, v1 = max |d_r V1|", None, h3.argmax)
     status, v1_cert = status_of(rule_holds(obj.specification, m.lower), m.outcome), -m.lower
     return replace(h3, status=status, **certified_or_sampled(h3, "v1", v1_cert, status), proofs=(rec,))
