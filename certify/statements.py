@@ -101,7 +101,8 @@ def _h1_verdict(c: CheckResult) -> tuple[Verdict, str]:
 
 
 def _family_verdict(c: CheckResult) -> tuple[Verdict, str]:
-    """Refuted only by an exactly checked Farkas certificate; confirmed only when H1-H3 are certified."""
+    """Refuted only by an exactly checked Farkas certificate; confirmed only when the hypotheses Theorem 1 uses at
+    this ``kP`` are certified (H1 and H3; H2 too when ``kP > 1``, docs/theory.md §2)."""
     h, syn = c.hypotheses, c.synthesis
     if not carries_v(syn):
         verdict = Verdict.REFUTED if h.H1.status is Status.REFUTED else Verdict.UNCERTIFIED
@@ -114,16 +115,17 @@ def _family_verdict(c: CheckResult) -> tuple[Verdict, str]:
     what = "the synthesised V" if found else "the candidate V (synthesis not converged)"
     if h.H1.status is Status.REFUTED:
         return Verdict.REFUTED, f"{what} fails H1 at z = {point(h.H1.counterexample.point, 5)}"
-    proved = all(g.status is Status.CERTIFIED for g in (h.H1, h.H2, h.H3))
+    proved = all(g.status is Status.CERTIFIED for g in h.needed(c.input.kP))
     rate = (
         f"V found with decay rate {number(syn['rate'], 3)} (Vdot <= -rate V on samples)"
         if found
         else f"candidate V (synthesis not converged) with decay rate {number(syn['rate'], 3)} at the LP's points, "
         f"{syn['violations']} violations of Vdot <= -(rate/2) V or of the floor eps/2 in its last fresh batch"
     )
-    return (Verdict.CONFIRMED if proved else Verdict.UNCERTIFIED), (
-        f"{rate}; H1 {h.H1.status.value} (c = {number(h.H1.c, 4)})"
-    )
+    text = f"{rate}; H1 {h.H1.status.value} (c = {number(h.H1.c, 4)})"
+    if h.H2.status is not Status.CERTIFIED and c.input.kP <= 1:
+        text += f"; H2 {h.H2.status.value}, not needed at kP = 1 (Theorem 1 uses it through kP - 1 only)"
+    return (Verdict.CONFIRMED if proved else Verdict.UNCERTIFIED), text
 
 
 def _runs(paper_runs: list) -> list[Statement]:

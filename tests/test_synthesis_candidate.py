@@ -67,6 +67,22 @@ def test_a_candidate_goes_through_the_sampled_stage_labelled_as_a_candidate(cand
     assert text.startswith("candidate V (synthesis not converged)") and "V found" not in text
 
 
+@pytest.mark.parametrize("kP, confirmed", [(1.0, True), (2.0, False)])
+def test_the_family_verdict_asks_h2_only_where_theorem_1_uses_it(candidate, kP, confirmed):
+    """Theorem 1 uses H2 only through ``(kP - 1) d_r V1 u0`` (docs/theory.md §2): with H1 and H3 certified and H2
+    refuted, the family's verdict is confirmed at ``kP = 1`` (saying H2 is not needed) and not at ``kP = 2``."""
+    order, name, gains = R3
+    res = check_tuning(
+        order, name, gains, options=CheckOptions(samples=2_000), lyapunov="synthesised", synthesis=candidate
+    )
+    h = res.hypotheses
+    certified = replace(h, H1=replace(h.H1, status=Status.CERTIFIED), H3=replace(h.H3, status=Status.CERTIFIED))
+    res = replace(res, hypotheses=replace(certified, H2=replace(h.H2, status=Status.REFUTED)))
+    verdict, text = _family_verdict(replace(res, input=replace(res.input, kP=kP)))
+    assert (verdict.value == "confirmed") is confirmed
+    assert ("H2 refuted, not needed at kP = 1" in text) is confirmed
+
+
 def test_a_refuted_family_still_gives_no_V_but_its_farkas_certificate():
     syn = S.synthesise(
         make_controller("hong", 3, (1.0, 2.0, 1.0)), replace(ONE_ROUND, samples=4_000, positivity_samples=1_000)
