@@ -52,11 +52,17 @@ def test_rounds_that_run_out_at_a_positive_margin_leave_the_last_V_as_a_candidat
     assert record["status"] == "not_converged" and record["theta"] == list(syn.lyapunov.theta)
 
 
-def test_a_candidate_goes_through_the_sampled_stage_labelled_as_a_candidate(candidate):
+@pytest.fixture(scope="module")
+def sampled(candidate):
+    """The candidate through the sampled stage (2 000 samples)."""
     order, name, gains = R3
-    res = check_tuning(
+    return check_tuning(
         order, name, gains, options=CheckOptions(samples=2_000), lyapunov="synthesised", synthesis=candidate
     )
+
+
+def test_a_candidate_goes_through_the_sampled_stage_labelled_as_a_candidate(candidate, sampled):
+    res = sampled
     h1 = res.hypotheses.H1
     assert h1.status is Status.SAMPLED and h1.c > 0 and res.synthesis["status"] == "not_converged"
     assert isinstance(lyapunov_controller(res), Synthesised)  # the V is there to prove
@@ -68,14 +74,10 @@ def test_a_candidate_goes_through_the_sampled_stage_labelled_as_a_candidate(cand
 
 
 @pytest.mark.parametrize("kP, confirmed", [(1.0, True), (2.0, False)])
-def test_the_family_verdict_asks_h2_only_where_theorem_1_uses_it(candidate, kP, confirmed):
+def test_the_family_verdict_asks_h2_only_where_theorem_1_uses_it(sampled, kP, confirmed):
     """Theorem 1 uses H2 only through ``(kP - 1) d_r V1 u0`` (docs/theory.md §2): with H1 and H3 certified and H2
     refuted, the family's verdict is confirmed at ``kP = 1`` (saying H2 is not needed) and not at ``kP = 2``."""
-    order, name, gains = R3
-    res = check_tuning(
-        order, name, gains, options=CheckOptions(samples=2_000), lyapunov="synthesised", synthesis=candidate
-    )
-    h = res.hypotheses
+    res, h = sampled, sampled.hypotheses
     certified = replace(h, H1=replace(h.H1, status=Status.CERTIFIED), H3=replace(h.H3, status=Status.CERTIFIED))
     res = replace(res, hypotheses=replace(certified, H2=replace(h.H2, status=Status.REFUTED)))
     verdict, text = _family_verdict(replace(res, input=replace(res.input, kP=kP)))
