@@ -25,18 +25,21 @@ perturbation value and every Filippov selection at x1 = 0 (docs/theory.md §10.2
   delta = -1 (exit 2). The perturbed loop is not certified by these bases: an honest limit, not a claim
   about the loop. Every V of degree 6 (or 8) that decreases at the synthesis's points has max V / min V > 1e4
   on the sphere, which the interval enclosures do not resolve in millions of boxes (docs/theory.md §10.6).
-- `PARTIAL` (|delta| <= 0.925, the same gains), degree 6, 33 functions: V found and certified, c >= 0.0037877
-  (best point 0.0039920; the proof stops at its 5 M boxes short of the 1% gap; with `--certificate`, each leaf
-  bounded alone, c >= 0.0016680, and `certify recheck` confirms it). The largest bound of a bisection
-  at these gains with the default seed (docs/theory.md §10.6): degree 5 is certified up to 0.475 and refuted at
-  0.5, degree 6 up to 0.925 and refuted at 0.9375 (with `--seed 1`, degree 6 is certified at 0.95 too, and
-  refuted at 0.975 and at 1). A weaker claim than the source's: the gains are designed for |delta| <= L = 1
-  (they scale with L), and this proves the loop for 92.5% of that perturbation, not for all of it.
+  With `--guided-rounds 4` (the prover's points fed back as rows of the synthesis, docs/theory.md §10.5) the
+  V's of seeds 0 and 1 at |delta| <= 1 are still refuted or not proved (docs/theory.md §10.6).
+- `PARTIAL` (|delta| <= 0.95, the same gains), degree 6, 33 functions, carrying its synthesis seed 1: V found
+  and certified, min V >= 0.00089064 and c >= 0.013876 (best point 0.014016, within the 1% gap, 2 869 260 boxes;
+  333 s of CPU); at the default seed's 0.925 (the earlier PARTIAL) its certificate was re-checked (docs/theory.md
+  §10.6). The largest bound of a bisection at these gains (docs/theory.md §10.6):
+  with the default seed degree 5 is certified up to 0.475 and refuted at 0.5, degree 6 up to 0.925 and refuted
+  at 0.9375 and 0.95; with seed 1 degree 6 is certified at 0.95 and refuted at 0.975 and at 1. A weaker claim
+  than the source's: the gains are designed for |delta| <= L = 1 (they scale with L), and this proves the loop
+  for 95% of that perturbation, not for all of it.
 
 Run: certify system examples/discontinuous_integral.py --fresh 50000      (the perturbed loop)
      certify system examples/discontinuous_integral.py --system NOMINAL   (delta = 0)
      certify system examples/discontinuous_integral.py --system DEGREE_5  (no V of degree 5: Farkas)
-     certify system examples/discontinuous_integral.py --system PARTIAL   (|delta| <= 0.925: certified)
+     certify system examples/discontinuous_integral.py --system PARTIAL   (|delta| <= 0.95: certified)
 """
 
 from fractions import Fraction
@@ -58,7 +61,7 @@ def rhs(x, d, xp):
 
 
 LOOP = dict(source=SOURCE, states=WEIGHTS, degree=-1, rhs=rhs)  # what the systems share
-PARTIAL_BOUND = Fraction(37, 40)  # 0.925: the largest |delta| bound certified at these gains (module docstring)
+PARTIAL_BOUND = Fraction(19, 20)  # 0.95: the largest |delta| bound certified at these gains (module docstring)
 
 SYSTEM = define_system(
     name="discontinuous integral control, k = (2.7, 5.345, 1.1), |delta| <= 1, V synthesised",
@@ -84,9 +87,10 @@ DEGREE_5 = define_system(
 )
 
 PARTIAL = define_system(
-    name="discontinuous integral control, k = (2.7, 5.345, 1.1), |delta| <= 0.925 (of the design's 1), V synthesised",
+    name="discontinuous integral control, k = (2.7, 5.345, 1.1), |delta| <= 0.95 (of the design's 1), V synthesised",
     perturbations={"delta": (-PARTIAL_BOUND, PARTIAL_BOUND)},
     basis=BASIS_6,
     lyapunov_degree=6,
+    synthesis={"seed": 1},  # the seed whose V is certified at 0.95 (the default seed's is refuted there)
     **LOOP,
 )
