@@ -26,7 +26,8 @@ perturbation value and every Filippov selection at x1 = 0 (docs/theory.md §10.2
   about the loop. Every V of degree 6 (or 8) that decreases at the synthesis's points has max V / min V > 1e4
   on the sphere, which the interval enclosures do not resolve in millions of boxes (docs/theory.md §10.6).
   With `--guided-rounds 4` (the prover's points fed back as rows of the synthesis, docs/theory.md §10.5) the
-  V's of seeds 0 and 1 at |delta| <= 1 are still refuted or not proved (docs/theory.md §10.6).
+  last V's of seeds 0 and 1 at |delta| <= 1 are no longer refuted, but not proved: with `--seed 1`, sampled
+  c = 0.011336 and a certified bound of -4.4560 after 5 019 220 boxes (1448 s of CPU; docs/theory.md §10.6).
 - `PARTIAL` (|delta| <= 0.95, the same gains), degree 6, 33 functions, carrying its synthesis seed 1: V found
   and certified, min V >= 0.00089064 and c >= 0.013876 (best point 0.014016, within the 1% gap, 2 869 260 boxes;
   333 s of CPU); at the default seed's 0.925 (the earlier PARTIAL) its certificate was re-checked (docs/theory.md
