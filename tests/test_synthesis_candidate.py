@@ -144,3 +144,23 @@ def test_the_rounds_given_on_the_command_line_reach_the_synthesis_and_absent_lea
     assert (given.rounds, given.guided_rounds) == (7, 0)
     default = cli._synthesis_options(build_parser().parse_args(argv), "synthesised")
     assert (default.rounds, default.guided_rounds) == (S.SynthesisOptions().rounds, S.SynthesisOptions().guided_rounds)
+
+
+def test_h2_and_h3_wait_for_the_proof_of_v_positive_and_the_reason_says_so():
+    """``V1 = V^lam / lam`` means what it says only where ``V > 0``: when the budget ends before ``V > 0`` is proved
+    (200 boxes), H2 and H3 stay sampled with no proof, and H1's reason names why."""
+    order, name, gains = R3
+    rigor = RigorOptions(max_boxes=200, seconds=CEILING, progress=False)
+    res = certify_tuning(
+        order,
+        name,
+        gains,
+        options=CheckOptions(samples=2_000),
+        rigor=rigor,
+        lyapunov="synthesised",
+        synthesis=ONE_ROUND,
+    )
+    h = res.hypotheses
+    assert h.H1.status is Status.UNCERTIFIED and [p.constant for p in h.H1.proofs] == ["V"]
+    assert "H2 and H3 are not attempted" in h.H1.reason
+    assert (h.H2.status, h.H2.proofs, h.H3.status, h.H3.proofs) == (Status.SAMPLED, (), Status.SAMPLED, ())

@@ -113,6 +113,11 @@ class RigorOptions:
         )
 
 
+# H2 and H3 of a synthesised V are about V1 = V^lam / lam, which means what it says only where V > 0 (and whose
+# d_r V1 = V^(lam-1) d_r V has no finite enclosure where a box's V reaches 0): without V > 0 they are not proved.
+_WITHOUT_V = "; H2 and H3 are not attempted without it (V1 = V^lam / lam needs V > 0)"
+
+
 def _h1(h1, prover: Prover, problem: Problem):
     ctrl = problem.controller
     proofs, floor = [], 0.0
@@ -123,10 +128,10 @@ def _h1(h1, prover: Prover, problem: Problem):
         proofs.append(rec)
         if m.outcome is Outcome.REFUTED:
             ce = counterexample_at(problem, prover.point_of(obj, m), Constant.POSITIVITY, "V > 0")
-            reason = "V > 0 is refuted at a point"
+            reason = f"V > 0 is refuted at a point{_WITHOUT_V}"
             return replace(h1, status=Status.REFUTED, c=None, counterexample=ce, proofs=tuple(proofs), reason=reason)
         if not rule_holds(obj.specification, m.lower):
-            reason = "the budget ended before V > 0 was proved"
+            reason = f"the budget ended before V > 0 was proved{_WITHOUT_V}"
             return replace(h1, status=Status.UNCERTIFIED, proofs=tuple(proofs), reason=reason)
         floor = float(m.lower)
     obj = ConstantObjective(Constant.C, ctrl, floor=floor)
@@ -311,6 +316,12 @@ def v_floor(h1) -> float:
     return float(proof.bound) if proof is not None and proof.bound is not None and proof.bound > 0 else 0.0
 
 
+def _positivity_failed(h1) -> bool:
+    """Whether H1's proof of ``V > 0`` for a synthesised ``V`` ran and did not prove it (refuted, or its budget
+    ended): H2 and H3 are then not attempted (:data:`_WITHOUT_V`)."""
+    return any(p.statement == V_POSITIVE for p in h1.proofs) and v_floor(h1) == 0.0
+
+
 def h1_c(h1) -> float:
     """H1's certified ``c`` (0 without one): the cap of ``V1dot`` in the later objectives
     (:mod:`certify.rigorous.objectives`)."""
@@ -334,7 +345,8 @@ def _certify(result: CheckResult, prover: Prover, problem: Problem, fixed_A: flo
     if hyp.H1.status is Status.SAMPLED:
         hyp = replace(hyp, H1=_h1(hyp.H1, prover, problem))
     problem = replace(problem, v_floor=v_floor(hyp.H1), h1_c=h1_c(hyp.H1))
-    hyp = replace(hyp, H2=_h2(hyp.H2, prover, problem), H3=_h3(hyp.H3, prover, problem))
+    if not _positivity_failed(hyp.H1):
+        hyp = replace(hyp, H2=_h2(hyp.H2, prover, problem), H3=_h3(hyp.H3, prover, problem))
     out = replace(result, hypotheses=hyp)
     t1 = result.theorem1
     needed = hyp.needed(problem.gains.kP)  # H2 only for kP > 1 (docs/theory.md §2)
