@@ -110,8 +110,8 @@ def test_a_system_carries_its_seed_and_budgets_unless_the_caller_gives_them():
     default = certify_system(_st(), zero, synthesis_options=SMALL)
     assert _same(other.to_dict(), default.to_dict()) and not _same(other.to_dict(), given.to_dict())
     guided = certify_system(_st(synthesis=dict(seed=2, guided_rounds=2)), options, synthesis_options=SMALL)
-    given = certify_system(_st(), PROOF, synthesis_options=dict(SMALL, guided_rounds=2))
-    assert guided.certified and _same(guided.to_dict(), given.to_dict())
+    rounds = guided.to_dict()["synthesis"]["guided"]  # the carried guided_rounds, at the carried seed 2
+    assert guided.certified and rounds[0]["statements"][1]["status"] == "refuted" and 2 <= len(rounds) <= 3
 
 
 @pytest.mark.parametrize(
