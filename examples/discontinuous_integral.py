@@ -30,8 +30,8 @@ perturbation value and every Filippov selection at x1 = 0 (docs/theory.md §10.2
   c = 0.011336 and a certified bound of -4.4560 after 5 019 220 boxes (1448 s of CPU; docs/theory.md §10.6).
 - `PARTIAL` (|delta| <= 0.95, the same gains), degree 6, 33 functions, carrying its synthesis seed 1: V found
   and certified, min V >= 0.00089064 and c >= 0.013876 (best point 0.014016, within the 1% gap, 2 869 260 boxes;
-  333 s of CPU); at the default seed's 0.925 (the earlier PARTIAL) its certificate was re-checked (docs/theory.md
-  §10.6). The largest bound of a bisection at these gains (docs/theory.md §10.6):
+  333 s of CPU); with `--certificate` the same c, and `certify recheck` confirms it (1 397 274 boxes). The
+  largest bound of a bisection at these gains (docs/theory.md §10.6):
   with the default seed degree 5 is certified up to 0.475 and refuted at 0.5, degree 6 up to 0.925 and refuted
   at 0.9375 and 0.95; with seed 1 degree 6 is certified at 0.95 and refuted at 0.975 and at 1. A weaker claim
   than the source's: the gains are designed for |delta| <= L = 1 (they scale with L), and this proves the loop
