@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .cli_arguments import COUNT, OPEN_UNIT, POSITIVE, SAMPLES, SEED
+from .cli_arguments import COUNT, NONNEGATIVE_COUNT, OPEN_UNIT, POSITIVE, SAMPLES, SEED
 from .cli_options import number_option, subcommand
 
 __all__ = ["add_system", "run_system", "system_summary"]
@@ -45,7 +45,7 @@ def add_system(sub, common) -> None:
     number_option(syn, "--rounds", COUNT, None, text=text, metavar="N", shown=carried.format("rounds", 20))
     text = "re-syntheses with the prover's points as LP rows, while a statement is refuted or not proved"
     shown = carried.format("guided_rounds", 0)
-    number_option(syn, "--guided-rounds", SEED, None, text=text, metavar="N", shown=shown)
+    number_option(syn, "--guided-rounds", NONNEGATIVE_COUNT, None, text=text, metavar="N", shown=shown)
 
 
 def _number(x) -> str:
