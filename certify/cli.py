@@ -198,7 +198,7 @@ def _synthesis_options(args, lyapunov: str | None = None, progress: bool | None 
 
     if progress is None:
         progress = args.verbose or (not args.quiet and sys.stderr.isatty())
-    given = dict(rounds=args.synthesis_rounds, guided_rounds=args.guided_rounds)
+    given = dict(rounds=args.synthesis_rounds, guided_rounds=args.guided_rounds, regularise=args.regularise)
     given = {name: value for name, value in given.items() if value is not None}
     return SynthesisOptions(
         fresh=args.synthesis_fresh, bound=args.synthesis_bound, seed=args.seed, progress=progress, **given

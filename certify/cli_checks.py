@@ -45,9 +45,13 @@ def _check_simulate(args) -> None:
 
 
 def _check_synthesis_rounds(args, synthesises: bool) -> None:
-    """``--synthesis-rounds`` and ``--guided-rounds`` steer a synthesis; the guided rounds feed on the rigorous
-    stage's findings."""
-    named = {"--synthesis-rounds": args.synthesis_rounds, "--guided-rounds": args.guided_rounds}
+    """``--synthesis-rounds``, ``--guided-rounds`` and ``--regularise`` steer a synthesis; the guided rounds feed
+    on the rigorous stage's findings."""
+    named = {
+        "--synthesis-rounds": args.synthesis_rounds,
+        "--guided-rounds": args.guided_rounds,
+        "--regularise": args.regularise,
+    }
     given = [option for option, value in named.items() if value is not None]
     if given and not synthesises:
         what = (

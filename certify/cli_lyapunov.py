@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from certify.synthesis.options import SynthesisOptions
+from certify.synthesis.options import REGULARISE, SynthesisOptions
 from controllers.synthesised import FAMILIES
 
 from .cli_arguments import COUNT, NONNEGATIVE_COUNT, POSITIVE
@@ -70,3 +70,11 @@ def add_synthesis_budget(g) -> None:
         metavar="N",
     )
     number_option(g, "--synthesis-bound", POSITIVE, default=1e3, text="bound on |theta_k|")
+    g.add_argument(
+        "--regularise",
+        choices=REGULARISE,
+        default=None,
+        help="the V kept at 0.75 of the best decay rate: least |theta|_1 (sparse) or the widest least value per "
+        "unit of 1 + |theta|_1 (margin, a better-conditioned V; docs/theory.md §1.3); "
+        f"default {SynthesisOptions.regularise}",
+    )

@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from certify.synthesis.options import REGULARISE
+
 from .cli_arguments import COUNT, NONNEGATIVE_COUNT, OPEN_UNIT, POSITIVE, SAMPLES, SEED
 from .cli_options import number_option, subcommand
 
@@ -46,6 +48,13 @@ def add_system(sub, common) -> None:
     text = "re-syntheses with the prover's points as LP rows, while a statement is refuted or not proved"
     shown = carried.format("guided_rounds", 0)
     number_option(syn, "--guided-rounds", NONNEGATIVE_COUNT, None, text=text, metavar="N", shown=shown)
+    syn.add_argument(
+        "--regularise",
+        choices=REGULARISE,
+        default=None,
+        help="the V kept at 0.75 of the best decay rate: least |theta|_1 (sparse) or the widest least value per "
+        f"unit of |theta|_1 (margin; docs/theory.md §10.5); {carried.format('regularise', 'sparse')}",
+    )
 
 
 def _number(x) -> str:
@@ -127,7 +136,7 @@ def run_system(args: argparse.Namespace) -> int:
         seed=args.seed,
         rigorous=not args.no_rigorous,
     )
-    given = dict(fresh=args.fresh, rounds=args.rounds, guided_rounds=args.guided_rounds)
+    given = dict(fresh=args.fresh, rounds=args.rounds, guided_rounds=args.guided_rounds, regularise=args.regularise)
     settings = {k: v for k, v in given.items() if v is not None}
     result = certify_system(system, options, claim_c=args.claim_c, synthesis_options=settings)
     print(system_summary(result))

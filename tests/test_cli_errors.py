@@ -129,6 +129,7 @@ def test_check_workers_without_local_boxes_to_evaluate_is_refused_naming_it(args
         ),
         ([*CHECK, "--lyapunov", "synthesised", "--no-rigorous", "--guided-rounds", "2"], "`--guided-rounds`"),
         (["tune", "--order", "2", "--families", "hong", "--synthesis-rounds", "2"], "`--synthesis-rounds`"),
+        ([*CHECK, "--regularise", "margin"], "`--regularise`"),
     ],
 )
 def test_synthesis_rounds_without_a_synthesis_to_steer_are_refused_naming_the_option(args, name, capfd, tmp_path):

@@ -27,13 +27,22 @@ from certify.simulation.integrators import simulate, sphere_initial_conditions
 from certify.simulation.loops import ClosedLoop
 from certify.synthesis import cutting_planes as S
 from certify.synthesis.farkas import check_infeasibility
-from certify.synthesis.lp import decay_rate, flow_constraints, positivity_constraints, solve_margin_lp, solve_rate_lp
+from certify.synthesis.lp import (
+    decay_rate,
+    flow_constraints,
+    positivity_constraints,
+    smallest_theta,
+    solve_margin_lp,
+    solve_rate_lp,
+    widest_margin_theta,
+)
 from controllers import Weights, components, make_controller
 from controllers.arith.floats import mpmath_namespace
 from controllers.arith.interval import Interval, interval_namespace
 from controllers.host import HostGains
 from controllers.plants import PAPER_PLANT
-from controllers.synthesised import LevelTerm, Synthesised, default_basis
+from controllers.synthesised import LevelTerm, Synthesised, default_basis, family
+from controllers.validation import InvalidParameterError
 
 FAST = S.SynthesisOptions(samples=4_000, positivity_samples=1_000, batch=20_000, fresh=40_000, cuts=200)
 seeds = st.integers(min_value=0, max_value=2**32 - 1)
@@ -182,6 +191,40 @@ def test_rate_lp_raises_the_decay_rate_of_the_margin_solution_to_what_the_V_has_
     vdot = t.V1dot / np.abs(t.V0) ** (base.exponents.lam - 1)
     assert rate == pytest.approx(np.min(-vdot / t.V0), rel=1e-9)
     assert np.all(positivity[0] @ theta + positivity[1] >= FAST.eps * (1 - 1e-9))
+
+
+@pytest.mark.parametrize("fam", ["energies", "free"])
+def test_margin_regulariser_keeps_the_rate_and_widens_the_least_value_per_coefficient_size(fam):
+    """The "margin" LP's ``theta`` keeps ``Vdot <= -rate V`` and the floor at the points, and its least positivity
+    value per unit of ``1 + |theta|_1`` is at least that of the "sparse" LP's ``theta`` (which its LP admits,
+    scaled by ``1 / (1 + |theta|_1)``), so at least as large as any ``theta`` of the same rate."""
+    base = make_controller("hong", 3, (1.0, 2.0, 8.0))
+    opts, rng = S.SynthesisOptions(family=fam), np.random.default_rng(7)
+    basis = family(fam).basis(base)
+    z = S.sample_sphere(base, 2_000, rng).z
+    y = z if fam == "free" else subsphere_points(base.weights.p[:2], 1_000, rng)
+    rows, positivity = flow_constraints(base, basis, z), positivity_constraints(base, basis, y)
+    theta0, eta, _, _, _ = solve_margin_lp(rows[0], rows[1], positivity, opts)
+    assert eta > 0
+    _, best, _ = solve_rate_lp(rows, positivity, opts, theta0)
+    rate = opts.keep * best
+    D, d0, P, p0 = rows
+
+    def ratio(theta):
+        return np.min(positivity[0] @ theta + positivity[1]) / (1 + np.abs(theta).sum())
+
+    sparse, margin = smallest_theta(rows, positivity, opts, rate), widest_margin_theta(rows, positivity, opts, rate)
+    scale = 1 + np.abs(margin).sum()
+    assert np.all(D @ margin + d0 + rate * (P @ margin + p0) <= 1e-6 * scale)
+    assert np.all(positivity[0] @ margin + positivity[1] >= opts.eps - 1e-6 * scale)
+    assert ratio(margin) >= ratio(sparse) * (1 - 1e-6) - 1e-9
+    assert ratio(margin) > 1.2 * ratio(sparse)  # here they differ: 0.62 against 0.48, 0.048 against 0.00028
+    assert decay_rate(rows, margin) == pytest.approx(rate, rel=1e-3) or decay_rate(rows, margin) > rate
+
+
+def test_unknown_regulariser_is_refused_with_the_choices():
+    with pytest.raises(InvalidParameterError, match="`regularise` must be one of sparse, margin"):
+        S.SynthesisOptions(regularise="smallest")
 
 
 @pytest.fixture(scope="module")

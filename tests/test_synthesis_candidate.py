@@ -137,13 +137,18 @@ def test_a_candidate_is_proved_by_the_rigorous_stage_like_a_found_V():
 )
 def test_the_rounds_given_on_the_command_line_reach_the_synthesis_and_absent_leave_its_defaults(argv):
     """``--synthesis-rounds`` bounds the cutting-plane rounds before a candidate goes on, ``--guided-rounds`` the
-    re-syntheses from the prover's findings; without them the synthesis keeps its own defaults."""
-    given = cli._synthesis_options(
-        build_parser().parse_args([*argv, "--synthesis-rounds", "7", "--guided-rounds", "0"]), "synthesised"
-    )
-    assert (given.rounds, given.guided_rounds) == (7, 0)
+    re-syntheses from the prover's findings, ``--regularise`` the last LP; without them the synthesis keeps its
+    own defaults."""
+    steer = ["--synthesis-rounds", "7", "--guided-rounds", "0", "--regularise", "margin"]
+    given = cli._synthesis_options(build_parser().parse_args([*argv, *steer]), "synthesised")
+    assert (given.rounds, given.guided_rounds, given.regularise) == (7, 0, "margin")
     default = cli._synthesis_options(build_parser().parse_args(argv), "synthesised")
-    assert (default.rounds, default.guided_rounds) == (S.SynthesisOptions().rounds, S.SynthesisOptions().guided_rounds)
+    defaults = S.SynthesisOptions()
+    assert (default.rounds, default.guided_rounds, default.regularise) == (
+        defaults.rounds,
+        defaults.guided_rounds,
+        defaults.regularise,
+    )
 
 
 def test_h2_and_h3_wait_for_the_proof_of_v_positive_and_the_reason_says_so():

@@ -123,11 +123,34 @@ def test_a_system_carries_its_seed_and_budgets_unless_the_caller_gives_them():
         (dict(fresh=10), "`synthesis.fresh` must be an integer >= 100"),
         (dict(guided_rounds=True), "`synthesis.guided_rounds` must be an integer >= 0"),
         (dict(seed=1.5), "`synthesis.seed` must be an integer >= 0"),
+        (dict(regularise="least"), "`synthesis.regularise` must be one of sparse, margin, got 'least'"),
     ],
 )
 def test_a_bad_synthesis_table_is_refused_naming_the_field(table, message):
     with pytest.raises(InvalidParameterError, match=message):
         _st(synthesis=table)
+
+
+def test_the_margin_regulariser_gives_a_V_with_a_wider_least_value_per_coefficient_size():
+    """``regularise="margin"`` keeps the decay rate and maximises ``min V / |theta|_1`` on the LP's positivity
+    points (scaled to the sparse LP's least value ``eps``); carried by the system, it is the one used."""
+    system = _st()
+    runs = {}
+    for name in ("sparse", "margin"):
+        loop = synthesis_loop(system, seed=0, samples=400, positivity_samples=200)
+        runs[name] = loop, synthesise_lyapunov(system, loop=loop, fresh=100, rounds=1, regularise=name)
+
+    def ratio(name):
+        loop, result = runs[name]
+        theta = np.asarray(result.theta)
+        return np.min(loop.Phi @ theta) / np.abs(theta).sum(), np.min(loop.Phi @ theta)
+
+    (sparse, _), (margin, least) = ratio("sparse"), ratio("margin")
+    assert runs["margin"][1].rate == pytest.approx(runs["sparse"][1].rate, rel=1e-6)
+    assert margin >= sparse * (1 - 1e-6) and least == pytest.approx(1e-3, rel=1e-6)
+    carried = certify_system(_st(synthesis=dict(regularise="margin")), PROOF, synthesis_options=dict(SMALL))
+    given = certify_system(_st(), PROOF, synthesis_options=dict(SMALL, regularise="margin"))
+    assert _same(carried.to_dict(), given.to_dict())
 
 
 def test_a_candidate_V_carries_a_seed_only():

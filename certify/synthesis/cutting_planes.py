@@ -36,9 +36,9 @@ from certify.core.refine import refine_minimum
 from certify.core.sphere import sample_sphere, subsphere_points
 from certify.synthesis.farkas import Infeasibility, check_infeasibility
 from certify.synthesis.lp import (
+    REGULARISERS,
     flow_constraints,
     positivity_constraints,
-    smallest_theta,
     solve_margin_lp,
     solve_rate_lp,
 )
@@ -265,7 +265,7 @@ def synthesise(
             theta, rate, sec = solve_rate_lp((D, d0, P, p0), pos, opts, theta)
             lp_clock = time.perf_counter()
             rate = opts.keep * rate
-            theta = smallest_theta((D, d0, P, p0), pos, opts=opts, rate=rate)
+            theta = REGULARISERS[opts.regularise]((D, d0, P, p0), pos, opts=opts, rate=rate)
             lp_seconds += sec + time.perf_counter() - lp_clock
             checked, fz, fy, sz, sy = _search_violations(base, basis, theta, rate=rate, opts=opts, rng=rng)
             bad = int((sz > 0).sum() + (sy > 0).sum())

@@ -27,6 +27,7 @@ __all__ = [
     "solve_margin_lp",
     "solve_rate_lp",
     "smallest_theta",
+    "widest_margin_theta",
 ]
 
 
@@ -136,6 +137,41 @@ def smallest_theta(rows, positivity, opts: SynthesisOptions, rate: float) -> np.
     problem = cp.Problem(cp.Minimize(cp.norm1(theta)), cons)
     _solve(problem, opts, "regularising LP")
     return np.asarray(theta.value, dtype=float)
+
+
+def widest_margin_theta(rows, positivity, opts: SynthesisOptions, rate: float) -> np.ndarray:
+    """The ``theta`` with decay rate ``rate`` whose positivity rows have the largest least value per unit of
+    ``1 + |theta|_1`` (a well-conditioned ``V``: an interval enclosure's width grows with ``|theta|_1``, the
+    margin it must keep is the least value). The ratio is made linear by a scale ``s`` of the fixed term
+    (``W_r``, the rows' ``d0``, ``p0`` and ``phi0``): maximise ``t`` with ``D theta + s d0 + rate (P theta + s p0)
+    <= 0``, ``Phi theta + s phi0 >= max(t, s eps)``, ``|theta_k| <= s bound`` and ``|theta|_1 + s <= 1``; then
+    ``theta / s`` has the ratio ``t`` (``s >= 1 / (1 + K bound) > 0`` by the bounds). Without a fixed term (a
+    user system's ``V = sum theta_k phi_k``) the ratio does not depend on the scale, which is then set as the
+    "sparse" LP's: least value ``eps``."""
+    D, d0, P, p0 = rows
+    Phi, phi0 = positivity
+    K = D.shape[1]
+    if K == 0:
+        return np.zeros(0)
+    import cvxpy as cp
+
+    theta, s, t = cp.Variable(K), cp.Variable(nonneg=True), cp.Variable()
+    value = Phi @ theta + s * phi0
+    cons = [
+        D @ theta + s * d0 + rate * (P @ theta + s * p0) <= 0,
+        value >= t,
+        value >= s * opts.eps,
+        cp.abs(theta) <= s * opts.bound,
+        cp.norm1(theta) + s <= 1,
+    ]
+    _solve(cp.Problem(cp.Maximize(t), cons), opts, "conditioning LP")
+    theta = np.asarray(theta.value, dtype=float) / float(s.value)
+    if not (np.any(d0) or np.any(p0) or np.any(phi0)):
+        theta *= opts.eps / float(np.min(Phi @ theta))
+    return theta
+
+
+REGULARISERS = {"sparse": smallest_theta, "margin": widest_margin_theta}  # SynthesisOptions.regularise
 
 
 def _solve(problem, opts, what):

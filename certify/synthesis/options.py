@@ -5,7 +5,9 @@ from dataclasses import dataclass
 from controllers.synthesised import family
 from controllers.validation import InvalidParameterError, check_positive
 
-__all__ = ["SynthesisOptions"]
+__all__ = ["REGULARISE", "SynthesisOptions"]
+
+REGULARISE = ("sparse", "margin")  # the last LP's objectives (certify.synthesis.lp.REGULARISERS)
 
 
 @dataclass(frozen=True)
@@ -25,6 +27,7 @@ class SynthesisOptions:
     eps: float = 1e-3  # F >= eps on the sphere of R^{r-1}
     eta_max: float = 1.0
     keep: float = 0.75  # the decay rate kept when theta is made small: keep * the largest rate
+    regularise: str = "sparse"  # at that rate: least |theta|_1 ("sparse") or widest margin per |theta|_1 ("margin")
     seed: int = 0
     guided_rounds: int = 3  # re-syntheses with the rigorous stage's findings as cuts (certify.synthesis.guided)
     solver: str = "SCIPY"
@@ -50,4 +53,7 @@ class SynthesisOptions:
             raise InvalidParameterError(f"`keep` must lie in (0, 1], got {self.keep!r}.")
         for name in ("bound", "eps", "eta_max"):
             check_positive(name, getattr(self, name))
+        if self.regularise not in REGULARISE:
+            choices = ", ".join(REGULARISE)
+            raise InvalidParameterError(f"`regularise` must be one of {choices}, got {self.regularise!r}.")
         family(self.family)  # a clear error for an unknown name

@@ -26,7 +26,7 @@ import numpy as np
 
 from certify.core.progress import Progress
 from certify.sampled.box_program import SolverError
-from certify.synthesis.lp import smallest_theta, solve_margin_lp, solve_rate_lp
+from certify.synthesis.lp import REGULARISERS, solve_margin_lp, solve_rate_lp
 from certify.synthesis.options import SynthesisOptions
 from controllers.arith.floats import numpy_namespace
 from controllers.arith.interval import Interval, interval_namespace
@@ -210,14 +210,15 @@ class CuttingPlaneLoop:
         self.Phi = self.rows.value(self.yp)
 
     def solve(self, opts: SynthesisOptions, keep: float):
-        """``(theta, eta, rate)``: the margin LP, then (``eta > 0``) the rate LPs and the smallest ``theta``."""
+        """``(theta, eta, rate)``: the margin LP, then (``eta > 0``) the rate LPs and the ``theta`` of
+        ``opts.regularise`` at ``keep`` times that rate."""
         n, positivity = len(self.D), (self.Phi, np.zeros(len(self.Phi)))
         theta, eta, _, _, _ = solve_margin_lp(self.D, np.zeros(n), positivity, opts)
         if eta <= 0:
             return theta, eta, None
         lp_rows = (self.D, np.zeros(n), self.rows.value(self.z[:, : len(self.system.states)]), np.zeros(n))
         theta, rate, _ = solve_rate_lp(lp_rows, positivity, opts, theta)
-        return smallest_theta(lp_rows, positivity, opts, keep * rate), eta, keep * rate
+        return REGULARISERS[opts.regularise](lp_rows, positivity, opts, keep * rate), eta, keep * rate
 
     def violations(self, theta, rate: float, *, fresh: int, eps: float):
         """Fresh points and their scores, ``> 0`` where ``Vdot + rate V / 2 > 0`` or ``V < eps / 2``."""
@@ -274,15 +275,16 @@ def synthesise_lyapunov(
     bound: float = 1e3,
     eps: float = 1e-3,
     keep: float = 0.75,
+    regularise: str = "sparse",
     progress: bool = False,
     loop: CuttingPlaneLoop | None = None,
 ) -> SynthesisResult:
     """Synthesise ``V`` from ``system.basis`` (module docstring). ``loop``: go on from that loop's rows and random
     state (a guided round, docs/theory.md §10.5) instead of drawing ``samples`` and ``positivity_samples`` with
-    ``seed``."""
+    ``seed``; ``regularise``: the last LP's objective (:data:`certify.synthesis.options.REGULARISE`)."""
     if not system.basis:
         raise InvalidParameterError("`lyapunov.basis`: the system has no basis to synthesise V from")
-    clock, opts = time.perf_counter(), SynthesisOptions(bound=bound, eps=eps)
+    clock, opts = time.perf_counter(), SynthesisOptions(bound=bound, eps=eps, regularise=regularise)
     if loop is None:
         loop = synthesis_loop(system, seed=seed, samples=samples, positivity_samples=positivity_samples)
     bar = Progress(f"synthesising V from {len(system.basis)} functions", rounds, enabled=progress, estimate=False)

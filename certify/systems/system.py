@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
 
+from certify.synthesis.options import REGULARISE
 from controllers.validation import InvalidParameterError
 
 from .expressions import Expr, as_fraction, constant
@@ -25,8 +26,8 @@ __all__ = ["Perturbation", "System", "define_system", "system_from_data", "syste
 _KEYS = {"name", "source", "states", "degree", "rhs", "perturbations", "constants", "lyapunov", "polar", "synthesis"}
 _LYAPUNOV_KEYS = {"V", "basis", "degree"}
 # What a system may carry for its synthesis (used unless the command line or the caller gives it): the lowest
-# value of each.
-SYNTHESIS_KEYS = {"seed": 0, "fresh": 100, "rounds": 1, "guided_rounds": 0}
+# value of each integer, the choices of each name.
+SYNTHESIS_KEYS = {"seed": 0, "fresh": 100, "rounds": 1, "guided_rounds": 0, "regularise": REGULARISE}
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,8 @@ class System:
     ``V``) or ``basis`` (functions to synthesise ``V = sum theta_k phi_k`` from) of degree ``lyapunov_degree``;
     ``polar``: states whose faces ``+-1`` are covered in homogeneous polar coordinates of the others
     (docs/theory.md §10.3); ``declared``: the atoms the formulas wrote a ``sign`` of; ``synthesis``: the
-    settings it carries (``seed``, ``fresh``, ``rounds``, ``guided_rounds``, docs/systems.md), as pairs. The
+    settings it carries (``seed``, ``fresh``, ``rounds``, ``guided_rounds``, ``regularise``, docs/systems.md), as
+    pairs. The
     settings are not part of the system's exact data (a certificate's): they choose how ``V`` is searched for,
     not what is proved."""
 
@@ -161,16 +163,20 @@ def _perturbations(data) -> tuple[Perturbation, ...]:
 
 
 def synthesis_settings(table) -> tuple:
-    """The ``synthesis`` table of a system (``SYNTHESIS_KEYS``), checked: integers at least each key's lowest."""
+    """The ``synthesis`` table of a system (``SYNTHESIS_KEYS``), checked: integers at least each key's lowest,
+    names among each key's choices."""
     if not isinstance(table, dict):
-        raise InvalidParameterError("`synthesis` must be a table (of seed, fresh, rounds, guided_rounds)")
+        raise InvalidParameterError(f"`synthesis` must be a table (of {', '.join(SYNTHESIS_KEYS)})")
     unknown = sorted(set(table) - set(SYNTHESIS_KEYS))
     if unknown:
         known = ", ".join(SYNTHESIS_KEYS)
         raise InvalidParameterError(f"`synthesis`: unknown fields {', '.join(unknown)} (it may have {known})")
     for key, value in table.items():
-        if isinstance(value, bool) or not isinstance(value, int) or value < SYNTHESIS_KEYS[key]:
-            low = SYNTHESIS_KEYS[key]
+        low = SYNTHESIS_KEYS[key]
+        if isinstance(low, tuple):
+            if value not in low:
+                raise InvalidParameterError(f"`synthesis.{key}` must be one of {', '.join(low)}, got {value!r}")
+        elif isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise InvalidParameterError(f"`synthesis.{key}` must be an integer >= {low}, got {value!r}")
     return tuple(sorted(table.items()))
 
@@ -281,7 +287,8 @@ def define_system(
     perturbations ``d`` (tuples of the namespace's values); ``lyapunov(x, xp)`` a candidate ``V``, or
     ``basis(x, xp)`` a sequence of functions to synthesise ``V`` from; ``states`` maps each state's name to its
     weight, ``perturbations`` each perturbation's name to its bounds ``(lo, hi)``, ``synthesis`` the settings the
-    system carries for its synthesis (``seed``, ``fresh``, ``rounds``, ``guided_rounds``; with a ``basis``)."""
+    system carries for its synthesis (``seed``, ``fresh``, ``rounds``, ``guided_rounds``, ``regularise``; with a
+    ``basis``)."""
     data = dict(
         name=name,
         source=source,
