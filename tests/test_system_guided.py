@@ -131,9 +131,10 @@ def test_a_bad_synthesis_table_is_refused_naming_the_field(table, message):
         _st(synthesis=table)
 
 
-def test_the_margin_regulariser_gives_a_V_with_a_wider_least_value_per_coefficient_size():
+def test_the_margin_regulariser_keeps_the_rate_and_for_a_system_the_sparse_least_value_per_coefficient_size():
     """``regularise="margin"`` keeps the decay rate and maximises ``min V / |theta|_1`` on the LP's positivity
-    points (scaled to the sparse LP's least value ``eps``); carried by the system, it is the one used."""
+    points (scaled to the sparse LP's least value ``eps``), which for a system's ``V`` is what the sparse LP
+    maximises too; carried by the system, it is the one used."""
     system = _st()
     runs = {}
     for name in ("sparse", "margin"):
@@ -148,6 +149,9 @@ def test_the_margin_regulariser_gives_a_V_with_a_wider_least_value_per_coefficie
     (sparse, _), (margin, least) = ratio("sparse"), ratio("margin")
     assert runs["margin"][1].rate == pytest.approx(runs["sparse"][1].rate, rel=1e-6)
     assert margin >= sparse * (1 - 1e-6) and least == pytest.approx(1e-3, rel=1e-6)
+    # With no fixed term the ratio is the sparse LP's objective (eps / |theta|_1): the two V's have the same
+    # ratio up to the scale's own term (|theta_k| <= s bound, at most 1 / bound of |theta|_1; docs/theory.md §10.6).
+    assert margin <= sparse * (1 + 1e-3)
     carried = certify_system(_st(synthesis=dict(regularise="margin")), PROOF, synthesis_options=dict(SMALL))
     given = certify_system(_st(), PROOF, synthesis_options=dict(SMALL, regularise="margin"))
     assert _same(carried.to_dict(), given.to_dict())
