@@ -28,9 +28,12 @@ perturbation value and every Filippov selection at x1 = 0 (docs/theory.md §10.2
   With `--guided-rounds 4` (the prover's points fed back as rows of the synthesis, docs/theory.md §10.5) the
   last V's of seeds 0 and 1 at |delta| <= 1 are no longer refuted, but not proved: with `--seed 1`, sampled
   c = 0.011336 and a certified bound of -4.4560 after 5 019 220 boxes (1448 s of CPU; docs/theory.md §10.6).
+  `--regularise margin` gives the same V's (for a V with no fixed term its objective is the sparse LP's, to
+  0.1%): at seed 0 the same refutation at x = (0.00064506, 0.042218, 1), delta = 0.96875 (docs/theory.md §10.6).
 - `PARTIAL` (|delta| <= 0.95, the same gains), degree 6, 33 functions, carrying its synthesis seed 1: V found
   and certified, min V >= 0.00089064 and c >= 0.013876 (best point 0.014016, within the 1% gap, 2 869 260 boxes;
-  333 s of CPU); with `--certificate` the same c, and `certify recheck` confirms it (1 397 274 boxes). The
+  333 s of CPU); with `--certificate` the same c, and `certify recheck` confirms it (1 397 274 boxes); with
+  `--regularise margin` the same c >= 0.013876 (2 869 324 boxes, 565 s of CPU). The
   largest bound of a bisection at these gains (docs/theory.md §10.6):
   with the default seed degree 5 is certified up to 0.475 and refuted at 0.5, degree 6 up to 0.925 and refuted
   at 0.9375 and 0.95; with seed 1 degree 6 is certified at 0.95 and refuted at 0.975 and at 1. A weaker claim
