@@ -274,13 +274,15 @@ def free_basis(base: Levels, grid: int = 3) -> tuple:
 class Family:
     """A family of synthesised ``V`` (docs/theory.md §1.3, §1.4): its basis and whether ``V = F(z_1..z_{r-1}) + W_r``
     (``separable``: then ``d_r V = w_r``, H2 holds by construction, and ``V > 0`` iff ``F > 0`` on the sphere of
-    ``R^{r-1}``); ``eps``: for a family that is not, the least ``eps`` of its positivity rows ``V >= eps``."""
+    ``R^{r-1}``); ``eps``: for a family that is not, the least ``eps`` of its positivity rows ``V >= eps``;
+    ``state_charts``: ``V > 0`` is proved on charts of ``z``, not of the errors (docs/theory.md §6.5)."""
 
     name: str
     basis: Callable[[Levels], tuple]
     separable: bool
     summary: str
     eps: float | None = None  # the least positivity floor asked of V at points of the sphere of R^r, if any
+    state_charts: bool = False
 
 
 FAMILIES = {
@@ -291,7 +293,15 @@ FAMILIES = {
         # V itself is asked to be >= 0.05 on the cube's faces: at r = 4, l = (1, 1, 4, 8), V >= 10^-3 let the LP
         # take V down to 8e-4 somewhere, which the prover could not show positive in 32.6 M boxes (the LP's decay
         # rate there: 0.2896 with 10^-3, 0.2893 with 0.05; Hong's own V0 is 6e-4 at its least on the faces).
-        Family("free", free_basis, False, "errors and monomials holding z_r or w_r (no H2 by construction)", eps=0.05),
+        # Its monomials of z_r are only Hoelder where z_r = 0, a curved surface in error coordinates (§6.5).
+        Family(
+            "free",
+            free_basis,
+            False,
+            "errors and monomials holding z_r or w_r (no H2 by construction)",
+            eps=0.05,
+            state_charts=True,
+        ),
     )
 }
 
@@ -380,6 +390,11 @@ class Synthesised:
         """``V(-z) = V(z)``: the base controller's symmetry and only even basis functions with a nonzero
         coefficient (docs/theory.md §6.6)."""
         return self.base.mirror_symmetric and all(phi.even for phi, t in zip(self.basis, self.theta) if t != 0)
+
+    @property
+    def state_charts(self) -> bool:
+        """``V > 0`` is proved on charts of ``z`` (its family's :attr:`Family.state_charts`)."""
+        return family(self.family).state_charts
 
     @property
     def h2_by_construction(self) -> bool:
