@@ -14,6 +14,8 @@ from test_controllers import sphere_points
 
 from certify.api import certify_tuning
 from certify.core.results import Status
+from certify.rigorous.charts import error_levels
+from certify.rigorous.objectives import Constant, ConstantObjective
 from certify.sampled.stage import CheckOptions
 from certify.synthesis import cutting_planes as S
 from certify.synthesis.farkas import check_infeasibility
@@ -333,3 +335,19 @@ def test_family_option_is_refused_where_no_V1_is_synthesised(capfd, tmp_path):
         assert main(check + extra) == 1
         err = capfd.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "`--family`" in err[0], err
+
+
+def test_a_free_V_is_proved_positive_on_charts_of_z_and_its_flow_on_error_charts():
+    """docs/theory.md §6.5: the free family's monomials of ``z_r`` are only Hoelder where ``z_r = 0``, a curved
+    surface in error coordinates, so its ``V > 0`` is proved on charts of ``z``; the separable families and
+    every flow constant keep the error coordinates."""
+    rng = np.random.default_rng(4)
+    free = _free(4, rng)
+    energies = Synthesised(free.base, default_basis(free.base), [0.0] * len(default_basis(free.base)))
+
+    def errors(ctrl, constant):
+        return {chart.errors for chart in ConstantObjective(constant, ctrl).every_chart()}
+
+    assert errors(free, Constant.POSITIVITY) == {()}
+    assert errors(free, Constant.C) == errors(energies, Constant.C) != {()}
+    assert errors(energies, Constant.POSITIVITY) == {error_levels(4, free.switching)} != {()}
