@@ -285,23 +285,17 @@ class Family:
     state_charts: bool = False
 
 
+# The free V is asked to be >= 0.05 on the cube's faces: at r = 4, l = (1, 1, 4, 8), V >= 10^-3 let the LP take V
+# down to 8e-4 somewhere, which the prover could not show positive in 32.6 M boxes (the LP's decay rate there:
+# 0.2896 with 10^-3, 0.2893 with 0.05; Hong's own V0 is 6e-4 at its least on the faces). Its monomials of z_r are
+# only Hoelder where z_r = 0, a curved surface in error coordinates: V > 0 is proved on charts of z (§6.5).
+_FREE = dict(eps=0.05, state_charts=True)
 FAMILIES = {
     f.name: f
     for f in (
         Family("energies", default_basis, True, "Hong's W_k with virtual gains and monomials of z_1..z_{r-1}"),
         Family("errors", error_basis, True, "energies and monomials of z_1..z_{r-1}, w_2..w_{r-1}"),
-        # V itself is asked to be >= 0.05 on the cube's faces: at r = 4, l = (1, 1, 4, 8), V >= 10^-3 let the LP
-        # take V down to 8e-4 somewhere, which the prover could not show positive in 32.6 M boxes (the LP's decay
-        # rate there: 0.2896 with 10^-3, 0.2893 with 0.05; Hong's own V0 is 6e-4 at its least on the faces).
-        # Its monomials of z_r are only Hoelder where z_r = 0, a curved surface in error coordinates (§6.5).
-        Family(
-            "free",
-            free_basis,
-            False,
-            "errors and monomials holding z_r or w_r (no H2 by construction)",
-            eps=0.05,
-            state_charts=True,
-        ),
+        Family("free", free_basis, False, "errors and monomials holding z_r or w_r (no H2 by construction)", **_FREE),
     )
 }
 
