@@ -275,7 +275,7 @@ class Family:
     """A family of synthesised ``V`` (docs/theory.md §1.3, §1.4): its basis and whether ``V = F(z_1..z_{r-1}) + W_r``
     (``separable``: then ``d_r V = w_r``, H2 holds by construction, and ``V > 0`` iff ``F > 0`` on the sphere of
     ``R^{r-1}``); ``eps``: for a family that is not, the least ``eps`` of its positivity rows ``V >= eps``;
-    ``state_charts``: ``V > 0`` is proved on charts of ``z``, not of the errors (docs/theory.md §6.5)."""
+    ``state_charts``: ``V > 0`` and H3 are proved on charts of ``z``, not of the errors (docs/theory.md §6.5)."""
 
     name: str
     basis: Callable[[Levels], tuple]
@@ -288,7 +288,7 @@ class Family:
 # The free V is asked to be >= 0.05 on the cube's faces: at r = 4, l = (1, 1, 4, 8), V >= 10^-3 let the LP take V
 # down to 8e-4 somewhere, which the prover could not show positive in 32.6 M boxes (the LP's decay rate there:
 # 0.2896 with 10^-3, 0.2893 with 0.05; Hong's own V0 is 6e-4 at its least on the faces). Its monomials of z_r are
-# only Hoelder where z_r = 0, a curved surface in error coordinates: V > 0 is proved on charts of z (§6.5).
+# only Hoelder where z_r = 0, a curved surface in error coordinates: V > 0 and H3 are proved on charts of z (§6.5).
 _FREE = dict(eps=0.05, state_charts=True)
 FAMILIES = {
     f.name: f
@@ -387,7 +387,7 @@ class Synthesised:
 
     @property
     def state_charts(self) -> bool:
-        """``V > 0`` is proved on charts of ``z`` (its family's :attr:`Family.state_charts`)."""
+        """``V > 0`` and H3 are proved on charts of ``z`` (its family's :attr:`Family.state_charts`)."""
         return family(self.family).state_charts
 
     @property

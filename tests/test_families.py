@@ -339,8 +339,8 @@ def test_family_option_is_refused_where_no_V1_is_synthesised(capfd, tmp_path):
 
 def test_a_free_V_is_proved_positive_on_charts_of_z_and_its_flow_on_error_charts():
     """docs/theory.md §6.5: the free family's monomials of ``z_r`` are only Hoelder where ``z_r = 0``, a curved
-    surface in error coordinates, so its ``V > 0`` is proved on charts of ``z``; the separable families and
-    every flow constant keep the error coordinates."""
+    surface in error coordinates, so its ``V > 0`` and H3's ``v1`` (functions of ``V`` alone) are proved on
+    charts of ``z``; the separable families and every flow constant keep the error coordinates."""
     rng = np.random.default_rng(4)
     free = _free(4, rng)
     energies = Synthesised(free.base, default_basis(free.base), [0.0] * len(default_basis(free.base)))
@@ -348,6 +348,6 @@ def test_a_free_V_is_proved_positive_on_charts_of_z_and_its_flow_on_error_charts
     def errors(ctrl, constant):
         return {chart.errors for chart in ConstantObjective(constant, ctrl).every_chart()}
 
-    assert errors(free, Constant.POSITIVITY) == {()}
+    assert errors(free, Constant.POSITIVITY) == errors(free, Constant.V1) == {()}
     assert errors(free, Constant.C) == errors(energies, Constant.C) != {()}
     assert errors(energies, Constant.POSITIVITY) == {error_levels(4, free.switching)} != {()}

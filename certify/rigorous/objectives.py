@@ -185,10 +185,12 @@ class ConstantObjective:
 
     def every_chart(self) -> list[Chart]:
         """Every chart of the constant's sphere (``R^r`` or ``R^{r+1}``): in error coordinates (docs/theory.md §6.5),
-        but ``V > 0`` of a ``V`` whose family asks for charts of ``z`` (:attr:`Family.state_charts`) in ``z``."""
+        but the constants of ``V`` alone (``V > 0``, H3's ``v1``) of a ``V`` whose family asks for charts of ``z``
+        (:attr:`Family.state_charts`) in ``z``."""
         ctrl = self.controller
         r, switching = ctrl.r, ctrl.switching
-        in_z = self.constant is Constant.POSITIVITY and getattr(ctrl, "state_charts", False)
+        own = self.constant in (Constant.POSITIVITY, Constant.V1)
+        in_z = own and getattr(ctrl, "state_charts", False)
         errors = () if in_z else error_levels(r, switching)
         levels = getattr(ctrl, "base", ctrl)  # a synthesised V keeps its base controller's levels
         charts = sphere_charts if self.specification.sphere is Sphere.STATE else extended_charts
