@@ -48,9 +48,8 @@ class System:
     ``polar``: states whose faces ``+-1`` are covered in homogeneous polar coordinates of the others
     (docs/theory.md §10.3); ``declared``: the atoms the formulas wrote a ``sign`` of; ``synthesis``: the
     settings it carries (``seed``, ``fresh``, ``rounds``, ``guided_rounds``, ``regularise``, docs/systems.md), as
-    pairs. The
-    settings are not part of the system's exact data (a certificate's): they choose how ``V`` is searched for,
-    not what is proved."""
+    pairs. The settings are not part of the system's exact data (a certificate's): they choose how ``V`` is
+    searched for, not what is proved."""
 
     name: str
     states: tuple[str, ...]
