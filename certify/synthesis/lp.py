@@ -147,9 +147,13 @@ def widest_margin_theta(rows, positivity, opts: SynthesisOptions, rate: float) -
     <= 0``, ``Phi theta + s phi0 >= max(t, s eps)``, ``|theta_k| <= s bound`` and ``|theta|_1 + s <= 1``; then
     ``theta / s`` has the ratio ``t`` (``s >= 1 / (1 + K bound) > 0`` by the bounds). Without a fixed term (a
     user system's ``V = sum theta_k phi_k``) the ratio does not depend on the scale, which is then set as the
-    "sparse" LP's: least value ``eps``."""
-    D, d0, P, p0 = rows
-    Phi, phi0 = positivity
+    "sparse" LP's: least value ``eps``.
+
+    The rows are posed in units of ``eps`` (the same constraints on ``theta``): the optimum ``t``, about
+    ``eps / |theta|_1``, is otherwise near HiGHS's feasibility tolerance (1.4e-6 for a user system at
+    ``|theta|_1 = 695``, where one LP ran for minutes instead of 3 s; docs/theory.md §10.6)."""
+    D, d0, P, p0 = (np.asarray(a, dtype=float) / opts.eps for a in rows)
+    Phi, phi0 = (np.asarray(a, dtype=float) / opts.eps for a in positivity)
     K = D.shape[1]
     if K == 0:
         return np.zeros(0)
@@ -160,14 +164,14 @@ def widest_margin_theta(rows, positivity, opts: SynthesisOptions, rate: float) -
     cons = [
         D @ theta + s * d0 + rate * (P @ theta + s * p0) <= 0,
         value >= t,
-        value >= s * opts.eps,
+        value >= s,
         cp.abs(theta) <= s * opts.bound,
         cp.norm1(theta) + s <= 1,
     ]
     _solve(cp.Problem(cp.Maximize(t), cons), opts, "conditioning LP")
     theta = np.asarray(theta.value, dtype=float) / float(s.value)
     if not (np.any(d0) or np.any(p0) or np.any(phi0)):
-        theta *= opts.eps / float(np.min(Phi @ theta))
+        theta /= float(np.min(Phi @ theta))  # least value 1 in units of eps
     return theta
 
 

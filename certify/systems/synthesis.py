@@ -19,7 +19,7 @@ at all its flow points (at ``eps = 0``: no ``V >= 0`` there, whatever its scale)
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from fractions import Fraction
 
 import numpy as np
@@ -218,14 +218,7 @@ class CuttingPlaneLoop:
             return theta, eta, None
         lp_rows = (self.D, np.zeros(n), self.rows.value(self.z[:, : len(self.system.states)]), np.zeros(n))
         theta, rate, _ = solve_rate_lp(lp_rows, positivity, opts, theta)
-        if opts.regularise != "margin":
-            return REGULARISERS[opts.regularise](lp_rows, positivity, opts, keep * rate), eta, keep * rate
-        # The margin LP normalises |theta|_1 + s <= 1, so its optimum (least value per unit of |theta|_1, about
-        # eps / |theta|_1 = 1.4e-6 at L = 1) sits near HiGHS's feasibility tolerance: one LP ran for minutes where
-        # the sparse one takes 2 s (docs/theory.md §10.6). Its rows in units of eps, where eps is 1, are the same
-        # constraints on theta, and its last step scales theta to least value eps.
-        in_eps = (tuple(r / opts.eps for r in lp_rows), tuple(p / opts.eps for p in positivity))
-        return REGULARISERS["margin"](*in_eps, replace(opts, eps=1.0), keep * rate), eta, keep * rate
+        return REGULARISERS[opts.regularise](lp_rows, positivity, opts, keep * rate), eta, keep * rate
 
     def violations(self, theta, rate: float, *, fresh: int, eps: float):
         """Fresh points and their scores, ``> 0`` where ``Vdot + rate V / 2 > 0`` or ``V < eps / 2``."""
